@@ -1,0 +1,39 @@
+//! `hemibake inspect IN [--json]`.
+
+use std::path::PathBuf;
+
+use clap::Args;
+use hemibake::mesh::{subdivide, MeshParams};
+
+use super::{load_scene, CliError, MeshArgs};
+
+#[derive(Args, Debug)]
+pub struct InspectArgs {
+    /// The scene: .glb, or .gltf with data: URIs only
+    pub input: PathBuf,
+    /// Print one JSON object instead of text
+    #[arg(long)]
+    pub json: bool,
+    #[command(flatten)]
+    pub mesh: MeshArgs,
+}
+
+pub fn run(args: &InspectArgs) -> Result<(), CliError> {
+    let scene = load_scene(&args.input)?;
+    let params = MeshParams::resolve(
+        args.mesh.element_size,
+        args.mesh.patch_size,
+        scene.bounds().diagonal(),
+    )
+    .map_err(|e| CliError::BadArguments(e.to_string()))?;
+    let mesh = subdivide(&scene, &params).map_err(|e| CliError::BadArguments(e.to_string()))?;
+    let report = hemibake::inspect::report(&scene, &mesh);
+    if args.json {
+        let text =
+            serde_json::to_string_pretty(&report).map_err(|e| CliError::Other(e.to_string()))?;
+        println!("{text}");
+    } else {
+        print!("{report}");
+    }
+    Ok(())
+}

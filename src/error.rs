@@ -1,0 +1,16 @@
+//! The crate's top-level error: one variant per core module's error.
+
+use thiserror::Error;
+
+use crate::mesh::MeshError;
+use crate::scene::ImportError;
+
+#[derive(Debug, Error, Clone, PartialEq)]
+pub enum Error {
+    /// The scene file is invalid (a client error: the file must change).
+    #[error(transparent)]
+    Import(#[from] ImportError),
+    /// A meshing parameter is out of range or would make too many elements.
+    #[error(transparent)]
+    Mesh(#[from] MeshError),
+}

@@ -1,0 +1,15 @@
+//! hemibake: diffuse global illumination (hemicube radiosity) baked into glTF scenes.
+//!
+//! The pipeline so far: [`scene::import`] turns glTF bytes into world-space triangles with
+//! radiosity materials, and [`mesh::subdivide`] cuts them into shooting patches and receiving
+//! elements. [`scenes`] builds the canonical test scenes; [`inspect`] reports on a scene.
+
+pub mod error;
+pub mod geometry;
+pub mod gltf_writer;
+pub mod inspect;
+pub mod mesh;
+pub mod scene;
+pub mod scenes;
+
+pub use error::Error;

@@ -1,0 +1,66 @@
+//! Scene triangles → patches → elements.
+
+use glam::DVec3;
+
+use super::bisect::bisect;
+use super::weld::Welder;
+use super::{Element, Mesh, MeshError, MeshParams, Patch};
+use crate::geometry::{triangle_area, triangle_centroid, triangle_normal};
+use crate::scene::Scene;
+
+/// Meshes every triangle of `scene` at the sizes of `params`.
+pub fn subdivide(scene: &Scene, params: &MeshParams) -> Result<Mesh, MeshError> {
+    let mut welder = Welder::default();
+    let mut patches = Vec::new();
+    let mut elements: Vec<Element> = Vec::new();
+    let too_many = MeshError::TooManyElements {
+        element_size: params.element_size,
+        limit: params.max_elements,
+    };
+    // (patch size, element size within a patch): patch_size = 0 makes every element its own
+    // patch; element_size = 0 makes every triangle one element and one patch.
+    let (patch_size, element_size) = match (params.element_size, params.patch_size) {
+        (0.0, _) => (0.0, 0.0),
+        (e, 0.0) => (e, 0.0),
+        (e, p) => (p, e),
+    };
+    for (ti, tri) in scene.triangles.iter().enumerate() {
+        // The importer keeps only triangles that have a normal.
+        let normal = triangle_normal(&tri.vertices).unwrap_or(DVec3::Z);
+        let triangle = ti as u32;
+        let mut patch_leaf = |corners: [DVec3; 3]| -> Result<(), MeshError> {
+            let first = elements.len();
+            bisect(corners, element_size, &mut |v: [DVec3; 3]| {
+                if elements.len() >= params.max_elements {
+                    return Err(too_many.clone());
+                }
+                elements.push(Element {
+                    vertices: v.map(|p| welder.index_of(p)),
+                    patch: patches.len() as u32,
+                    triangle,
+                    area: triangle_area(&v),
+                    centroid: triangle_centroid(&v),
+                    normal,
+                });
+                Ok(())
+            })?;
+            patches.push(Patch {
+                corners,
+                triangle,
+                first_element: first as u32,
+                element_count: (elements.len() - first) as u32,
+                area: triangle_area(&corners),
+                centroid: triangle_centroid(&corners),
+                normal,
+            });
+            Ok(())
+        };
+        bisect(tri.vertices, patch_size, &mut patch_leaf)?;
+    }
+    Ok(Mesh {
+        positions: welder.positions,
+        patches,
+        elements,
+        params: *params,
+    })
+}

@@ -1,0 +1,40 @@
+//! Welding vertices by exact position.
+
+use std::collections::HashMap;
+
+use glam::DVec3;
+
+/// Gives equal positions one index. Exact equality is enough: bisection makes shared
+/// midpoints bit-identical (see the module documentation of `mesh`).
+#[derive(Default)]
+pub struct Welder {
+    pub positions: Vec<DVec3>,
+    index: HashMap<[u64; 3], u32>,
+}
+
+impl Welder {
+    pub fn index_of(&mut self, p: DVec3) -> u32 {
+        // `+ 0.0` turns -0.0 into +0.0 so the two zeros weld.
+        let key = [p.x + 0.0, p.y + 0.0, p.z + 0.0].map(f64::to_bits);
+        *self.index.entry(key).or_insert_with(|| {
+            self.positions.push(p);
+            (self.positions.len() - 1) as u32
+        })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn equal_positions_and_signed_zeros_weld() {
+        let mut w = Welder::default();
+        let a = w.index_of(DVec3::new(0.0, 1.0, 2.0));
+        let b = w.index_of(DVec3::new(-0.0, 1.0, 2.0));
+        let c = w.index_of(DVec3::new(0.0, 1.0, 2.0 + 1e-15));
+        assert_eq!(a, b);
+        assert_ne!(a, c);
+        assert_eq!(w.positions.len(), 2);
+    }
+}

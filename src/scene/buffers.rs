@@ -1,0 +1,98 @@
+//! Resolving buffer data: the GLB binary chunk or base64 `data:` URIs, nothing else.
+
+use base64::Engine;
+use gltf::json::Root;
+
+use super::ImportError;
+
+/// Decoded bytes of every buffer, by buffer index.
+pub struct Buffers(pub Vec<Vec<u8>>);
+
+/// Refuses any image or buffer URI that is not a `data:` URI, before anything is decoded.
+pub fn refuse_external_uris(root: &Root) -> Result<(), ImportError> {
+    let buffers = root.buffers.iter().map(|b| b.uri.as_deref());
+    let images = root.images.iter().map(|i| i.uri.as_deref());
+    let named = buffers
+        .enumerate()
+        .map(|(i, u)| (format!("buffers[{i}]"), u))
+        .chain(images.enumerate().map(|(i, u)| (format!("images[{i}]"), u)));
+    for (at, uri) in named {
+        if let Some(uri) = uri.filter(|u| !u.starts_with("data:")) {
+            return Err(ImportError::ExternalUri {
+                at,
+                uri: uri.chars().take(200).collect(),
+            });
+        }
+    }
+    Ok(())
+}
+
+/// Decodes every buffer. `bin` is the GLB binary chunk, which only `buffers[0]` may use.
+pub fn load(root: &Root, bin: Option<&[u8]>) -> Result<Buffers, ImportError> {
+    let mut out = Vec::with_capacity(root.buffers.len());
+    for (i, buffer) in root.buffers.iter().enumerate() {
+        let at = format!("buffers[{i}]");
+        let declared = buffer.byte_length.0;
+        let data = match (buffer.uri.as_deref(), i, bin) {
+            (Some(uri), _, _) => decode_data_uri(&at, uri)?,
+            (None, 0, Some(bin)) => bin.to_vec(),
+            (None, 0, None) => {
+                return Err(ImportError::invalid(
+                    at,
+                    "has no uri and the file has no GLB binary chunk",
+                ))
+            }
+            (None, _, _) => {
+                return Err(ImportError::invalid(
+                    at,
+                    "has no uri; only buffers[0] may refer to the GLB binary chunk",
+                ))
+            }
+        };
+        if (data.len() as u64) < declared {
+            return Err(ImportError::invalid(
+                at,
+                format!(
+                    "byteLength is {declared} but its data has {} bytes",
+                    data.len()
+                ),
+            ));
+        }
+        out.push(data);
+    }
+    Ok(Buffers(out))
+}
+
+fn decode_data_uri(at: &str, uri: &str) -> Result<Vec<u8>, ImportError> {
+    let rest = &uri["data:".len()..];
+    let (header, payload) = rest
+        .split_once(',')
+        .ok_or_else(|| ImportError::invalid(at, "data: URI has no ',' before its data"))?;
+    if !header.ends_with(";base64") {
+        return Err(ImportError::invalid(at, "data: URI is not base64-encoded"));
+    }
+    base64::engine::general_purpose::STANDARD
+        .decode(payload.trim_end())
+        .map_err(|e| ImportError::invalid(at, format!("data: URI is not valid base64: {e}")))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn decodes_base64_data_uris() {
+        let d = decode_data_uri("buffers[0]", "data:application/octet-stream;base64,AQID").unwrap();
+        assert_eq!(d, vec![1, 2, 3]);
+    }
+
+    #[test]
+    fn refuses_malformed_data_uris_by_name() {
+        let e = decode_data_uri("buffers[1]", "data:application/octet-stream,abc").unwrap_err();
+        assert_eq!(e.to_string(), "buffers[1]: data: URI is not base64-encoded");
+        let e = decode_data_uri("buffers[1]", "data:;base64,@@@").unwrap_err();
+        assert!(e
+            .to_string()
+            .starts_with("buffers[1]: data: URI is not valid base64"));
+    }
+}

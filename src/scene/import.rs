@@ -1,0 +1,322 @@
+//! The importer: bytes in, a validated world-space [`Scene`] out.
+
+use glam::DVec3;
+use gltf::json::Root;
+use gltf::mesh::Semantic;
+
+use super::accessor::{self, Allowed};
+use super::buffers::{self, Buffers};
+use super::material;
+use super::nodes;
+use super::primitive::{assemble, triangle_count};
+use super::{ImportError, Material, NodeInfo, Scene, Surface, Triangle};
+use crate::geometry::triangle_normal;
+
+/// Bounds on what one import may cost.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct ImportLimits {
+    /// Largest accepted file, in bytes.
+    pub max_bytes: usize,
+    /// Most triangles, counted over every placed primitive before any is read.
+    pub max_triangles: usize,
+}
+
+impl Default for ImportLimits {
+    fn default() -> Self {
+        ImportLimits {
+            max_bytes: 256 << 20,
+            max_triangles: 4_000_000,
+        }
+    }
+}
+
+/// Required extensions that leave positions and diffuse factors readable as plain glTF.
+const HARMLESS_REQUIRED: &[&str] = &[
+    "KHR_materials_emissive_strength",
+    "KHR_mesh_quantization",
+    "KHR_texture_transform",
+    "KHR_texture_basisu",
+    "EXT_texture_webp",
+    "EXT_texture_avif",
+    "KHR_materials_unlit",
+    "KHR_lights_punctual",
+];
+
+/// Imports a `.glb` or a `.gltf` (JSON with `data:` URIs only) from its bytes.
+///
+/// Uses the default scene, or scene 0 when none is named, or every root node when the file
+/// has no scenes. Never reads a file or the network: any other URI is refused.
+pub fn import(bytes: &[u8], limits: &ImportLimits) -> Result<Scene, ImportError> {
+    if bytes.len() > limits.max_bytes {
+        return Err(ImportError::TooLarge {
+            size: bytes.len(),
+            limit: limits.max_bytes,
+        });
+    }
+    let (json, bin) = if super::glb::is_glb(bytes) {
+        let c = super::glb::split(bytes)?;
+        (c.json, c.bin)
+    } else {
+        (bytes, None)
+    };
+    let mut root: Root =
+        gltf::json::deserialize::from_slice(json).map_err(|e| ImportError::Json(e.to_string()))?;
+    let mut scene = Scene::default();
+    check_required(
+        std::mem::take(&mut root.extensions_required),
+        &mut scene.warnings,
+    )?;
+    let doc = gltf::Document::from_json(root).map_err(validation_error)?;
+    buffers::refuse_external_uris(doc.as_json())?;
+    let buffers = buffers::load(doc.as_json(), bin)?;
+    let locals = nodes::local_transforms(json)?;
+    scene.nodes = walk_scene(&doc, &locals, &mut scene.warnings)?;
+    scene.materials = doc
+        .materials()
+        .map(|m| material::convert(&m, &mut scene.warnings))
+        .collect::<Result<_, _>>()?;
+    note_ignored_features(&doc, &mut scene.warnings);
+    let mut builder = Builder {
+        root: doc.as_json(),
+        buffers: &buffers,
+        limits,
+        scene,
+        triangles_read: 0,
+    };
+    let meshes: Vec<_> = doc.meshes().collect();
+    let placed: Vec<NodeInfo> = builder.scene.nodes.clone();
+    for node in &placed {
+        let Some(mesh) = doc.as_json().nodes[node.index].mesh.map(|m| m.value()) else {
+            continue;
+        };
+        for prim in meshes[mesh].primitives() {
+            builder.add_primitive(node, mesh, &prim)?;
+        }
+    }
+    Ok(builder.scene)
+}
+
+fn check_required(required: Vec<String>, warnings: &mut Vec<String>) -> Result<(), ImportError> {
+    for ext in required {
+        if !HARMLESS_REQUIRED.contains(&ext.as_str()) {
+            return Err(ImportError::UnsupportedExtension(ext));
+        }
+        if ext == "KHR_materials_unlit" {
+            warnings.push("KHR_materials_unlit: unlit materials are lit like any other".into());
+        }
+    }
+    Ok(())
+}
+
+fn validation_error(e: gltf::Error) -> ImportError {
+    match e {
+        gltf::Error::Validation(errors) => {
+            let more = match errors.len() {
+                0 | 1 => String::new(),
+                n => format!(" (and {} more)", n - 1),
+            };
+            let (path, err) = &errors[0];
+            ImportError::invalid(path.to_string(), format!("{err}{more}"))
+        }
+        other => ImportError::Json(other.to_string()),
+    }
+}
+
+fn walk_scene(
+    doc: &gltf::Document,
+    locals: &[glam::DMat4],
+    warnings: &mut Vec<String>,
+) -> Result<Vec<NodeInfo>, ImportError> {
+    let json = doc.as_json();
+    let chosen = doc.default_scene().or_else(|| doc.scenes().next());
+    let roots: Vec<usize> = match &chosen {
+        Some(s) => s.nodes().map(|n| n.index()).collect(),
+        None => {
+            let mut is_child = vec![false; json.nodes.len()];
+            json.nodes
+                .iter()
+                .flat_map(|n| n.children.iter().flatten())
+                .for_each(|c| is_child[c.value()] = true);
+            if !json.nodes.is_empty() {
+                warnings.push("the file has no scenes: every root node is imported".into());
+            }
+            (0..json.nodes.len()).filter(|&i| !is_child[i]).collect()
+        }
+    };
+    if doc.scenes().len() > 1 {
+        let s = chosen.map_or(0, |s| s.index());
+        warnings.push(format!(
+            "the file has {} scenes; scenes[{s}] is imported",
+            doc.scenes().len()
+        ));
+    }
+    let children = |n: usize| -> Vec<usize> {
+        json.nodes[n]
+            .children
+            .iter()
+            .flatten()
+            .map(|c| c.value())
+            .collect()
+    };
+    let name = |n: usize| json.nodes[n].name.clone();
+    nodes::walk(&roots, &children, &name, locals)
+}
+
+fn note_ignored_features(doc: &gltf::Document, warnings: &mut Vec<String>) {
+    let json = doc.as_json();
+    if let Some(n) = doc.lights().map(|l| l.len()).filter(|&n| n > 0) {
+        warnings.push(format!(
+            "KHR_lights_punctual: {n} punctual lights are not simulated yet"
+        ));
+    }
+    if !json.skins.is_empty() || !json.animations.is_empty() {
+        warnings.push("skins and animations are ignored: the rest pose is imported".into());
+    }
+    if json
+        .meshes
+        .iter()
+        .flat_map(|m| &m.primitives)
+        .any(|p| p.targets.is_some())
+    {
+        warnings.push("morph targets are ignored: the base geometry is imported".into());
+    }
+}
+
+struct Builder<'a> {
+    root: &'a Root,
+    buffers: &'a Buffers,
+    limits: &'a ImportLimits,
+    scene: Scene,
+    triangles_read: usize,
+}
+
+impl Builder<'_> {
+    fn add_primitive(
+        &mut self,
+        node: &NodeInfo,
+        mesh: usize,
+        prim: &gltf::Primitive<'_>,
+    ) -> Result<(), ImportError> {
+        let at = format!("meshes[{mesh}].primitives[{}]", prim.index());
+        let mode = prim.mode();
+        let Some(positions) = prim.get(&Semantic::Positions) else {
+            self.scene
+                .warnings
+                .push(format!("{at}: no POSITION attribute; skipped"));
+            return Ok(());
+        };
+        let n_in = prim.indices().map_or(positions.count(), |a| a.count());
+        let Some(n_tris) = triangle_count(mode, n_in) else {
+            self.scene
+                .warnings
+                .push(format!("{at}: mode {mode:?} has no triangles; skipped"));
+            return Ok(());
+        };
+        self.triangles_read = self.triangles_read.saturating_add(n_tris);
+        if self.triangles_read > self.limits.max_triangles {
+            return Err(ImportError::TooManyTriangles {
+                at,
+                limit: self.limits.max_triangles,
+            });
+        }
+        let verts = self.read_positions(positions.index(), &at)?;
+        let indices = match prim.indices() {
+            Some(a) => Some(self.read_indices(a.index(), &at)?),
+            None => None,
+        };
+        let tris = assemble(mode, indices, verts.len(), &at, &mut self.scene.warnings)?;
+        let material = self.material_index(prim.material().index());
+        let surface = self.scene.surfaces.len() as u32;
+        let mirrored = node.world.determinant() < 0.0;
+        let world: Vec<DVec3> = verts
+            .iter()
+            .map(|&p| node.world.transform_point3(p))
+            .collect();
+        let before = self.scene.triangles.len();
+        for (ti, [a, b, c]) in tris.into_iter().enumerate() {
+            if a == b || b == c || a == c {
+                self.scene.dropped.repeated_index += 1;
+                continue;
+            }
+            let mut v = [world[a as usize], world[b as usize], world[c as usize]];
+            if mirrored {
+                v.swap(1, 2);
+            }
+            if triangle_normal(&v).is_none() {
+                self.scene.dropped.zero_area += 1;
+                continue;
+            }
+            self.scene.triangles.push(Triangle {
+                vertices: v,
+                surface,
+                index: ti as u32,
+            });
+        }
+        if self.scene.triangles.len() > before {
+            self.scene.surfaces.push(Surface {
+                node: node.index,
+                node_name: node.name.clone(),
+                mesh,
+                primitive: prim.index(),
+                material,
+                mirrored,
+            });
+        }
+        Ok(())
+    }
+
+    fn max_vertices(&self) -> u64 {
+        (self.limits.max_triangles as u64).saturating_mul(3)
+    }
+
+    fn read_positions(&self, index: usize, at: &str) -> Result<Vec<DVec3>, ImportError> {
+        let user = format!("{at}.attributes.POSITION");
+        let v = accessor::read(
+            self.root,
+            self.buffers,
+            index,
+            Allowed::Positions,
+            self.max_vertices(),
+            &user,
+        )?;
+        let points: Vec<DVec3> = v.chunks_exact(3).map(DVec3::from_slice).collect();
+        if let Some(bad) = points.iter().position(|p| !p.is_finite()) {
+            return Err(ImportError::invalid(
+                format!("accessors[{index}] ({user})"),
+                format!("vertex {bad} is not finite: {}", points[bad]),
+            ));
+        }
+        Ok(points)
+    }
+
+    fn read_indices(&self, index: usize, at: &str) -> Result<Vec<u32>, ImportError> {
+        let user = format!("{at}.indices");
+        let v = accessor::read(
+            self.root,
+            self.buffers,
+            index,
+            Allowed::Indices,
+            self.max_vertices(),
+            &user,
+        )?;
+        Ok(v.iter().map(|&i| i as u32).collect())
+    }
+
+    /// Index into the scene's materials; the glTF default material is appended on first use.
+    fn material_index(&mut self, gltf_index: Option<usize>) -> usize {
+        if let Some(i) = gltf_index {
+            return i;
+        }
+        let materials = &mut self.scene.materials;
+        if let Some(i) = materials.iter().position(|m| m.gltf_index.is_none()) {
+            return i;
+        }
+        materials.push(Material::gltf_default());
+        self.scene.warnings.push(
+            "a primitive has no material: the glTF default material is fully metallic and \
+             reflects no diffuse light"
+                .into(),
+        );
+        materials.len() - 1
+    }
+}

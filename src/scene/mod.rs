@@ -1,0 +1,16 @@
+//! Scene import: glTF 2.0 (`.glb` or `.gltf` with `data:` URIs) into world-space triangles
+//! with radiosity materials, and the validation that names the glTF element at fault.
+
+mod accessor;
+mod buffers;
+mod error;
+mod glb;
+mod import;
+mod material;
+mod model;
+mod nodes;
+mod primitive;
+
+pub use error::ImportError;
+pub use import::{import, ImportLimits};
+pub use model::{Dropped, Material, NodeInfo, Scene, Surface, Triangle};

@@ -1,0 +1,89 @@
+//! Configurations with closed-form configuration factors (Howell, "A Catalog of Radiation
+//! Heat Transfer Configuration Factors"): each surface is its own node, so form factors can
+//! be aggregated per surface and compared with the formula.
+
+use super::spec::{Facing, SceneSpec};
+
+const GREY: [f64; 3] = [0.5; 3];
+
+fn unit_square_at(z: f64) -> [[f64; 3]; 4] {
+    [[0.0, 0.0, z], [1.0, 0.0, z], [1.0, 1.0, z], [0.0, 1.0, z]]
+}
+
+/// Two directly opposed unit squares `d` apart: `source` (z = 0, facing +z, emitting 1) and
+/// `receiver` (z = d, facing −z). Both reflect 0.5.
+pub fn parallel_squares(d: f64) -> SceneSpec {
+    let mut s = SceneSpec::default();
+    let source = s.material("source", GREY, [1.0; 3]);
+    let grey = s.material("grey", GREY, [0.0; 3]);
+    s.quads(
+        "source",
+        &[unit_square_at(0.0)],
+        source,
+        Facing::Toward([0.5, 0.5, d]),
+    );
+    s.quads(
+        "receiver",
+        &[unit_square_at(d)],
+        grey,
+        Facing::Toward([0.5, 0.5, 0.0]),
+    );
+    s
+}
+
+/// [`parallel_squares`] with a `blocker` square of side `side`, centred and halfway between
+/// them, double-sided so that it receives from both.
+pub fn blocked_parallel_squares(d: f64, side: f64) -> SceneSpec {
+    let mut s = parallel_squares(d);
+    let blocker = s.material("blocker", GREY, [0.0; 3]);
+    s.materials[blocker].double_sided = true;
+    let (lo, hi, z) = (0.5 - side / 2.0, 0.5 + side / 2.0, d / 2.0);
+    let q = [[lo, lo, z], [hi, lo, z], [hi, hi, z], [lo, hi, z]];
+    s.quads("blocker", &[q], blocker, Facing::Toward([0.5, 0.5, 0.0]));
+    s
+}
+
+/// Two unit squares at right angles with a common edge: `source` in z = 0 (facing +z,
+/// emitting 1) and `receiver` in x = 0 (facing +x).
+pub fn perpendicular_squares() -> SceneSpec {
+    let mut s = SceneSpec::default();
+    let source = s.material("source", GREY, [1.0; 3]);
+    let grey = s.material("grey", GREY, [0.0; 3]);
+    s.quads(
+        "source",
+        &[unit_square_at(0.0)],
+        source,
+        Facing::Toward([0.5, 0.5, 1.0]),
+    );
+    let wall = [
+        [0.0, 0.0, 0.0],
+        [0.0, 1.0, 0.0],
+        [0.0, 1.0, 1.0],
+        [0.0, 0.0, 1.0],
+    ];
+    s.quads("receiver", &[wall], grey, Facing::Toward([1.0, 0.5, 0.5]));
+    s
+}
+
+/// The closed unit cube seen from inside: six faces (`x0`, `x1`, `y0`, `y1`, `z0`, `z1`),
+/// each reflecting `reflectance` and emitting `emission` (grey). With every face the same, the
+/// radiosity is `emission / (1 − reflectance)` everywhere.
+pub fn closed_cube(reflectance: f64, emission: f64) -> SceneSpec {
+    let mut s = SceneSpec::default();
+    let m = s.material("wall", [reflectance; 3], [emission; 3]);
+    let inside = Facing::Toward([0.5, 0.5, 0.5]);
+    for axis in 0..3 {
+        for side in 0..2 {
+            let mut q = [[0.0; 3]; 4];
+            let corners = [[0.0, 0.0], [1.0, 0.0], [1.0, 1.0], [0.0, 1.0]];
+            for (k, [u, v]) in corners.into_iter().enumerate() {
+                q[k][axis] = side as f64;
+                q[k][(axis + 1) % 3] = u;
+                q[k][(axis + 2) % 3] = v;
+            }
+            let name = format!("{}{side}", ["x", "y", "z"][axis]);
+            s.quads(&name, &[q], m, inside);
+        }
+    }
+    s
+}

@@ -1,0 +1,121 @@
+//! The Cornell box.
+//!
+//! Geometry: the measured data published by the Cornell University Program of Computer
+//! Graphics ("Cornell Box Data"), in millimetres, converted here to metres. Colours: the RGB
+//! reflectances that common renderer test scenes (pbrt, Mitsuba) derive from the published
+//! spectral data — white (0.725, 0.71, 0.68), red (0.63, 0.065, 0.05), green (0.14, 0.45,
+//! 0.091); the light's radiance (17, 12, 4) comes from the same scenes.
+//!
+//! One change: the published ceiling is a full quad with the light lying on it (coplanar,
+//! overlapping). Here the ceiling is cut into the eight rectangles around the light, so the
+//! light fills a hole instead of z-fighting with the ceiling, and every piece shares whole
+//! edges with its neighbours.
+
+use super::spec::{Facing, SceneSpec};
+
+const WHITE: [f64; 3] = [0.725, 0.71, 0.68];
+const RED: [f64; 3] = [0.63, 0.065, 0.05];
+const GREEN: [f64; 3] = [0.14, 0.45, 0.091];
+const LIGHT_REFLECTANCE: [f64; 3] = [0.78, 0.78, 0.78];
+const LIGHT_RADIANCE: [f64; 3] = [17.0, 12.0, 4.0];
+
+/// Ceiling height and the light's extent in x and z (mm).
+const H: f64 = 548.8;
+const LIGHT_X: [f64; 2] = [213.0, 343.0];
+const LIGHT_Z: [f64; 2] = [227.0, 332.0];
+
+/// The Cornell box in metres: nodes `floor`, `ceiling`, `light`, `back_wall`, `left_wall`
+/// (red), `right_wall` (green), `short_block`, `tall_block`; open at the front (z = 0).
+pub fn cornell_box() -> SceneSpec {
+    let mut s = SceneSpec::default();
+    let white = s.material("white", WHITE, [0.0; 3]);
+    let red = s.material("red", RED, [0.0; 3]);
+    let green = s.material("green", GREEN, [0.0; 3]);
+    let light = s.material("light", LIGHT_REFLECTANCE, LIGHT_RADIANCE);
+    let inside = Facing::Toward([278.0, 274.4, 279.6]);
+    let floor = [
+        [552.8, 0.0, 0.0],
+        [0.0, 0.0, 0.0],
+        [0.0, 0.0, 559.2],
+        [549.6, 0.0, 559.2],
+    ];
+    s.quads("floor", &[floor], white, inside);
+    s.quads("ceiling", &ceiling_around_light(), white, inside);
+    let [x0, x1] = LIGHT_X;
+    let [z0, z1] = LIGHT_Z;
+    s.quads(
+        "light",
+        &[[[x1, H, z0], [x1, H, z1], [x0, H, z1], [x0, H, z0]]],
+        light,
+        inside,
+    );
+    let back = [
+        [549.6, 0.0, 559.2],
+        [0.0, 0.0, 559.2],
+        [0.0, H, 559.2],
+        [556.0, H, 559.2],
+    ];
+    s.quads("back_wall", &[back], white, inside);
+    let left = [
+        [552.8, 0.0, 0.0],
+        [549.6, 0.0, 559.2],
+        [556.0, H, 559.2],
+        [556.0, H, 0.0],
+    ];
+    s.quads("left_wall", &[left], red, inside);
+    let right = [
+        [0.0, 0.0, 559.2],
+        [0.0, 0.0, 0.0],
+        [0.0, H, 0.0],
+        [0.0, H, 559.2],
+    ];
+    s.quads("right_wall", &[right], green, inside);
+    let short = [[130.0, 65.0], [82.0, 225.0], [240.0, 272.0], [290.0, 114.0]];
+    s.quads(
+        "short_block",
+        &block(short, 165.0),
+        white,
+        Facing::AwayFrom([186.0, 82.5, 169.0]),
+    );
+    let tall = [
+        [423.0, 247.0],
+        [265.0, 296.0],
+        [314.0, 456.0],
+        [472.0, 406.0],
+    ];
+    s.quads(
+        "tall_block",
+        &block(tall, 330.0),
+        white,
+        Facing::AwayFrom([368.5, 165.0, 351.25]),
+    );
+    s.scaled(0.001)
+}
+
+/// The ceiling as the 3 × 3 grid of rectangles split at the light's edges, less the middle.
+fn ceiling_around_light() -> Vec<[[f64; 3]; 4]> {
+    let xs = [0.0, LIGHT_X[0], LIGHT_X[1], 556.0];
+    let zs = [0.0, LIGHT_Z[0], LIGHT_Z[1], 559.2];
+    let mut quads = Vec::new();
+    for i in 0..3 {
+        for j in 0..3 {
+            if (i, j) != (1, 1) {
+                let (a, b, c, d) = (xs[i], xs[i + 1], zs[j], zs[j + 1]);
+                quads.push([[a, H, c], [b, H, c], [b, H, d], [a, H, d]]);
+            }
+        }
+    }
+    quads
+}
+
+/// A block standing on the floor: its top (corners in x, z at `height`) and four sides.
+fn block(top: [[f64; 2]; 4], height: f64) -> Vec<[[f64; 3]; 4]> {
+    let up = top.map(|[x, z]| [x, height, z]);
+    let down = top.map(|[x, z]| [x, 0.0, z]);
+    let mut quads = vec![up];
+    for i in 0..4 {
+        let j = (i + 1) % 4;
+        quads.push([down[i], up[i], up[j], down[j]]);
+    }
+    quads
+}

@@ -1,0 +1,26 @@
+//! Canonical scenes: the Cornell box and the configurations whose form factors have closed
+//! forms, built in code so tests and benchmarks have real glTF inputs.
+
+mod analytic;
+mod cornell;
+mod spec;
+
+pub use analytic::{
+    blocked_parallel_squares, closed_cube, parallel_squares, perpendicular_squares,
+};
+pub use cornell::cornell_box;
+pub use spec::{Facing, MaterialSpec, SceneSpec, SurfaceSpec};
+
+/// Every canonical scene with the file name the example generator gives it.
+pub fn all() -> Vec<(&'static str, SceneSpec)> {
+    vec![
+        ("cornell_box", cornell_box()),
+        ("parallel_squares", parallel_squares(1.0)),
+        ("perpendicular_squares", perpendicular_squares()),
+        ("closed_cube", closed_cube(0.5, 1.0)),
+        (
+            "blocked_parallel_squares",
+            blocked_parallel_squares(1.0, 0.5),
+        ),
+    ]
+}

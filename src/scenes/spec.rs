@@ -1,0 +1,117 @@
+//! A plain description of a scene (named surfaces with materials) and its glTF output.
+
+use glam::DVec3;
+use serde_json::json;
+
+use crate::gltf_writer::{add_material, GltfBuilder};
+
+#[derive(Clone, Debug, PartialEq)]
+pub struct MaterialSpec {
+    pub name: String,
+    pub reflectance: [f64; 3],
+    pub emission: [f64; 3],
+    pub double_sided: bool,
+}
+
+/// One node with one mesh of triangles, in world coordinates.
+#[derive(Clone, Debug, PartialEq)]
+pub struct SurfaceSpec {
+    pub name: String,
+    pub positions: Vec<[f64; 3]>,
+    pub indices: Vec<u32>,
+    /// Index into [`SceneSpec::materials`].
+    pub material: usize,
+}
+
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct SceneSpec {
+    pub materials: Vec<MaterialSpec>,
+    pub surfaces: Vec<SurfaceSpec>,
+}
+
+impl SceneSpec {
+    pub fn material(&mut self, name: &str, reflectance: [f64; 3], emission: [f64; 3]) -> usize {
+        self.materials.push(MaterialSpec {
+            name: name.into(),
+            reflectance,
+            emission,
+            double_sided: false,
+        });
+        self.materials.len() - 1
+    }
+
+    /// Adds planar quads (corners in order around the quad) as one surface, each wound so
+    /// that its front faces `toward` (or away from it when `toward` is behind the front).
+    pub fn quads(&mut self, name: &str, quads: &[[[f64; 3]; 4]], material: usize, facing: Facing) {
+        let mut s = SurfaceSpec {
+            name: name.into(),
+            positions: Vec::new(),
+            indices: Vec::new(),
+            material,
+        };
+        for q in quads {
+            let mut q = *q;
+            let [a, b, c, d] = q.map(DVec3::from);
+            let n = (b - a).cross(c - a) + (c - a).cross(d - a);
+            let centre = (a + b + c + d) / 4.0;
+            let wants = match facing {
+                Facing::Toward(p) => DVec3::from(p) - centre,
+                Facing::AwayFrom(p) => centre - DVec3::from(p),
+            };
+            if n.dot(wants) < 0.0 {
+                q.reverse();
+            }
+            let base = s.positions.len() as u32;
+            s.positions.extend_from_slice(&q);
+            s.indices.extend([0, 1, 2, 0, 2, 3].map(|i| base + i));
+        }
+        self.surfaces.push(s);
+    }
+
+    /// Multiplies every coordinate by `k`.
+    pub fn scaled(mut self, k: f64) -> Self {
+        for s in &mut self.surfaces {
+            for p in &mut s.positions {
+                *p = p.map(|c| c * k);
+            }
+        }
+        self
+    }
+
+    /// The scene as a glTF document: one node and one mesh per surface.
+    pub fn builder(&self) -> GltfBuilder {
+        let mut b = GltfBuilder::new("hemibake scenes");
+        for m in &self.materials {
+            add_material(&mut b, &m.name, m.reflectance, m.emission, m.double_sided);
+        }
+        let mut roots = Vec::new();
+        for s in &self.surfaces {
+            let pos: Vec<[f32; 3]> = s.positions.iter().map(|p| p.map(|c| c as f32)).collect();
+            let position = b.add_vec3(&pos);
+            let indices = b.add_indices(&s.indices);
+            let prim = json!({"attributes": {"POSITION": position}, "indices": indices,
+                              "material": s.material});
+            let mesh = b.push("meshes", json!({"name": s.name, "primitives": [prim]}));
+            roots.push(b.push("nodes", json!({"name": s.name, "mesh": mesh})));
+        }
+        b.set_scene(&roots);
+        b
+    }
+
+    pub fn to_glb(&self) -> Vec<u8> {
+        self.builder().to_glb()
+    }
+
+    pub fn to_gltf(&self) -> Vec<u8> {
+        self.builder().to_gltf()
+    }
+}
+
+/// Which way the quads of a surface face.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Facing {
+    /// Fronts face this point (the inside of a room).
+    Toward([f64; 3]),
+    /// Fronts face away from this point (the outside of a block).
+    AwayFrom([f64; 3]),
+}
