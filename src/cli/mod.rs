@@ -29,10 +29,10 @@ pub enum Command {
 pub struct MeshArgs {
     /// Longest edge of a receiver element, in scene units; 0 = no subdivision
     /// [default: bounding-box diagonal / 40]
-    #[arg(long)]
+    #[arg(long, allow_negative_numbers = true)]
     pub element_size: Option<f64>,
     /// Longest edge of a shooting patch; 0 = patches are the elements [default: 4 × element size]
-    #[arg(long)]
+    #[arg(long, allow_negative_numbers = true)]
     pub patch_size: Option<f64>,
 }
 

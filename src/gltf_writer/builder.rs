@@ -62,7 +62,7 @@ impl GltfBuilder {
 
     /// Appends `bytes` to the buffer (4-byte aligned) as a new buffer view.
     pub fn add_view(&mut self, bytes: &[u8], target: Option<u32>) -> usize {
-        while self.bin.len() % 4 != 0 {
+        while !self.bin.len().is_multiple_of(4) {
             self.bin.push(0);
         }
         let offset = self.bin.len();
@@ -129,11 +129,11 @@ impl GltfBuilder {
     /// A binary glTF (`.glb`).
     pub fn to_glb(&self) -> Vec<u8> {
         let mut json = serde_json::to_vec(&self.finished(None)).expect("JSON values serialize");
-        while json.len() % 4 != 0 {
+        while !json.len().is_multiple_of(4) {
             json.push(b' ');
         }
         let mut bin = self.bin.clone();
-        while bin.len() % 4 != 0 {
+        while !bin.len().is_multiple_of(4) {
             bin.push(0);
         }
         let bin_chunk = if bin.is_empty() { 0 } else { 8 + bin.len() };

@@ -36,7 +36,7 @@ pub fn assemble(
     }
     let tris: Vec<[u32; 3]> = match mode {
         Mode::Triangles => {
-            if idx.len() % 3 != 0 {
+            if !idx.len().is_multiple_of(3) {
                 warnings.push(format!(
                     "{at}: {} indices is not a multiple of 3; the last {} ignored",
                     idx.len(),

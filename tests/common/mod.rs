@@ -1,0 +1,115 @@
+//! Fixtures shared by the integration tests: small glTF documents built in code.
+#![allow(dead_code)]
+
+use glam::{DMat4, DVec3};
+use hemibake::gltf_writer::{add_material, GltfBuilder};
+use hemibake::scene::{import, ImportError, ImportLimits, Scene};
+use serde_json::json;
+
+/// The unit right triangle in z = 0, facing +z.
+pub const TRI: [[f32; 3]; 3] = [[0.0, 0.0, 0.0], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0]];
+
+/// A document with one white, non-metallic material and one mesh holding `positions`
+/// (indexed by `indices` when given) in `mode`; no nodes yet. Returns the builder and mesh index.
+pub fn mesh_doc(
+    positions: &[[f32; 3]],
+    indices: Option<&[u32]>,
+    mode: u32,
+) -> (GltfBuilder, usize) {
+    let mut b = GltfBuilder::new("hemibake tests");
+    add_material(&mut b, "white", [1.0; 3], [0.0; 3], false);
+    let pos = b.add_vec3(positions);
+    let mut prim = json!({"attributes": {"POSITION": pos}, "material": 0, "mode": mode});
+    if let Some(i) = indices {
+        prim["indices"] = json!(b.add_indices(i));
+    }
+    let mesh = b.push("meshes", json!({"primitives": [prim]}));
+    (b, mesh)
+}
+
+/// One node holding the unit triangle, as the whole scene.
+pub fn triangle_doc() -> GltfBuilder {
+    let (mut b, mesh) = mesh_doc(&TRI, Some(&[0, 1, 2]), 4);
+    let n = b.push("nodes", json!({"name": "tri", "mesh": mesh}));
+    b.set_scene(&[n]);
+    b
+}
+
+pub fn load(bytes: &[u8]) -> Result<Scene, ImportError> {
+    import(bytes, &ImportLimits::default())
+}
+
+pub fn load_glb(b: &GltfBuilder) -> Result<Scene, ImportError> {
+    load(&b.to_glb())
+}
+
+/// The import error of `b` as a `.glb`, as text.
+pub fn error_of(b: &GltfBuilder) -> String {
+    match load_glb(b) {
+        Ok(_) => panic!("the import succeeded"),
+        Err(e) => e.to_string(),
+    }
+}
+
+pub fn close(a: DVec3, b: DVec3, tol: f64) -> bool {
+    (a - b).length() <= tol
+}
+
+/// World-space triangles of a `.gltf` with embedded buffers, read through the `gltf` crate's
+/// own reader and transforms: an implementation independent of hemibake's.
+pub fn reference_triangles(bytes: &[u8]) -> Vec<[DVec3; 3]> {
+    use base64::Engine;
+    let g = gltf::Gltf::from_slice(bytes).expect("reference parse");
+    let buffers: Vec<Vec<u8>> = g
+        .buffers()
+        .map(|b| match b.source() {
+            gltf::buffer::Source::Uri(uri) => {
+                let data = uri.split_once(',').unwrap().1;
+                base64::engine::general_purpose::STANDARD
+                    .decode(data)
+                    .unwrap()
+            }
+            gltf::buffer::Source::Bin => g.blob.clone().unwrap(),
+        })
+        .collect();
+    let scene = g
+        .default_scene()
+        .unwrap_or_else(|| g.scenes().next().unwrap());
+    let mut out = Vec::new();
+    let mut stack: Vec<(gltf::Node, DMat4)> = scene.nodes().map(|n| (n, DMat4::IDENTITY)).collect();
+    while let Some((node, parent)) = stack.pop() {
+        // glTF rotations are unit quaternions; files round them (Cameras.gltf's has length
+        // 0.99998), so renormalise as hemibake does rather than scale the mesh.
+        let (t, r, s) = node.transform().decomposed();
+        let q = glam::DQuat::from_array(r.map(|x| x as f64)).normalize();
+        let local = DMat4::from_scale_rotation_translation(
+            DVec3::from_array(s.map(|x| x as f64)),
+            q,
+            DVec3::from_array(t.map(|x| x as f64)),
+        );
+        let world = parent * local;
+        if let Some(mesh) = node.mesh() {
+            for p in mesh.primitives() {
+                let r = p.reader(|b| Some(&buffers[b.index()]));
+                let pos: Vec<DVec3> = r
+                    .read_positions()
+                    .unwrap()
+                    .map(|q| {
+                        world.transform_point3(DVec3::new(q[0] as f64, q[1] as f64, q[2] as f64))
+                    })
+                    .collect();
+                let idx: Vec<u32> = match r.read_indices() {
+                    Some(i) => i.into_u32().collect(),
+                    None => (0..pos.len() as u32).collect(),
+                };
+                let flip = world.determinant() < 0.0;
+                for t in idx.chunks_exact(3) {
+                    let (a, b, c) = (pos[t[0] as usize], pos[t[1] as usize], pos[t[2] as usize]);
+                    out.push(if flip { [a, c, b] } else { [a, b, c] });
+                }
+            }
+        }
+        stack.extend(node.children().map(|c| (c, world)));
+    }
+    out
+}

@@ -1,0 +1,228 @@
+//! Meshing: area is conserved exactly, patches contain their elements, sizes are honoured,
+//! and no cracks (T-junctions) appear between neighbouring triangles.
+
+mod common;
+
+use std::collections::HashMap;
+
+use glam::DVec3;
+use hemibake::geometry::{longest_edge, triangle_area};
+use hemibake::mesh::{subdivide, Mesh, MeshError, MeshParams};
+use hemibake::scene::{Material, Scene, Surface, Triangle};
+use hemibake::scenes;
+use proptest::prelude::*;
+
+/// Bisection only adds midpoints, so areas agree up to a few ulps per level.
+const AREA_REL: f64 = 1e-12;
+const SLACK: f64 = 1.0 + 1e-9;
+
+fn cornell() -> Scene {
+    common::load(&scenes::cornell_box().to_glb()).unwrap()
+}
+
+fn params(element_size: f64, patch_size: f64) -> MeshParams {
+    MeshParams::resolve(Some(element_size), Some(patch_size), 1.0).unwrap()
+}
+
+/// A scene of raw triangles on one surface (the importer's output, without a file).
+fn soup(tris: &[[DVec3; 3]]) -> Scene {
+    Scene {
+        triangles: tris
+            .iter()
+            .enumerate()
+            .map(|(i, &vertices)| Triangle {
+                vertices,
+                surface: 0,
+                index: i as u32,
+            })
+            .collect(),
+        surfaces: vec![Surface {
+            node: 0,
+            node_name: "soup".into(),
+            mesh: 0,
+            primitive: 0,
+            material: 0,
+            mirrored: false,
+        }],
+        materials: vec![Material::gltf_default()],
+        ..Default::default()
+    }
+}
+
+/// How many elements use each undirected edge (by welded vertex index).
+fn edge_uses(mesh: &Mesh) -> HashMap<(u32, u32), usize> {
+    let mut uses = HashMap::new();
+    for e in &mesh.elements {
+        for k in 0..3 {
+            let (a, b) = (e.vertices[k], e.vertices[(k + 1) % 3]);
+            *uses.entry((a.min(b), a.max(b))).or_insert(0) += 1;
+        }
+    }
+    uses
+}
+
+fn assert_closed(mesh: &Mesh, what: &str) {
+    let open: Vec<_> = edge_uses(mesh)
+        .into_iter()
+        .filter(|&(_, n)| n != 2)
+        .collect();
+    assert!(
+        open.is_empty(),
+        "{what}: {} edges not shared by exactly two elements",
+        open.len()
+    );
+}
+
+#[test]
+fn area_is_conserved_at_every_level() {
+    let scene = cornell();
+    for (es, ps) in [
+        (0.1, 0.4),
+        (0.03, 0.12),
+        (0.011, 0.0),
+        (0.0, 0.0),
+        (0.05, 0.05),
+    ] {
+        let mesh = subdivide(&scene, &params(es, ps)).unwrap();
+        let total = scene.area();
+        assert!((mesh.area() - total).abs() <= AREA_REL * total, "es {es}");
+        let mut per_triangle = vec![0.0; scene.triangles.len()];
+        for p in &mesh.patches {
+            per_triangle[p.triangle as usize] += p.area;
+            let sum: f64 = p.elements().map(|i| mesh.elements[i].area).sum();
+            assert!(
+                (sum - p.area).abs() <= AREA_REL * p.area,
+                "es {es}: patch area"
+            );
+        }
+        for (t, a) in scene.triangles.iter().zip(per_triangle) {
+            let want = triangle_area(&t.vertices);
+            assert!(
+                (a - want).abs() <= AREA_REL * want,
+                "es {es}: triangle area"
+            );
+        }
+    }
+}
+
+#[test]
+fn patches_own_contiguous_elements_of_their_triangle() {
+    let scene = cornell();
+    let mesh = subdivide(&scene, &params(0.04, 0.15)).unwrap();
+    let mut next = 0;
+    for (pi, p) in mesh.patches.iter().enumerate() {
+        assert_eq!(p.first_element as usize, next);
+        assert!(p.element_count >= 1);
+        next += p.element_count as usize;
+        for i in p.elements() {
+            let e = &mesh.elements[i];
+            assert_eq!((e.patch as usize, e.triangle), (pi, p.triangle));
+            // The element's centroid lies inside the patch (barycentric coordinates ≥ 0).
+            let [a, b, c] = p.corners;
+            let n = (b - a).cross(c - a);
+            let lam = [(b, c), (c, a), (a, b)]
+                .map(|(u, v)| (v - u).cross(e.centroid - u).dot(n) / n.length_squared());
+            assert!(lam.iter().all(|&l| l > -1e-12), "{lam:?}");
+            assert!((lam.iter().sum::<f64>() - 1.0).abs() < 1e-9);
+        }
+    }
+    assert_eq!(next, mesh.elements.len());
+}
+
+#[test]
+fn sizes_bound_the_longest_edges() {
+    let scene = cornell();
+    let (es, ps) = (0.03, 0.1);
+    let mesh = subdivide(&scene, &params(es, ps)).unwrap();
+    for i in 0..mesh.elements.len() {
+        assert!(longest_edge(&mesh.element_corners(i)) <= es * SLACK);
+    }
+    for p in &mesh.patches {
+        assert!(longest_edge(&p.corners) <= ps * SLACK);
+    }
+    // Bisection halves: no element is needlessly small (its longest edge > size / 2).
+    let smallest = (0..mesh.elements.len())
+        .map(|i| longest_edge(&mesh.element_corners(i)))
+        .fold(f64::INFINITY, f64::min);
+    assert!(smallest > es / 2.0 / 2f64.sqrt(), "{smallest}");
+}
+
+#[test]
+fn zero_sizes_mean_no_subdivision() {
+    let scene = cornell();
+    let mesh = subdivide(&scene, &params(0.0, 0.3)).unwrap();
+    assert_eq!(mesh.elements.len(), scene.triangles.len());
+    assert_eq!(mesh.patches.len(), scene.triangles.len());
+    let mesh = subdivide(&scene, &params(0.05, 0.0)).unwrap();
+    assert_eq!(mesh.patches.len(), mesh.elements.len());
+    assert!(mesh.patches.iter().all(|p| p.element_count == 1));
+}
+
+#[test]
+fn too_many_elements_is_an_error_not_an_allocation() {
+    let scene = cornell();
+    let mut p = params(0.001, 0.0);
+    p.max_elements = 1000;
+    assert_eq!(
+        subdivide(&scene, &p).unwrap_err(),
+        MeshError::TooManyElements {
+            element_size: 0.001,
+            limit: 1000
+        }
+    );
+}
+
+#[test]
+fn the_closed_cube_stays_closed_across_nodes() {
+    // Six nodes, each face two triangles: shared edges lie in different glTF nodes.
+    let scene = common::load(&scenes::closed_cube(0.5, 1.0).to_glb()).unwrap();
+    for (es, ps) in [(0.3, 0.6), (0.07, 0.25), (0.13, 0.0)] {
+        let mesh = subdivide(&scene, &params(es, ps)).unwrap();
+        assert_closed(&mesh, &format!("cube at {es}"));
+    }
+}
+
+/// An octahedron around the origin with each vertex pushed along its axis by `stretch`.
+fn octahedron(stretch: [f64; 6]) -> Vec<[DVec3; 3]> {
+    let v = [
+        DVec3::X * stretch[0],
+        -DVec3::X * stretch[1],
+        DVec3::Y * stretch[2],
+        -DVec3::Y * stretch[3],
+        DVec3::Z * stretch[4],
+        -DVec3::Z * stretch[5],
+    ];
+    let mut tris = Vec::new();
+    for &x in &[0, 1] {
+        for &y in &[2, 3] {
+            for &z in &[4, 5] {
+                let mut t = [v[x], v[y], v[z]];
+                // Wind outward.
+                if (t[1] - t[0]).cross(t[2] - t[0]).dot(t[0] + t[1] + t[2]) < 0.0 {
+                    t.swap(1, 2);
+                }
+                tris.push(t);
+            }
+        }
+    }
+    tris
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig { cases: 64, rng_seed: proptest::test_runner::RngSeed::Fixed(2), ..ProptestConfig::default() })]
+
+    /// Irregular closed meshes, where neighbouring triangles disagree about which of their
+    /// edges is longest, stay closed at any sizes.
+    #[test]
+    fn irregular_closed_meshes_get_no_cracks(
+        stretch in proptest::array::uniform6(0.3f64..3.0),
+        es in 0.05f64..0.8,
+        patch_factor in prop_oneof![Just(0.0), 1.0f64..5.0],
+    ) {
+        let scene = soup(&octahedron(stretch));
+        let mesh = subdivide(&scene, &params(es, es * patch_factor)).unwrap();
+        assert_closed(&mesh, "octahedron");
+        let total = scene.area();
+        prop_assert!((mesh.area() - total).abs() <= AREA_REL * total);
+    }
+}
