@@ -444,3 +444,14 @@ fn sparse_accessors_substitute_values() {
         }
     }
 }
+
+#[test]
+fn a_dangling_position_reference_is_an_error_not_a_panic() {
+    // Found by tests/malformed.rs: gltf-json's validation indexed `accessors` with it.
+    let mut b = triangle_doc();
+    b.json_mut()["meshes"][0]["primitives"][0]["attributes"]["POSITION"] = json!(99);
+    assert_eq!(
+        error_of(&b),
+        "meshes[0].primitives[0].attributes.POSITION: accessors[99] does not exist"
+    );
+}

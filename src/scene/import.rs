@@ -66,6 +66,7 @@ pub fn import(bytes: &[u8], limits: &ImportLimits) -> Result<Scene, ImportError>
         std::mem::take(&mut root.extensions_required),
         &mut scene.warnings,
     )?;
+    check_position_references(&root)?;
     let doc = gltf::Document::from_json(root).map_err(validation_error)?;
     buffers::refuse_external_uris(doc.as_json())?;
     let buffers = buffers::load(doc.as_json(), bin)?;
@@ -103,6 +104,24 @@ fn check_required(required: Vec<String>, warnings: &mut Vec<String>) -> Result<(
         }
         if ext == "KHR_materials_unlit" {
             warnings.push("KHR_materials_unlit: unlit materials are lit like any other".into());
+        }
+    }
+    Ok(())
+}
+
+/// `gltf-json`'s validation indexes `accessors` with the POSITION reference before checking
+/// it, and would panic on a dangling one; check those references first.
+fn check_position_references(root: &Root) -> Result<(), ImportError> {
+    use gltf::json::validation::Checked;
+    for (m, mesh) in root.meshes.iter().enumerate() {
+        for (p, prim) in mesh.primitives.iter().enumerate() {
+            let position = prim.attributes.get(&Checked::Valid(Semantic::Positions));
+            if let Some(a) = position.filter(|a| a.value() >= root.accessors.len()) {
+                return Err(ImportError::invalid(
+                    format!("meshes[{m}].primitives[{p}].attributes.POSITION"),
+                    format!("accessors[{}] does not exist", a.value()),
+                ));
+            }
         }
     }
     Ok(())
