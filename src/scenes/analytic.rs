@@ -10,9 +10,9 @@ fn unit_square_at(z: f64) -> [[f64; 3]; 4] {
     [[0.0, 0.0, z], [1.0, 0.0, z], [1.0, 1.0, z], [0.0, 1.0, z]]
 }
 
-/// Two directly opposed unit squares `d` apart: `source` (z = 0, facing +z, emitting 1) and
-/// `receiver` (z = d, facing −z). Both reflect 0.5.
-pub fn parallel_squares(d: f64) -> SceneSpec {
+/// A scene holding the unit `source` square in z = 0, emitting 1 and facing `toward`, and a
+/// non-emitting grey material for the rest; returns the scene and that material.
+fn with_source(toward: [f64; 3]) -> (SceneSpec, usize) {
     let mut s = SceneSpec::default();
     let source = s.material("source", GREY, [1.0; 3]);
     let grey = s.material("grey", GREY, [0.0; 3]);
@@ -20,8 +20,15 @@ pub fn parallel_squares(d: f64) -> SceneSpec {
         "source",
         &[unit_square_at(0.0)],
         source,
-        Facing::Toward([0.5, 0.5, d]),
+        Facing::Toward(toward),
     );
+    (s, grey)
+}
+
+/// Two directly opposed unit squares `d` apart: `source` (z = 0, facing +z, emitting 1) and
+/// `receiver` (z = d, facing −z). Both reflect 0.5.
+pub fn parallel_squares(d: f64) -> SceneSpec {
+    let (mut s, grey) = with_source([0.5, 0.5, d]);
     s.quads(
         "receiver",
         &[unit_square_at(d)],
@@ -46,15 +53,7 @@ pub fn blocked_parallel_squares(d: f64, side: f64) -> SceneSpec {
 /// Two unit squares at right angles with a common edge: `source` in z = 0 (facing +z,
 /// emitting 1) and `receiver` in x = 0 (facing +x).
 pub fn perpendicular_squares() -> SceneSpec {
-    let mut s = SceneSpec::default();
-    let source = s.material("source", GREY, [1.0; 3]);
-    let grey = s.material("grey", GREY, [0.0; 3]);
-    s.quads(
-        "source",
-        &[unit_square_at(0.0)],
-        source,
-        Facing::Toward([0.5, 0.5, 1.0]),
-    );
+    let (mut s, grey) = with_source([0.5, 0.5, 1.0]);
     let wall = [
         [0.0, 0.0, 0.0],
         [0.0, 1.0, 0.0],
