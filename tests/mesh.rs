@@ -226,3 +226,45 @@ proptest! {
         prop_assert!((mesh.area() - total).abs() <= AREA_REL * total);
     }
 }
+
+#[test]
+fn double_sided_surfaces_get_a_back_face_twin_for_every_element() {
+    let scene = common::load(&scenes::blocked_parallel_squares(1.0, 0.5).to_glb()).unwrap();
+    let mesh = subdivide(&scene, &params(0.1, 0.3)).unwrap();
+    let blocker = |t: u32| {
+        scene.surfaces[scene.triangles[t as usize].surface as usize].node_name == "blocker"
+    };
+    let (mut fronts, mut backs) = (0, 0);
+    for (i, e) in mesh.elements.iter().enumerate() {
+        match (blocker(e.triangle), e.twin) {
+            (false, None) => {}
+            (true, Some(t)) => {
+                let twin = &mesh.elements[t as usize];
+                assert_eq!(twin.twin, Some(i as u32));
+                assert_eq!(twin.normal, -e.normal);
+                assert_eq!(twin.area, e.area);
+                let mut a = e.vertices;
+                let mut b = twin.vertices;
+                a.sort();
+                b.sort();
+                assert_eq!(a, b, "same corners");
+                if e.normal.z < 0.0 {
+                    fronts += 1
+                } else {
+                    backs += 1
+                }
+                // The twin's patch is a back patch holding it.
+                assert!(mesh.patches[twin.patch as usize]
+                    .elements()
+                    .contains(&(t as usize)));
+            }
+            other => panic!("element {i}: {other:?}"),
+        }
+    }
+    assert!(fronts > 0 && fronts == backs);
+    let one_sided_area = scene.area();
+    assert!(
+        (mesh.area() - one_sided_area - 0.25).abs() < 1e-12,
+        "the blocker's back adds its area"
+    );
+}

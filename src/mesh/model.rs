@@ -4,7 +4,8 @@ use glam::DVec3;
 
 use super::MeshParams;
 
-/// Patches and elements over welded vertices.
+/// Patches and elements over welded vertices. A double-sided surface has both faces as
+/// patches and elements: each back face follows its front, wound the other way.
 #[derive(Clone, Debug)]
 pub struct Mesh {
     /// Welded vertex positions: equal positions share one index.
@@ -27,8 +28,11 @@ pub struct Element {
     pub triangle: u32,
     pub area: f64,
     pub centroid: DVec3,
-    /// The source triangle's unit normal.
+    /// The unit normal of the face this element is: the source triangle's, or its negation
+    /// for the back face of a double-sided surface.
     pub normal: DVec3,
+    /// The other face of a double-sided element (front ↔ back), if any.
+    pub twin: Option<u32>,
 }
 
 /// A shooting patch: a triangle of the coarse subdivision, the union of its elements.
@@ -60,6 +64,7 @@ impl Mesh {
             .map(|v| self.positions[v as usize])
     }
 
+    /// Total receiving area: both faces of double-sided surfaces count.
     pub fn area(&self) -> f64 {
         self.elements.iter().map(|e| e.area).sum()
     }

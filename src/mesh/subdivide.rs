@@ -28,6 +28,7 @@ pub fn subdivide(scene: &Scene, params: &MeshParams) -> Result<Mesh, MeshError> 
         // The importer keeps only triangles that have a normal.
         let normal = triangle_normal(&tri.vertices).unwrap_or(DVec3::Z);
         let triangle = ti as u32;
+        let first_patch = patches.len();
         let mut patch_leaf = |corners: [DVec3; 3]| -> Result<(), MeshError> {
             let first = elements.len();
             bisect(corners, element_size, &mut |v: [DVec3; 3]| {
@@ -41,6 +42,7 @@ pub fn subdivide(scene: &Scene, params: &MeshParams) -> Result<Mesh, MeshError> 
                     area: triangle_area(&v),
                     centroid: triangle_centroid(&v),
                     normal,
+                    twin: None,
                 });
                 Ok(())
             })?;
@@ -56,6 +58,15 @@ pub fn subdivide(scene: &Scene, params: &MeshParams) -> Result<Mesh, MeshError> 
             Ok(())
         };
         bisect(tri.vertices, patch_size, &mut patch_leaf)?;
+        if scene.material_of(tri).double_sided {
+            add_back_faces(
+                &mut patches,
+                &mut elements,
+                first_patch,
+                params.max_elements,
+            )
+            .map_err(|()| too_many.clone())?;
+        }
     }
     Ok(Mesh {
         positions: welder.positions,
@@ -63,4 +74,40 @@ pub fn subdivide(scene: &Scene, params: &MeshParams) -> Result<Mesh, MeshError> 
         elements,
         params: *params,
     })
+}
+
+/// Gives the patches from `first_patch` on (one triangle's) a back face each: the same
+/// elements wound the other way, with the normal negated, linked to their front as twins.
+fn add_back_faces(
+    patches: &mut Vec<Patch>,
+    elements: &mut Vec<Element>,
+    first_patch: usize,
+    max_elements: usize,
+) -> Result<(), ()> {
+    for p in first_patch..patches.len() {
+        let front = patches[p];
+        if elements.len() + front.elements().len() > max_elements {
+            return Err(());
+        }
+        let first = elements.len();
+        for i in front.elements() {
+            let e = elements[i];
+            elements[i].twin = Some(elements.len() as u32);
+            elements.push(Element {
+                vertices: [e.vertices[0], e.vertices[2], e.vertices[1]],
+                patch: patches.len() as u32,
+                normal: -e.normal,
+                twin: Some(i as u32),
+                ..e
+            });
+        }
+        let [a, b, c] = front.corners;
+        patches.push(Patch {
+            corners: [a, c, b],
+            first_element: first as u32,
+            normal: -front.normal,
+            ..front
+        });
+    }
+    Ok(())
 }
