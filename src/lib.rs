@@ -7,8 +7,10 @@
 pub mod error;
 pub mod geometry;
 pub mod gltf_writer;
+pub mod hemicube;
 pub mod inspect;
 pub mod mesh;
+pub mod params;
 pub mod scene;
 pub mod scenes;
 

@@ -1,0 +1,250 @@
+//! From a world polygon to covered pixel spans on each face: frame transform, sidedness,
+//! clipping to the base half-space and to each face's frustum, projection, scan conversion.
+
+use glam::{DVec2, DVec3};
+
+use super::clip::clip;
+use super::face::{Face, FACES};
+use super::frame::Frame;
+use super::raster::spans;
+
+/// A polygon whose plane passes within `EDGE_ON × R` of the apex (R: its farthest vertex) is
+/// seen edge-on and covers nothing. Relative, so it is the same at every scale. Below this the
+/// polygon subtends less than 1e-9 rad across, far under a pixel at N = 4096 (≈ 5e-4 rad);
+/// above f64 rounding of the plane offset (≈ 1e-16 R) by seven orders. It also removes the
+/// shooter's own and coplanar polygons, whose offsets are rounding noise.
+const EDGE_ON: f64 = 1e-9;
+
+/// Which face of a polygon the apex sees.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Side {
+    /// The apex is on the side the polygon's normal points to.
+    Front,
+    Back,
+}
+
+/// Pixels `c0..c1` of row `row` on face `face`.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Span {
+    pub face: Face,
+    pub row: usize,
+    pub c0: usize,
+    pub c1: usize,
+}
+
+/// Scratch buffers for projecting one polygon at a time; one per hemicube workspace, reused
+/// for every polygon (no allocation once warm).
+#[derive(Debug)]
+pub struct Projector {
+    n: usize,
+    /// The prepared polygon, frame-local and clipped to z ≥ 0.
+    above: Vec<DVec3>,
+    /// Its plane in frame coordinates: `normal · p = offset`.
+    normal: DVec3,
+    offset: f64,
+    local: Vec<DVec3>,
+    a: Vec<DVec3>,
+    b: Vec<DVec3>,
+    screen: Vec<DVec2>,
+}
+
+impl Projector {
+    pub fn new(resolution: usize) -> Projector {
+        Projector {
+            n: resolution,
+            above: Vec::with_capacity(16),
+            normal: DVec3::ZERO,
+            offset: 0.0,
+            local: Vec::with_capacity(16),
+            a: Vec::with_capacity(16),
+            b: Vec::with_capacity(16),
+            screen: Vec::with_capacity(16),
+        }
+    }
+
+    pub fn resolution(&self) -> usize {
+        self.n
+    }
+
+    /// Prepares convex polygon `poly` with unit normal `normal` (world coordinates, as the
+    /// frame). Returns the side the apex sees, or `None` when nothing of it can cover a pixel:
+    /// seen edge-on, or wholly below the base plane.
+    pub fn prepare(&mut self, frame: &Frame, poly: &[DVec3], normal: DVec3) -> Option<Side> {
+        self.local.clear();
+        self.local.extend(poly.iter().map(|&p| frame.to_local(p)));
+        if self.local.iter().all(|p| p.z <= 0.0) {
+            return None;
+        }
+        let n = frame.dir_to_local(normal);
+        let offset = n.dot(self.local[0]);
+        let reach = self
+            .local
+            .iter()
+            .map(|p| p.length_squared())
+            .fold(0.0, f64::max)
+            .sqrt();
+        if !(offset.abs() > EDGE_ON * reach) {
+            return None;
+        }
+        self.normal = n;
+        self.offset = offset;
+        clip(&self.local, |p| p.z, &mut self.above);
+        if self.above.len() < 3 {
+            return None;
+        }
+        // offset = n · (v − apex) < 0 means the apex lies on the normal's side.
+        Some(if offset < 0.0 {
+            Side::Front
+        } else {
+            Side::Back
+        })
+    }
+
+    /// Calls `emit` with every span the prepared polygon covers, face by face.
+    pub fn spans(&mut self, mut emit: impl FnMut(&Span)) {
+        for face in FACES {
+            self.face_spans(face, &mut emit);
+        }
+    }
+
+    /// Inverse depth `1 / d` (d along the face's axis) at pixel centres, as an affine function
+    /// of pixel coordinates: `w = k.x · (col + ½) + k.y · (row + ½) + k.z`.
+    pub fn inverse_depth(&self, face: Face) -> DVec3 {
+        let m = face.view(self.normal) / self.offset;
+        let s = 2.0 / self.n as f64;
+        // a = s·col − 1; b = s·row − 1 (top) or s·row (sides).
+        let b0 = if face.is_top() { -1.0 } else { 0.0 };
+        DVec3::new(m.x * s, m.y * s, m.z - m.x + m.y * b0)
+    }
+
+    fn face_spans(&mut self, face: Face, emit: &mut impl FnMut(&Span)) {
+        let n = self.n;
+        self.a.clear();
+        self.a.extend(self.above.iter().map(|&p| face.view(p)));
+        // Frustum: |a| ≤ d, and b ≤ d; the top also needs b ≥ −d (sides have b = z ≥ 0).
+        let planes: [fn(DVec3) -> f64; 4] =
+            [|v| v.z - v.x, |v| v.z + v.x, |v| v.z - v.y, |v| v.z + v.y];
+        let used = if face.is_top() { 4 } else { 3 };
+        for plane in &planes[..used] {
+            if self.a.iter().all(|&v| plane(v) >= 0.0) {
+                continue;
+            }
+            if self.a.iter().all(|&v| plane(v) < 0.0) {
+                return;
+            }
+            clip(&self.a, plane, &mut self.b);
+            std::mem::swap(&mut self.a, &mut self.b);
+        }
+        if self.a.len() < 3 {
+            return;
+        }
+        let half = n as f64 / 2.0;
+        let b_shift = if face.is_top() { 1.0 } else { 0.0 };
+        let rows = face.rows(n);
+        self.screen.clear();
+        for v in &self.a {
+            let inv = 1.0 / v.z;
+            if !inv.is_finite() || inv <= 0.0 {
+                return;
+            }
+            let col = ((v.x * inv + 1.0) * half).clamp(0.0, n as f64);
+            let row = ((v.y * inv + b_shift) * half).clamp(0.0, rows as f64);
+            self.screen.push(DVec2::new(col, row));
+        }
+        spans(&self.screen, n, rows, |row, c0, c1| {
+            emit(&Span { face, row, c0, c1 })
+        });
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::hemicube::DeltaTable;
+
+    /// Sum of delta form factors a polygon covers (no occlusion).
+    fn covered(poly: &[DVec3], normal: DVec3, n: usize) -> (Option<Side>, f64) {
+        let frame = Frame::new(DVec3::ZERO, DVec3::Z, 0.0);
+        let table = DeltaTable::new(n);
+        let mut p = Projector::new(n);
+        let side = p.prepare(&frame, poly, normal);
+        let mut sum = 0.0;
+        if side.is_some() {
+            p.spans(|s| {
+                let pre = table.row_prefix(s.face.is_top(), s.row);
+                sum += pre[s.c1] - pre[s.c0];
+            });
+        }
+        (side, sum)
+    }
+
+    #[test]
+    fn a_huge_ceiling_covers_the_top_face_and_half_of_each_side() {
+        // A plane z = 1 extending far: sees everything above a horizon just under 90°.
+        let k = 1e6;
+        let ceiling = [
+            DVec3::new(-k, -k, 1.0),
+            DVec3::new(-k, k, 1.0),
+            DVec3::new(k, k, 1.0),
+            DVec3::new(k, -k, 1.0),
+        ];
+        let (side, sum) = covered(&ceiling, -DVec3::Z, 64);
+        assert_eq!(side, Some(Side::Front));
+        assert!((sum - 1.0).abs() < 1e-9, "{sum}");
+    }
+
+    #[test]
+    fn polygons_seen_from_behind_say_so() {
+        let ceiling = [
+            DVec3::new(-1.0, -1.0, 1.0),
+            DVec3::new(1.0, -1.0, 1.0),
+            DVec3::new(0.0, 1.0, 1.0),
+        ];
+        assert_eq!(covered(&ceiling, DVec3::Z, 16).0, Some(Side::Back));
+    }
+
+    #[test]
+    fn polygons_below_or_edge_on_cover_nothing() {
+        let below = [
+            DVec3::new(0.0, 0.0, -1.0),
+            DVec3::new(1.0, 0.0, -1.0),
+            DVec3::new(0.0, 1.0, -2.0),
+        ];
+        assert_eq!(covered(&below, DVec3::Z, 16).0, None);
+        // The shooter's own plane, with rounding noise in z.
+        let own = [
+            DVec3::new(-1.0, -1.0, 1e-17),
+            DVec3::new(1.0, -1.0, -1e-17),
+            DVec3::new(0.0, 1.0, 0.0),
+        ];
+        assert_eq!(covered(&own, DVec3::Z, 16).0, None);
+        // A wall through the apex.
+        let wall = [
+            DVec3::new(0.0, -1.0, 0.0),
+            DVec3::new(0.0, 1.0, 0.0),
+            DVec3::new(0.0, 0.0, 1.0),
+        ];
+        assert_eq!(covered(&wall, DVec3::X, 16).0, None);
+    }
+
+    #[test]
+    fn a_polygon_crossing_the_base_plane_is_clipped_at_the_horizon() {
+        // The wall x = 1 from z = −5 up to z = Z, nearly infinite in y. Only z ≥ 0 is seen:
+        // integrating z / (π r⁴) over y and then z ∈ [0, Z] gives F = ½ (1 − 1/√(1 + Z²)).
+        // With Z = 10⁶ every boundary of its image lies on pixel edges (a = 0 to within 1e-6),
+        // so the pixel sum must match to about 1e-6.
+        let k = 1e6;
+        let wall = [
+            DVec3::new(1.0, -k, -5.0),
+            DVec3::new(1.0, k, -5.0),
+            DVec3::new(1.0, k, k),
+            DVec3::new(1.0, -k, k),
+        ];
+        let exact = 0.5 * (1.0 - 1.0 / (1.0 + k * k).sqrt());
+        for n in [16, 64, 256] {
+            let (side, sum) = covered(&wall, -DVec3::X, n);
+            assert_eq!(side, Some(Side::Front));
+            assert!((sum - exact).abs() < 1e-5, "N = {n}: {sum} vs {exact}");
+        }
+    }
+}

@@ -1,0 +1,122 @@
+//! Scan conversion of a convex polygon in pixel coordinates: one coverage rule for every
+//! method. A pixel `(row, col)` is covered when its centre `(col + ½, row + ½)` is inside;
+//! a centre exactly on an edge belongs to the polygon on its right or below it (top-left
+//! rule), so polygons that share an edge never both cover, nor both miss, a pixel.
+
+use glam::DVec2;
+
+/// Calls `emit(row, c0, c1)` for each row of pixels whose centres `c0..c1` the polygon covers,
+/// clipped to a `width × height` face.
+pub fn spans(
+    poly: &[DVec2],
+    width: usize,
+    height: usize,
+    mut emit: impl FnMut(usize, usize, usize),
+) {
+    if poly.len() < 3 {
+        return;
+    }
+    let (ymin, ymax) = poly
+        .iter()
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), p| {
+            (lo.min(p.y), hi.max(p.y))
+        });
+    let r0 = first_centre_at_or_after(ymin, height);
+    let r1 = first_centre_at_or_after(ymax, height);
+    for row in r0..r1 {
+        let yc = row as f64 + 0.5;
+        let (mut xl, mut xr) = (f64::INFINITY, f64::NEG_INFINITY);
+        let mut prev = poly[poly.len() - 1];
+        for &cur in poly {
+            // Sort the edge's ends by y so both polygons sharing it compute the same crossing.
+            let (lo, hi) = if prev.y < cur.y {
+                (prev, cur)
+            } else {
+                (cur, prev)
+            };
+            if lo.y <= yc && yc < hi.y {
+                let x = lo.x + (yc - lo.y) * (hi.x - lo.x) / (hi.y - lo.y);
+                xl = xl.min(x);
+                xr = xr.max(x);
+            }
+            prev = cur;
+        }
+        let c0 = first_centre_at_or_after(xl, width);
+        let c1 = first_centre_at_or_after(xr, width);
+        if c0 < c1 {
+            emit(row, c0, c1);
+        }
+    }
+}
+
+/// The first index `i` in `0..=limit` whose pixel centre `i + ½` is at or after `t`.
+#[inline]
+fn first_centre_at_or_after(t: f64, limit: usize) -> usize {
+    let i = (t - 0.5).ceil();
+    if i <= 0.0 {
+        0
+    } else if i >= limit as f64 {
+        limit
+    } else {
+        i as usize
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn coverage(poly: &[DVec2], w: usize, h: usize) -> Vec<bool> {
+        let mut px = vec![false; w * h];
+        spans(poly, w, h, |r, c0, c1| {
+            for c in c0..c1 {
+                assert!(!px[r * w + c]);
+                px[r * w + c] = true;
+            }
+        });
+        px
+    }
+
+    #[test]
+    fn a_pixel_aligned_square_covers_exactly_its_pixels() {
+        let sq = [
+            DVec2::new(1.0, 1.0),
+            DVec2::new(3.0, 1.0),
+            DVec2::new(3.0, 4.0),
+            DVec2::new(1.0, 4.0),
+        ];
+        let px = coverage(&sq, 5, 5);
+        let count = px.iter().filter(|&&b| b).count();
+        assert_eq!(count, 2 * 3);
+        assert!(px[5 + 1] && px[3 * 5 + 2] && !px[4 * 5 + 1] && !px[5 + 3]);
+    }
+
+    #[test]
+    fn polygons_sharing_an_edge_tile_without_gaps_or_overlaps() {
+        // A square cut along a diagonal through pixel centres: each pixel exactly once.
+        let (a, b, c, d) = (
+            DVec2::new(0.5, 0.5),
+            DVec2::new(7.5, 0.5),
+            DVec2::new(7.5, 7.5),
+            DVec2::new(0.5, 7.5),
+        );
+        let t1 = coverage(&[a, b, c], 8, 8);
+        let t2 = coverage(&[a, c, d], 8, 8);
+        let whole = coverage(&[a, b, c, d], 8, 8);
+        for i in 0..64 {
+            assert!(!(t1[i] && t2[i]), "pixel {i} twice");
+            assert_eq!(t1[i] || t2[i], whole[i], "pixel {i}");
+        }
+    }
+
+    #[test]
+    fn out_of_face_parts_are_clipped() {
+        let big = [
+            DVec2::new(-10.0, -10.0),
+            DVec2::new(20.0, -10.0),
+            DVec2::new(20.0, 20.0),
+            DVec2::new(-10.0, 20.0),
+        ];
+        assert!(coverage(&big, 4, 2).iter().all(|&b| b));
+    }
+}
