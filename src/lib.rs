@@ -4,6 +4,7 @@
 //! radiosity materials, and [`mesh::subdivide`] cuts them into shooting patches and receiving
 //! elements. [`scenes`] builds the canonical test scenes; [`inspect`] reports on a scene.
 
+pub mod bsp;
 pub mod error;
 pub mod geometry;
 pub mod gltf_writer;
@@ -13,5 +14,6 @@ pub mod mesh;
 pub mod params;
 pub mod scene;
 pub mod scenes;
+pub mod visibility;
 
 pub use error::Error;

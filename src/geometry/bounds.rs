@@ -32,6 +32,11 @@ impl Aabb {
         self.max = self.max.max(p);
     }
 
+    /// Whether `p` is inside (boundary included).
+    pub fn contains(&self, p: DVec3) -> bool {
+        p.cmpge(self.min).all() && p.cmple(self.max).all()
+    }
+
     /// Length of the diagonal; 0 for an empty box.
     pub fn diagonal(&self) -> f64 {
         if self.is_empty() {

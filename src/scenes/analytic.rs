@@ -38,15 +38,50 @@ pub fn parallel_squares(d: f64) -> SceneSpec {
     s
 }
 
-/// [`parallel_squares`] with a `blocker` square of side `side`, centred and halfway between
-/// them, double-sided so that it receives from both.
+/// Occlusion with a closed form: the unit `source` square (z = 0, facing +z, emitting 1), a
+/// `blocker` square of side `side` centred above it at z = d/2 (double-sided), and a centred
+/// `receiver` square of side 1 + 2·side at z = d (facing −z), large enough that every ray from
+/// the source through the blocker lands on it. So by inclusion–exclusion
+/// F(source → receiver) = F_unblocked(source → receiver) − F(source → blocker), two
+/// parallel-rectangle factors.
 pub fn blocked_parallel_squares(d: f64, side: f64) -> SceneSpec {
-    let mut s = parallel_squares(d);
+    let (mut s, grey) = with_source([0.5, 0.5, d]);
+    let (lo, hi) = (-side, 1.0 + side);
+    let receiver = [[lo, lo, d], [hi, lo, d], [hi, hi, d], [lo, hi, d]];
+    s.quads(
+        "receiver",
+        &[receiver],
+        grey,
+        Facing::Toward([0.5, 0.5, 0.0]),
+    );
     let blocker = s.material("blocker", GREY, [0.0; 3]);
     s.materials[blocker].double_sided = true;
     let (lo, hi, z) = (0.5 - side / 2.0, 0.5 + side / 2.0, d / 2.0);
     let q = [[lo, lo, z], [hi, lo, z], [hi, hi, z], [lo, hi, z]];
     s.quads("blocker", &[q], blocker, Facing::Toward([0.5, 0.5, 0.0]));
+    s
+}
+
+/// A small `source` square (side `size`, centred at the origin in z = 0, facing +z) under a
+/// coaxial `disk` of radius `r` at height `h` facing down, as a fan of `sides` triangles. From
+/// a differential element on the axis, F = r² / (h² + r²) (Howell B-13); the polygon's inscribed
+/// area differs from the disk's by about (2π/sides)²/6.
+pub fn element_under_disk(size: f64, r: f64, h: f64, sides: usize) -> SceneSpec {
+    let mut s = SceneSpec::default();
+    let source = s.material("source", GREY, [1.0; 3]);
+    let grey = s.material("grey", GREY, [0.0; 3]);
+    let k = size / 2.0;
+    let q = [[-k, -k, 0.0], [k, -k, 0.0], [k, k, 0.0], [-k, k, 0.0]];
+    s.quads("source", &[q], source, Facing::Toward([0.0, 0.0, h]));
+    let mut positions = vec![[0.0, 0.0, h]];
+    let mut indices = Vec::new();
+    for i in 0..sides {
+        let t = 2.0 * std::f64::consts::PI * i as f64 / sides as f64;
+        positions.push([r * t.cos(), r * t.sin(), h]);
+        // Wound clockwise seen from above, so the fan faces down (−z).
+        indices.extend([0, 1 + ((i + 1) % sides) as u32, 1 + i as u32]);
+    }
+    s.triangles("disk", positions, indices, grey);
     s
 }
 

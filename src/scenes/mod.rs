@@ -6,7 +6,8 @@ mod cornell;
 mod spec;
 
 pub use analytic::{
-    blocked_parallel_squares, closed_cube, parallel_squares, perpendicular_squares,
+    blocked_parallel_squares, closed_cube, element_under_disk, parallel_squares,
+    perpendicular_squares,
 };
 pub use cornell::cornell_box;
 pub use spec::{Facing, MaterialSpec, SceneSpec, SurfaceSpec};

@@ -68,6 +68,22 @@ impl SceneSpec {
         self.surfaces.push(s);
     }
 
+    /// Adds a surface of raw triangles (`indices` into `positions`, wound as given).
+    pub fn triangles(
+        &mut self,
+        name: &str,
+        positions: Vec<[f64; 3]>,
+        indices: Vec<u32>,
+        material: usize,
+    ) {
+        self.surfaces.push(SurfaceSpec {
+            name: name.into(),
+            positions,
+            indices,
+            material,
+        });
+    }
+
     /// Multiplies every coordinate by `k`.
     pub fn scaled(mut self, k: f64) -> Self {
         for s in &mut self.surfaces {

@@ -113,3 +113,73 @@ pub fn reference_triangles(bytes: &[u8]) -> Vec<[DVec3; 3]> {
     }
     out
 }
+
+/// Form factors between glTF nodes (area-weighted aggregation of element rows), by name.
+pub struct NodeFactors {
+    pub names: Vec<String>,
+    pub matrix: Vec<Vec<f64>>,
+    pub elements: hemibake::visibility::FormFactorMatrix,
+    pub mesh: hemibake::mesh::Mesh,
+    pub scene: Scene,
+}
+
+impl NodeFactors {
+    pub fn get(&self, from: &str, to: &str) -> f64 {
+        let a = self.names.iter().position(|n| n == from).unwrap();
+        let b = self.names.iter().position(|n| n == to).unwrap();
+        self.matrix[a][b]
+    }
+}
+
+/// Computes element form factors of `spec` (elements ≤ `element_size`, each its own patch)
+/// with `method` at resolution `n`, and aggregates them per node. Only rows of elements of the
+/// nodes in `from` are computed (all when empty).
+pub fn node_factors(
+    spec: &hemibake::scenes::SceneSpec,
+    method: hemibake::params::Method,
+    n: usize,
+    element_size: f64,
+    from: &[&str],
+) -> NodeFactors {
+    use hemibake::mesh::{subdivide, MeshParams};
+    use hemibake::visibility::{element_rows, VisScene};
+    let scene = load(&spec.to_glb()).unwrap();
+    let params = MeshParams::resolve(Some(element_size), Some(0.0), 1.0).unwrap();
+    let mesh = subdivide(&scene, &params).unwrap();
+    let vis = VisScene::new(&mesh, Default::default());
+    let table = std::sync::Arc::new(hemibake::hemicube::DeltaTable::new(n));
+    let node_of = |e: usize| {
+        let t = &scene.triangles[mesh.elements[e].triangle as usize];
+        scene.surfaces[t.surface as usize].node_name.clone()
+    };
+    let selected = |e: usize| from.is_empty() || from.contains(&node_of(e).as_str());
+    let elements = element_rows(&mesh, &vis, method, &table, &selected, &|_| {});
+    let mut names: Vec<String> = Vec::new();
+    for e in 0..mesh.elements.len() {
+        let n = node_of(e);
+        if !names.contains(&n) {
+            names.push(n);
+        }
+    }
+    let idx = |e: usize| names.iter().position(|n| *n == node_of(e)).unwrap();
+    let k = names.len();
+    let mut num = vec![vec![0.0; k]; k];
+    let mut area = vec![0.0; k];
+    for i in 0..mesh.elements.len() {
+        let a = mesh.elements[i].area;
+        area[idx(i)] += a;
+        for (j, f) in elements.row(i) {
+            num[idx(i)][idx(j)] += a * f;
+        }
+    }
+    let matrix = (0..k)
+        .map(|a| (0..k).map(|b| num[a][b] / area[a]).collect())
+        .collect();
+    NodeFactors {
+        names,
+        matrix,
+        elements,
+        mesh,
+        scene,
+    }
+}

@@ -1,0 +1,79 @@
+//! A BSP tree over convex polygons, for visibility order from any point.
+//!
+//! Each node holds a splitting plane and the fragments that lie in it; every fragment keeps
+//! the index of the polygon it came from. Traversal visits fragments front to back (nearest
+//! first) or back to front from an arbitrary point.
+
+mod build;
+mod split;
+mod traverse;
+mod validate;
+
+pub use build::{build, SplitHeuristic};
+pub use traverse::Order;
+
+use glam::DVec3;
+
+use crate::geometry::Aabb;
+
+/// No child.
+pub const NONE: u32 = u32::MAX;
+
+/// A plane `normal · p = offset`.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Plane {
+    pub normal: DVec3,
+    pub offset: f64,
+}
+
+impl Plane {
+    #[inline]
+    pub fn distance(&self, p: DVec3) -> f64 {
+        self.normal.dot(p) - self.offset
+    }
+}
+
+/// A convex piece of an input polygon.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Fragment {
+    /// Its corners are `Bsp::points[first..first + count]`.
+    pub first: u32,
+    pub count: u32,
+    /// Index of the input polygon it is part of.
+    pub source: u32,
+}
+
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Node {
+    pub plane: Plane,
+    /// The fragments lying in the plane: `Bsp::fragments[first_fragment..][..fragment_count]`.
+    pub first_fragment: u32,
+    pub fragment_count: u32,
+    pub front: u32,
+    pub back: u32,
+    /// Bounds of every fragment in this subtree.
+    pub bounds: Aabb,
+}
+
+/// The tree.
+#[derive(Clone, Debug, Default)]
+pub struct Bsp {
+    pub points: Vec<DVec3>,
+    pub fragments: Vec<Fragment>,
+    pub nodes: Vec<Node>,
+    pub root: u32,
+    /// Distance below which a point counts as in a plane (see [`build`]).
+    pub epsilon: f64,
+    /// Longest root-to-leaf path, in nodes.
+    pub depth: usize,
+}
+
+impl Bsp {
+    pub fn fragment_points(&self, f: &Fragment) -> &[DVec3] {
+        &self.points[f.first as usize..(f.first + f.count) as usize]
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.root == NONE
+    }
+}

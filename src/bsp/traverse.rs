@@ -1,0 +1,71 @@
+//! Ordered traversal from a viewpoint.
+
+use std::ops::ControlFlow;
+
+use glam::DVec3;
+
+use super::{Bsp, Fragment, NONE};
+use crate::geometry::Aabb;
+
+/// Visiting order relative to the viewpoint.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Order {
+    /// Nearest first: nothing visited later can hide anything visited earlier.
+    FrontToBack,
+    /// Farthest first (painter's order).
+    BackToFront,
+}
+
+impl Bsp {
+    /// Visits every fragment in `order` as seen from `eye`, skipping subtrees whose bounds
+    /// `cull` rejects, until `visit` breaks. Uses an explicit stack (no recursion), so deep
+    /// trees cannot overflow the thread's stack; `stack` is reused scratch.
+    pub fn traverse(
+        &self,
+        eye: DVec3,
+        order: Order,
+        stack: &mut Vec<(u32, bool)>,
+        cull: impl Fn(&Aabb) -> bool,
+        mut visit: impl FnMut(&Fragment) -> ControlFlow<()>,
+    ) {
+        stack.clear();
+        if self.root != NONE {
+            stack.push((self.root, false));
+        }
+        while let Some((index, expanded)) = stack.pop() {
+            let node = &self.nodes[index as usize];
+            if expanded {
+                let range = node.first_fragment as usize
+                    ..(node.first_fragment + node.fragment_count) as usize;
+                for f in &self.fragments[range] {
+                    if visit(f).is_break() {
+                        return;
+                    }
+                }
+                continue;
+            }
+            if cull(&node.bounds) {
+                continue;
+            }
+            let in_front = node.plane.distance(eye) >= 0.0;
+            let (near, far) = if in_front {
+                (node.front, node.back)
+            } else {
+                (node.back, node.front)
+            };
+            let (first, last) = match order {
+                Order::FrontToBack => (near, far),
+                Order::BackToFront => (far, near),
+            };
+            // Pushed in reverse: `first` is popped first, then this node's own fragments,
+            // then `last`.
+            if last != NONE {
+                stack.push((last, false));
+            }
+            stack.push((index, true));
+            if first != NONE {
+                stack.push((first, false));
+            }
+        }
+    }
+}

@@ -1,0 +1,55 @@
+//! The tree's invariant, checked by tests: every fragment lies on the correct side of every
+//! ancestor plane, and in its own node's plane.
+
+use super::{Bsp, NONE};
+
+impl Bsp {
+    /// `Err` names the first fragment that breaks the invariant.
+    pub fn assert_well_formed(&self) -> Result<(), String> {
+        if self.root == NONE {
+            return Ok(());
+        }
+        // (node, ancestors as (node, on its front side)).
+        let mut stack = vec![(self.root, Vec::<(u32, bool)>::new())];
+        let tol = 2.0 * self.epsilon;
+        while let Some((index, ancestors)) = stack.pop() {
+            let node = &self.nodes[index as usize];
+            let range =
+                node.first_fragment as usize..(node.first_fragment + node.fragment_count) as usize;
+            for (fi, f) in self.fragments[range.clone()].iter().enumerate() {
+                for &p in self.fragment_points(f) {
+                    let d = node.plane.distance(p);
+                    if d.abs() > tol {
+                        return Err(format!(
+                            "node {index}: fragment {} is {d:e} off its plane",
+                            range.start + fi
+                        ));
+                    }
+                    for &(a, front) in &ancestors {
+                        let d = self.nodes[a as usize].plane.distance(p);
+                        if (front && d < -tol) || (!front && d > tol) {
+                            return Err(format!(
+                                "node {index}: fragment {} is on the wrong side ({d:e}) of ancestor {a}",
+                                range.start + fi
+                            ));
+                        }
+                    }
+                    if !self.nodes[index as usize].bounds.contains(p) {
+                        return Err(format!(
+                            "node {index}: bounds miss fragment {}",
+                            range.start + fi
+                        ));
+                    }
+                }
+            }
+            for (child, front) in [(node.front, true), (node.back, false)] {
+                if child != NONE {
+                    let mut a = ancestors.clone();
+                    a.push((index, front));
+                    stack.push((child, a));
+                }
+            }
+        }
+        Ok(())
+    }
+}

@@ -1,0 +1,177 @@
+//! `bitbuffer`: the paper's bit-buffered front-to-back hemicube. One FREE/OCCUPIED bit per
+//! pixel, 64 to a word; polygons come nearest first from the BSP tree, and a polygon's form
+//! factor is the sum of the delta form factors of the free pixels it covers, taken while it is
+//! projected. Per span: build the word masks, `free = mask & !occupied`, add each run of free
+//! bits with one subtraction of the row's prefix sums, `occupied |= mask`. Traversal stops as
+//! soon as every pixel is occupied.
+
+use std::ops::ControlFlow;
+use std::sync::Arc;
+
+use super::scene::below;
+use super::{Accum, VisScene, Visibility, ABSORBED};
+use crate::bsp::Order;
+use crate::hemicube::{DeltaTable, Frame, Projector, Span, FACES};
+
+/// Words per row at resolution `n`.
+fn words_per_row(n: usize) -> usize {
+    n.div_ceil(64)
+}
+
+/// Words of one hemicube at resolution `n`: the top face's `n` rows and four sides of `n/2`.
+pub fn words(n: usize) -> usize {
+    3 * n * words_per_row(n)
+}
+
+pub struct BitBuffer {
+    table: Arc<DeltaTable>,
+    projector: Projector,
+    /// Per face, `rows × words_per_row` words; a set bit is an occupied pixel.
+    faces: [Vec<u64>; 5],
+    stack: Vec<(u32, bool)>,
+}
+
+impl BitBuffer {
+    pub fn new(table: Arc<DeltaTable>) -> Self {
+        let n = table.resolution();
+        let faces = FACES.map(|f| vec![0u64; f.rows(n) * words_per_row(n)]);
+        BitBuffer {
+            projector: Projector::new(n),
+            faces,
+            table,
+            stack: Vec::new(),
+        }
+    }
+}
+
+/// `len` ones from bit `start` (`start + len ≤ 64`, `len ≥ 1`).
+#[inline]
+fn ones(start: u32, len: u32) -> u64 {
+    if len >= 64 {
+        !0
+    } else {
+        ((1u64 << len) - 1) << start
+    }
+}
+
+/// Sum of the delta form factors of the set bits of `free`, a word whose bit 0 is column
+/// `base`: one prefix-sum subtraction per run of set bits.
+#[inline]
+fn runs(mut free: u64, base: usize, prefix: &[f64]) -> f64 {
+    let mut sum = 0.0;
+    while free != 0 {
+        let start = free.trailing_zeros();
+        let len = (!(free >> start)).trailing_zeros();
+        let at = base + start as usize;
+        sum += prefix[at + len as usize] - prefix[at];
+        free &= !ones(start, len);
+    }
+    sum
+}
+
+/// Marks columns `c0..c1` of one row occupied; returns the form factor of the pixels that were
+/// free and how many they were.
+#[inline]
+fn mark(row: &mut [u64], prefix: &[f64], c0: usize, c1: usize) -> (f64, u32) {
+    let (w0, w1) = (c0 / 64, (c1 - 1) / 64);
+    let (b0, b1) = ((c0 % 64) as u32, ((c1 - 1) % 64) as u32);
+    if w0 == w1 {
+        // The span lies in one word: one mask, one test.
+        let mask = ones(b0, b1 - b0 + 1);
+        let free = mask & !row[w0];
+        row[w0] |= mask;
+        return (
+            if free == 0 {
+                0.0
+            } else {
+                runs(free, w0 * 64, prefix)
+            },
+            free.count_ones(),
+        );
+    }
+    let (mut sum, mut count) = (0.0, 0);
+    for (w, word) in row.iter_mut().enumerate().take(w1 + 1).skip(w0) {
+        let lo = if w == w0 { b0 } else { 0 };
+        let hi = if w == w1 { b1 } else { 63 };
+        let mask = ones(lo, hi - lo + 1);
+        let free = mask & !*word;
+        *word |= mask;
+        if free != 0 {
+            sum += runs(free, w * 64, prefix);
+            count += free.count_ones();
+        }
+    }
+    (sum, count)
+}
+
+impl Visibility for BitBuffer {
+    fn form_factors(&mut self, scene: &VisScene, frame: &Frame, out: &mut Accum) {
+        let Self {
+            table,
+            projector,
+            faces,
+            stack,
+        } = self;
+        let n = table.resolution();
+        let wpr = words_per_row(n);
+        faces.iter_mut().for_each(|f| f.fill(0));
+        let mut remaining = 3 * n * n;
+        let cull = |b: &_| below(b, frame.apex, frame.n);
+        scene
+            .bsp
+            .traverse(frame.apex, Order::FrontToBack, stack, cull, |f| {
+                let poly = &scene.polygons[f.source as usize];
+                let Some(side) =
+                    projector.prepare(frame, scene.bsp.fragment_points(f), poly.normal)
+                else {
+                    return ControlFlow::Continue(());
+                };
+                let mut sum = 0.0;
+                projector.spans(|s: &Span| {
+                    let row = &mut faces[s.face.index()][s.row * wpr..(s.row + 1) * wpr];
+                    let (ff, newly) =
+                        mark(row, table.row_prefix(s.face.is_top(), s.row), s.c0, s.c1);
+                    sum += ff;
+                    remaining -= newly as usize;
+                });
+                let id = scene.receiver(f.source, side);
+                if id != ABSORBED && sum > 0.0 {
+                    out.add(id, sum);
+                }
+                if remaining == 0 {
+                    ControlFlow::Break(())
+                } else {
+                    ControlFlow::Continue(())
+                }
+            });
+    }
+
+    fn hemicube_bytes(&self) -> usize {
+        self.faces.iter().map(|f| f.len() * 8).sum()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn runs_sum_free_pixels_only() {
+        let prefix: Vec<f64> = (0..=128).map(|i| i as f64).collect();
+        // Bits 0..3 and 10..12 of word 1 (columns 64.. ).
+        let free = 0b1_1100_0000_0111u64;
+        assert_eq!(runs(free, 64, &prefix), 3.0 + 3.0);
+        assert_eq!(runs(!0, 0, &prefix), 64.0);
+    }
+
+    #[test]
+    fn mark_counts_each_pixel_once() {
+        let prefix: Vec<f64> = (0..=192).map(|i| i as f64 * 0.5).collect();
+        let mut row = vec![0u64; 3];
+        assert_eq!(mark(&mut row, &prefix, 10, 20), (5.0, 10));
+        assert_eq!(mark(&mut row, &prefix, 15, 150), (0.5 * 130.0, 130));
+        assert_eq!(mark(&mut row, &prefix, 0, 192), (0.5 * 52.0, 52));
+        assert_eq!(row, vec![!0; 3]);
+        assert_eq!(mark(&mut row, &prefix, 63, 65), (0.0, 0));
+    }
+}

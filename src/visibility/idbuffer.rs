@@ -1,0 +1,52 @@
+//! A receiver id per pixel on each face, and the summation after drawing that the id-buffer
+//! methods share.
+
+use super::{Accum, ABSORBED};
+use crate::hemicube::{DeltaTable, Face, Span, FACES};
+
+/// No polygon covers the pixel.
+pub const EMPTY: u32 = u32::MAX;
+
+pub struct IdBuffer {
+    n: usize,
+    /// Per face, row-major, `rows × n`.
+    pub faces: [Vec<u32>; 5],
+}
+
+impl IdBuffer {
+    pub fn new(n: usize) -> IdBuffer {
+        let faces = FACES.map(|f| vec![EMPTY; f.rows(n) * n]);
+        IdBuffer { n, faces }
+    }
+
+    pub fn clear(&mut self) {
+        self.faces.iter_mut().for_each(|f| f.fill(EMPTY));
+    }
+
+    /// The pixels of a span.
+    #[inline]
+    pub fn span_mut(&mut self, s: &Span) -> &mut [u32] {
+        let row = s.row * self.n;
+        &mut self.faces[s.face.index()][row + s.c0..row + s.c1]
+    }
+
+    pub fn bytes(&self) -> usize {
+        self.faces.iter().map(|f| f.len() * 4).sum()
+    }
+
+    /// Adds every pixel's delta form factor to the receiver it shows.
+    pub fn sum(&self, table: &DeltaTable, out: &mut Accum) {
+        let n = self.n;
+        for face in FACES {
+            let ids = &self.faces[face.index()];
+            for row in 0..face.rows(n) {
+                let pre = table.row_prefix(face == Face::Top, row);
+                for (c, &id) in ids[row * n..(row + 1) * n].iter().enumerate() {
+                    if id < ABSORBED {
+                        out.add(id, pre[c + 1] - pre[c]);
+                    }
+                }
+            }
+        }
+    }
+}

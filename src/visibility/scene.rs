@@ -1,0 +1,92 @@
+//! What the hemicube sees: the receivers' polygons, centred on the scene, and their BSP tree.
+
+use glam::DVec3;
+
+use crate::bsp::{self, Bsp, SplitHeuristic};
+use crate::geometry::Aabb;
+use crate::mesh::Mesh;
+
+/// The id of a face that belongs to no receiver: the back of a single-sided polygon. It hides
+/// what lies behind it, and what lands on it is absorbed.
+pub const ABSORBED: u32 = u32::MAX - 1;
+
+/// One opaque polygon: a mesh element, or both faces of a double-sided one.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Polygon {
+    /// Corners, relative to [`VisScene::centre`].
+    pub corners: [DVec3; 3],
+    pub normal: DVec3,
+    /// Receiver credited when the front is seen.
+    pub front: u32,
+    /// Receiver credited when the back is seen ([`ABSORBED`] for single-sided elements).
+    pub back: u32,
+}
+
+/// The occluders and receivers of one scene.
+#[derive(Clone, Debug)]
+pub struct VisScene {
+    /// Subtracted from every position, so that coordinates and epsilons are relative to the
+    /// scene's own extent, wherever it sits.
+    pub centre: DVec3,
+    pub polygons: Vec<Polygon>,
+    pub bsp: Bsp,
+    /// Number of receivers (mesh elements): the length of a form-factor row.
+    pub receivers: usize,
+}
+
+impl VisScene {
+    pub fn new(mesh: &Mesh, heuristic: SplitHeuristic) -> VisScene {
+        let bounds: Aabb = mesh.positions.iter().copied().collect();
+        let centre = if bounds.is_empty() {
+            DVec3::ZERO
+        } else {
+            (bounds.min + bounds.max) / 2.0
+        };
+        let mut polygons = Vec::new();
+        for (i, e) in mesh.elements.iter().enumerate() {
+            let back = match e.twin {
+                Some(t) if (t as usize) < i => continue,
+                Some(t) => t,
+                None => ABSORBED,
+            };
+            polygons.push(Polygon {
+                corners: mesh.element_corners(i).map(|p| p - centre),
+                normal: e.normal,
+                front: i as u32,
+                back,
+            });
+        }
+        let input: Vec<(Vec<DVec3>, DVec3)> = polygons
+            .iter()
+            .map(|p| (p.corners.to_vec(), p.normal))
+            .collect();
+        let bsp = bsp::build(&input, heuristic);
+        VisScene {
+            centre,
+            polygons,
+            bsp,
+            receivers: mesh.elements.len(),
+        }
+    }
+
+    /// The receiver a polygon credits when seen from `side`.
+    #[inline]
+    pub fn receiver(&self, polygon: u32, side: crate::hemicube::Side) -> u32 {
+        let p = &self.polygons[polygon as usize];
+        match side {
+            crate::hemicube::Side::Front => p.front,
+            crate::hemicube::Side::Back => p.back,
+        }
+    }
+}
+
+/// Whether a box lies wholly on or below the plane through `apex` with normal `n` (nothing in
+/// it can be seen by a hemicube there).
+#[inline]
+pub fn below(bounds: &Aabb, apex: DVec3, n: DVec3) -> bool {
+    if bounds.is_empty() {
+        return true;
+    }
+    let support = DVec3::select(n.cmpgt(DVec3::ZERO), bounds.max, bounds.min);
+    n.dot(support - apex) <= 0.0
+}

@@ -1,0 +1,202 @@
+//! Form factors against closed-form configuration factors (Howell, "A Catalog of Radiation
+//! Heat Transfer Configuration Factors", 3rd ed.), for every visibility method, aggregated
+//! from elements to surfaces by area weighting.
+
+mod common;
+
+use std::f64::consts::PI;
+
+use common::node_factors;
+use hemibake::params::Method;
+use hemibake::scenes;
+
+/// The target of issue 3 at N = 512 with elements ≤ 0.05.
+const TARGET: f64 = 0.002;
+
+/// Howell C-11: directly opposed parallel rectangles a × b, distance c.
+fn parallel_rectangles(a: f64, b: f64, c: f64) -> f64 {
+    let (x, y) = (a / c, b / c);
+    let (x1, y1) = (1.0 + x * x, 1.0 + y * y);
+    2.0 / (PI * x * y)
+        * ((x1 * y1 / (1.0 + x * x + y * y)).sqrt().ln()
+            + x * y1.sqrt() * (x / y1.sqrt()).atan()
+            + y * x1.sqrt() * (y / x1.sqrt()).atan()
+            - x * x.atan()
+            - y * y.atan())
+}
+
+/// Parallel rectangles with parallel sides in any position, distance z apart (Howell C-12,
+/// from the superposition of corner factors): `r1 = [x1, x2, y1, y2]`, `r2 = [ξ1, ξ2, η1, η2]`.
+fn parallel_offset_rectangles(r1: [f64; 4], r2: [f64; 4], z: f64) -> f64 {
+    let g = |x: f64, y: f64| {
+        let (xz, yz) = ((x * x + z * z).sqrt(), (y * y + z * z).sqrt());
+        (x * yz * (x / yz).atan() + y * xz * (y / xz).atan()
+            - z * z / 2.0 * (x * x + y * y + z * z).ln())
+            / (2.0 * PI)
+    };
+    let mut sum = 0.0;
+    for (i, x) in [r1[0], r1[1]].into_iter().enumerate() {
+        for (j, y) in [r1[2], r1[3]].into_iter().enumerate() {
+            for (k, xi) in [r2[0], r2[1]].into_iter().enumerate() {
+                for (l, eta) in [r2[2], r2[3]].into_iter().enumerate() {
+                    let sign = if (i + j + k + l) % 2 == 0 { 1.0 } else { -1.0 };
+                    sum += sign * g(x - xi, y - eta);
+                }
+            }
+        }
+    }
+    sum / ((r1[1] - r1[0]) * (r1[3] - r1[2]))
+}
+
+/// Howell C-14: rectangles at right angles with a common edge of length l; from the one of
+/// width w to the one of height h.
+fn perpendicular_rectangles(l: f64, w: f64, h: f64) -> f64 {
+    let (h, w) = (h / l, w / l);
+    let hw = h * h + w * w;
+    let a = (1.0 + w * w) * (1.0 + h * h) / (1.0 + hw);
+    let b = (w * w * (1.0 + hw) / ((1.0 + w * w) * hw)).powf(w * w);
+    let c = (h * h * (1.0 + hw) / ((1.0 + h * h) * hw)).powf(h * h);
+    (w * (1.0 / w).atan() + h * (1.0 / h).atan() - hw.sqrt() * (1.0 / hw.sqrt()).atan()
+        + 0.25 * (a * b * c).ln())
+        / (PI * w)
+}
+
+#[test]
+fn closed_forms_are_the_catalog_values() {
+    assert!((parallel_rectangles(1.0, 1.0, 1.0) - 0.19982).abs() < 1e-5);
+    assert!((perpendicular_rectangles(1.0, 1.0, 1.0) - 0.20004).abs() < 1e-5);
+    // The general parallel formula reduces to C-11 for opposed rectangles.
+    for d in [0.5, 1.0, 2.0] {
+        let g = parallel_offset_rectangles([0.0, 1.0, 0.0, 1.0], [0.0, 1.0, 0.0, 1.0], d);
+        assert!((g - parallel_rectangles(1.0, 1.0, d)).abs() < 1e-12, "{g}");
+    }
+}
+
+fn check(what: &str, got: f64, exact: f64, tol: f64) {
+    assert!(
+        (got - exact).abs() <= tol,
+        "{what}: {got:.6} vs exact {exact:.6}"
+    );
+}
+
+#[test]
+fn parallel_opposed_squares() {
+    for d in [0.5, 1.0, 2.0] {
+        let exact = parallel_rectangles(1.0, 1.0, d);
+        for m in Method::ALL {
+            let f = node_factors(&scenes::parallel_squares(d), m, 512, 0.05, &["source"]);
+            check(
+                &format!("{m}, d = {d}"),
+                f.get("source", "receiver"),
+                exact,
+                TARGET,
+            );
+        }
+    }
+}
+
+#[test]
+fn perpendicular_squares_with_a_common_edge() {
+    let exact = perpendicular_rectangles(1.0, 1.0, 1.0);
+    for m in Method::ALL {
+        let f = node_factors(&scenes::perpendicular_squares(), m, 512, 0.05, &["source"]);
+        check(&format!("{m}"), f.get("source", "receiver"), exact, TARGET);
+    }
+}
+
+#[test]
+fn small_element_under_a_coaxial_disk() {
+    // Howell B-13: F = r² / (h² + r²). The 256-gon's area is short of the disk's by
+    // (2π/256)²/6 ≈ 1e-4 relative, inside the target.
+    let (r, h) = (0.5, 1.0);
+    let exact = r * r / (h * h + r * r);
+    for m in Method::ALL {
+        let f = node_factors(
+            &scenes::element_under_disk(0.01, r, h, 256),
+            m,
+            512,
+            0.0,
+            &["source"],
+        );
+        check(&format!("{m}"), f.get("source", "disk"), exact, TARGET);
+    }
+}
+
+#[test]
+fn a_blocker_halfway_lowers_the_factor_to_the_inclusion_exclusion_value() {
+    let (d, s) = (1.0, 0.5);
+    let source = [0.0, 1.0, 0.0, 1.0];
+    let receiver = [-s, 1.0 + s, -s, 1.0 + s];
+    let blocker = [0.5 - s / 2.0, 0.5 + s / 2.0, 0.5 - s / 2.0, 0.5 + s / 2.0];
+    let unblocked = parallel_offset_rectangles(source, receiver, d);
+    let to_blocker = parallel_offset_rectangles(source, blocker, d / 2.0);
+    for m in Method::ALL {
+        let f = node_factors(
+            &scenes::blocked_parallel_squares(d, s),
+            m,
+            512,
+            0.05,
+            &["source"],
+        );
+        check(
+            &format!("{m}: to the receiver"),
+            f.get("source", "receiver"),
+            unblocked - to_blocker,
+            0.003,
+        );
+        check(
+            &format!("{m}: to the blocker"),
+            f.get("source", "blocker"),
+            to_blocker,
+            0.003,
+        );
+    }
+}
+
+#[test]
+fn rows_of_a_closed_cube_sum_to_one() {
+    for m in Method::ALL {
+        let f = node_factors(&scenes::closed_cube(0.5, 1.0), m, 256, 0.25, &[]);
+        for i in 0..f.mesh.elements.len() {
+            let s = f.elements.row_sum(i);
+            assert!((s - 1.0).abs() < 1e-3, "{m}: row {i} sums to {s}");
+        }
+        // Opposite faces of the unit cube: C-11 with a = b = c = 1.
+        check(
+            &format!("{m}: x0 → x1"),
+            f.get("x0", "x1"),
+            parallel_rectangles(1.0, 1.0, 1.0),
+            0.01,
+        );
+    }
+}
+
+#[test]
+fn the_four_methods_agree_where_nothing_overlaps() {
+    // No polygon splits another in these scenes, so every method draws the same polygons with
+    // the same coverage rule: the same pixels, hence the same sums to rounding.
+    for (name, spec) in [
+        ("cube", scenes::closed_cube(0.5, 1.0)),
+        ("parallel", scenes::parallel_squares(1.0)),
+    ] {
+        let reference = node_factors(&spec, Method::Zbuffer, 128, 0.2, &[]).elements;
+        for m in [
+            Method::Bitbuffer,
+            Method::BspFrontToBack,
+            Method::BspBackToFront,
+        ] {
+            let f = node_factors(&spec, m, 128, 0.2, &[]).elements;
+            assert_eq!(
+                f.row_offsets, reference.row_offsets,
+                "{name}: {m} covers other receivers"
+            );
+            assert_eq!(
+                f.columns, reference.columns,
+                "{name}: {m} covers other receivers"
+            );
+            for (a, b) in f.values.iter().zip(&reference.values) {
+                assert!((a - b).abs() <= 1e-12, "{name}: {m}: {a} vs {b}");
+            }
+        }
+    }
+}
