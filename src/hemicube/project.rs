@@ -83,7 +83,8 @@ impl Projector {
             .map(|p| p.length_squared())
             .fold(0.0, f64::max)
             .sqrt();
-        if !(offset.abs() > EDGE_ON * reach) {
+        // Also rejects a NaN offset.
+        if offset.abs().partial_cmp(&(EDGE_ON * reach)) != Some(std::cmp::Ordering::Greater) {
             return None;
         }
         self.normal = n;
