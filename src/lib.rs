@@ -4,6 +4,7 @@
 //! radiosity materials, and [`mesh::subdivide`] cuts them into shooting patches and receiving
 //! elements. [`scenes`] builds the canonical test scenes; [`inspect`] reports on a scene.
 
+pub mod bake;
 pub mod bsp;
 pub mod error;
 pub mod geometry;
@@ -14,6 +15,7 @@ pub mod mesh;
 pub mod params;
 pub mod scene;
 pub mod scenes;
+pub mod solver;
 pub mod visibility;
 
 pub use error::Error;

@@ -118,3 +118,92 @@ fn bad_arguments_exit_2_and_missing_files_exit_1() {
         Some(1)
     );
 }
+
+#[path = "common/mod.rs"]
+mod common;
+
+#[test]
+fn form_factors_writes_the_api_json() {
+    let dir = scratch("ff");
+    let input = dir.join("parallel.glb");
+    std::fs::write(&input, scenes::parallel_squares(1.0).to_glb()).unwrap();
+    let output = dir.join("ff.json");
+    let o = hemibake(&[
+        "form-factors",
+        input.to_str().unwrap(),
+        "-o",
+        output.to_str().unwrap(),
+        "--method",
+        "zbuffer",
+        "--resolution",
+        "128",
+        "--element-size",
+        "0.25",
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let doc: serde_json::Value = serde_json::from_slice(&std::fs::read(&output).unwrap()).unwrap();
+    let validator = common::schema_validator("solution");
+    common::assert_valid(&validator, &doc);
+    // The validator does reject what breaks the contract.
+    let mut broken = doc.clone();
+    broken["method"] = serde_json::json!("painter");
+    assert!(!validator.is_valid(&broken));
+    let mut broken = doc.clone();
+    broken["stats"]["hemicube_bytes"] = serde_json::json!(-1);
+    assert!(!validator.is_valid(&broken), "the stats $ref resolves");
+    assert_eq!(doc["method"], "zbuffer");
+    assert_eq!(doc["resolution"], 128);
+    let patches = doc["patches"].as_array().unwrap();
+    let ff = &doc["form_factors"];
+    assert_eq!(ff["rows"].as_u64().unwrap() as usize, patches.len());
+    let offsets = ff["row_offsets"].as_array().unwrap();
+    assert_eq!(offsets.len(), patches.len() + 1);
+    // Area-weighted F(source → receiver) from the file alone: C-11 gives 0.19982.
+    let (mut num, mut den) = (0.0, 0.0);
+    let columns = ff["columns"].as_array().unwrap();
+    let values = ff["values"].as_array().unwrap();
+    for (i, p) in patches.iter().enumerate() {
+        if p["node"] != "source" {
+            continue;
+        }
+        let a = p["area"].as_f64().unwrap();
+        den += a;
+        for k in offsets[i].as_u64().unwrap()..offsets[i + 1].as_u64().unwrap() {
+            let j = columns[k as usize].as_u64().unwrap() as usize;
+            assert_eq!(patches[j]["node"], "receiver");
+            num += a * values[k as usize].as_f64().unwrap();
+        }
+    }
+    assert!((num / den - 0.19982).abs() < 0.005, "{}", num / den);
+    assert_eq!(
+        doc["stats"]["elements"].as_u64().unwrap() as usize,
+        patches.len()
+    );
+}
+
+#[test]
+fn form_factors_refuses_bad_parameters_by_name() {
+    let o = hemibake(&[
+        "form-factors",
+        "tests/data/khronos/Box.gltf",
+        "-o",
+        "/dev/null",
+        "--resolution",
+        "4097",
+    ]);
+    assert_eq!(o.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(
+        err.contains("resolution = 4097 is out of range: expected an even integer in 8..=4096"),
+        "{err}"
+    );
+    let o = hemibake(&[
+        "form-factors",
+        "tests/data/khronos/Box.gltf",
+        "-o",
+        "/dev/null",
+        "--method",
+        "raytrace",
+    ]);
+    assert_eq!(o.status.code(), Some(2));
+}

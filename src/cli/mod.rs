@@ -1,5 +1,6 @@
 //! Command-line arguments and the subcommands.
 
+mod form_factors;
 mod inspect;
 
 use std::path::{Path, PathBuf};
@@ -22,6 +23,8 @@ pub struct Cli {
 pub enum Command {
     /// Print scene statistics: triangles, surfaces, materials, emitters, bounds, the mesh.
     Inspect(inspect::InspectArgs),
+    /// Compute the element form-factor matrix and write it as JSON (API.md).
+    FormFactors(form_factors::FormFactorArgs),
 }
 
 /// Meshing parameters, named as in API.md (kebab-cased).
@@ -34,6 +37,48 @@ pub struct MeshArgs {
     /// Longest edge of a shooting patch; 0 = patches are the elements [default: 4 × element size]
     #[arg(long, allow_negative_numbers = true)]
     pub patch_size: Option<f64>,
+}
+
+/// Hemicube parameters, named as in API.md (kebab-cased).
+#[derive(Args, Debug, Clone, Default)]
+pub struct SolveArgs {
+    /// Visibility method: bitbuffer, bsp-front-to-back, bsp-back-to-front or zbuffer
+    /// [default: bitbuffer]
+    #[arg(long)]
+    pub method: Option<String>,
+    /// Hemicube resolution N (even, 8..=4096): top face N × N, sides N × N/2 [default: 256]
+    #[arg(long, allow_negative_numbers = true)]
+    pub resolution: Option<i64>,
+    #[command(flatten)]
+    pub mesh: MeshArgs,
+}
+
+impl SolveArgs {
+    /// Validated parameters for a scene whose bounding box has `diagonal`.
+    pub fn validate(&self, diagonal: f64) -> Result<hemibake::params::SolveParams, CliError> {
+        let raw = hemibake::params::RawParams {
+            method: self.method.clone(),
+            resolution: self.resolution,
+            element_size: self.mesh.element_size,
+            patch_size: self.mesh.patch_size,
+        };
+        raw.validate(diagonal)
+            .map_err(|e| CliError::BadArguments(e.to_string()))
+    }
+}
+
+/// A progress bar on stderr, drawn only when stderr is a terminal.
+pub fn progress_bar(total: usize, what: &str) -> indicatif::ProgressBar {
+    let bar = indicatif::ProgressBar::with_draw_target(
+        Some(total as u64),
+        indicatif::ProgressDrawTarget::stderr(),
+    );
+    let style =
+        indicatif::ProgressStyle::with_template("{msg} {bar:40} {pos}/{len} [{elapsed} < {eta}]")
+            .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar());
+    bar.set_style(style);
+    bar.set_message(what.to_string());
+    bar
 }
 
 /// A failure, with the exit code API.md assigns to it.
@@ -63,6 +108,7 @@ impl CliError {
 pub fn run(cli: Cli) -> Result<(), CliError> {
     match cli.command {
         Command::Inspect(args) => inspect::run(&args),
+        Command::FormFactors(args) => form_factors::run(&args),
     }
 }
 

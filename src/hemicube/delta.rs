@@ -44,7 +44,10 @@ fn boundary(i: usize, n: usize) -> f64 {
 impl DeltaTable {
     /// Builds the tables for resolution `n` (even, ≥ 2).
     pub fn new(n: usize) -> DeltaTable {
-        assert!(n >= 2 && n.is_multiple_of(2), "hemicube resolution must be even");
+        assert!(
+            n >= 2 && n.is_multiple_of(2),
+            "hemicube resolution must be even"
+        );
         let w = n + 1;
         let mut top = vec![0.0; n / 2 * w];
         let mut side = vec![0.0; n / 2 * w];

@@ -6,7 +6,7 @@ use glam::{DVec2, DVec3};
 use super::clip::clip;
 use super::face::{Face, FACES};
 use super::frame::Frame;
-use super::raster::spans;
+use super::raster::{spans, Edge};
 
 /// A polygon whose plane passes within `EDGE_ON × R` of the apex (R: its farthest vertex) is
 /// seen edge-on and covers nothing. Relative, so it is the same at every scale. Below this the
@@ -46,6 +46,7 @@ pub struct Projector {
     a: Vec<DVec3>,
     b: Vec<DVec3>,
     screen: Vec<DVec2>,
+    edges: Vec<Edge>,
 }
 
 impl Projector {
@@ -59,6 +60,7 @@ impl Projector {
             a: Vec::with_capacity(16),
             b: Vec::with_capacity(16),
             screen: Vec::with_capacity(16),
+            edges: Vec::with_capacity(16),
         }
     }
 
@@ -103,6 +105,13 @@ impl Projector {
 
     /// Calls `emit` with every span the prepared polygon covers, face by face.
     pub fn spans(&mut self, mut emit: impl FnMut(&Span)) {
+        // Each face sees a convex cone: when every corner lies in one, so does the polygon,
+        // and the other four faces need no work (the common case for small polygons).
+        let first = face_of(self.above[0]);
+        if self.above[1..].iter().all(|&p| face_of(p) == first) {
+            self.face_spans(first, &mut emit);
+            return;
+        }
         for face in FACES {
             self.face_spans(face, &mut emit);
         }
@@ -152,9 +161,28 @@ impl Projector {
             let row = ((v.y * inv + b_shift) * half).clamp(0.0, rows as f64);
             self.screen.push(DVec2::new(col, row));
         }
-        spans(&self.screen, n, rows, |row, c0, c1| {
+        spans(&self.screen, n, rows, &mut self.edges, |row, c0, c1| {
             emit(&Span { face, row, c0, c1 })
         });
+    }
+}
+
+/// The face whose (closed) cone holds a frame-local point with z ≥ 0.
+#[inline]
+fn face_of(p: DVec3) -> Face {
+    let (ax, ay) = (p.x.abs(), p.y.abs());
+    if p.z >= ax && p.z >= ay {
+        Face::Top
+    } else if ax >= ay {
+        if p.x > 0.0 {
+            Face::PosX
+        } else {
+            Face::NegX
+        }
+    } else if p.y > 0.0 {
+        Face::PosY
+    } else {
+        Face::NegY
     }
 }
 

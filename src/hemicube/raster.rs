@@ -5,41 +5,60 @@
 
 use glam::DVec2;
 
+/// An edge that crosses at least one row centre: `x = x0 + (y − y0) · slope` on `y0 ≤ y < y1`.
+#[derive(Clone, Copy, Debug)]
+pub struct Edge {
+    y0: f64,
+    y1: f64,
+    x0: f64,
+    slope: f64,
+}
+
 /// Calls `emit(row, c0, c1)` for each row of pixels whose centres `c0..c1` the polygon covers,
-/// clipped to a `width × height` face.
+/// clipped to a `width × height` face. `edges` is scratch space.
 pub fn spans(
     poly: &[DVec2],
     width: usize,
     height: usize,
+    edges: &mut Vec<Edge>,
     mut emit: impl FnMut(usize, usize, usize),
 ) {
     if poly.len() < 3 {
         return;
     }
-    let (ymin, ymax) = poly
-        .iter()
-        .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), p| {
-            (lo.min(p.y), hi.max(p.y))
-        });
+    edges.clear();
+    let (mut ymin, mut ymax) = (f64::INFINITY, f64::NEG_INFINITY);
+    let mut prev = poly[poly.len() - 1];
+    for &cur in poly {
+        // Sort the ends by y, so both polygons sharing the edge compute the same crossings.
+        let (lo, hi) = if prev.y < cur.y {
+            (prev, cur)
+        } else {
+            (cur, prev)
+        };
+        if lo.y < hi.y {
+            edges.push(Edge {
+                y0: lo.y,
+                y1: hi.y,
+                x0: lo.x,
+                slope: (hi.x - lo.x) / (hi.y - lo.y),
+            });
+        }
+        ymin = ymin.min(cur.y);
+        ymax = ymax.max(cur.y);
+        prev = cur;
+    }
     let r0 = first_centre_at_or_after(ymin, height);
     let r1 = first_centre_at_or_after(ymax, height);
     for row in r0..r1 {
         let yc = row as f64 + 0.5;
         let (mut xl, mut xr) = (f64::INFINITY, f64::NEG_INFINITY);
-        let mut prev = poly[poly.len() - 1];
-        for &cur in poly {
-            // Sort the edge's ends by y so both polygons sharing it compute the same crossing.
-            let (lo, hi) = if prev.y < cur.y {
-                (prev, cur)
-            } else {
-                (cur, prev)
-            };
-            if lo.y <= yc && yc < hi.y {
-                let x = lo.x + (yc - lo.y) * (hi.x - lo.x) / (hi.y - lo.y);
+        for e in edges.iter() {
+            if e.y0 <= yc && yc < e.y1 {
+                let x = e.x0 + (yc - e.y0) * e.slope;
                 xl = xl.min(x);
                 xr = xr.max(x);
             }
-            prev = cur;
         }
         let c0 = first_centre_at_or_after(xl, width);
         let c1 = first_centre_at_or_after(xr, width);
@@ -49,16 +68,23 @@ pub fn spans(
     }
 }
 
-/// The first index `i` in `0..=limit` whose pixel centre `i + ½` is at or after `t`.
+/// The first index `i` in `0..=limit` whose pixel centre `i + ½` is at or after `t`, i.e.
+/// `ceil(t − ½)` clamped. Written without `f64::ceil`, which is a library call on targets
+/// without SSE4.1.
 #[inline]
 fn first_centre_at_or_after(t: f64, limit: usize) -> usize {
-    let i = (t - 0.5).ceil();
-    if i <= 0.0 {
-        0
-    } else if i >= limit as f64 {
-        limit
+    let u = t - 0.5;
+    if !(u > 0.0) {
+        return 0;
+    }
+    if u >= limit as f64 {
+        return limit;
+    }
+    let i = u as usize;
+    if (i as f64) < u {
+        i + 1
     } else {
-        i as usize
+        i
     }
 }
 
@@ -68,7 +94,7 @@ mod tests {
 
     fn coverage(poly: &[DVec2], w: usize, h: usize) -> Vec<bool> {
         let mut px = vec![false; w * h];
-        spans(poly, w, h, |r, c0, c1| {
+        spans(poly, w, h, &mut Vec::new(), |r, c0, c1| {
             for c in c0..c1 {
                 assert!(!px[r * w + c]);
                 px[r * w + c] = true;
@@ -107,6 +133,17 @@ mod tests {
             assert!(!(t1[i] && t2[i]), "pixel {i} twice");
             assert_eq!(t1[i] || t2[i], whole[i], "pixel {i}");
         }
+    }
+
+    #[test]
+    fn centre_rounding_matches_ceil() {
+        for t in [
+            -3.0, 0.0, 0.49, 0.5, 0.51, 1.5, 2.0, 2.5000001, 7.5, 9.9, 1e9,
+        ] {
+            let want = ((t - 0.5f64).ceil()).clamp(0.0, 8.0) as usize;
+            assert_eq!(first_centre_at_or_after(t, 8), want, "{t}");
+        }
+        assert_eq!(first_centre_at_or_after(f64::NAN, 8), 0);
     }
 
     #[test]

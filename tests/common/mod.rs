@@ -183,3 +183,28 @@ pub fn node_factors(
         scene,
     }
 }
+
+/// A validator for one of the contract's JSON Schemas in `api/schemas/` (e.g.
+/// `"solution"`), with the others registered so that their `$ref`s resolve offline.
+pub fn schema_validator(name: &str) -> jsonschema::Validator {
+    let base = "https://hemibake.invalid/";
+    let read = |n: &str| -> serde_json::Value {
+        serde_json::from_slice(&std::fs::read(format!("api/schemas/{n}.schema.json")).unwrap())
+            .unwrap()
+    };
+    let mut options = jsonschema::options().with_base_uri(base);
+    for other in ["plan", "stats", "job", "solution"] {
+        let resource = jsonschema::Resource::from_contents(read(other));
+        options = options.with_resource(format!("{base}hemibake/{other}.schema.json"), resource);
+    }
+    options.build(&read(name)).unwrap()
+}
+
+/// Panics with every schema violation of `doc`.
+pub fn assert_valid(validator: &jsonschema::Validator, doc: &serde_json::Value) {
+    let errors: Vec<String> = validator
+        .iter_errors(doc)
+        .map(|e| format!("{} at {}", e, e.instance_path()))
+        .collect();
+    assert!(errors.is_empty(), "schema violations: {errors:#?}");
+}

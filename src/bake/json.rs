@@ -1,0 +1,113 @@
+//! The form-factor JSON of API.md: receiver elements in world space with their glTF source,
+//! and the CSR rows `F(i → j)`.
+
+use std::io::Write;
+
+use serde::Serialize;
+
+use crate::mesh::Mesh;
+use crate::params::Method;
+use crate::scene::Scene;
+use crate::visibility::FormFactorMatrix;
+
+/// One receiver element, as API.md's `patches[]` entries.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct ElementRecord {
+    /// Row (and column) index in `form_factors`.
+    pub id: usize,
+    /// glTF node name, or `node<index>`.
+    pub node: String,
+    pub mesh: usize,
+    pub primitive: usize,
+    /// Source triangle's index in its primitive.
+    pub triangle: u32,
+    pub area: f64,
+    pub centroid: [f64; 3],
+    pub normal: [f64; 3],
+    pub vertices: [[f64; 3]; 3],
+    pub reflectance: [f64; 3],
+    pub emission: [f64; 3],
+    /// The other face of a double-sided surface (an extension of API.md's fields).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub twin: Option<u32>,
+}
+
+/// Every element of `mesh` as a record.
+pub fn element_records(scene: &Scene, mesh: &Mesh) -> Vec<ElementRecord> {
+    mesh.elements
+        .iter()
+        .enumerate()
+        .map(|(i, e)| {
+            let t = &scene.triangles[e.triangle as usize];
+            let s = &scene.surfaces[t.surface as usize];
+            let m = &scene.materials[s.material];
+            ElementRecord {
+                id: i,
+                node: s.node_name.clone(),
+                mesh: s.mesh,
+                primitive: s.primitive,
+                triangle: t.index,
+                area: e.area,
+                centroid: e.centroid.to_array(),
+                normal: e.normal.to_array(),
+                vertices: mesh.element_corners(i).map(|p| p.to_array()),
+                reflectance: m.reflectance,
+                emission: m.emission,
+                twin: e.twin,
+            }
+        })
+        .collect()
+}
+
+/// Statistics of a form-factor computation or solve (the `stats` object of API.md).
+#[derive(Clone, Debug, Default, PartialEq, Serialize)]
+pub struct Stats {
+    pub patches: usize,
+    pub elements: usize,
+    pub bsp_fragments: usize,
+    pub bsp_depth: usize,
+    /// Bytes of one hemicube's per-pixel buffers for the method and resolution.
+    pub hemicube_bytes: usize,
+    /// Rayon worker threads; each holds at most one hemicube workspace.
+    pub workers: usize,
+    pub form_factor_ms: f64,
+}
+
+#[derive(Serialize)]
+struct Csr<'a> {
+    format: &'static str,
+    rows: usize,
+    row_offsets: &'a [u64],
+    columns: &'a [u32],
+    values: &'a [f64],
+}
+
+/// The whole document.
+#[derive(Serialize)]
+pub struct FormFactorDocument<'a> {
+    pub method: Method,
+    pub resolution: u32,
+    pub patches: &'a [ElementRecord],
+    #[serde(serialize_with = "csr")]
+    pub form_factors: &'a FormFactorMatrix,
+    pub stats: &'a Stats,
+}
+
+fn csr<S: serde::Serializer>(m: &&FormFactorMatrix, s: S) -> Result<S::Ok, S::Error> {
+    Csr {
+        format: "csr",
+        rows: m.rows,
+        row_offsets: &m.row_offsets,
+        columns: &m.columns,
+        values: &m.values,
+    }
+    .serialize(s)
+}
+
+/// Writes the document as JSON, streaming (nothing is built in memory first).
+pub fn write_form_factor_json(
+    doc: &FormFactorDocument<'_>,
+    out: impl Write,
+) -> serde_json::Result<()> {
+    serde_json::to_writer(out, doc)
+}

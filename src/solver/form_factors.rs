@@ -1,0 +1,54 @@
+//! The element form-factor matrix of a scene: mesh, BSP tree, and every row in parallel.
+
+use std::sync::Arc;
+use std::time::Instant;
+
+use crate::bake::Stats;
+use crate::hemicube::DeltaTable;
+use crate::mesh::{subdivide, Mesh};
+use crate::params::SolveParams;
+use crate::scene::Scene;
+use crate::visibility::{element_rows, hemicube_bytes, FormFactorMatrix, VisScene};
+use crate::Error;
+
+/// The matrix with the mesh it is over.
+pub struct FormFactors {
+    pub mesh: Mesh,
+    pub matrix: FormFactorMatrix,
+    pub stats: Stats,
+}
+
+/// Meshes `scene` and computes every element's row with `params.method` at
+/// `params.resolution`, on the current rayon pool. `progress(done, total)` is called as rows
+/// finish (from worker threads).
+pub fn form_factors(
+    scene: &Scene,
+    params: &SolveParams,
+    progress: &(dyn Fn(usize, usize) + Sync),
+) -> Result<FormFactors, Error> {
+    let start = Instant::now();
+    let mesh = subdivide(scene, &params.mesh)?;
+    let vis = VisScene::new(&mesh, Default::default());
+    let table = Arc::new(DeltaTable::new(params.resolution as usize));
+    let total = mesh.elements.len();
+    let done = std::sync::atomic::AtomicUsize::new(0);
+    let tick = |k: usize| {
+        let d = done.fetch_add(k, std::sync::atomic::Ordering::Relaxed) + k;
+        progress(d, total);
+    };
+    let matrix = element_rows(&mesh, &vis, params.method, &table, &|_| true, &tick);
+    let stats = Stats {
+        patches: mesh.patches.len(),
+        elements: mesh.elements.len(),
+        bsp_fragments: vis.bsp.fragments.len(),
+        bsp_depth: vis.bsp.depth,
+        hemicube_bytes: hemicube_bytes(params.method, params.resolution as usize),
+        workers: rayon::current_num_threads(),
+        form_factor_ms: start.elapsed().as_secs_f64() * 1e3,
+    };
+    Ok(FormFactors {
+        mesh,
+        matrix,
+        stats,
+    })
+}
