@@ -74,7 +74,8 @@ pub fn spans(
 #[inline]
 fn first_centre_at_or_after(t: f64, limit: usize) -> usize {
     let u = t - 0.5;
-    if !(u > 0.0) {
+    // `u > 0` is false for NaN too.
+    if u.partial_cmp(&0.0) != Some(std::cmp::Ordering::Greater) {
         return 0;
     }
     if u >= limit as f64 {
