@@ -53,12 +53,12 @@ fn main() {
     } else {
         &[128, 256, 512, 1024, 2048]
     };
-    let shots = if quick { 20 } else { 60 };
+    let shots = if quick { 10 } else { 40 };
     let shooters: Vec<usize> = (0..shots)
         .map(|k| k * mesh.elements.len() / shots)
         .collect();
     println!();
-    println!("ms per shot (mean of {shots} hemicubes, one thread)");
+    println!("ms per shot (mean over {shots} hemicubes, best of 3 passes, one thread)");
     print!("{:>6}", "N");
     for m in Method::ALL {
         print!(" {:>18}", m.name());
@@ -74,13 +74,19 @@ fn main() {
             let mut acc = Accum::new(vis.receivers);
             let mut row = Vec::new();
             let mut total = 0.0;
-            let t = Instant::now();
-            for &i in &shooters {
-                ws.form_factors(&vis, &element_frame(&mesh, &vis, i), &mut acc);
-                total += acc.sum();
-                acc.drain_sorted(&mut row);
+            // The best of three passes: the machine's jitter only ever adds time.
+            let mut best = f64::INFINITY;
+            for _ in 0..3 {
+                total = 0.0;
+                let t = Instant::now();
+                for &i in &shooters {
+                    ws.form_factors(&vis, &element_frame(&mesh, &vis, i), &mut acc);
+                    total += acc.sum();
+                    acc.drain_sorted(&mut row);
+                }
+                best = best.min(t.elapsed().as_secs_f64() * 1e3 / shots as f64);
             }
-            times.push(t.elapsed().as_secs_f64() * 1e3 / shots as f64);
+            times.push(best);
             sums.push(total);
         }
         print!("{n:>6}");
