@@ -74,7 +74,10 @@ fn closed_forms_are_the_catalog_values() {
 
 fn check(what: &str, got: f64, exact: f64, tol: f64) {
     // Printed for `cargo test -- --nocapture`: the measured errors quoted in the README.
-    eprintln!("{what}: {got:.6} vs exact {exact:.6}, error {:+.1e}", got - exact);
+    eprintln!(
+        "{what}: {got:.6} vs exact {exact:.6}, error {:+.1e}",
+        got - exact
+    );
     assert!(
         (got - exact).abs() <= tol,
         "{what}: {got:.6} vs exact {exact:.6}"
