@@ -3,7 +3,8 @@
 use std::path::PathBuf;
 
 use clap::Args;
-use hemibake::mesh::{subdivide, MeshParams};
+use hemibake::mesh::subdivide;
+use hemibake::params::RawParams;
 
 use super::{load_scene, CliError, MeshArgs};
 
@@ -20,13 +21,16 @@ pub struct InspectArgs {
 
 pub fn run(args: &InspectArgs) -> Result<(), CliError> {
     let scene = load_scene(&args.input)?;
-    let params = MeshParams::resolve(
-        args.mesh.element_size,
-        args.mesh.patch_size,
-        scene.bounds().diagonal(),
-    )
-    .map_err(|e| CliError::BadArguments(e.to_string()))?;
-    let mesh = subdivide(&scene, &params).map_err(|e| CliError::BadArguments(e.to_string()))?;
+    let raw = RawParams {
+        element_size: args.mesh.element_size.clone(),
+        patch_size: args.mesh.patch_size.clone(),
+        ..Default::default()
+    };
+    let params = raw
+        .validate(scene.bounds().diagonal())
+        .map_err(|e| CliError::BadArguments(e.to_string()))?;
+    let mesh =
+        subdivide(&scene, &params.mesh).map_err(|e| CliError::BadArguments(e.to_string()))?;
     let report = hemibake::inspect::report(&scene, &mesh);
     if args.json {
         let text =

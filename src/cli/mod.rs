@@ -6,6 +6,7 @@ mod inspect;
 use std::path::{Path, PathBuf};
 
 use clap::{Args, Parser, Subcommand};
+use hemibake::params::{RawParams, SolveParams};
 use hemibake::scene::{import, ImportLimits, Scene};
 
 #[derive(Parser, Debug)]
@@ -32,14 +33,15 @@ pub enum Command {
 pub struct MeshArgs {
     /// Longest edge of a receiver element, in scene units; 0 = no subdivision
     /// [default: bounding-box diagonal / 40]
-    #[arg(long, allow_negative_numbers = true)]
-    pub element_size: Option<f64>,
+    #[arg(long, allow_hyphen_values = true)]
+    pub element_size: Option<String>,
     /// Longest edge of a shooting patch; 0 = patches are the elements [default: 4 × element size]
-    #[arg(long, allow_negative_numbers = true)]
-    pub patch_size: Option<f64>,
+    #[arg(long, allow_hyphen_values = true)]
+    pub patch_size: Option<String>,
 }
 
-/// Hemicube parameters, named as in API.md (kebab-cased).
+/// Solve parameters, named as in API.md (kebab-cased). Values are checked by the library,
+/// so the CLI and the HTTP service refuse the same values with the same words.
 #[derive(Args, Debug, Clone, Default)]
 pub struct SolveArgs {
     /// Visibility method: bitbuffer, bsp-front-to-back, bsp-back-to-front or zbuffer
@@ -47,22 +49,64 @@ pub struct SolveArgs {
     #[arg(long)]
     pub method: Option<String>,
     /// Hemicube resolution N (even, 8..=4096): top face N × N, sides N × N/2 [default: 256]
-    #[arg(long, allow_negative_numbers = true)]
-    pub resolution: Option<i64>,
+    #[arg(long, allow_hyphen_values = true)]
+    pub resolution: Option<String>,
     #[command(flatten)]
     pub mesh: MeshArgs,
+    /// Stop when unshot power < tolerance × emitted power, in (0, 1) [default: 0.001]
+    #[arg(long, allow_hyphen_values = true)]
+    pub tolerance: Option<String>,
+    /// At most this many shots
+    #[arg(long, allow_hyphen_values = true)]
+    pub max_shots: Option<String>,
+    /// Stop solving after this many seconds
+    #[arg(long, allow_hyphen_values = true)]
+    pub time_limit: Option<String>,
+    /// Hemicube sample points per shooting patch: 1, 4, 9, …, 64 [default: 1]
+    #[arg(long, allow_hyphen_values = true)]
+    pub samples: Option<String>,
+    /// Turn each shot's hemicube by a pseudo-random angle about its normal
+    #[arg(long)]
+    pub rotate: bool,
+    /// Seed of the rotations [default: 0]
+    #[arg(long, allow_hyphen_values = true)]
+    pub seed: Option<String>,
+    /// Patches shot together, their hemicubes in parallel, 1..=256 [default: 8]
+    #[arg(long, allow_hyphen_values = true)]
+    pub batch: Option<String>,
+    /// Compute the full element form-factor matrix and solve by Gauss–Seidel
+    #[arg(long)]
+    pub form_factors: bool,
+    /// Scale before COLOR_0 is clamped to [0, 1]: a number > 0, or auto [default: auto]
+    #[arg(long, allow_hyphen_values = true)]
+    pub exposure: Option<String>,
 }
 
 impl SolveArgs {
-    /// Validated parameters for a scene whose bounding box has `diagonal`.
-    pub fn validate(&self, diagonal: f64) -> Result<hemibake::params::SolveParams, CliError> {
-        let raw = hemibake::params::RawParams {
+    pub fn raw(&self) -> RawParams {
+        let flag = |b: bool| b.then(|| "true".to_string());
+        RawParams {
             method: self.method.clone(),
-            resolution: self.resolution,
-            element_size: self.mesh.element_size,
-            patch_size: self.mesh.patch_size,
-        };
-        raw.validate(diagonal)
+            resolution: self.resolution.clone(),
+            element_size: self.mesh.element_size.clone(),
+            patch_size: self.mesh.patch_size.clone(),
+            tolerance: self.tolerance.clone(),
+            max_shots: self.max_shots.clone(),
+            time_limit: self.time_limit.clone(),
+            samples: self.samples.clone(),
+            rotate: flag(self.rotate),
+            seed: self.seed.clone(),
+            batch: self.batch.clone(),
+            form_factors: flag(self.form_factors),
+            exposure: self.exposure.clone(),
+            output: None,
+        }
+    }
+
+    /// Validated parameters for a scene whose bounding box has `diagonal`.
+    pub fn validate(&self, diagonal: f64) -> Result<SolveParams, CliError> {
+        self.raw()
+            .validate(diagonal)
             .map_err(|e| CliError::BadArguments(e.to_string()))
     }
 }

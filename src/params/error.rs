@@ -1,0 +1,53 @@
+//! A parameter that is unknown or out of range.
+
+use std::fmt;
+
+use thiserror::Error;
+
+use crate::mesh::MeshError;
+
+/// A bad parameter, named with what is allowed.
+#[derive(Debug, Error, Clone, PartialEq)]
+pub enum ParamError {
+    #[error("{name} = {value} is out of range: expected {expected}")]
+    OutOfRange {
+        name: &'static str,
+        value: String,
+        expected: &'static str,
+    },
+    #[error("unknown parameter {0:?}; the parameters are: {known}", known = super::solve::NAMES.join(", "))]
+    Unknown(String),
+}
+
+impl ParamError {
+    pub fn new(name: &'static str, value: impl fmt::Display, expected: &'static str) -> Self {
+        ParamError::OutOfRange {
+            name,
+            value: value.to_string(),
+            expected,
+        }
+    }
+
+    /// The parameter at fault.
+    pub fn name(&self) -> &str {
+        match self {
+            ParamError::OutOfRange { name, .. } => name,
+            ParamError::Unknown(name) => name,
+        }
+    }
+}
+
+impl From<MeshError> for ParamError {
+    fn from(e: MeshError) -> Self {
+        match e {
+            MeshError::InvalidSize { name, value } => {
+                ParamError::new(name, value, "a finite number ≥ 0 (scene units)")
+            }
+            MeshError::TooManyElements { element_size, .. } => ParamError::new(
+                "element_size",
+                element_size,
+                "a size that makes fewer elements than the limit",
+            ),
+        }
+    }
+}

@@ -1,0 +1,13 @@
+//! Solve parameters: raw values as they arrive (query string, CLI), all as text, and the
+//! validated settings the core works with. Names follow API.md.
+
+mod error;
+mod method;
+mod solve;
+
+pub use error::ParamError;
+pub use method::Method;
+pub use solve::{
+    check_resolution, Exposure, Output, RawParams, SolveParams, MAX_RESOLUTION, MIN_RESOLUTION,
+    NAMES,
+};

@@ -1,0 +1,427 @@
+//! Raw parameters (text, as a query string or a command line gives them) and their validation.
+
+use serde::Serialize;
+
+use super::{Method, ParamError};
+use crate::mesh::MeshParams;
+
+/// Smallest and largest hemicube resolution (API.md). 4096 keeps the shared delta form
+/// factor tables at 128 MiB and a Z-buffer hemicube at 384 MiB.
+pub const MIN_RESOLUTION: u32 = 8;
+pub const MAX_RESOLUTION: u32 = 4096;
+const DEFAULT_RESOLUTION: u32 = 256;
+const DEFAULT_TOLERANCE: f64 = 1e-3;
+const DEFAULT_BATCH: u32 = 8;
+const MAX_BATCH: u32 = 256;
+const MAX_SAMPLES_PER_SIDE: u32 = 8;
+
+/// Every parameter name, as API.md spells it (the CLI uses them kebab-cased).
+pub const NAMES: &[&str] = &[
+    "method",
+    "resolution",
+    "element_size",
+    "patch_size",
+    "tolerance",
+    "max_shots",
+    "time_limit",
+    "samples",
+    "rotate",
+    "seed",
+    "batch",
+    "form_factors",
+    "exposure",
+    "output",
+];
+
+/// Parameters as they arrive: text, unvalidated; `None` means "the default".
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct RawParams {
+    pub method: Option<String>,
+    pub resolution: Option<String>,
+    pub element_size: Option<String>,
+    pub patch_size: Option<String>,
+    pub tolerance: Option<String>,
+    pub max_shots: Option<String>,
+    pub time_limit: Option<String>,
+    pub samples: Option<String>,
+    pub rotate: Option<String>,
+    pub seed: Option<String>,
+    pub batch: Option<String>,
+    pub form_factors: Option<String>,
+    pub exposure: Option<String>,
+    pub output: Option<String>,
+}
+
+/// How radiosity maps to the clamped `COLOR_0` of the baked file.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Exposure {
+    /// The brightest non-emitting element maps to 1.
+    Auto,
+    /// `COLOR_0 = clamp(radiosity × k)`.
+    Fixed(f64),
+}
+
+/// What a job's result is.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Output {
+    #[default]
+    Gltf,
+    Json,
+}
+
+/// The validated settings of one solve.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+pub struct SolveParams {
+    pub method: Method,
+    /// Top face N × N pixels, side faces N × N/2; even, 8..=4096.
+    pub resolution: u32,
+    #[serde(flatten)]
+    pub mesh: MeshParams,
+    /// Stop when unshot power < tolerance × emitted power; in (0, 1).
+    pub tolerance: f64,
+    pub max_shots: Option<u64>,
+    /// Seconds of solving before the solver stops where it is.
+    pub time_limit: Option<f64>,
+    /// Hemicube sample points per shooting patch: n² for n = 1..=8, at the centroids of the
+    /// patch's n² congruent sub-triangles.
+    pub samples: u32,
+    /// Turn each shot's hemicube by a pseudo-random angle about the normal (from `seed`).
+    pub rotate: bool,
+    pub seed: u64,
+    /// Patches shot together, their hemicubes computed in parallel (1 = strictly one at a
+    /// time). Results depend on `batch`, not on the number of cores.
+    pub batch: u32,
+    /// Compute every element's form-factor row and solve by Gauss–Seidel instead of shooting.
+    pub form_factors: bool,
+    pub exposure: Exposure,
+    pub output: Output,
+}
+
+impl RawParams {
+    /// Collects `name = value` pairs (a query string), refusing unknown names.
+    pub fn from_pairs<'a>(
+        pairs: impl IntoIterator<Item = (&'a str, &'a str)>,
+    ) -> Result<Self, ParamError> {
+        let mut raw = RawParams::default();
+        for (k, v) in pairs {
+            let slot = raw
+                .slot(k)
+                .ok_or_else(|| ParamError::Unknown(k.to_string()))?;
+            *slot = Some(v.to_string());
+        }
+        Ok(raw)
+    }
+
+    fn slot(&mut self, name: &str) -> Option<&mut Option<String>> {
+        Some(match name {
+            "method" => &mut self.method,
+            "resolution" => &mut self.resolution,
+            "element_size" => &mut self.element_size,
+            "patch_size" => &mut self.patch_size,
+            "tolerance" => &mut self.tolerance,
+            "max_shots" => &mut self.max_shots,
+            "time_limit" => &mut self.time_limit,
+            "samples" => &mut self.samples,
+            "rotate" => &mut self.rotate,
+            "seed" => &mut self.seed,
+            "batch" => &mut self.batch,
+            "form_factors" => &mut self.form_factors,
+            "exposure" => &mut self.exposure,
+            "output" => &mut self.output,
+            _ => return None,
+        })
+    }
+
+    /// Validates every value; mesh sizes default from the scene's bounding-box diagonal.
+    pub fn validate(&self, bounds_diagonal: f64) -> Result<SolveParams, ParamError> {
+        let method = match &self.method {
+            Some(m) => m.parse()?,
+            None => Method::default(),
+        };
+        let resolution = match &self.resolution {
+            Some(r) => check_resolution(int("resolution", r, "an even integer in 8..=4096")?)?,
+            None => DEFAULT_RESOLUTION,
+        };
+        let size = |name: &'static str, v: &Option<String>| -> Result<Option<f64>, ParamError> {
+            v.as_deref()
+                .map(|s| number(name, s, "a finite number ≥ 0 (scene units)"))
+                .transpose()
+        };
+        let mesh = MeshParams::resolve(
+            size("element_size", &self.element_size)?,
+            size("patch_size", &self.patch_size)?,
+            bounds_diagonal,
+        )?;
+        let tolerance = match &self.tolerance {
+            Some(t) => {
+                let want = "a number in (0, 1)";
+                let v = number("tolerance", t, want)?;
+                if !(v > 0.0 && v < 1.0) {
+                    return Err(ParamError::new("tolerance", t, want));
+                }
+                v
+            }
+            None => DEFAULT_TOLERANCE,
+        };
+        let positive_int = |name: &'static str,
+                            v: &Option<String>,
+                            max: i64,
+                            want: &'static str|
+         -> Result<Option<i64>, ParamError> {
+            match v {
+                None => Ok(None),
+                Some(s) => {
+                    let n = int(name, s, want)?;
+                    if n < 1 || n > max {
+                        return Err(ParamError::new(name, s, want));
+                    }
+                    Ok(Some(n))
+                }
+            }
+        };
+        let max_shots = positive_int("max_shots", &self.max_shots, i64::MAX, "an integer ≥ 1")?
+            .map(|n| n as u64);
+        let time_limit = match &self.time_limit {
+            Some(t) => {
+                let want = "a number of seconds > 0";
+                let v = number("time_limit", t, want)?;
+                if v <= 0.0 {
+                    return Err(ParamError::new("time_limit", t, want));
+                }
+                Some(v)
+            }
+            None => None,
+        };
+        let samples_want = "a square number of points: 1, 4, 9, …, 64";
+        let samples = match positive_int("samples", &self.samples, 64, samples_want)? {
+            None => 1,
+            Some(n) => {
+                let side = (n as f64).sqrt().round() as i64;
+                if side * side != n || side as u32 > MAX_SAMPLES_PER_SIDE {
+                    return Err(ParamError::new("samples", n, samples_want));
+                }
+                n as u32
+            }
+        };
+        let rotate = boolean("rotate", &self.rotate)?.unwrap_or(false);
+        let seed = match &self.seed {
+            Some(s) => s
+                .trim()
+                .parse::<u64>()
+                .map_err(|_| ParamError::new("seed", s, "an integer in 0..2⁶⁴"))?,
+            None => 0,
+        };
+        let batch = positive_int(
+            "batch",
+            &self.batch,
+            MAX_BATCH as i64,
+            "an integer in 1..=256",
+        )?
+        .map_or(DEFAULT_BATCH, |n| n as u32);
+        let form_factors = boolean("form_factors", &self.form_factors)?.unwrap_or(false);
+        let exposure = match self.exposure.as_deref().map(str::trim) {
+            None | Some("auto") => Exposure::Auto,
+            Some(s) => {
+                let want = "auto, or a number > 0";
+                let v = number("exposure", s, want)?;
+                if v <= 0.0 {
+                    return Err(ParamError::new("exposure", s, want));
+                }
+                Exposure::Fixed(v)
+            }
+        };
+        let output = match self.output.as_deref().map(str::trim) {
+            None | Some("gltf") => Output::Gltf,
+            Some("json") => Output::Json,
+            Some(o) => return Err(ParamError::new("output", o, "gltf or json")),
+        };
+        Ok(SolveParams {
+            method,
+            resolution,
+            mesh,
+            tolerance,
+            max_shots,
+            time_limit,
+            samples,
+            rotate,
+            seed,
+            batch,
+            form_factors,
+            exposure,
+            output,
+        })
+    }
+}
+
+fn int(name: &'static str, s: &str, want: &'static str) -> Result<i64, ParamError> {
+    s.trim()
+        .parse::<i64>()
+        .map_err(|_| ParamError::new(name, s, want))
+}
+
+fn number(name: &'static str, s: &str, want: &'static str) -> Result<f64, ParamError> {
+    match s.trim().parse::<f64>() {
+        Ok(v) if v.is_finite() => Ok(v),
+        _ => Err(ParamError::new(name, s, want)),
+    }
+}
+
+fn boolean(name: &'static str, v: &Option<String>) -> Result<Option<bool>, ParamError> {
+    match v.as_deref().map(str::trim) {
+        None => Ok(None),
+        Some("true") => Ok(Some(true)),
+        Some("false") => Ok(Some(false)),
+        Some(s) => Err(ParamError::new(name, s, "true or false")),
+    }
+}
+
+/// Checks a hemicube resolution: an even integer in 8..=4096.
+pub fn check_resolution(n: i64) -> Result<u32, ParamError> {
+    if (MIN_RESOLUTION as i64..=MAX_RESOLUTION as i64).contains(&n) && n % 2 == 0 {
+        Ok(n as u32)
+    } else {
+        Err(ParamError::new(
+            "resolution",
+            n,
+            "an even integer in 8..=4096",
+        ))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn raw(pairs: &[(&str, &str)]) -> Result<SolveParams, ParamError> {
+        RawParams::from_pairs(pairs.iter().copied())?.validate(4.0)
+    }
+
+    #[test]
+    fn resolutions_are_even_and_bounded() {
+        assert_eq!(check_resolution(8), Ok(8));
+        assert_eq!(check_resolution(4096), Ok(4096));
+        for bad in [6, 7, 255, 4098, 8192, -8] {
+            let e = check_resolution(bad).unwrap_err().to_string();
+            assert_eq!(
+                e,
+                format!("resolution = {bad} is out of range: expected an even integer in 8..=4096")
+            );
+        }
+        assert!(raw(&[("resolution", "abc")])
+            .unwrap_err()
+            .to_string()
+            .starts_with("resolution = abc"));
+    }
+
+    #[test]
+    fn defaults_apply() {
+        let p = raw(&[]).unwrap();
+        assert_eq!(
+            (p.method, p.resolution, p.mesh.element_size),
+            (Method::Bitbuffer, 256, 0.1)
+        );
+        assert_eq!(
+            (p.tolerance, p.max_shots, p.samples, p.batch),
+            (1e-3, None, 1, 8)
+        );
+        assert_eq!(
+            (p.exposure, p.output, p.form_factors, p.rotate),
+            (Exposure::Auto, Output::Gltf, false, false)
+        );
+    }
+
+    #[test]
+    fn every_parameter_is_checked_and_named() {
+        let cases = [
+            (
+                "tolerance",
+                "0",
+                "tolerance = 0 is out of range: expected a number in (0, 1)",
+            ),
+            ("tolerance", "1", "tolerance = 1 is out of range"),
+            (
+                "max_shots",
+                "0",
+                "max_shots = 0 is out of range: expected an integer ≥ 1",
+            ),
+            ("time_limit", "-2", "time_limit = -2 is out of range"),
+            (
+                "samples",
+                "5",
+                "samples = 5 is out of range: expected a square number",
+            ),
+            ("samples", "81", "samples = 81 is out of range"),
+            (
+                "rotate",
+                "yes",
+                "rotate = yes is out of range: expected true or false",
+            ),
+            ("seed", "-1", "seed = -1 is out of range"),
+            (
+                "batch",
+                "0",
+                "batch = 0 is out of range: expected an integer in 1..=256",
+            ),
+            ("form_factors", "1", "form_factors = 1 is out of range"),
+            (
+                "exposure",
+                "0",
+                "exposure = 0 is out of range: expected auto, or a number > 0",
+            ),
+            (
+                "output",
+                "png",
+                "output = png is out of range: expected gltf or json",
+            ),
+            ("element_size", "NaN", "element_size = NaN is out of range"),
+            ("patch_size", "-1", "patch_size = -1 is out of range"),
+        ];
+        for (k, v, want) in cases {
+            let e = raw(&[(k, v)]).unwrap_err();
+            assert!(e.to_string().starts_with(want), "{k}={v}: {e}");
+            assert_eq!(e.name(), k);
+        }
+        let e = raw(&[("resolutoin", "64")]).unwrap_err();
+        assert!(
+            e.to_string().starts_with(
+                "unknown parameter \"resolutoin\"; the parameters are: method, resolution"
+            ),
+            "{e}"
+        );
+    }
+
+    #[test]
+    fn values_parse() {
+        let p = raw(&[
+            ("samples", "16"),
+            ("rotate", "true"),
+            ("seed", "7"),
+            ("batch", "1"),
+            ("exposure", "2.5"),
+            ("output", "json"),
+            ("max_shots", "100"),
+            ("time_limit", "1.5"),
+            ("form_factors", "true"),
+        ])
+        .unwrap();
+        assert_eq!((p.samples, p.rotate, p.seed, p.batch), (16, true, 7, 1));
+        assert_eq!(
+            (
+                p.exposure,
+                p.output,
+                p.max_shots,
+                p.time_limit,
+                p.form_factors
+            ),
+            (
+                Exposure::Fixed(2.5),
+                Output::Json,
+                Some(100),
+                Some(1.5),
+                true
+            )
+        );
+    }
+}
