@@ -25,7 +25,7 @@ pub enum Command {
     /// Print scene statistics: triangles, surfaces, materials, emitters, bounds, the mesh.
     Inspect(inspect::InspectArgs),
     /// Compute the element form-factor matrix and write it as JSON (API.md).
-    FormFactors(form_factors::FormFactorArgs),
+    FormFactors(Box<form_factors::FormFactorArgs>),
 }
 
 /// Meshing parameters, named as in API.md (kebab-cased).
