@@ -4,6 +4,10 @@
 //! radiosity materials, and [`mesh::subdivide`] cuts them into shooting patches and receiving
 //! elements. [`scenes`] builds the canonical test scenes; [`inspect`] reports on a scene.
 
+// Per-channel and per-element loops index several parallel arrays in step; zipped iterators
+// would hide which arrays move together.
+#![allow(clippy::needless_range_loop)]
+
 pub mod bake;
 pub mod bsp;
 pub mod error;

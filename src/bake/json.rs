@@ -68,9 +68,12 @@ pub struct Stats {
     pub bsp_depth: usize,
     /// Bytes of one hemicube's per-pixel buffers for the method and resolution.
     pub hemicube_bytes: usize,
-    /// Rayon worker threads; each holds at most one hemicube workspace.
-    pub workers: usize,
+    /// Hemicube workspaces made (at most one per worker thread).
+    pub workspaces: usize,
     pub form_factor_ms: f64,
+    /// Hemicubes shot (progressive refinement).
+    pub shots: u64,
+    pub solve_ms: f64,
 }
 
 #[derive(Serialize)]

@@ -74,6 +74,10 @@ pub struct SolveArgs {
     /// Patches shot together, their hemicubes in parallel, 1..=256 [default: 8]
     #[arg(long, allow_hyphen_values = true)]
     pub batch: Option<String>,
+    /// How shots reach receivers: analytic (closed form × hemicube visibility) or hemicube
+    /// [default: analytic]
+    #[arg(long)]
+    pub transfer: Option<String>,
     /// Compute the full element form-factor matrix and solve by Gauss–Seidel
     #[arg(long)]
     pub form_factors: bool,
@@ -97,6 +101,7 @@ impl SolveArgs {
             rotate: flag(self.rotate),
             seed: self.seed.clone(),
             batch: self.batch.clone(),
+            transfer: self.transfer.clone(),
             form_factors: flag(self.form_factors),
             exposure: self.exposure.clone(),
             output: None,

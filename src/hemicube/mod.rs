@@ -6,7 +6,6 @@
 //! its centre is inside the projected polygon, with the top-left rule for centres exactly on
 //! an edge, so polygons that share an edge never both cover a pixel.
 
-mod clip;
 mod delta;
 mod face;
 mod frame;

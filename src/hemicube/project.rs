@@ -3,10 +3,10 @@
 
 use glam::{DVec2, DVec3};
 
-use super::clip::clip;
 use super::face::{Face, FACES};
 use super::frame::Frame;
 use super::raster::{spans, Edge};
+use crate::geometry::clip;
 
 /// A polygon whose plane passes within `EDGE_ON × R` of the apex (R: its farthest vertex) is
 /// seen edge-on and covers nothing. Relative, so it is the same at every scale. Below this the

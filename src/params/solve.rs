@@ -28,6 +28,7 @@ pub const NAMES: &[&str] = &[
     "rotate",
     "seed",
     "batch",
+    "transfer",
     "form_factors",
     "exposure",
     "output",
@@ -47,6 +48,7 @@ pub struct RawParams {
     pub rotate: Option<String>,
     pub seed: Option<String>,
     pub batch: Option<String>,
+    pub transfer: Option<String>,
     pub form_factors: Option<String>,
     pub exposure: Option<String>,
     pub output: Option<String>,
@@ -60,6 +62,19 @@ pub enum Exposure {
     Auto,
     /// `COLOR_0 = clamp(radiosity × k)`.
     Fixed(f64),
+}
+
+/// How a shot's energy reaches each receiving element.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Transfer {
+    /// `F(j → i)` in closed form from the receiver's centroid to the shooting patch, times
+    /// the fraction of the receiver the hemicube sees: exact in the near field, where a
+    /// point hemicube at the shooter misjudges nearby receivers.
+    #[default]
+    Analytic,
+    /// The classical `F(i → j) · A_i / A_j` from the shooter's hemicube alone.
+    Hemicube,
 }
 
 /// What a job's result is.
@@ -93,6 +108,7 @@ pub struct SolveParams {
     /// Patches shot together, their hemicubes computed in parallel (1 = strictly one at a
     /// time). Results depend on `batch`, not on the number of cores.
     pub batch: u32,
+    pub transfer: Transfer,
     /// Compute every element's form-factor row and solve by Gauss–Seidel instead of shooting.
     pub form_factors: bool,
     pub exposure: Exposure,
@@ -127,6 +143,7 @@ impl RawParams {
             "rotate" => &mut self.rotate,
             "seed" => &mut self.seed,
             "batch" => &mut self.batch,
+            "transfer" => &mut self.transfer,
             "form_factors" => &mut self.form_factors,
             "exposure" => &mut self.exposure,
             "output" => &mut self.output,
@@ -221,6 +238,11 @@ impl RawParams {
         )?
         .map_or(DEFAULT_BATCH, |n| n as u32);
         let form_factors = boolean("form_factors", &self.form_factors)?.unwrap_or(false);
+        let transfer = match self.transfer.as_deref().map(str::trim) {
+            None | Some("analytic") => Transfer::Analytic,
+            Some("hemicube") => Transfer::Hemicube,
+            Some(t) => return Err(ParamError::new("transfer", t, "analytic or hemicube")),
+        };
         let exposure = match self.exposure.as_deref().map(str::trim) {
             None | Some("auto") => Exposure::Auto,
             Some(s) => {
@@ -248,6 +270,7 @@ impl RawParams {
             rotate,
             seed,
             batch,
+            transfer,
             form_factors,
             exposure,
             output,

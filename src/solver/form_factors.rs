@@ -8,7 +8,7 @@ use crate::hemicube::DeltaTable;
 use crate::mesh::{subdivide, Mesh};
 use crate::params::SolveParams;
 use crate::scene::Scene;
-use crate::visibility::{element_rows, hemicube_bytes, FormFactorMatrix, VisScene};
+use crate::visibility::{element_rows, hemicube_bytes, FormFactorMatrix, VisScene, Workspaces};
 use crate::Error;
 
 /// The matrix with the mesh it is over.
@@ -30,21 +30,23 @@ pub fn form_factors(
     let mesh = subdivide(scene, &params.mesh)?;
     let vis = VisScene::new(&mesh, Default::default());
     let table = Arc::new(DeltaTable::new(params.resolution as usize));
+    let workspaces = Workspaces::new(params.method, table, mesh.elements.len());
     let total = mesh.elements.len();
     let done = std::sync::atomic::AtomicUsize::new(0);
     let tick = |k: usize| {
         let d = done.fetch_add(k, std::sync::atomic::Ordering::Relaxed) + k;
         progress(d, total);
     };
-    let matrix = element_rows(&mesh, &vis, params.method, &table, &|_| true, &tick);
+    let matrix = element_rows(&mesh, &vis, &workspaces, &|_| true, &tick);
     let stats = Stats {
         patches: mesh.patches.len(),
         elements: mesh.elements.len(),
         bsp_fragments: vis.bsp.fragments.len(),
         bsp_depth: vis.bsp.depth,
         hemicube_bytes: hemicube_bytes(params.method, params.resolution as usize),
-        workers: rayon::current_num_threads(),
+        workspaces: workspaces.created(),
         form_factor_ms: start.elapsed().as_secs_f64() * 1e3,
+        ..Default::default()
     };
     Ok(FormFactors {
         mesh,

@@ -1,5 +1,17 @@
-//! From a scene and validated parameters to results. So far: the full form-factor matrix.
+//! From a scene and validated parameters to radiosity: progressive refinement (patches
+//! shoot, elements receive) or, with `form_factors`, the full element matrix and
+//! Gauss–Seidel.
 
+mod control;
 mod form_factors;
+mod gather;
+mod problem;
+mod samples;
+mod shoot;
+mod solution;
+mod solve;
 
+pub use control::{Control, Progress, ProgressSnapshot, StopReason};
 pub use form_factors::{form_factors, FormFactors};
+pub use solution::{Energy, Solution};
+pub use solve::{solve, Solved};

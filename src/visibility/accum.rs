@@ -1,39 +1,54 @@
 //! A sparse accumulator for one form-factor row.
 
-/// Dense values with a list of the entries touched, so clearing costs what was written.
+/// Per receiver: the form factor of the pixels it shows (`visible`) and of all the pixels it
+/// covers, occluded or not (`unoccluded`); their ratio is the fraction of it the hemicube sees.
+/// Dense arrays with a list of the entries touched, so clearing costs what was written.
 #[derive(Clone, Debug)]
 pub struct Accum {
-    values: Vec<f64>,
+    values: Vec<[f64; 2]>,
     touched: Vec<u32>,
 }
 
 impl Accum {
     pub fn new(len: usize) -> Accum {
         Accum {
-            values: vec![0.0; len],
+            values: vec![[0.0; 2]; len],
             touched: Vec::new(),
         }
     }
 
     #[inline]
-    pub fn add(&mut self, j: u32, v: f64) {
+    fn slot(&mut self, j: u32) -> &mut [f64; 2] {
         let slot = &mut self.values[j as usize];
-        if *slot == 0.0 {
+        if *slot == [0.0; 2] {
             self.touched.push(j);
         }
-        *slot += v;
+        slot
     }
 
+    /// Adds form factor `v` that receiver `j` shows.
+    #[inline]
+    pub fn add(&mut self, j: u32, v: f64) {
+        self.slot(j)[0] += v;
+    }
+
+    /// Adds form factor `u` that receiver `j` covers, whether or not it is hidden.
+    #[inline]
+    pub fn add_unoccluded(&mut self, j: u32, u: f64) {
+        self.slot(j)[1] += u;
+    }
+
+    /// The visible form factor of receiver `j`.
     pub fn get(&self, j: usize) -> f64 {
-        self.values[j]
+        self.values[j][0]
     }
 
-    /// The non-zero entries in column order; the accumulator is left empty.
+    /// The non-zero visible entries in column order; the accumulator is left empty.
     pub fn drain_sorted(&mut self, out: &mut Vec<(u32, f64)>) {
         out.clear();
         self.touched.sort_unstable();
         for &j in &self.touched {
-            let v = std::mem::take(&mut self.values[j as usize]);
+            let [v, _] = std::mem::take(&mut self.values[j as usize]);
             if v != 0.0 {
                 out.push((j, v));
             }
@@ -41,8 +56,25 @@ impl Accum {
         self.touched.clear();
     }
 
-    /// Sum of the entries.
+    /// `(receiver, visible, unoccluded)` for every receiver with some visible part, in column
+    /// order; the accumulator is left empty.
+    pub fn drain_with_coverage(&mut self, out: &mut Vec<(u32, f64, f64)>) {
+        out.clear();
+        self.touched.sort_unstable();
+        for &j in &self.touched {
+            let [v, u] = std::mem::take(&mut self.values[j as usize]);
+            if v != 0.0 {
+                out.push((j, v, u));
+            }
+        }
+        self.touched.clear();
+    }
+
+    /// Sum of the visible entries.
     pub fn sum(&self) -> f64 {
-        self.touched.iter().map(|&j| self.values[j as usize]).sum()
+        self.touched
+            .iter()
+            .map(|&j| self.values[j as usize][0])
+            .sum()
     }
 }

@@ -126,17 +126,21 @@ impl Visibility for BitBuffer {
                 else {
                     return ControlFlow::Continue(());
                 };
-                let mut sum = 0.0;
+                let (mut sum, mut covered) = (0.0, 0.0);
                 projector.spans(|s: &Span| {
                     let row = &mut faces[s.face.index()][s.row * wpr..(s.row + 1) * wpr];
-                    let (ff, newly) =
-                        mark(row, table.row_prefix(s.face.is_top(), s.row), s.c0, s.c1);
+                    let prefix = table.row_prefix(s.face.is_top(), s.row);
+                    let (ff, newly) = mark(row, prefix, s.c0, s.c1);
                     sum += ff;
+                    covered += prefix[s.c1] - prefix[s.c0];
                     remaining -= newly as usize;
                 });
                 let id = scene.receiver(f.source, side);
-                if id != ABSORBED && sum > 0.0 {
-                    out.add(id, sum);
+                if id != ABSORBED && covered > 0.0 {
+                    out.add_unoccluded(id, covered);
+                    if sum > 0.0 {
+                        out.add(id, sum);
+                    }
                 }
                 if remaining == 0 {
                     ControlFlow::Break(())

@@ -4,9 +4,10 @@
 use std::ops::ControlFlow;
 use std::sync::Arc;
 
+use super::idbuffer::span_form_factor;
 use super::idbuffer::IdBuffer;
 use super::scene::below;
-use super::{Accum, VisScene, Visibility};
+use super::{Accum, VisScene, Visibility, ABSORBED};
 use crate::bsp::Order;
 use crate::hemicube::{DeltaTable, Frame, Projector};
 
@@ -47,7 +48,14 @@ impl Visibility for BackToFront {
                     projector.prepare(frame, scene.bsp.fragment_points(f), poly.normal)
                 {
                     let id = scene.receiver(f.source, side);
-                    projector.spans(|s| ids.span_mut(s).fill(id));
+                    let mut covered = 0.0;
+                    projector.spans(|s| {
+                        covered += span_form_factor(table, s);
+                        ids.span_mut(s).fill(id);
+                    });
+                    if id != ABSORBED && covered > 0.0 {
+                        out.add_unoccluded(id, covered);
+                    }
                 }
                 ControlFlow::Continue(())
             });

@@ -4,6 +4,13 @@
 use super::{Accum, ABSORBED};
 use crate::hemicube::{DeltaTable, Face, Span, FACES};
 
+/// The delta form factors of a span's pixels.
+#[inline]
+pub fn span_form_factor(table: &DeltaTable, s: &Span) -> f64 {
+    let pre = table.row_prefix(s.face.is_top(), s.row);
+    pre[s.c1] - pre[s.c0]
+}
+
 /// No polygon covers the pixel.
 pub const EMPTY: u32 = u32::MAX;
 

@@ -6,11 +6,13 @@ mod bitbuffer;
 mod bsp_back_to_front;
 mod bsp_front_to_back;
 mod idbuffer;
+mod pool;
 mod rows;
 mod scene;
 mod zbuffer;
 
 pub use accum::Accum;
+pub use pool::Workspaces;
 pub use rows::{element_frame, element_rows, FormFactorMatrix};
 pub use scene::{Polygon, VisScene, ABSORBED};
 
@@ -21,7 +23,9 @@ use crate::params::Method;
 
 /// One hemicube workspace: computes the form factors from a frame to every receiver.
 pub trait Visibility: Send {
-    /// Adds `F(frame → j)` into `out` for every receiver `j` the hemicube sees.
+    /// Adds `F(frame → j)` into `out` for every receiver `j` the hemicube sees, and with it the
+    /// form factor of every pixel `j` covers whether hidden or not (its visible fraction is
+    /// the ratio).
     fn form_factors(&mut self, scene: &VisScene, frame: &Frame, out: &mut Accum);
     /// Bytes of this workspace's per-pixel buffers.
     fn hemicube_bytes(&self) -> usize;

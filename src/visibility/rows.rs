@@ -1,14 +1,11 @@
 //! Form-factor rows of many elements, in parallel, one hemicube workspace per worker.
 
-use std::sync::{Arc, Mutex};
-
 use rayon::prelude::*;
 use serde::Serialize;
 
-use super::{workspace, Accum, VisScene};
-use crate::hemicube::{DeltaTable, Frame};
+use super::{VisScene, Workspaces};
+use crate::hemicube::Frame;
 use crate::mesh::Mesh;
-use crate::params::Method;
 
 /// A sparse matrix in compressed rows: row `i` holds `F(i → columns[k])` for
 /// `k in row_offsets[i]..row_offsets[i + 1]`, columns ascending.
@@ -56,41 +53,33 @@ pub fn element_frame(mesh: &Mesh, vis: &VisScene, i: usize) -> Frame {
     Frame::new(e.centroid - vis.centre, e.normal, 0.0)
 }
 
-/// The rows `F(i → j)` by `method` of the elements `i` that `selected` accepts (the others are
-/// left empty), computed in parallel on the current rayon pool. `progress` is called once per
-/// finished row.
+/// The rows `F(i → j)` of the elements `i` that `selected` accepts (the others are left
+/// empty), computed in parallel on the current rayon pool with `workspaces`. `progress` is
+/// called once per finished row.
 pub fn element_rows(
     mesh: &Mesh,
     vis: &VisScene,
-    method: Method,
-    table: &Arc<DeltaTable>,
+    workspaces: &Workspaces,
     selected: &(dyn Fn(usize) -> bool + Sync),
     progress: &(dyn Fn(usize) + Sync),
 ) -> FormFactorMatrix {
     let n = mesh.elements.len();
     let mut rows: Vec<Vec<(u32, f64)>> = vec![Vec::new(); n];
-    // Workspaces are taken from and returned to a pool, so at most one exists per worker
-    // thread however rayon splits the chunks.
-    let pool = Mutex::new(Vec::new());
     let chunk = (n / (rayon::current_num_threads() * 8)).max(1);
     rows.par_chunks_mut(chunk)
         .enumerate()
         .for_each(|(ci, out)| {
-            let taken = pool.lock().map(|mut p| p.pop()).unwrap_or(None);
-            let (mut ws, mut acc) = taken
-                .unwrap_or_else(|| (workspace(method, table.clone()), Accum::new(vis.receivers)));
-            for (k, row) in out.iter_mut().enumerate() {
-                let i = ci * chunk + k;
-                if !selected(i) {
-                    continue;
+            workspaces.with(|ws, acc| {
+                for (k, row) in out.iter_mut().enumerate() {
+                    let i = ci * chunk + k;
+                    if !selected(i) {
+                        continue;
+                    }
+                    ws.form_factors(vis, &element_frame(mesh, vis, i), acc);
+                    acc.drain_sorted(row);
+                    progress(1);
                 }
-                ws.form_factors(vis, &element_frame(mesh, vis, i), &mut acc);
-                acc.drain_sorted(row);
-                progress(1);
-            }
-            if let Ok(mut p) = pool.lock() {
-                p.push((ws, acc));
-            }
+            })
         });
     let mut m = FormFactorMatrix {
         rows: n,

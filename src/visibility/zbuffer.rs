@@ -4,8 +4,9 @@
 
 use std::sync::Arc;
 
+use super::idbuffer::span_form_factor;
 use super::idbuffer::IdBuffer;
-use super::{Accum, VisScene, Visibility};
+use super::{Accum, VisScene, Visibility, ABSORBED};
 use crate::hemicube::{DeltaTable, Frame, Projector, FACES};
 
 pub struct ZBuffer {
@@ -46,7 +47,9 @@ impl Visibility for ZBuffer {
             };
             let id = scene.receiver(pi as u32, side);
             let planes = FACES.map(|f| projector.inverse_depth(f));
+            let mut covered = 0.0;
             projector.spans(|s| {
+                covered += span_form_factor(table, s);
                 let k = planes[s.face.index()];
                 let mut w = k.x * (s.c0 as f64 + 0.5) + k.y * (s.row as f64 + 0.5) + k.z;
                 let at = s.row * n;
@@ -60,6 +63,9 @@ impl Visibility for ZBuffer {
                     w += k.x;
                 }
             });
+            if id != ABSORBED && covered > 0.0 {
+                out.add_unoccluded(id, covered);
+            }
         }
         ids.sum(table, out);
     }

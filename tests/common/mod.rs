@@ -148,12 +148,17 @@ pub fn node_factors(
     let mesh = subdivide(&scene, &params).unwrap();
     let vis = VisScene::new(&mesh, Default::default());
     let table = std::sync::Arc::new(hemibake::hemicube::DeltaTable::new(n));
+    let workspaces = hemibake::visibility::Workspaces::new(method, table, mesh.elements.len());
     let node_of = |e: usize| {
         let t = &scene.triangles[mesh.elements[e].triangle as usize];
         scene.surfaces[t.surface as usize].node_name.clone()
     };
     let selected = |e: usize| from.is_empty() || from.contains(&node_of(e).as_str());
-    let elements = element_rows(&mesh, &vis, method, &table, &selected, &|_| {});
+    let elements = element_rows(&mesh, &vis, &workspaces, &selected, &|_| {});
+    assert!(
+        workspaces.created() <= rayon::current_num_threads(),
+        "one workspace per worker"
+    );
     let mut names: Vec<String> = Vec::new();
     for e in 0..mesh.elements.len() {
         let n = node_of(e);
@@ -207,4 +212,33 @@ pub fn assert_valid(validator: &jsonschema::Validator, doc: &serde_json::Value) 
         .map(|e| format!("{} at {}", e, e.instance_path()))
         .collect();
     assert!(errors.is_empty(), "schema violations: {errors:#?}");
+}
+
+/// Solves `spec` with the parameters given as `name = value` pairs.
+pub fn solve_spec(
+    spec: &hemibake::scenes::SceneSpec,
+    pairs: &[(&str, &str)],
+) -> (Scene, hemibake::solver::Solved) {
+    let scene = load(&spec.to_glb()).unwrap();
+    let params = hemibake::params::RawParams::from_pairs(pairs.iter().copied())
+        .unwrap()
+        .validate(scene.bounds().diagonal())
+        .unwrap();
+    let solved = hemibake::solver::solve(&scene, &params, &Default::default()).unwrap();
+    (scene, solved)
+}
+
+/// Area-weighted mean radiosity of the elements of node `name`.
+pub fn node_mean(scene: &Scene, solved: &hemibake::solver::Solved, name: &str) -> [f64; 3] {
+    let (mut sum, mut area) = ([0.0; 3], 0.0);
+    for (e, l) in solved.mesh.elements.iter().zip(&solved.solution.radiosity) {
+        let t = &scene.triangles[e.triangle as usize];
+        if scene.surfaces[t.surface as usize].node_name == name {
+            area += e.area;
+            for c in 0..3 {
+                sum[c] += e.area * l[c];
+            }
+        }
+    }
+    sum.map(|s| s / area)
 }

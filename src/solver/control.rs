@@ -1,0 +1,68 @@
+//! How a caller steers a running solve and watches it: a cancel flag and a progress handle,
+//! both owned by the solver's caller and shared with whoever reports on the job.
+
+use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
+use std::sync::Arc;
+
+use serde::Serialize;
+
+/// Shared by the solver (which writes) and observers (which read), lock-free.
+#[derive(Debug, Default)]
+pub struct Progress {
+    shots: AtomicU64,
+    unshot_bits: AtomicU64,
+    elapsed_ms: AtomicU64,
+}
+
+/// A copy of the progress at one moment (the `progress` object of the job status).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize)]
+pub struct ProgressSnapshot {
+    pub shots: u64,
+    pub unshot_fraction: f64,
+    pub elapsed_ms: u64,
+}
+
+impl Progress {
+    pub fn update(&self, shots: u64, unshot_fraction: f64, elapsed_ms: u64) {
+        self.shots.store(shots, Ordering::Relaxed);
+        self.unshot_bits
+            .store(unshot_fraction.to_bits(), Ordering::Relaxed);
+        self.elapsed_ms.store(elapsed_ms, Ordering::Relaxed);
+    }
+
+    pub fn snapshot(&self) -> ProgressSnapshot {
+        ProgressSnapshot {
+            shots: self.shots.load(Ordering::Relaxed),
+            unshot_fraction: f64::from_bits(self.unshot_bits.load(Ordering::Relaxed)),
+            elapsed_ms: self.elapsed_ms.load(Ordering::Relaxed),
+        }
+    }
+}
+
+/// The handles a solve is run with.
+#[derive(Clone, Debug, Default)]
+pub struct Control {
+    /// Set to stop the solve; polled before every batch of shots (every sweep in
+    /// full-matrix mode) and between form-factor rows.
+    pub cancel: Arc<AtomicBool>,
+    pub progress: Arc<Progress>,
+}
+
+impl Control {
+    pub fn cancelled(&self) -> bool {
+        self.cancel.load(Ordering::Relaxed)
+    }
+}
+
+/// Why a solve ended.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum StopReason {
+    /// Unshot power fell below the tolerance.
+    Converged,
+    /// Nothing emits: the radiosity is zero everywhere.
+    NoLight,
+    MaxShots,
+    TimeLimit,
+    Cancelled,
+}

@@ -1,0 +1,60 @@
+//! Hemicube workspaces shared by rayon workers: taken for a task and returned after, so at
+//! most one exists per thread however the work is split, and none is allocated per row or
+//! per shot once the pool is warm.
+
+use std::sync::atomic::{AtomicUsize, Ordering};
+use std::sync::{Arc, Mutex};
+
+use super::{workspace, Accum, Visibility};
+use crate::hemicube::DeltaTable;
+use crate::params::Method;
+
+type Slot = (Box<dyn Visibility>, Accum);
+
+pub struct Workspaces {
+    method: Method,
+    table: Arc<DeltaTable>,
+    receivers: usize,
+    free: Mutex<Vec<Slot>>,
+    created: AtomicUsize,
+}
+
+impl Workspaces {
+    /// Workspaces for `method` at the table's resolution, with row accumulators of
+    /// `receivers` entries.
+    pub fn new(method: Method, table: Arc<DeltaTable>, receivers: usize) -> Workspaces {
+        Workspaces {
+            method,
+            table,
+            receivers,
+            free: Mutex::new(Vec::new()),
+            created: AtomicUsize::new(0),
+        }
+    }
+
+    /// Runs `f` with a workspace and an empty accumulator (which `f` must leave empty).
+    pub fn with<R>(&self, f: impl FnOnce(&mut dyn Visibility, &mut Accum) -> R) -> R {
+        let taken = self.free.lock().ok().and_then(|mut p| p.pop());
+        let (mut ws, mut acc) = taken.unwrap_or_else(|| {
+            self.created.fetch_add(1, Ordering::Relaxed);
+            (
+                workspace(self.method, self.table.clone()),
+                Accum::new(self.receivers),
+            )
+        });
+        let r = f(ws.as_mut(), &mut acc);
+        if let Ok(mut p) = self.free.lock() {
+            p.push((ws, acc));
+        }
+        r
+    }
+
+    /// How many workspaces have been made (at most the number of threads that used them).
+    pub fn created(&self) -> usize {
+        self.created.load(Ordering::Relaxed)
+    }
+
+    pub fn table(&self) -> &Arc<DeltaTable> {
+        &self.table
+    }
+}

@@ -1,0 +1,266 @@
+//! Radiosity against closed forms, energy bookkeeping, the stop conditions, and the solver's
+//! options (sample points, rotation, batches, full matrix).
+
+mod common;
+
+use common::{node_mean, solve_spec};
+use hemibake::scenes;
+use hemibake::solver::StopReason;
+
+#[test]
+fn a_closed_uniform_cube_reaches_e_over_one_minus_rho() {
+    // Every face emits E = 1 and reflects ρ: in a closed room B = E / (1 − ρ) everywhere.
+    for rho in [0.5, 0.9] {
+        let exact = 1.0 / (1.0 - rho);
+        let (_, solved) = solve_spec(
+            &scenes::closed_cube(rho, 1.0),
+            &[
+                ("element_size", "0.25"),
+                ("patch_size", "0.5"),
+                ("resolution", "128"),
+                ("tolerance", "0.0001"),
+            ],
+        );
+        let s = &solved.solution;
+        assert_eq!(s.stop, Some(StopReason::Converged));
+        for (i, l) in s.radiosity.iter().enumerate() {
+            for c in l {
+                assert!(
+                    (c - exact).abs() <= 0.005 * exact,
+                    "ρ = {rho}: element {i}: {c} vs {exact}"
+                );
+            }
+        }
+    }
+}
+
+/// The two-surface series for uniform radiosities: B₁ = E₁ + ρ₁ F B₂, B₂ = ρ₂ F B₁ with
+/// F₁₂ = F₂₁ = F (equal areas).
+fn two_surfaces(e1: f64, rho1: f64, rho2: f64, f: f64) -> (f64, f64) {
+    let b1 = e1 / (1.0 - rho1 * rho2 * f * f);
+    (b1, rho2 * f * b1)
+}
+
+#[test]
+fn two_facing_squares_follow_the_two_surface_series() {
+    let f = 0.199825; // Howell C-11, unit squares one apart.
+    let (b1, b2) = two_surfaces(1.0, 0.5, 0.5, f);
+    let (scene, solved) = solve_spec(
+        &scenes::parallel_squares(1.0),
+        &[
+            ("element_size", "0.1"),
+            ("patch_size", "0.2"),
+            ("resolution", "256"),
+            ("tolerance", "1e-6"),
+        ],
+    );
+    let m1 = node_mean(&scene, &solved, "source")[0];
+    let m2 = node_mean(&scene, &solved, "receiver")[0];
+    assert!((m2 - b2).abs() <= 0.005 * b2, "receiver {m2} vs {b2}");
+    assert!((m1 - b1).abs() <= 0.005 * b1, "source {m1} vs {b1}");
+    // First order alone: ρ₂ F E₁, which the series exceeds by the interreflection.
+    assert!(m2 > 0.5 * f);
+}
+
+#[test]
+fn energy_is_accounted_for_and_nothing_is_negative_or_nan() {
+    let (_, solved) = solve_spec(
+        &scenes::cornell_box(),
+        &[("element_size", "0.08"), ("resolution", "64")],
+    );
+    let s = &solved.solution;
+    let e = s.energy;
+    assert!(e.emitted > 0.0);
+    assert!(e.absorbed <= e.emitted);
+    let books = e.absorbed + e.escaped + e.unshot - e.excess;
+    assert!((books - e.emitted).abs() <= 1e-9 * e.emitted, "{e:?}");
+    assert!(
+        e.excess <= 0.01 * e.emitted,
+        "centroid quadrature surplus {e:?}"
+    );
+    assert!(s
+        .radiosity
+        .iter()
+        .flatten()
+        .all(|v| v.is_finite() && *v >= 0.0));
+    assert!(s
+        .irradiance
+        .iter()
+        .flatten()
+        .all(|v| v.is_finite() && *v >= 0.0));
+    assert!(
+        s.history.windows(2).all(|w| w[1] <= w[0]),
+        "unshot fraction rises: {:?}",
+        s.history
+    );
+    assert_eq!(s.stop, Some(StopReason::Converged));
+    assert!(s.unshot_fraction <= 1e-3);
+}
+
+#[test]
+fn no_light_stops_at_once_with_zero_radiosity() {
+    let (_, solved) = solve_spec(&scenes::closed_cube(0.5, 0.0), &[("element_size", "0.5")]);
+    assert_eq!(solved.solution.stop, Some(StopReason::NoLight));
+    assert_eq!(solved.solution.shots, 0);
+    assert!(solved
+        .solution
+        .radiosity
+        .iter()
+        .flatten()
+        .all(|&v| v == 0.0));
+}
+
+#[test]
+fn max_shots_time_limit_and_cancel_stop_the_solve() {
+    let spec = scenes::closed_cube(0.9, 1.0);
+    let (_, s) = solve_spec(
+        &spec,
+        &[("element_size", "0.25"), ("max_shots", "5"), ("batch", "2")],
+    );
+    assert_eq!(
+        (s.solution.stop, s.solution.shots),
+        (Some(StopReason::MaxShots), 5)
+    );
+    let (_, s) = solve_spec(&spec, &[("element_size", "0.25"), ("time_limit", "1e-9")]);
+    assert_eq!(s.solution.stop, Some(StopReason::TimeLimit));
+    let scene = common::load(&spec.to_glb()).unwrap();
+    let params = hemibake::params::RawParams::default()
+        .validate(1.0)
+        .unwrap();
+    let control = hemibake::solver::Control::default();
+    control
+        .cancel
+        .store(true, std::sync::atomic::Ordering::Relaxed);
+    let s = hemibake::solver::solve(&scene, &params, &control).unwrap();
+    assert_eq!(
+        (s.solution.stop, s.solution.shots),
+        (Some(StopReason::Cancelled), 0)
+    );
+    assert_eq!(control.progress.snapshot().shots, 0);
+}
+
+#[test]
+fn full_matrix_and_progressive_agree() {
+    // Gauss–Seidel gathers along the element rows F(i → j) of the hemicube; shooting
+    // transfers F(j → i) in closed form from each receiver to 0.5-sized patches, seen through
+    // the patches' hemicubes. Both converge to 1e-5; measured agreement 1e-5 relative.
+    for rho in [0.5, 0.9] {
+        let spec = scenes::closed_cube(rho, 1.0);
+        let common = [
+            ("element_size", "0.25"),
+            ("patch_size", "0.5"),
+            ("resolution", "128"),
+            ("tolerance", "1e-5"),
+        ];
+        let (_, shot) = solve_spec(&spec, &common);
+        let mut with_matrix = common.to_vec();
+        with_matrix.push(("form_factors", "true"));
+        let (_, full) = solve_spec(&spec, &with_matrix);
+        assert!(full.matrix.is_some());
+        assert_eq!(full.solution.stop, Some(StopReason::Converged));
+        for (a, b) in shot.solution.radiosity.iter().zip(&full.solution.radiosity) {
+            assert!(
+                (a[0] - b[0]).abs() <= 1e-4 * b[0],
+                "ρ = {rho}: {} vs {}",
+                a[0],
+                b[0]
+            );
+        }
+    }
+}
+
+#[test]
+fn batches_change_the_order_not_the_answer() {
+    let spec = scenes::cornell_box();
+    let base = [
+        ("element_size", "0.1"),
+        ("resolution", "64"),
+        ("tolerance", "1e-5"),
+    ];
+    let run = |batch: &str| {
+        let mut p = base.to_vec();
+        p.push(("batch", batch));
+        solve_spec(&spec, &p).1.solution
+    };
+    let (one, many) = (run("1"), run("16"));
+    assert!(many.shots >= one.shots);
+    for (a, b) in one.radiosity.iter().zip(&many.radiosity) {
+        for c in 0..3 {
+            assert!(
+                (a[c] - b[c]).abs() <= 1e-3 * b[c].max(1e-3),
+                "{a:?} vs {b:?}"
+            );
+        }
+    }
+    // Deterministic: the same batch gives the same numbers, whatever the threads did.
+    assert_eq!(run("16").radiosity, many.radiosity);
+}
+
+/// Mean radiosity on the receiver of the perpendicular squares when the source is ONE patch
+/// (two triangles) shooting once.
+fn perpendicular_receiver(samples: &str, transfer: &str) -> f64 {
+    let p = [
+        ("element_size", "0.05"),
+        ("patch_size", "10"),
+        ("resolution", "256"),
+        ("samples", samples),
+        ("transfer", transfer),
+        ("max_shots", "2"),
+    ];
+    let (scene, solved) = solve_spec(&scenes::perpendicular_squares(), &p);
+    node_mean(&scene, &solved, "receiver")[0]
+}
+
+/// First bounce onto the receiver: ρ F₁₂ E₁ with C-14's F = 0.200044.
+const PERPENDICULAR_FIRST: f64 = 0.5 * 0.200044;
+
+#[test]
+fn sample_points_cut_the_near_field_error_of_a_large_hemicube_shooter() {
+    // With the classical hemicube transfer, one hemicube at each triangle's centroid
+    // misjudges the receiver's elements along the common edge; 16 samples do far better.
+    let (one, sixteen) = (
+        perpendicular_receiver("1", "hemicube"),
+        perpendicular_receiver("16", "hemicube"),
+    );
+    let (e1, e16) = (
+        (one - PERPENDICULAR_FIRST).abs(),
+        (sixteen - PERPENDICULAR_FIRST).abs(),
+    );
+    assert!(e16 < e1 / 2.0, "1 sample: {one}, 16 samples: {sixteen}");
+    assert!(e16 < 0.01 * PERPENDICULAR_FIRST, "{sixteen}");
+}
+
+#[test]
+fn the_analytic_transfer_gets_the_near_field_right_with_one_sample() {
+    let hemicube = (perpendicular_receiver("1", "hemicube") - PERPENDICULAR_FIRST).abs();
+    let analytic = (perpendicular_receiver("1", "analytic") - PERPENDICULAR_FIRST).abs();
+    assert!(
+        analytic < 0.001 * PERPENDICULAR_FIRST,
+        "analytic error {analytic}"
+    );
+    assert!(
+        analytic < hemicube / 10.0,
+        "analytic {analytic} vs hemicube {hemicube}"
+    );
+}
+
+#[test]
+fn rotation_is_seeded_and_reproducible() {
+    let spec = scenes::cornell_box();
+    let p = |seed: &'static str| {
+        vec![
+            ("element_size", "0.1"),
+            ("resolution", "32"),
+            ("rotate", "true"),
+            ("seed", seed),
+        ]
+    };
+    let a = solve_spec(&spec, &p("1")).1.solution.radiosity;
+    let b = solve_spec(&spec, &p("1")).1.solution.radiosity;
+    let c = solve_spec(&spec, &p("2")).1.solution.radiosity;
+    assert!(a == b, "same seed, same result");
+    assert!(a != c, "another seed turns the hemicubes differently");
+    // Both are the same light to within the hemicube's discretisation at N = 32.
+    let total = |r: &Vec<[f64; 3]>| r.iter().map(|l| l[0]).sum::<f64>();
+    assert!((total(&a) - total(&c)).abs() < 0.02 * total(&a));
+}
