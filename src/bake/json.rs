@@ -1,5 +1,5 @@
-//! The form-factor JSON of API.md: receiver elements in world space with their glTF source,
-//! and the CSR rows `F(i → j)`.
+//! The JSON documents of API.md: receiver elements in world space with their glTF source,
+//! and, as the run provides them, the CSR rows `F(i → j)`, radiosity and irradiance.
 
 use std::io::Write;
 
@@ -76,6 +76,50 @@ pub struct Stats {
     pub solve_ms: f64,
 }
 
+/// The area-weighted mean radiosity of one surface (an extension of API.md).
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct SurfaceMean {
+    pub node: String,
+    pub mesh: usize,
+    pub primitive: usize,
+    /// Receiving area (both faces of a double-sided surface).
+    pub area: f64,
+    pub radiosity: [f64; 3],
+    pub irradiance: [f64; 3],
+}
+
+/// The mean radiosity and irradiance of every surface.
+pub fn surface_means(
+    scene: &Scene,
+    mesh: &Mesh,
+    radiosity: &[[f64; 3]],
+    irradiance: &[[f64; 3]],
+) -> Vec<SurfaceMean> {
+    let mut sums = vec![([0.0; 3], [0.0; 3], 0.0); scene.surfaces.len()];
+    for (i, e) in mesh.elements.iter().enumerate() {
+        let s = scene.triangles[e.triangle as usize].surface as usize;
+        let (l, ir, a) = &mut sums[s];
+        for c in 0..3 {
+            l[c] += e.area * radiosity[i][c];
+            ir[c] += e.area * irradiance[i][c];
+        }
+        *a += e.area;
+    }
+    scene
+        .surfaces
+        .iter()
+        .zip(sums)
+        .map(|(s, (l, ir, a))| SurfaceMean {
+            node: s.node_name.clone(),
+            mesh: s.mesh,
+            primitive: s.primitive,
+            area: a,
+            radiosity: l.map(|x| if a > 0.0 { x / a } else { 0.0 }),
+            irradiance: ir.map(|x| if a > 0.0 { x / a } else { 0.0 }),
+        })
+        .collect()
+}
+
 #[derive(Serialize)]
 struct Csr<'a> {
     format: &'static str,
@@ -85,32 +129,41 @@ struct Csr<'a> {
     values: &'a [f64],
 }
 
-/// The whole document.
+fn csr<S: serde::Serializer>(m: &Option<&FormFactorMatrix>, s: S) -> Result<S::Ok, S::Error> {
+    match m {
+        Some(m) => Csr {
+            format: "csr",
+            rows: m.rows,
+            row_offsets: &m.row_offsets,
+            columns: &m.columns,
+            values: &m.values,
+        }
+        .serialize(s),
+        None => s.serialize_none(),
+    }
+}
+
+/// The whole document; absent parts are left out.
 #[derive(Serialize)]
-pub struct FormFactorDocument<'a> {
+pub struct Document<'a> {
     pub method: Method,
     pub resolution: u32,
     pub patches: &'a [ElementRecord],
-    #[serde(serialize_with = "csr")]
-    pub form_factors: &'a FormFactorMatrix,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub radiosity: Option<&'a [[f64; 3]]>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub irradiance: Option<&'a [[f64; 3]]>,
+    #[serde(skip_serializing_if = "Option::is_none", serialize_with = "csr")]
+    pub form_factors: Option<&'a FormFactorMatrix>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub surfaces: Option<&'a [SurfaceMean]>,
+    /// How the solve ended (an extension of API.md): params, stop reason, energy.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub solve: Option<serde_json::Value>,
     pub stats: &'a Stats,
 }
 
-fn csr<S: serde::Serializer>(m: &&FormFactorMatrix, s: S) -> Result<S::Ok, S::Error> {
-    Csr {
-        format: "csr",
-        rows: m.rows,
-        row_offsets: &m.row_offsets,
-        columns: &m.columns,
-        values: &m.values,
-    }
-    .serialize(s)
-}
-
 /// Writes the document as JSON, streaming (nothing is built in memory first).
-pub fn write_form_factor_json(
-    doc: &FormFactorDocument<'_>,
-    out: impl Write,
-) -> serde_json::Result<()> {
+pub fn write_json(doc: &Document<'_>, out: impl Write) -> serde_json::Result<()> {
     serde_json::to_writer(out, doc)
 }

@@ -4,7 +4,7 @@ use std::io::{BufWriter, Write};
 use std::path::PathBuf;
 
 use clap::Args;
-use hemibake::bake::{element_records, write_form_factor_json, FormFactorDocument};
+use hemibake::bake::{element_records, write_json, Document};
 use hemibake::solver::form_factors;
 
 use super::{load_scene, progress_bar, CliError, SolveArgs};
@@ -32,16 +32,20 @@ pub fn run(args: &FormFactorArgs) -> Result<(), CliError> {
         .map_err(|e| CliError::BadArguments(e.to_string()))?;
     bar.finish_and_clear();
     let records = element_records(&scene, &ff.mesh);
-    let doc = FormFactorDocument {
+    let doc = Document {
         method: params.method,
         resolution: params.resolution,
         patches: &records,
-        form_factors: &ff.matrix,
+        radiosity: None,
+        irradiance: None,
+        form_factors: Some(&ff.matrix),
+        surfaces: None,
+        solve: None,
         stats: &ff.stats,
     };
     let write = || -> std::io::Result<()> {
         let mut out = BufWriter::new(std::fs::File::create(&args.output)?);
-        write_form_factor_json(&doc, &mut out)?;
+        write_json(&doc, &mut out)?;
         out.flush()
     };
     write().map_err(|e| CliError::Other(format!("cannot write {}: {e}", args.output.display())))?;

@@ -1,5 +1,6 @@
 //! Command-line arguments and the subcommands.
 
+mod bake;
 mod form_factors;
 mod inspect;
 
@@ -26,6 +27,8 @@ pub enum Command {
     Inspect(inspect::InspectArgs),
     /// Compute the element form-factor matrix and write it as JSON (API.md).
     FormFactors(Box<form_factors::FormFactorArgs>),
+    /// Solve for radiosity and write the baked .glb (vertex colours) and optionally JSON.
+    Bake(Box<bake::BakeArgs>),
 }
 
 /// Meshing parameters, named as in API.md (kebab-cased).
@@ -158,6 +161,7 @@ pub fn run(cli: Cli) -> Result<(), CliError> {
     match cli.command {
         Command::Inspect(args) => inspect::run(&args),
         Command::FormFactors(args) => form_factors::run(&args),
+        Command::Bake(args) => bake::run(&args),
     }
 }
 

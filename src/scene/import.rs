@@ -143,7 +143,7 @@ fn validation_error(e: gltf::Error) -> ImportError {
 
 fn walk_scene(
     doc: &gltf::Document,
-    locals: &[glam::DMat4],
+    locals: &[(glam::DMat4, super::LocalTransform)],
     warnings: &mut Vec<String>,
 ) -> Result<Vec<NodeInfo>, ImportError> {
     let json = doc.as_json();

@@ -13,4 +13,4 @@ mod primitive;
 
 pub use error::ImportError;
 pub use import::{import, ImportLimits};
-pub use model::{Dropped, Material, NodeInfo, Scene, Surface, Triangle};
+pub use model::{Dropped, LocalTransform, Material, NodeInfo, Scene, Surface, Triangle};

@@ -91,7 +91,22 @@ pub struct NodeInfo {
     pub index: usize,
     pub name: String,
     pub parent: Option<usize>,
+    /// The transform as the file wrote it (so a baked file can keep it).
+    pub local: LocalTransform,
     pub world: DMat4,
+}
+
+/// A node's local transform in the form its file gave.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub enum LocalTransform {
+    /// Column-major 4 × 4.
+    Matrix([f64; 16]),
+    /// Translation, rotation (x, y, z, w), scale; absent parts are the identity.
+    Trs {
+        translation: Option<[f64; 3]>,
+        rotation: Option<[f64; 4]>,
+        scale: Option<[f64; 3]>,
+    },
 }
 
 /// Counts of triangles the importer dropped, by reason. Dropping is never an error.

@@ -6,7 +6,7 @@
 use glam::{DMat4, DQuat, DVec3};
 use serde::Deserialize;
 
-use super::{ImportError, NodeInfo};
+use super::{ImportError, LocalTransform, NodeInfo};
 
 #[derive(Deserialize, Default)]
 struct RawRoot {
@@ -22,14 +22,26 @@ struct RawNode {
     scale: Option<[f64; 3]>,
 }
 
-/// Each node's local transform, by node index, read from the glTF JSON.
-pub fn local_transforms(json: &[u8]) -> Result<Vec<DMat4>, ImportError> {
+/// Each node's local transform, by node index, read from the glTF JSON: as a matrix, and as
+/// the file wrote it.
+pub fn local_transforms(json: &[u8]) -> Result<Vec<(DMat4, LocalTransform)>, ImportError> {
     let raw: RawRoot =
         serde_json::from_slice(json).map_err(|e| ImportError::Json(e.to_string()))?;
     raw.nodes
         .iter()
         .enumerate()
-        .map(|(i, n)| local(n).map_err(|d| ImportError::invalid(format!("nodes[{i}]"), d)))
+        .map(|(i, n)| {
+            let m = local(n).map_err(|d| ImportError::invalid(format!("nodes[{i}]"), d))?;
+            let as_written = match n.matrix {
+                Some(m) => LocalTransform::Matrix(m),
+                None => LocalTransform::Trs {
+                    translation: n.translation,
+                    rotation: n.rotation,
+                    scale: n.scale,
+                },
+            };
+            Ok((m, as_written))
+        })
         .collect()
 }
 
@@ -61,7 +73,7 @@ pub fn walk(
     roots: &[usize],
     children: &dyn Fn(usize) -> Vec<usize>,
     name: &dyn Fn(usize) -> Option<String>,
-    locals: &[DMat4],
+    locals: &[(DMat4, LocalTransform)],
 ) -> Result<Vec<NodeInfo>, ImportError> {
     let mut seen = vec![false; locals.len()];
     let mut out = Vec::new();
@@ -80,7 +92,7 @@ pub fn walk(
                 "appears twice in the scene's hierarchy (a cycle, or two parents)",
             ));
         }
-        let world = parent_world * *local;
+        let world = parent_world * local.0;
         if !world.is_finite() {
             return Err(ImportError::invalid(
                 format!("nodes[{node}]"),
@@ -91,6 +103,7 @@ pub fn walk(
             index: node,
             name: name(node).unwrap_or_else(|| format!("node{node}")),
             parent,
+            local: local.1.clone(),
             world,
         });
         for c in children(node).into_iter().rev() {
@@ -107,7 +120,7 @@ mod tests {
     #[test]
     fn trs_is_translation_times_rotation_times_scale() {
         let json = br#"{"nodes":[{"translation":[1,2,3],"rotation":[0,0,0.7071067811865476,0.7071067811865476],"scale":[2,2,2]}]}"#;
-        let m = local_transforms(json).unwrap()[0];
+        let m = local_transforms(json).unwrap()[0].0;
         let p = m.transform_point3(DVec3::X);
         assert!((p - DVec3::new(1.0, 4.0, 3.0)).length() < 1e-12, "{p}");
     }
@@ -115,7 +128,7 @@ mod tests {
     #[test]
     fn translations_keep_f64_precision() {
         let json = br#"{"nodes":[{"translation":[100000.123456789,0,0]}]}"#;
-        let m = local_transforms(json).unwrap()[0];
+        let m = local_transforms(json).unwrap()[0].0;
         assert_eq!(m.w_axis.x, 100000.123456789);
     }
 
@@ -131,7 +144,12 @@ mod tests {
 
     #[test]
     fn cycles_are_refused() {
-        let locals = vec![DMat4::IDENTITY; 2];
+        let trs = LocalTransform::Trs {
+            translation: None,
+            rotation: None,
+            scale: None,
+        };
+        let locals = vec![(DMat4::IDENTITY, trs); 2];
         let children = |n: usize| vec![1 - n];
         let e = walk(&[0], &children, &|_| None, &locals)
             .err()

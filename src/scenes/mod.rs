@@ -23,5 +23,9 @@ pub fn all() -> Vec<(&'static str, SceneSpec)> {
             "blocked_parallel_squares",
             blocked_parallel_squares(1.0, 0.5),
         ),
+        (
+            "element_under_disk",
+            element_under_disk(0.01, 0.5, 1.0, 256),
+        ),
     ]
 }
