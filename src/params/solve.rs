@@ -64,16 +64,16 @@ pub enum Exposure {
     Fixed(f64),
 }
 
-/// How a shot's energy reaches each receiving element.
+/// How a shot's hemicube form factor `F(i → j)` becomes the receiver's `F(j → i)`.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize)]
 #[serde(rename_all = "lowercase")]
 pub enum Transfer {
-    /// `F(j → i)` in closed form from the receiver's centroid to the shooting patch, times
-    /// the fraction of the receiver the hemicube sees: exact in the near field, where a
-    /// point hemicube at the shooter misjudges nearby receivers.
+    /// Reciprocity through closed forms: `F(i → j) · F(x_j → P_i) / F(x_i → E_j)`, with the
+    /// point-to-polygon factors in closed form; right in the near field, where a point
+    /// hemicube at the shooter misjudges nearby receivers.
     #[default]
     Analytic,
-    /// The classical `F(i → j) · A_i / A_j` from the shooter's hemicube alone.
+    /// The classical `F(i → j) · A_i / A_j`.
     Hemicube,
 }
 

@@ -3,13 +3,17 @@
 //! element it reaches receives `ΔB_j = ρ_j ΔB_i F_ji`, and its parent patch's unshot
 //! radiosity grows by the area-weighted share. Patches shoot, elements receive.
 //!
-//! `F_ji` is either the classical reciprocal `F_ij A_i / A_j` of the shooter's hemicube
-//! ([`Transfer::Hemicube`]), or ([`Transfer::Analytic`]) the closed-form factor from the
-//! receiver's centroid to the shooting patch times the fraction of the receiver the hemicube
-//! sees. A point hemicube at the shooter misjudges receivers close to it (near a shared edge
-//! it sees them at grazing angles from one point); the closed form does not, and in a closed
-//! room the analytic factors of each receiver sum to 1 exactly, so uniform emission gives
-//! uniform radiosity.
+//! `F_ji` comes from the shooter's hemicube `F_ij` (which knows visibility) and reciprocity.
+//! [`Transfer::Hemicube`] is the classical `F_ji = F_ij · A_i / A_j`. It assumes the hemicube's
+//! point value `F_ij` is the patch's average, which fails in the near field: next to a shared
+//! edge, one point sees a neighbour at grazing angles that most of the patch does not.
+//! [`Transfer::Analytic`] takes only visibility from the hemicube and the geometry from
+//! closed forms: `F_ji = v_ij · F(x_j → P_i)`, the closed-form factor from the receiver's
+//! centroid to the shooting patch times the fraction `v_ij` of the receiver the hemicube
+//! sees (its visible pixels over all its pixels). In a closed room each receiver's factors
+//! then sum to 1 exactly, so uniform emission gives uniform radiosity. For receivers too small
+//! for the pixels, `v_ij` is the visible form factor over the closed-form one seen from the
+//! shooter, which is right on average (what one pixel catches stands for all).
 
 use std::time::Instant;
 
@@ -63,7 +67,8 @@ pub fn shoot(
         .collect();
     let side = (params.samples as f64).sqrt().round() as usize;
     let weight = 1.0 / (side * side) as f64;
-    let mut rows: Vec<Vec<(u32, f64, f64)>> = vec![Vec::new(); params.batch as usize];
+    let mut rows: Vec<Vec<(u32, f64)>> = vec![Vec::new(); params.batch as usize];
+    let mut coverages: Vec<Vec<(u32, f64, f64)>> = vec![Vec::new(); params.batch as usize];
     let mut chosen = Vec::with_capacity(params.batch as usize);
     loop {
         let unshot_power: f64 = mesh
@@ -107,9 +112,9 @@ pub fn shoot(
         let first_shot = s.shots;
         chosen
             .par_iter()
-            .zip(rows.par_iter_mut())
+            .zip(rows.par_iter_mut().zip(coverages.par_iter_mut()))
             .enumerate()
-            .for_each(|(k, (&pi, row))| {
+            .for_each(|(k, (&pi, (row, coverage)))| {
                 let patch = &mesh.patches[pi];
                 let shot = first_shot + k as u64;
                 workspaces.with(|ws, acc| {
@@ -124,11 +129,25 @@ pub fn shoot(
                         let frame = Frame::new(pt - p.vis.centre, patch.normal, angle);
                         ws.form_factors(p.vis, &frame, acc);
                     }
-                    acc.drain_with_coverage(row);
+                    acc.drain_with_coverage(coverage);
                     let mut scratch = Vec::new();
-                    for (j, f, covered) in row.iter_mut() {
-                        let (v, u) = (*f * weight, *covered * weight);
-                        *f = transfer(p, params.transfer, patch, *j as usize, v, u, &mut scratch);
+                    row.clear();
+                    for &(j, f, covered) in coverage.iter() {
+                        let seen = Seen {
+                            visible: f * weight,
+                            covered: covered * weight,
+                        };
+                        let t = transfer(
+                            p,
+                            params.transfer,
+                            patch,
+                            &points,
+                            j as usize,
+                            seen,
+                            params.resolution,
+                            &mut scratch,
+                        );
+                        row.push((j, t));
                     }
                 });
             });
@@ -171,32 +190,58 @@ fn select(unshot: &[[f64; 3]], mesh: &crate::mesh::Mesh, k: usize, out: &mut Vec
     }
 }
 
-/// `F(j → patch)` for receiver `j`, which the patch's hemicube sees with form factor `f` out
-/// of `covered` (its unoccluded share).
+/// What a shot's hemicube says of one receiver (averaged over its sample points): the form
+/// factor of the pixels it shows, and of all the pixels it covers, hidden or not.
+#[derive(Clone, Copy, Debug)]
+struct Seen {
+    visible: f64,
+    covered: f64,
+}
+
+/// A receiver is resolved by the hemicube when its closed-form factor is worth at least this
+/// many of the largest pixels (the top face's centre, `(2/N)² / π`; elsewhere pixels are
+/// smaller, so the count is a floor). With 16 or more pixels its visible fraction is read off
+/// its own pixels (visible over covered). A smaller receiver takes the ratio of its visible
+/// pixels to its closed-form factor instead, which is right on average whether a pixel centre
+/// happens to fall on it or not. The choice depends on geometry alone, never on the pixels
+/// caught, so neither branch is biased by it.
+const RESOLVED_PIXELS: f64 = 16.0;
+
+/// `F(j → patch)` for receiver `j`, which the patch's hemicube at `points` sees as `seen`.
 fn transfer(
     p: &Problem,
     how: Transfer,
     patch: &crate::mesh::Patch,
+    points: &[glam::DVec3],
     j: usize,
-    f: f64,
-    covered: f64,
+    seen: Seen,
+    resolution: u32,
     scratch: &mut Vec<glam::DVec3>,
 ) -> f64 {
     let e = &p.mesh.elements[j];
-    match how {
-        Transfer::Hemicube => f * patch.area / e.area,
-        Transfer::Analytic => {
-            let seen = if covered > 0.0 {
-                (f / covered).min(1.0)
-            } else {
-                0.0
-            };
-            seen * point_to_polygon(e.centroid, e.normal, &patch.corners, scratch)
-        }
+    let classical = seen.visible * patch.area / e.area;
+    if how == Transfer::Hemicube {
+        return classical;
     }
+    let corners = p.mesh.element_corners(j);
+    let closed_form: f64 = points
+        .iter()
+        .map(|&x| point_to_polygon(x, patch.normal, &corners, scratch))
+        .sum::<f64>()
+        / points.len() as f64;
+    if closed_form <= 0.0 {
+        return classical;
+    }
+    let largest_pixel = 4.0 / (std::f64::consts::PI * (resolution * resolution) as f64);
+    let visible = if closed_form >= RESOLVED_PIXELS * largest_pixel && seen.covered > 0.0 {
+        seen.visible / seen.covered
+    } else {
+        seen.visible / closed_form
+    };
+    visible * point_to_polygon(e.centroid, e.normal, &patch.corners, scratch)
 }
 
-/// Shoots patch `pi`'s unshot radiosity to the receivers of its row `(j, F(j → pi), _)`.
+/// Shoots patch `pi`'s unshot radiosity to the receivers of its row `(j, F(j → pi))`.
 ///
 /// With the analytic transfer each receiver gets what the closed form says at its centroid,
 /// so the power received can differ from the power shot by the centroid rule's quadrature
@@ -205,7 +250,7 @@ fn transfer(
 fn distribute(
     p: &Problem,
     pi: usize,
-    row: &[(u32, f64, f64)],
+    row: &[(u32, f64)],
     unshot: &mut [[f64; 3]],
     s: &mut Solution,
 ) {
@@ -213,7 +258,7 @@ fn distribute(
     let dl = std::mem::take(&mut unshot[pi]);
     let shot = mesh.patches[pi].area * sum3(dl);
     let mut received = 0.0;
-    for &(j, g, _) in row {
+    for &(j, g) in row {
         let j = j as usize;
         let e = &mesh.elements[j];
         let parent = e.patch as usize;
