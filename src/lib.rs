@@ -1,8 +1,10 @@
 //! hemibake: diffuse global illumination (hemicube radiosity) baked into glTF scenes.
 //!
-//! The pipeline so far: [`scene::import`] turns glTF bytes into world-space triangles with
-//! radiosity materials, and [`mesh::subdivide`] cuts them into shooting patches and receiving
-//! elements. [`scenes`] builds the canonical test scenes; [`inspect`] reports on a scene.
+//! The pipeline: [`scene::import`] turns glTF bytes into world-space triangles with radiosity
+//! materials; [`mesh::subdivide`] cuts them into shooting patches and receiving elements;
+//! [`visibility`] computes hemicube form factors over a [`bsp`] tree with one of the four
+//! methods; [`solver::solve`] finds the radiosity; [`bake`] writes the baked glTF and the JSON
+//! documents. [`scenes`] builds the canonical test scenes; [`inspect`] reports on a scene.
 
 // Per-channel and per-element loops index several parallel arrays in step; zipped iterators
 // would hide which arrays move together.
