@@ -137,16 +137,7 @@ pub fn shoot(
                             visible: f * weight,
                             covered: covered * weight,
                         };
-                        let t = transfer(
-                            p,
-                            params.transfer,
-                            patch,
-                            &points,
-                            j as usize,
-                            seen,
-                            params.resolution,
-                            &mut scratch,
-                        );
+                        let t = transfer(p, params, patch, &points, j as usize, seen, &mut scratch);
                         row.push((j, t));
                     }
                 });
@@ -210,17 +201,17 @@ const RESOLVED_PIXELS: f64 = 16.0;
 /// `F(j → patch)` for receiver `j`, which the patch's hemicube at `points` sees as `seen`.
 fn transfer(
     p: &Problem,
-    how: Transfer,
+    params: &SolveParams,
     patch: &crate::mesh::Patch,
     points: &[glam::DVec3],
     j: usize,
     seen: Seen,
-    resolution: u32,
     scratch: &mut Vec<glam::DVec3>,
 ) -> f64 {
+    let resolution = params.resolution;
     let e = &p.mesh.elements[j];
     let classical = seen.visible * patch.area / e.area;
-    if how == Transfer::Hemicube {
+    if params.transfer == Transfer::Hemicube {
         return classical;
     }
     let corners = p.mesh.element_corners(j);
