@@ -27,30 +27,56 @@ pub fn form_factors(
     progress: &(dyn Fn(usize, usize) + Sync),
 ) -> Result<FormFactors, Error> {
     let start = Instant::now();
-    let mesh = subdivide(scene, &params.mesh)?;
-    let vis = VisScene::new(&mesh, Default::default());
-    let table = Arc::new(DeltaTable::new(params.resolution as usize));
-    let workspaces = Workspaces::new(params.method, table, mesh.elements.len());
+    let prepared = Prepared::new(scene, params)?;
+    let (mesh, vis, workspaces) = (&prepared.mesh, &prepared.vis, &prepared.workspaces);
     let total = mesh.elements.len();
     let done = std::sync::atomic::AtomicUsize::new(0);
     let tick = |k: usize| {
         let d = done.fetch_add(k, std::sync::atomic::Ordering::Relaxed) + k;
         progress(d, total);
     };
-    let matrix = element_rows(&mesh, &vis, &workspaces, &|_| true, &tick);
+    let matrix = element_rows(mesh, vis, workspaces, &|_| true, &tick);
     let stats = Stats {
-        patches: mesh.patches.len(),
-        elements: mesh.elements.len(),
-        bsp_fragments: vis.bsp.fragments.len(),
-        bsp_depth: vis.bsp.depth,
-        hemicube_bytes: hemicube_bytes(params.method, params.resolution as usize),
-        workspaces: workspaces.created(),
         form_factor_ms: start.elapsed().as_secs_f64() * 1e3,
-        ..Default::default()
+        ..prepared.stats(params)
     };
     Ok(FormFactors {
-        mesh,
+        mesh: prepared.mesh,
         matrix,
         stats,
     })
+}
+
+/// What every solve builds first: the mesh, its BSP tree, and the hemicube workspaces.
+pub(super) struct Prepared {
+    pub mesh: Mesh,
+    pub vis: VisScene,
+    pub workspaces: Workspaces,
+}
+
+impl Prepared {
+    pub fn new(scene: &Scene, params: &SolveParams) -> Result<Prepared, Error> {
+        let mesh = subdivide(scene, &params.mesh)?;
+        let vis = VisScene::new(&mesh, Default::default());
+        let table = Arc::new(DeltaTable::new(params.resolution as usize));
+        let workspaces = Workspaces::new(params.method, table, mesh.elements.len());
+        Ok(Prepared {
+            mesh,
+            vis,
+            workspaces,
+        })
+    }
+
+    /// The statistics known before solving (and the workspaces made so far).
+    pub fn stats(&self, params: &SolveParams) -> Stats {
+        Stats {
+            patches: self.mesh.patches.len(),
+            elements: self.mesh.elements.len(),
+            bsp_fragments: self.vis.bsp.fragments.len(),
+            bsp_depth: self.vis.bsp.depth,
+            hemicube_bytes: hemicube_bytes(params.method, params.resolution as usize),
+            workspaces: self.workspaces.created(),
+            ..Default::default()
+        }
+    }
 }

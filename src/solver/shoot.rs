@@ -45,7 +45,6 @@ pub fn shoot(
     let mut s = Solution {
         radiosity: p.emission.clone(),
         irradiance: vec![[0.0; 3]; ne],
-        history: vec![1.0],
         energy: Energy {
             emitted,
             unshot: emitted,
@@ -78,6 +77,7 @@ pub fn shoot(
             .map(|(pt, u)| pt.area * sum3(*u))
             .sum();
         s.energy.unshot = unshot_power;
+        s.history.push(unshot_power / emitted);
         s.unshot_fraction = unshot_power / emitted;
         control.progress.update(
             s.shots,
@@ -146,13 +146,6 @@ pub fn shoot(
             distribute(p, pi, row, &mut unshot, &mut s);
         }
         s.shots += chosen.len() as u64;
-        let unshot_power: f64 = mesh
-            .patches
-            .iter()
-            .zip(&unshot)
-            .map(|(pt, u)| pt.area * sum3(*u))
-            .sum();
-        s.history.push(unshot_power / emitted);
     }
 }
 

@@ -34,7 +34,8 @@ pub struct Solution {
     /// Unshot power / emitted power at the end (full-matrix: last sweep's change / emitted).
     pub unshot_fraction: f64,
     pub stop: Option<StopReason>,
-    /// The unshot fraction after each batch of shots (or each sweep), starting at 1.
+    /// The unshot fraction before each batch of shots and at the end (full-matrix: after each
+    /// sweep), starting at 1 (0 when nothing emits).
     pub history: Vec<f64>,
     pub energy: Energy,
 }

@@ -1,68 +1,29 @@
 //! `bsp-back-to-front`: the painter's algorithm over the BSP tree (farthest first, each
 //! polygon overwriting what it covers); form factors are summed after drawing.
 
-use std::ops::ControlFlow;
 use std::sync::Arc;
 
-use super::idbuffer::span_form_factor;
-use super::idbuffer::IdBuffer;
-use super::scene::below;
-use super::{Accum, VisScene, Visibility, ABSORBED};
+use super::bsp_ids::BspIds;
+use super::{Accum, VisScene, Visibility};
 use crate::bsp::Order;
-use crate::hemicube::{DeltaTable, Frame, Projector};
+use crate::hemicube::{DeltaTable, Frame};
 
-pub struct BackToFront {
-    table: Arc<DeltaTable>,
-    projector: Projector,
-    ids: IdBuffer,
-    stack: Vec<(u32, bool)>,
-}
+pub struct BackToFront(BspIds);
 
 impl BackToFront {
     pub fn new(table: Arc<DeltaTable>) -> Self {
-        let n = table.resolution();
-        BackToFront {
-            projector: Projector::new(n),
-            ids: IdBuffer::new(n),
-            table,
-            stack: Vec::new(),
-        }
+        BackToFront(BspIds::new(table))
     }
 }
 
 impl Visibility for BackToFront {
     fn form_factors(&mut self, scene: &VisScene, frame: &Frame, out: &mut Accum) {
-        let Self {
-            table,
-            projector,
-            ids,
-            stack,
-        } = self;
-        ids.clear();
-        let cull = |b: &_| below(b, frame.apex, frame.n);
-        scene
-            .bsp
-            .traverse(frame.apex, Order::BackToFront, stack, cull, |f| {
-                let poly = &scene.polygons[f.source as usize];
-                if let Some(side) =
-                    projector.prepare(frame, scene.bsp.fragment_points(f), poly.normal)
-                {
-                    let id = scene.receiver(f.source, side);
-                    let mut covered = 0.0;
-                    projector.spans(|s| {
-                        covered += span_form_factor(table, s);
-                        ids.span_mut(s).fill(id);
-                    });
-                    if id != ABSORBED && covered > 0.0 {
-                        out.add_unoccluded(id, covered);
-                    }
-                }
-                ControlFlow::Continue(())
-            });
-        ids.sum(table, out);
+        let overwrite = |pixels: &mut [u32], id: u32| pixels.fill(id);
+        self.0
+            .draw(scene, frame, Order::BackToFront, overwrite, out);
     }
 
     fn hemicube_bytes(&self) -> usize {
-        self.ids.bytes()
+        self.0.bytes()
     }
 }

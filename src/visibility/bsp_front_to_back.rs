@@ -1,72 +1,34 @@
 //! `bsp-front-to-back`: nearest first over the BSP tree; a pixel takes the first id written to
 //! it; form factors are summed after drawing.
 
-use std::ops::ControlFlow;
 use std::sync::Arc;
 
-use super::idbuffer::span_form_factor;
-use super::idbuffer::{IdBuffer, EMPTY};
-use super::scene::below;
-use super::{Accum, VisScene, Visibility, ABSORBED};
+use super::bsp_ids::BspIds;
+use super::idbuffer::EMPTY;
+use super::{Accum, VisScene, Visibility};
 use crate::bsp::Order;
-use crate::hemicube::{DeltaTable, Frame, Projector};
+use crate::hemicube::{DeltaTable, Frame};
 
-pub struct FrontToBack {
-    table: Arc<DeltaTable>,
-    projector: Projector,
-    ids: IdBuffer,
-    stack: Vec<(u32, bool)>,
-}
+pub struct FrontToBack(BspIds);
 
 impl FrontToBack {
     pub fn new(table: Arc<DeltaTable>) -> Self {
-        let n = table.resolution();
-        FrontToBack {
-            projector: Projector::new(n),
-            ids: IdBuffer::new(n),
-            table,
-            stack: Vec::new(),
-        }
+        FrontToBack(BspIds::new(table))
     }
 }
 
 impl Visibility for FrontToBack {
     fn form_factors(&mut self, scene: &VisScene, frame: &Frame, out: &mut Accum) {
-        let Self {
-            table,
-            projector,
-            ids,
-            stack,
-        } = self;
-        ids.clear();
-        let cull = |b: &_| below(b, frame.apex, frame.n);
-        scene
-            .bsp
-            .traverse(frame.apex, Order::FrontToBack, stack, cull, |f| {
-                let poly = &scene.polygons[f.source as usize];
-                if let Some(side) =
-                    projector.prepare(frame, scene.bsp.fragment_points(f), poly.normal)
-                {
-                    let id = scene.receiver(f.source, side);
-                    let mut covered = 0.0;
-                    projector.spans(|s| {
-                        covered += span_form_factor(table, s);
-                        for px in ids.span_mut(s) {
-                            if *px == EMPTY {
-                                *px = id;
-                            }
-                        }
-                    });
-                    if id != ABSORBED && covered > 0.0 {
-                        out.add_unoccluded(id, covered);
-                    }
-                }
-                ControlFlow::Continue(())
-            });
-        ids.sum(table, out);
+        let write_free = |pixels: &mut [u32], id: u32| {
+            for px in pixels.iter_mut().filter(|px| **px == EMPTY) {
+                *px = id;
+            }
+        };
+        self.0
+            .draw(scene, frame, Order::FrontToBack, write_free, out);
     }
 
     fn hemicube_bytes(&self) -> usize {
-        self.ids.bytes()
+        self.0.bytes()
     }
 }

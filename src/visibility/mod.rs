@@ -5,6 +5,7 @@ mod accum;
 mod bitbuffer;
 mod bsp_back_to_front;
 mod bsp_front_to_back;
+mod bsp_ids;
 mod idbuffer;
 mod pool;
 mod rows;
