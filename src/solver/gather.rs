@@ -4,7 +4,7 @@
 use std::time::Instant;
 
 use super::problem::Problem;
-use super::{Control, Energy, Solution, StopReason};
+use super::{Control, Solution, StopReason};
 use crate::params::SolveParams;
 use crate::visibility::FormFactorMatrix;
 
@@ -21,21 +21,12 @@ pub fn gauss_seidel(
 ) -> Solution {
     let mesh = p.mesh;
     let ne = mesh.elements.len();
-    let emitted = p.emitted_power();
-    let mut s = Solution {
-        radiosity: p.emission.clone(),
-        irradiance: vec![[0.0; 3]; ne],
-        history: vec![if emitted > 0.0 { 1.0 } else { 0.0 }],
-        energy: Energy {
-            emitted,
-            ..Default::default()
-        },
-        ..Default::default()
-    };
-    if emitted <= 0.0 {
-        s.stop = Some(StopReason::NoLight);
+    let mut s = p.initial_solution();
+    if s.stop.is_some() {
         return s;
     }
+    let emitted = s.energy.emitted;
+    s.history.push(1.0);
     let max_sweeps = params.max_shots.unwrap_or(DEFAULT_MAX_SWEEPS);
     let mut gathered = vec![[0.0f64; 3]; ne];
     loop {

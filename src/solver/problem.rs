@@ -1,5 +1,6 @@
 //! The per-element data a solve needs, gathered once from the scene.
 
+use super::{Energy, Solution, StopReason};
 use crate::mesh::Mesh;
 use crate::scene::Scene;
 use crate::visibility::VisScene;
@@ -35,5 +36,30 @@ impl<'a> Problem<'a> {
             .zip(&self.emission)
             .map(|(e, l)| e.area * (l[0] + l[1] + l[2]))
             .sum()
+    }
+
+    /// Where every solve starts: radiosity = emission, nothing received, all emitted power
+    /// unshot; stopped already (`NoLight`, history `[0]`) when nothing emits. The history is
+    /// otherwise empty for the solver to fill.
+    pub fn initial_solution(&self) -> Solution {
+        let emitted = self.emitted_power();
+        let mut s = Solution {
+            radiosity: self.emission.clone(),
+            irradiance: vec![[0.0; 3]; self.mesh.elements.len()],
+            energy: Energy {
+                emitted,
+                unshot: emitted,
+                ..Default::default()
+            },
+            unshot_fraction: 1.0,
+            ..Default::default()
+        };
+        if emitted <= 0.0 {
+            s.stop = Some(StopReason::NoLight);
+            s.unshot_fraction = 0.0;
+            s.energy.unshot = 0.0;
+            s.history = vec![0.0];
+        }
+        s
     }
 }

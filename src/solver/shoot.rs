@@ -21,7 +21,7 @@ use rayon::prelude::*;
 
 use super::problem::Problem;
 use super::samples::{rotation, sample_points};
-use super::{Control, Energy, Solution, StopReason};
+use super::{Control, Solution, StopReason};
 use crate::geometry::point_to_polygon;
 use crate::hemicube::Frame;
 use crate::params::{SolveParams, Transfer};
@@ -40,24 +40,11 @@ pub fn shoot(
     start: Instant,
 ) -> Solution {
     let mesh = p.mesh;
-    let ne = mesh.elements.len();
-    let emitted = p.emitted_power();
-    let mut s = Solution {
-        radiosity: p.emission.clone(),
-        irradiance: vec![[0.0; 3]; ne],
-        energy: Energy {
-            emitted,
-            unshot: emitted,
-            ..Default::default()
-        },
-        unshot_fraction: if emitted > 0.0 { 1.0 } else { 0.0 },
-        ..Default::default()
-    };
-    if emitted <= 0.0 {
-        s.stop = Some(StopReason::NoLight);
-        s.history = vec![0.0];
+    let mut s = p.initial_solution();
+    if s.stop.is_some() {
         return s;
     }
+    let emitted = s.energy.emitted;
     // Unshot radiance per patch; a patch's elements share its triangle's material.
     let mut unshot: Vec<[f64; 3]> = mesh
         .patches
