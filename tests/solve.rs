@@ -294,3 +294,36 @@ fn small_receivers_are_not_lost_at_low_resolution() {
         "hemicube transfer {classical} vs analytic {high}"
     );
 }
+
+#[test]
+fn rotating_the_hemicube_reduces_aliasing() {
+    // Facing squares half a unit apart, 0.1 patches: at N = 32 every patch's hemicube sees the
+    // receiver's elements through the same pixel grid, so their errors line up; a seeded
+    // rotation per shot decorrelates them. Measured RMS error per receiving element against
+    // N = 1024: 1.7e-2 fixed, 2.9e-3 rotated (at N = 16: 3.2e-2 and 8.9e-3).
+    let spec = scenes::parallel_squares(0.5);
+    let run = |n: &str, rotate: &str| {
+        let p = [
+            ("element_size", "0.1"),
+            ("patch_size", "0.1"),
+            ("tolerance", "1e-6"),
+            ("resolution", n),
+            ("rotate", rotate),
+        ];
+        solve_spec(&spec, &p).1.solution.radiosity
+    };
+    let reference = run("1024", "false");
+    let rms = |r: &[[f64; 3]]| {
+        let sq: f64 = r
+            .iter()
+            .zip(&reference)
+            .map(|(a, b)| (a[0] - b[0]).powi(2))
+            .sum();
+        (sq / r.len() as f64).sqrt()
+    };
+    let (fixed, rotated) = (rms(&run("32", "false")), rms(&run("32", "true")));
+    assert!(
+        rotated < fixed / 2.0,
+        "fixed {fixed:e}, rotated {rotated:e}"
+    );
+}
