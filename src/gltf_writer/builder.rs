@@ -28,11 +28,6 @@ impl GltfBuilder {
         &mut self.root
     }
 
-    /// The binary buffer.
-    pub fn bin_mut(&mut self) -> &mut Vec<u8> {
-        &mut self.bin
-    }
-
     /// Appends `v` to the top-level array `key` and returns its index.
     pub fn push(&mut self, key: &str, v: Value) -> usize {
         let arr = self.root[key].as_array_mut();

@@ -38,11 +38,6 @@ impl Accum {
         self.slot(j)[1] += u;
     }
 
-    /// The visible form factor of receiver `j`.
-    pub fn get(&self, j: usize) -> f64 {
-        self.values[j][0]
-    }
-
     /// The non-zero visible entries in column order; the accumulator is left empty.
     pub fn drain_sorted(&mut self, out: &mut Vec<(u32, f64)>) {
         out.clear();

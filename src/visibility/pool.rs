@@ -53,8 +53,4 @@ impl Workspaces {
     pub fn created(&self) -> usize {
         self.created.load(Ordering::Relaxed)
     }
-
-    pub fn table(&self) -> &Arc<DeltaTable> {
-        &self.table
-    }
 }
