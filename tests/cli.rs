@@ -207,3 +207,42 @@ fn form_factors_refuses_bad_parameters_by_name() {
     ]);
     assert_eq!(o.status.code(), Some(2));
 }
+
+#[test]
+fn bake_writes_the_glb_and_json_and_says_what_it_ignored() {
+    let dir = scratch("bake");
+    let input = dir.join("cornell.glb");
+    std::fs::write(&input, scenes::cornell_box().to_glb()).unwrap();
+    let (glb, json) = (dir.join("out.glb"), dir.join("out.json"));
+    let o = hemibake(&[
+        "bake",
+        input.to_str().unwrap(),
+        "-o",
+        glb.to_str().unwrap(),
+        "--json",
+        json.to_str().unwrap(),
+        "--element-size",
+        "0.1",
+        "--resolution",
+        "32",
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    assert!(gltf::Gltf::from_slice(&std::fs::read(&glb).unwrap()).is_ok());
+    let doc: serde_json::Value = serde_json::from_slice(&std::fs::read(&json).unwrap()).unwrap();
+    assert_eq!(doc["surfaces"].as_array().unwrap().len(), 8);
+    // Box.gltf's material is fully metallic by default and nothing emits: both are said.
+    let out = dir.join("box.glb");
+    let o = hemibake(&[
+        "bake",
+        "tests/data/khronos/Box.gltf",
+        "-o",
+        out.to_str().unwrap(),
+    ]);
+    assert!(o.status.success());
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(
+        err.contains("warning: materials[0] is fully metallic"),
+        "{err}"
+    );
+    assert!(err.contains("NoLight"), "{err}");
+}

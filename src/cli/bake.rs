@@ -8,7 +8,7 @@ use clap::Args;
 use hemibake::bake::{bake_glb, write_solution_json};
 use hemibake::solver::{solve, Control};
 
-use super::{load_scene, CliError, SolveArgs};
+use super::{load_scene, print_warnings, CliError, SolveArgs};
 
 #[derive(Args, Debug)]
 pub struct BakeArgs {
@@ -38,6 +38,7 @@ fn write_file(
 
 pub fn run(args: &BakeArgs) -> Result<(), CliError> {
     let scene = load_scene(&args.input)?;
+    print_warnings(&scene);
     let params = args.solve.validate(scene.bounds().diagonal())?;
     let control = Control::default();
     let bar =

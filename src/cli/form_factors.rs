@@ -7,7 +7,7 @@ use clap::Args;
 use hemibake::bake::{element_records, write_json, Document};
 use hemibake::solver::form_factors;
 
-use super::{load_scene, progress_bar, CliError, SolveArgs};
+use super::{load_scene, print_warnings, progress_bar, CliError, SolveArgs};
 
 #[derive(Args, Debug)]
 pub struct FormFactorArgs {
@@ -22,6 +22,7 @@ pub struct FormFactorArgs {
 
 pub fn run(args: &FormFactorArgs) -> Result<(), CliError> {
     let scene = load_scene(&args.input)?;
+    print_warnings(&scene);
     let params = args.solve.validate(scene.bounds().diagonal())?;
     let bar = progress_bar(0, "form factors");
     let progress = |done: usize, total: usize| {

@@ -165,6 +165,13 @@ pub fn run(cli: Cli) -> Result<(), CliError> {
     }
 }
 
+/// Prints the importer's warnings (what it skipped or could not honour) to stderr.
+pub fn print_warnings(scene: &Scene) {
+    for w in &scene.warnings {
+        eprintln!("hemibake: warning: {w}");
+    }
+}
+
 /// Reads and imports a scene file.
 pub fn load_scene(path: &Path) -> Result<Scene, CliError> {
     let bytes = std::fs::read(path)
