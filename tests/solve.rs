@@ -183,12 +183,13 @@ fn batches_change_the_order_not_the_answer() {
         p.push(("batch", batch));
         solve_spec(&spec, &p).1.solution
     };
+    // Measured worst relative difference 3.5e-5 (both converged to 1e-5).
     let (one, many) = (run("1"), run("16"));
     assert!(many.shots >= one.shots);
     for (a, b) in one.radiosity.iter().zip(&many.radiosity) {
         for c in 0..3 {
             assert!(
-                (a[c] - b[c]).abs() <= 1e-3 * b[c].max(1e-3),
+                (a[c] - b[c]).abs() <= 1e-4 * b[c].max(1e-3),
                 "{a:?} vs {b:?}"
             );
         }
@@ -219,6 +220,7 @@ const PERPENDICULAR_FIRST: f64 = 0.5 * 0.200044;
 fn sample_points_cut_the_near_field_error_of_a_large_hemicube_shooter() {
     // With the classical hemicube transfer, one hemicube at each triangle's centroid
     // misjudges the receiver's elements along the common edge; 16 samples do far better.
+    // Measured relative errors: 3.2e-2 with one sample, 1.7e-3 with 16.
     let (one, sixteen) = (
         perpendicular_receiver("1", "hemicube"),
         perpendicular_receiver("16", "hemicube"),
@@ -228,19 +230,20 @@ fn sample_points_cut_the_near_field_error_of_a_large_hemicube_shooter() {
         (sixteen - PERPENDICULAR_FIRST).abs(),
     );
     assert!(e16 < e1 / 2.0, "1 sample: {one}, 16 samples: {sixteen}");
-    assert!(e16 < 0.01 * PERPENDICULAR_FIRST, "{sixteen}");
+    assert!(e16 < 0.005 * PERPENDICULAR_FIRST, "{sixteen}");
 }
 
 #[test]
 fn the_analytic_transfer_gets_the_near_field_right_with_one_sample() {
+    // Measured relative errors: hemicube transfer 3.2e-2, analytic 3.6e-4.
     let hemicube = (perpendicular_receiver("1", "hemicube") - PERPENDICULAR_FIRST).abs();
     let analytic = (perpendicular_receiver("1", "analytic") - PERPENDICULAR_FIRST).abs();
     assert!(
-        analytic < 0.005 * PERPENDICULAR_FIRST,
+        analytic < 0.001 * PERPENDICULAR_FIRST,
         "analytic error {analytic}"
     );
     assert!(
-        analytic < hemicube / 5.0,
+        analytic < hemicube / 10.0,
         "analytic {analytic} vs hemicube {hemicube}"
     );
 }

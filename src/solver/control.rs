@@ -52,6 +52,30 @@ impl Control {
     pub fn cancelled(&self) -> bool {
         self.cancel.load(Ordering::Relaxed)
     }
+
+    /// The one stop test both solvers use, in order of precedence: converged (`fraction` ≤
+    /// `tolerance`), cancelled, `steps` reached `max_steps`, `time_limit` seconds passed.
+    pub fn stop(
+        &self,
+        fraction: f64,
+        tolerance: f64,
+        steps: u64,
+        max_steps: Option<u64>,
+        time_limit: Option<f64>,
+        start: std::time::Instant,
+    ) -> Option<StopReason> {
+        if fraction <= tolerance {
+            Some(StopReason::Converged)
+        } else if self.cancelled() {
+            Some(StopReason::Cancelled)
+        } else if max_steps.is_some_and(|m| steps >= m) {
+            Some(StopReason::MaxShots)
+        } else if time_limit.is_some_and(|t| start.elapsed().as_secs_f64() >= t) {
+            Some(StopReason::TimeLimit)
+        } else {
+            None
+        }
+    }
 }
 
 /// Why a solve ended.

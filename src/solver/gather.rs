@@ -4,7 +4,7 @@
 use std::time::Instant;
 
 use super::problem::Problem;
-use super::{Control, Solution, StopReason};
+use super::{Control, Solution};
 use crate::params::SolveParams;
 use crate::visibility::FormFactorMatrix;
 
@@ -53,20 +53,14 @@ pub fn gauss_seidel(
             s.unshot_fraction,
             start.elapsed().as_millis() as u64,
         );
-        s.stop = if s.unshot_fraction <= params.tolerance {
-            Some(StopReason::Converged)
-        } else if control.cancelled() {
-            Some(StopReason::Cancelled)
-        } else if s.sweeps >= max_sweeps {
-            Some(StopReason::MaxShots)
-        } else if params
-            .time_limit
-            .is_some_and(|t| start.elapsed().as_secs_f64() >= t)
-        {
-            Some(StopReason::TimeLimit)
-        } else {
-            None
-        };
+        s.stop = control.stop(
+            s.unshot_fraction,
+            params.tolerance,
+            s.sweeps,
+            Some(max_sweeps),
+            params.time_limit,
+            start,
+        );
         if s.stop.is_some() {
             break;
         }
@@ -83,10 +77,7 @@ pub fn gauss_seidel(
     }
     // Light leaving = emitted + reflected; what is not received escapes.
     s.energy.escaped = (emitted + leaving - received).max(0.0);
-    s.energy.unshot = change_power(&s);
+    // The last sweep's change, in power: what is still moving.
+    s.energy.unshot = s.unshot_fraction * s.energy.emitted;
     s
-}
-
-fn change_power(s: &Solution) -> f64 {
-    s.unshot_fraction * s.energy.emitted
 }

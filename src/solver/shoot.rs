@@ -21,11 +21,11 @@ use rayon::prelude::*;
 
 use super::problem::Problem;
 use super::samples::{rotation, sample_points};
-use super::{Control, Solution, StopReason};
+use super::{Control, Solution};
 use crate::geometry::point_to_polygon;
 use crate::hemicube::Frame;
 use crate::params::{SolveParams, Transfer};
-use crate::visibility::Workspaces;
+use crate::visibility::{Accum, Visibility, Workspaces};
 
 fn sum3(v: [f64; 3]) -> f64 {
     v[0] + v[1] + v[2]
@@ -51,10 +51,9 @@ pub fn shoot(
         .iter()
         .map(|pt| p.emission[pt.first_element as usize])
         .collect();
-    let side = (params.samples as f64).sqrt().round() as usize;
-    let weight = 1.0 / (side * side) as f64;
-    let mut rows: Vec<Vec<(u32, f64)>> = vec![Vec::new(); params.batch as usize];
-    let mut coverages: Vec<Vec<(u32, f64, f64)>> = vec![Vec::new(); params.batch as usize];
+    // One slot of reused buffers per patch of a batch: nothing is allocated per shot once
+    // the first batch has sized them.
+    let mut slots: Vec<Slot> = (0..params.batch).map(|_| Slot::default()).collect();
     let mut chosen = Vec::with_capacity(params.batch as usize);
     loop {
         let unshot_power: f64 = mesh
@@ -71,20 +70,14 @@ pub fn shoot(
             s.unshot_fraction,
             start.elapsed().as_millis() as u64,
         );
-        let stop = if s.unshot_fraction <= params.tolerance {
-            Some(StopReason::Converged)
-        } else if control.cancelled() {
-            Some(StopReason::Cancelled)
-        } else if params.max_shots.is_some_and(|m| s.shots >= m) {
-            Some(StopReason::MaxShots)
-        } else if params
-            .time_limit
-            .is_some_and(|t| start.elapsed().as_secs_f64() >= t)
-        {
-            Some(StopReason::TimeLimit)
-        } else {
-            None
-        };
+        let stop = control.stop(
+            s.unshot_fraction,
+            params.tolerance,
+            s.shots,
+            params.max_shots,
+            params.time_limit,
+            start,
+        );
         if stop.is_some() {
             s.stop = stop;
             return s;
@@ -99,38 +92,14 @@ pub fn shoot(
         let first_shot = s.shots;
         chosen
             .par_iter()
-            .zip(rows.par_iter_mut().zip(coverages.par_iter_mut()))
+            .zip(slots.par_iter_mut())
             .enumerate()
-            .for_each(|(k, (&pi, (row, coverage)))| {
-                let patch = &mesh.patches[pi];
-                let shot = first_shot + k as u64;
-                workspaces.with(|ws, acc| {
-                    let mut points = Vec::with_capacity(side * side);
-                    sample_points(&patch.corners, side, &mut points);
-                    for (si, &pt) in points.iter().enumerate() {
-                        let angle = if params.rotate {
-                            rotation(params.seed, shot, si)
-                        } else {
-                            0.0
-                        };
-                        let frame = Frame::new(pt - p.vis.centre, patch.normal, angle);
-                        ws.form_factors(p.vis, &frame, acc);
-                    }
-                    acc.drain_with_coverage(coverage);
-                    let mut scratch = Vec::new();
-                    row.clear();
-                    for &(j, f, covered) in coverage.iter() {
-                        let seen = Seen {
-                            visible: f * weight,
-                            covered: covered * weight,
-                        };
-                        let t = transfer(p, params, patch, &points, j as usize, seen, &mut scratch);
-                        row.push((j, t));
-                    }
-                });
+            .for_each(|(k, (&pi, slot))| {
+                workspaces
+                    .with(|ws, acc| shoot_row(p, params, pi, first_shot + k as u64, ws, acc, slot))
             });
-        for (&pi, row) in chosen.iter().zip(&rows) {
-            distribute(p, pi, row, &mut unshot, &mut s);
+        for (&pi, slot) in chosen.iter().zip(&slots) {
+            distribute(p, pi, &slot.row, &mut unshot, &mut s);
         }
         s.shots += chosen.len() as u64;
     }
@@ -158,6 +127,63 @@ fn select(unshot: &[[f64; 3]], mesh: &crate::mesh::Mesh, k: usize, out: &mut Vec
             out.swap(j, j - 1);
             j -= 1;
         }
+    }
+}
+
+/// Reused buffers for one shot.
+#[derive(Default)]
+struct Slot {
+    points: Vec<glam::DVec3>,
+    coverage: Vec<(u32, f64, f64)>,
+    scratch: Vec<glam::DVec3>,
+    /// The shot's result: `(receiver, F(receiver → patch))`.
+    row: Vec<(u32, f64)>,
+}
+
+/// Patch `pi`'s hemicubes (one per sample point) as shot number `shot`, turned into the row
+/// of transfers in `slot.row`.
+fn shoot_row(
+    p: &Problem,
+    params: &SolveParams,
+    pi: usize,
+    shot: u64,
+    ws: &mut dyn Visibility,
+    acc: &mut Accum,
+    slot: &mut Slot,
+) {
+    let patch = &p.mesh.patches[pi];
+    let side = (params.samples as f64).sqrt().round() as usize;
+    sample_points(&patch.corners, side, &mut slot.points);
+    for (si, &pt) in slot.points.iter().enumerate() {
+        let angle = if params.rotate {
+            rotation(params.seed, shot, si)
+        } else {
+            0.0
+        };
+        ws.form_factors(
+            p.vis,
+            &Frame::new(pt - p.vis.centre, patch.normal, angle),
+            acc,
+        );
+    }
+    acc.drain_with_coverage(&mut slot.coverage);
+    let weight = 1.0 / slot.points.len() as f64;
+    slot.row.clear();
+    for &(j, f, covered) in &slot.coverage {
+        let seen = Seen {
+            visible: f * weight,
+            covered: covered * weight,
+        };
+        let t = transfer(
+            p,
+            params,
+            patch,
+            &slot.points,
+            j as usize,
+            seen,
+            &mut slot.scratch,
+        );
+        slot.row.push((j, t));
     }
 }
 

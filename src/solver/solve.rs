@@ -52,7 +52,6 @@ pub fn solve(scene: &Scene, params: &SolveParams, control: &Control) -> Result<S
         solve_ms: start.elapsed().as_secs_f64() * 1e3 - ff_ms,
         ..prepared.stats(params)
     };
-    drop(problem);
     Ok(Solved {
         mesh: prepared.mesh,
         solution,
