@@ -21,6 +21,8 @@ pub mod mesh;
 pub mod params;
 pub mod scene;
 pub mod scenes;
+#[cfg(feature = "server")]
+pub mod service;
 pub mod solver;
 pub mod visibility;
 

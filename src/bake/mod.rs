@@ -115,3 +115,28 @@ pub fn write_solution_json(
     };
     write_json(&doc, out)
 }
+
+/// The form-factor document of API.md (elements and their CSR rows, no radiosity), written
+/// to `out`.
+pub fn write_form_factor_json(
+    scene: &Scene,
+    params: &SolveParams,
+    mesh: &Mesh,
+    matrix: &crate::visibility::FormFactorMatrix,
+    stats: &Stats,
+    out: impl std::io::Write,
+) -> serde_json::Result<()> {
+    let records = element_records(scene, mesh);
+    let doc = Document {
+        method: params.method,
+        resolution: params.resolution,
+        patches: &records,
+        radiosity: None,
+        irradiance: None,
+        form_factors: Some(matrix),
+        surfaces: None,
+        solve: None,
+        stats,
+    };
+    write_json(&doc, out)
+}

@@ -4,7 +4,7 @@ use std::io::{BufWriter, Write};
 use std::path::PathBuf;
 
 use clap::Args;
-use hemibake::bake::{element_records, write_json, Document};
+use hemibake::bake::write_form_factor_json;
 use hemibake::solver::form_factors;
 
 use super::{load_scene, print_warnings, progress_bar, CliError, SolveArgs};
@@ -32,21 +32,9 @@ pub fn run(args: &FormFactorArgs) -> Result<(), CliError> {
     let ff = form_factors(&scene, &params, &progress)
         .map_err(|e| CliError::BadArguments(e.to_string()))?;
     bar.finish_and_clear();
-    let records = element_records(&scene, &ff.mesh);
-    let doc = Document {
-        method: params.method,
-        resolution: params.resolution,
-        patches: &records,
-        radiosity: None,
-        irradiance: None,
-        form_factors: Some(&ff.matrix),
-        surfaces: None,
-        solve: None,
-        stats: &ff.stats,
-    };
     let write = || -> std::io::Result<()> {
         let mut out = BufWriter::new(std::fs::File::create(&args.output)?);
-        write_json(&doc, &mut out)?;
+        write_form_factor_json(&scene, &params, &ff.mesh, &ff.matrix, &ff.stats, &mut out)?;
         out.flush()
     };
     write().map_err(|e| CliError::Other(format!("cannot write {}: {e}", args.output.display())))?;

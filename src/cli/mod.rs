@@ -3,6 +3,8 @@
 mod bake;
 mod form_factors;
 mod inspect;
+#[cfg(feature = "server")]
+mod serve;
 
 use std::path::{Path, PathBuf};
 
@@ -29,6 +31,9 @@ pub enum Command {
     FormFactors(Box<form_factors::FormFactorArgs>),
     /// Solve for radiosity and write the baked .glb (vertex colours) and optionally JSON.
     Bake(Box<bake::BakeArgs>),
+    /// Run the HTTP solving service (API.md): POST a scene, poll the job, download the bake.
+    #[cfg(feature = "server")]
+    Serve(serve::ServeArgs),
 }
 
 /// Meshing parameters, named as in API.md (kebab-cased).
@@ -162,6 +167,29 @@ pub fn run(cli: Cli) -> Result<(), CliError> {
         Command::Inspect(args) => inspect::run(&args),
         Command::FormFactors(args) => form_factors::run(&args),
         Command::Bake(args) => bake::run(&args),
+        #[cfg(feature = "server")]
+        Command::Serve(args) => serve::run(&args),
+    }
+}
+
+/// Logs go to stderr, filtered by `RUST_LOG`; by default the service logs each request and
+/// job (info) and the other commands only warnings.
+pub fn init_tracing(cli: &Cli) {
+    let (default, json) = match &cli.command {
+        #[cfg(feature = "server")]
+        Command::Serve(a) => ("info", a.log_format == serve::LogFormat::Json),
+        _ => ("warn", false),
+    };
+    let filter = tracing_subscriber::EnvFilter::try_from_default_env()
+        .unwrap_or_else(|_| tracing_subscriber::EnvFilter::new(default));
+    let builder = tracing_subscriber::fmt()
+        .with_env_filter(filter)
+        .with_writer(std::io::stderr)
+        .with_ansi(std::io::IsTerminal::is_terminal(&std::io::stderr()));
+    if json {
+        builder.json().init();
+    } else {
+        builder.init();
     }
 }
 

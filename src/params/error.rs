@@ -17,6 +17,9 @@ pub enum ParamError {
     },
     #[error("unknown parameter {0:?}; the parameters are: {known}", known = super::solve::NAMES.join(", "))]
     Unknown(String),
+    /// The same parameter given twice (which value was meant is not clear).
+    #[error("parameter {0} is given more than once")]
+    Repeated(String),
 }
 
 impl ParamError {
@@ -32,7 +35,7 @@ impl ParamError {
     pub fn name(&self) -> &str {
         match self {
             ParamError::OutOfRange { name, .. } => name,
-            ParamError::Unknown(name) => name,
+            ParamError::Unknown(name) | ParamError::Repeated(name) => name,
         }
     }
 }

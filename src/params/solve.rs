@@ -125,7 +125,9 @@ impl RawParams {
             let slot = raw
                 .slot(k)
                 .ok_or_else(|| ParamError::Unknown(k.to_string()))?;
-            *slot = Some(v.to_string());
+            if slot.replace(v.to_string()).is_some() {
+                return Err(ParamError::Repeated(k.to_string()));
+            }
         }
         Ok(raw)
     }

@@ -56,15 +56,19 @@ pub(super) struct Prepared {
 
 impl Prepared {
     pub fn new(scene: &Scene, params: &SolveParams) -> Result<Prepared, Error> {
-        let mesh = subdivide(scene, &params.mesh)?;
+        Ok(Prepared::with_mesh(subdivide(scene, &params.mesh)?, params))
+    }
+
+    /// Builds on a mesh made already (by [`subdivide`] with `params.mesh`).
+    pub fn with_mesh(mesh: Mesh, params: &SolveParams) -> Prepared {
         let vis = VisScene::new(&mesh, Default::default());
         let table = Arc::new(DeltaTable::new(params.resolution as usize));
         let workspaces = Workspaces::new(params.method, table, mesh.elements.len());
-        Ok(Prepared {
+        Prepared {
             mesh,
             vis,
             workspaces,
-        })
+        }
     }
 
     /// The statistics known before solving (and the workspaces made so far).

@@ -14,4 +14,4 @@ mod solve;
 pub use control::{Control, Progress, ProgressSnapshot, StopReason};
 pub use form_factors::{form_factors, FormFactors};
 pub use solution::{Energy, Solution};
-pub use solve::{solve, Solved};
+pub use solve::{solve, solve_meshed, Solved};

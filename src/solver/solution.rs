@@ -39,3 +39,21 @@ pub struct Solution {
     pub history: Vec<f64>,
     pub energy: Energy,
 }
+
+impl Solution {
+    /// Why the result may be short of converged, in one sentence: the solve stopped at
+    /// `max_shots` or the time limit with more unshot power than the tolerance allows.
+    pub fn shortfall(&self, tolerance: f64) -> Option<String> {
+        let why = match self.stop? {
+            StopReason::MaxShots => "max_shots was reached",
+            StopReason::TimeLimit => "time_limit ran out",
+            _ => return None,
+        };
+        (self.unshot_fraction > tolerance).then(|| {
+            format!(
+                "not converged: {why} with unshot fraction {:.3e} above the tolerance {tolerance:e}",
+                self.unshot_fraction
+            )
+        })
+    }
+}

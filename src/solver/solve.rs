@@ -8,7 +8,7 @@ use super::problem::Problem;
 use super::shoot::shoot;
 use super::{Control, Solution};
 use crate::bake::Stats;
-use crate::mesh::Mesh;
+use crate::mesh::{subdivide, Mesh};
 use crate::params::SolveParams;
 use crate::scene::Scene;
 use crate::visibility::{element_rows, FormFactorMatrix};
@@ -27,7 +27,21 @@ pub struct Solved {
 /// current rayon pool.
 pub fn solve(scene: &Scene, params: &SolveParams, control: &Control) -> Result<Solved, Error> {
     let start = Instant::now();
-    let prepared = Prepared::new(scene, params)?;
+    let mesh = subdivide(scene, &params.mesh)?;
+    Ok(solve_meshed(scene, mesh, params, control, start))
+}
+
+/// [`solve`] on a mesh made already by [`subdivide`] with `params.mesh` (the service meshes
+/// while it validates an upload, so that a job it accepts can run). `start` is when the
+/// caller's clock for `stats` and `time_limit` began.
+pub fn solve_meshed(
+    scene: &Scene,
+    mesh: Mesh,
+    params: &SolveParams,
+    control: &Control,
+    start: Instant,
+) -> Solved {
+    let prepared = Prepared::with_mesh(mesh, params);
     let (mesh, vis, workspaces) = (&prepared.mesh, &prepared.vis, &prepared.workspaces);
     let problem = Problem::new(scene, mesh, vis);
     let (solution, matrix, ff_ms) = if params.form_factors {
@@ -52,10 +66,10 @@ pub fn solve(scene: &Scene, params: &SolveParams, control: &Control) -> Result<S
         solve_ms: start.elapsed().as_secs_f64() * 1e3 - ff_ms,
         ..prepared.stats(params)
     };
-    Ok(Solved {
+    Solved {
         mesh: prepared.mesh,
         solution,
         matrix,
         stats,
-    })
+    }
 }

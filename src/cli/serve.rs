@@ -1,0 +1,81 @@
+//! `hemibake serve [--addr 127.0.0.1:8080] [--workers N] [--max-upload-mb 256] [--queue 64]`.
+
+use std::net::SocketAddr;
+
+use clap::{Args, ValueEnum};
+use hemibake::service::{serve, shutdown_signal, Config, Service};
+
+use super::CliError;
+
+#[derive(Args, Debug)]
+pub struct ServeArgs {
+    /// Address to listen on
+    #[arg(long, default_value = "127.0.0.1:8080")]
+    pub addr: SocketAddr,
+    /// Solver threads, and jobs solved at once [default: the number of cores]
+    #[arg(long, value_parser = clap::value_parser!(u16).range(1..))]
+    pub workers: Option<u16>,
+    /// Largest upload in MiB (413 beyond)
+    #[arg(long, default_value_t = 256, value_parser = clap::value_parser!(u32).range(1..=4096))]
+    pub max_upload_mb: u32,
+    /// Jobs that may wait for a worker (429 with Retry-After beyond)
+    #[arg(long, default_value_t = 64, value_parser = clap::value_parser!(u32).range(1..))]
+    pub queue: u32,
+    /// MiB of finished results kept in memory; beyond it the oldest results are dropped and
+    /// their jobs report `expired`
+    #[arg(long, default_value_t = 1024, value_parser = clap::value_parser!(u32).range(1..))]
+    pub result_budget_mb: u32,
+    /// Job records kept; beyond it the oldest finished jobs are forgotten
+    #[arg(long, default_value_t = 10_000, value_parser = clap::value_parser!(u32).range(1..))]
+    pub history: u32,
+    /// Log lines as text or as JSON objects (levels from RUST_LOG, default info)
+    #[arg(long, value_enum, default_value_t = LogFormat::Text)]
+    pub log_format: LogFormat,
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
+pub enum LogFormat {
+    Text,
+    Json,
+}
+
+impl ServeArgs {
+    fn config(&self) -> Config {
+        let defaults = Config::default();
+        Config {
+            workers: self.workers.map_or(defaults.workers, usize::from),
+            max_upload_bytes: (self.max_upload_mb as usize) << 20,
+            queue: self.queue as usize,
+            result_budget_bytes: (self.result_budget_mb as usize) << 20,
+            history: self.history as usize,
+            hook: None,
+        }
+    }
+}
+
+pub fn run(args: &ServeArgs) -> Result<(), CliError> {
+    let config = args.config();
+    // The runtime only moves bytes: two threads are plenty; solving runs on the service's
+    // own rayon pool.
+    let runtime = tokio::runtime::Builder::new_multi_thread()
+        .worker_threads(2)
+        .enable_all()
+        .build()
+        .map_err(|e| CliError::Other(format!("cannot start the async runtime: {e}")))?;
+    runtime.block_on(async {
+        let listener = tokio::net::TcpListener::bind(args.addr)
+            .await
+            .map_err(|e| CliError::Other(format!("cannot listen on {}: {e}", args.addr)))?;
+        let local = listener
+            .local_addr()
+            .map_err(|e| CliError::Other(e.to_string()))?;
+        let workers = config.workers;
+        let service =
+            Service::start(config).map_err(|e| CliError::Other(format!("cannot start: {e}")))?;
+        tracing::info!(addr = %local, workers, "hemibake listening");
+        eprintln!("hemibake: listening on http://{local} ({workers} workers)");
+        serve(listener, service, shutdown_signal())
+            .await
+            .map_err(|e| CliError::Other(format!("server error: {e}")))
+    })
+}

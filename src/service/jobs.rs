@@ -1,0 +1,505 @@
+//! The job store: every job's state, the FIFO queue the workers take from, and the finished
+//! results, all behind one mutex so that admission, cancellation and eviction are atomic.
+//! Critical sections are short (no solving, no encoding, no I/O under the lock).
+
+use std::collections::{HashMap, VecDeque};
+use std::sync::{Condvar, Mutex, MutexGuard};
+use std::time::{Duration, SystemTime};
+
+use axum::body::Bytes;
+use serde::Serialize;
+
+use super::problem::ApiError;
+use crate::bake::Stats;
+use crate::mesh::Mesh;
+use crate::params::SolveParams;
+use crate::scene::Scene;
+use crate::solver::{Control, ProgressSnapshot, StopReason};
+
+/// A job's state (API.md's `status`).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, serde::Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum JobState {
+    /// Accepted, waiting for a worker.
+    Queued,
+    /// A worker is solving it.
+    Running,
+    /// Finished; the result can be downloaded.
+    Succeeded,
+    /// Ended by an error (a panic inside the solver); `error` says what.
+    Failed,
+    /// Cancelled by `DELETE` (or by a shutdown) before it finished.
+    Cancelled,
+    /// Succeeded, but its result was dropped to keep within the result budget.
+    Expired,
+}
+
+impl JobState {
+    pub fn finished(self) -> bool {
+        !matches!(self, JobState::Queued | JobState::Running)
+    }
+}
+
+/// What a worker needs to run a job: the imported scene, its mesh and the parameters, all
+/// validated when the job was accepted.
+pub struct JobInput {
+    pub scene: Scene,
+    pub mesh: Mesh,
+    pub params: SolveParams,
+}
+
+/// A finished job's downloads.
+#[derive(Clone, Debug)]
+pub struct JobResult {
+    pub body: Bytes,
+    pub content_type: &'static str,
+    pub form_factors: Option<Bytes>,
+}
+
+impl JobResult {
+    fn bytes(&self) -> usize {
+        self.body.len() + self.form_factors.as_ref().map_or(0, Bytes::len)
+    }
+}
+
+/// How a worker's run ended.
+pub enum Outcome {
+    Succeeded {
+        result: JobResult,
+        stats: Stats,
+        stop: Option<StopReason>,
+        warnings: Vec<String>,
+    },
+    Failed {
+        title: String,
+        detail: String,
+    },
+    /// The cancel flag stopped the solve.
+    Cancelled,
+}
+
+/// `error` in the job status.
+#[derive(Clone, Debug, Serialize)]
+pub struct JobError {
+    pub title: String,
+    pub detail: String,
+}
+
+struct Job {
+    state: JobState,
+    created_at: SystemTime,
+    started_at: Option<SystemTime>,
+    finished_at: Option<SystemTime>,
+    params: SolveParams,
+    control: Control,
+    input: Option<JobInput>,
+    result: Option<JobResult>,
+    stats: Stats,
+    stop: Option<StopReason>,
+    warnings: Vec<String>,
+    error: Option<JobError>,
+    /// The last progress, kept when the solve is over.
+    progress: ProgressSnapshot,
+}
+
+/// Limits of the store.
+#[derive(Clone, Copy, Debug)]
+pub struct StoreLimits {
+    /// Jobs waiting for a worker; more is a 429.
+    pub queue: usize,
+    /// Bytes of finished results kept; beyond it the oldest results are dropped (`expired`).
+    pub result_budget: usize,
+    /// Job records kept (any state); beyond it the oldest finished records are forgotten.
+    pub history: usize,
+}
+
+struct Inner {
+    jobs: HashMap<String, Job>,
+    /// Ids in the order they were accepted.
+    order: VecDeque<String>,
+    queue: VecDeque<String>,
+    result_bytes: usize,
+    closed: bool,
+    /// Mean wall time of the last jobs, for `Retry-After`.
+    mean_job_secs: f64,
+}
+
+/// The jobs of one service.
+pub struct JobStore {
+    inner: Mutex<Inner>,
+    ready: Condvar,
+    limits: StoreLimits,
+}
+
+fn stamp(t: SystemTime) -> String {
+    humantime::format_rfc3339_millis(t).to_string()
+}
+
+impl JobStore {
+    pub fn new(limits: StoreLimits) -> Self {
+        JobStore {
+            inner: Mutex::new(Inner {
+                jobs: HashMap::new(),
+                order: VecDeque::new(),
+                queue: VecDeque::new(),
+                result_bytes: 0,
+                closed: false,
+                mean_job_secs: 1.0,
+            }),
+            ready: Condvar::new(),
+            limits,
+        }
+    }
+
+    /// Poisoning cannot leave the store inconsistent (every update is a few assignments that
+    /// cannot panic), so a poisoned lock is taken over rather than propagated.
+    fn lock(&self) -> MutexGuard<'_, Inner> {
+        self.inner.lock().unwrap_or_else(|p| p.into_inner())
+    }
+
+    /// Whether a job would be admitted now (an early check, before the upload is parsed).
+    pub fn admissible(&self) -> Result<(), ApiError> {
+        let inner = self.lock();
+        self.check_admission(&inner)
+    }
+
+    fn check_admission(&self, inner: &Inner) -> Result<(), ApiError> {
+        if inner.closed {
+            return Err(ApiError::ShuttingDown);
+        }
+        if inner.queue.len() >= self.limits.queue {
+            return Err(ApiError::QueueFull {
+                capacity: self.limits.queue,
+                retry_after: inner.mean_job_secs.ceil().clamp(1.0, 3600.0) as u64,
+            });
+        }
+        Ok(())
+    }
+
+    /// Queues a validated job and returns its id.
+    pub fn submit(&self, input: JobInput) -> Result<String, ApiError> {
+        let mut inner = self.lock();
+        self.check_admission(&inner)?;
+        let id = uuid::Uuid::new_v4().simple().to_string();
+        let job = Job {
+            state: JobState::Queued,
+            created_at: SystemTime::now(),
+            started_at: None,
+            finished_at: None,
+            params: input.params,
+            control: Control::default(),
+            stats: Stats {
+                patches: input.mesh.patches.len(),
+                elements: input.mesh.elements.len(),
+                ..Stats::default()
+            },
+            warnings: input.scene.warnings.clone(),
+            input: Some(input),
+            result: None,
+            stop: None,
+            error: None,
+            progress: ProgressSnapshot::default(),
+        };
+        inner.jobs.insert(id.clone(), job);
+        inner.order.push_back(id.clone());
+        inner.queue.push_back(id.clone());
+        forget_old_records(&mut inner, self.limits.history);
+        drop(inner);
+        self.ready.notify_one();
+        Ok(id)
+    }
+
+    /// Blocks until a job is queued, marks it running and hands it out; `None` once the
+    /// store is closed.
+    pub fn next(&self) -> Option<(String, JobInput, Control)> {
+        let mut inner = self.lock();
+        loop {
+            if inner.closed {
+                return None;
+            }
+            if let Some(id) = inner.queue.pop_front() {
+                let Some(job) = inner.jobs.get_mut(&id) else {
+                    continue;
+                };
+                let Some(input) = job.input.take() else {
+                    continue;
+                };
+                job.state = JobState::Running;
+                job.started_at = Some(SystemTime::now());
+                return Some((id, input, job.control.clone()));
+            }
+            inner = self.ready.wait(inner).unwrap_or_else(|p| p.into_inner());
+        }
+    }
+
+    /// Records how a running job ended. A job cancelled meanwhile stays cancelled and its
+    /// result is dropped.
+    pub fn finish(&self, id: &str, outcome: Outcome, took: Duration) {
+        let mut inner = self.lock();
+        let inner = &mut *inner;
+        inner.mean_job_secs = 0.8 * inner.mean_job_secs + 0.2 * took.as_secs_f64();
+        let Some(job) = inner.jobs.get_mut(id) else {
+            return;
+        };
+        job.progress = job.control.progress.snapshot();
+        if job.state != JobState::Running {
+            return;
+        }
+        job.finished_at = Some(SystemTime::now());
+        match outcome {
+            Outcome::Succeeded {
+                result,
+                stats,
+                stop,
+                warnings,
+            } => {
+                job.state = JobState::Succeeded;
+                job.stats = stats;
+                job.stop = stop;
+                job.warnings.extend(warnings);
+                inner.result_bytes += result.bytes();
+                job.result = Some(result);
+                evict_results(inner, id, self.limits.result_budget);
+            }
+            Outcome::Failed { title, detail } => {
+                job.state = JobState::Failed;
+                job.error = Some(JobError { title, detail });
+            }
+            Outcome::Cancelled => job.state = JobState::Cancelled,
+        }
+    }
+
+    /// `DELETE`: cancels a queued or running job (its status becomes `cancelled` at once, and
+    /// a running solve stops within one batch of shots); forgets a finished one and its result.
+    pub fn delete(&self, id: &str) -> Result<(), ApiError> {
+        let mut inner = self.lock();
+        let job = inner
+            .jobs
+            .get_mut(id)
+            .ok_or_else(|| ApiError::JobNotFound(id.to_string()))?;
+        if job.state.finished() {
+            let freed = job.result.as_ref().map_or(0, JobResult::bytes);
+            inner.result_bytes -= freed;
+            inner.jobs.remove(id);
+            inner.order.retain(|j| j != id);
+        } else {
+            cancel(job, "cancelled by DELETE");
+            inner.queue.retain(|j| j != id);
+        }
+        Ok(())
+    }
+
+    /// Stops admission and cancels every queued and running job (the shutdown path); the
+    /// workers' `next` returns `None` from now on.
+    pub fn close(&self) {
+        let mut inner = self.lock();
+        inner.closed = true;
+        inner.queue.clear();
+        for job in inner.jobs.values_mut() {
+            if !job.state.finished() {
+                cancel(job, "cancelled: the server shut down");
+            }
+        }
+        drop(inner);
+        self.ready.notify_all();
+    }
+
+    /// The job status document of API.md.
+    pub fn status(&self, id: &str) -> Result<serde_json::Value, ApiError> {
+        let inner = self.lock();
+        let job = inner
+            .jobs
+            .get(id)
+            .ok_or_else(|| ApiError::JobNotFound(id.to_string()))?;
+        Ok(status_view(id, job))
+    }
+
+    /// Every job's status, oldest first; only those in `state` when given.
+    pub fn list(&self, state: Option<JobState>) -> Vec<serde_json::Value> {
+        let inner = self.lock();
+        inner
+            .order
+            .iter()
+            .filter_map(|id| inner.jobs.get(id).map(|j| (id, j)))
+            .filter(|(_, j)| state.is_none_or(|s| j.state == s))
+            .map(|(id, j)| status_view(id, j))
+            .collect()
+    }
+
+    /// A finished job's result (or why there is none).
+    pub fn result(&self, id: &str) -> Result<JobResult, ApiError> {
+        let inner = self.lock();
+        let job = inner
+            .jobs
+            .get(id)
+            .ok_or_else(|| ApiError::JobNotFound(id.to_string()))?;
+        match (&job.result, job.state) {
+            (Some(r), _) => Ok(r.clone()),
+            (None, JobState::Expired) => Err(ApiError::Expired(id.to_string())),
+            (None, state) => Err(ApiError::NotFinished(not_finished(id, job, state))),
+        }
+    }
+
+    /// A job's form-factor document.
+    pub fn form_factors(&self, id: &str) -> Result<Bytes, ApiError> {
+        let asked = {
+            let inner = self.lock();
+            let job = inner
+                .jobs
+                .get(id)
+                .ok_or_else(|| ApiError::JobNotFound(id.to_string()))?;
+            job.params.form_factors
+        };
+        if !asked {
+            return Err(ApiError::NoFormFactors(id.to_string()));
+        }
+        let result = self.result(id)?;
+        result
+            .form_factors
+            .ok_or_else(|| ApiError::Internal(format!("job {id} lost its form factors")))
+    }
+
+    /// (queued, running) counts.
+    pub fn load(&self) -> (usize, usize) {
+        let inner = self.lock();
+        let running = inner
+            .jobs
+            .values()
+            .filter(|j| j.state == JobState::Running)
+            .count();
+        (inner.queue.len(), running)
+    }
+}
+
+fn cancel(job: &mut Job, why: &str) {
+    job.control
+        .cancel
+        .store(true, std::sync::atomic::Ordering::Relaxed);
+    job.state = JobState::Cancelled;
+    job.finished_at = Some(SystemTime::now());
+    job.input = None;
+    job.warnings.push(why.to_string());
+}
+
+fn not_finished(id: &str, job: &Job, state: JobState) -> String {
+    match (state, &job.error) {
+        (JobState::Failed, Some(e)) => format!("job {id} failed: {}; it has no result", e.detail),
+        (JobState::Queued | JobState::Running, _) => {
+            format!(
+                "job {id} is {}; poll its status until it has succeeded",
+                state_name(state)
+            )
+        }
+        _ => format!("job {id} is {}; it has no result", state_name(state)),
+    }
+}
+
+fn state_name(s: JobState) -> String {
+    serde_json::to_value(s)
+        .ok()
+        .and_then(|v| v.as_str().map(str::to_string))
+        .unwrap_or_default()
+}
+
+/// Drops the oldest results (never `keep`'s) until the kept bytes fit the budget.
+fn evict_results(inner: &mut Inner, keep: &str, budget: usize) {
+    let mut k = 0;
+    while inner.result_bytes > budget && k < inner.order.len() {
+        let id = &inner.order[k];
+        k += 1;
+        if id == keep {
+            continue;
+        }
+        if let Some(job) = inner.jobs.get_mut(id) {
+            if let Some(r) = job.result.take() {
+                inner.result_bytes -= r.bytes();
+                job.state = JobState::Expired;
+                tracing::info!(job = %id, bytes = r.bytes(), "result expired (result budget)");
+            }
+        }
+    }
+}
+
+/// Forgets the oldest finished records beyond `history`.
+fn forget_old_records(inner: &mut Inner, history: usize) {
+    let mut k = 0;
+    while inner.jobs.len() > history && k < inner.order.len() {
+        let finished = inner
+            .jobs
+            .get(&inner.order[k])
+            .is_none_or(|j| j.state.finished());
+        if finished {
+            let id = inner.order.remove(k).unwrap_or_default();
+            if let Some(r) = inner.jobs.remove(&id).and_then(|j| j.result) {
+                inner.result_bytes -= r.bytes();
+            }
+        } else {
+            k += 1;
+        }
+    }
+}
+
+#[derive(Serialize)]
+struct Links {
+    #[serde(rename = "self")]
+    this: String,
+    result: String,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    form_factors: Option<String>,
+}
+
+impl Links {
+    pub fn of(id: &str, form_factors: bool) -> Self {
+        Links {
+            this: format!("/v1/jobs/{id}"),
+            result: format!("/v1/jobs/{id}/result"),
+            form_factors: form_factors.then(|| format!("/v1/jobs/{id}/form-factors")),
+        }
+    }
+}
+
+/// The `links` object of a job.
+pub fn links(id: &str, form_factors: bool) -> serde_json::Value {
+    serde_json::to_value(Links::of(id, form_factors)).unwrap_or_default()
+}
+
+#[derive(Serialize)]
+struct StatusView<'a> {
+    id: &'a str,
+    status: JobState,
+    created_at: String,
+    started_at: Option<String>,
+    finished_at: Option<String>,
+    params: &'a SolveParams,
+    progress: ProgressSnapshot,
+    stats: &'a Stats,
+    /// Why the solve stopped (an extension): converged, max_shots, time_limit, ….
+    #[serde(skip_serializing_if = "Option::is_none")]
+    stop: Option<StopReason>,
+    /// What the importer skipped and how the solve fell short (an extension).
+    warnings: &'a [String],
+    error: Option<&'a JobError>,
+    links: Links,
+}
+
+fn status_view(id: &str, job: &Job) -> serde_json::Value {
+    let progress = match job.state {
+        JobState::Running => job.control.progress.snapshot(),
+        _ => job.progress,
+    };
+    let view = StatusView {
+        id,
+        status: job.state,
+        created_at: stamp(job.created_at),
+        started_at: job.started_at.map(stamp),
+        finished_at: job.finished_at.map(stamp),
+        params: &job.params,
+        progress,
+        stats: &job.stats,
+        stop: job.stop,
+        warnings: &job.warnings,
+        error: job.error.as_ref(),
+        links: Links::of(id, job.params.form_factors),
+    };
+    serde_json::to_value(view).unwrap_or_default()
+}

@@ -1,0 +1,15 @@
+//! The HTTP solving service (`hemibake serve`): an axum router over a job store, with
+//! workers that solve on a dedicated rayon pool. Only this module depends on axum and tokio.
+
+mod jobs;
+mod problem;
+mod routes;
+mod serve;
+mod upload;
+mod worker;
+
+pub use jobs::JobState;
+pub use problem::ApiError;
+pub use routes::{app, routes};
+pub use serve::{serve, shutdown_signal, Config, Service};
+pub use worker::JobHook;

@@ -1,0 +1,199 @@
+//! The router: one table of endpoints (API.md's HTTP section) and their thin handlers. Each
+//! handler only moves data between HTTP and the job store; parsing runs on a blocking thread
+//! and solving on the workers.
+
+use std::sync::Arc;
+
+use axum::body::{Body, Bytes};
+use axum::extract::{OriginalUri, Path, Query, Request, State};
+use axum::http::{header, HeaderValue, Method, StatusCode};
+use axum::response::{IntoResponse, Response};
+use axum::routing::{get, MethodRouter};
+use axum::{Json, Router};
+use serde_json::json;
+use tracing::Level;
+
+use super::jobs::{links, JobResult, JobState};
+use super::problem::ApiError;
+use super::upload::{prepare, raw_params, read_body, scene_format};
+use super::Service;
+
+type AppState = Arc<Service>;
+
+/// Every endpoint: path (axum syntax, as in `api/openapi.yaml`), its methods, its handlers.
+fn table() -> Vec<(
+    &'static str,
+    &'static [&'static str],
+    MethodRouter<AppState>,
+)> {
+    vec![
+        ("/healthz", &["GET"], get(healthz)),
+        ("/v1/jobs", &["GET", "POST"], get(list).post(submit)),
+        (
+            "/v1/jobs/{id}",
+            &["GET", "DELETE"],
+            get(status).delete(delete),
+        ),
+        ("/v1/jobs/{id}/result", &["GET"], get(result)),
+        ("/v1/jobs/{id}/form-factors", &["GET"], get(form_factors)),
+    ]
+}
+
+/// The routes of [`app`], as (path, methods): what the OpenAPI test compares with the spec.
+pub fn routes() -> Vec<(&'static str, &'static [&'static str])> {
+    table().into_iter().map(|(p, m, _)| (p, m)).collect()
+}
+
+/// The service's router, with request tracing (one span per request, carrying its
+/// `x-request-id`) and problem+json answers for unknown paths and methods.
+pub fn app(service: Arc<Service>) -> Router {
+    use tower_http::request_id::{MakeRequestUuid, PropagateRequestIdLayer, SetRequestIdLayer};
+    use tower_http::trace::{DefaultOnResponse, TraceLayer};
+    let trace = TraceLayer::new_for_http()
+        .make_span_with(|req: &Request| {
+            let id = req
+                .headers()
+                .get("x-request-id")
+                .and_then(|v| v.to_str().ok())
+                .unwrap_or("");
+            tracing::info_span!("request", id, method = %req.method(), path = %req.uri().path())
+        })
+        .on_response(DefaultOnResponse::new().level(Level::INFO));
+    let router = table()
+        .into_iter()
+        .fold(Router::new(), |r, (path, _, handlers)| {
+            r.route(path, handlers)
+        });
+    router
+        .fallback(not_found)
+        .method_not_allowed_fallback(method_not_allowed)
+        .with_state(service)
+        .layer(PropagateRequestIdLayer::x_request_id())
+        .layer(trace)
+        .layer(SetRequestIdLayer::x_request_id(MakeRequestUuid))
+}
+
+async fn not_found(OriginalUri(uri): OriginalUri) -> ApiError {
+    ApiError::RouteNotFound(uri.path().to_string())
+}
+
+async fn method_not_allowed(method: Method) -> ApiError {
+    ApiError::MethodNotAllowed {
+        method: method.to_string(),
+    }
+}
+
+async fn healthz(State(service): State<AppState>) -> Json<serde_json::Value> {
+    let (queued, running) = service.store.load();
+    Json(json!({
+        "status": "ok",
+        "version": env!("CARGO_PKG_VERSION"),
+        "workers": service.workers,
+        "queued": queued,
+        "running": running,
+    }))
+}
+
+#[derive(serde::Deserialize)]
+#[serde(deny_unknown_fields)]
+struct ListQuery {
+    status: Option<String>,
+}
+
+async fn list(
+    State(service): State<AppState>,
+    query: Result<Query<ListQuery>, axum::extract::rejection::QueryRejection>,
+) -> Result<Json<Vec<serde_json::Value>>, ApiError> {
+    let Query(q) = query.map_err(|e| ApiError::BadQuery(e.body_text()))?;
+    let state = match q.status.as_deref() {
+        None => None,
+        Some(s) => Some(serde_json::from_value::<JobState>(json!(s)).map_err(|_| {
+            ApiError::BadParameter(crate::params::ParamError::new(
+                "status",
+                s,
+                "queued, running, succeeded, failed, cancelled or expired",
+            ))
+        })?),
+    };
+    Ok(Json(service.store.list(state)))
+}
+
+/// `POST /v1/jobs`: checks in the order a client can fix them (content type, parameter
+/// names, size, queue room, then the scene and the values against it), and answers 202 only
+/// for a job that can run.
+async fn submit(State(service): State<AppState>, req: Request) -> Result<Response, ApiError> {
+    let (parts, body) = req.into_parts();
+    let format = scene_format(&parts.headers)?;
+    let Query(pairs) = Query::<Vec<(String, String)>>::try_from_uri(&parts.uri)
+        .map_err(|e| ApiError::BadQuery(e.body_text()))?;
+    let raw = raw_params(&pairs)?;
+    let limit = service.max_upload_bytes;
+    let bytes = read_body(&parts.headers, body, limit).await?;
+    service.store.admissible()?;
+    let input = tokio::task::spawn_blocking(move || prepare(&bytes, format, &raw, limit))
+        .await
+        .map_err(|e| ApiError::Internal(format!("upload validation task: {e}")))??;
+    let form_factors = input.params.form_factors;
+    let (elements, patches) = (input.mesh.elements.len(), input.mesh.patches.len());
+    let id = service.store.submit(input)?;
+    tracing::info!(job = %id, elements, patches, "job accepted");
+    let location = format!("/v1/jobs/{id}");
+    let body = json!({"id": id, "status": "queued", "links": links(&id, form_factors)});
+    let mut response = (StatusCode::ACCEPTED, Json(body)).into_response();
+    if let Ok(v) = HeaderValue::from_str(&location) {
+        response.headers_mut().insert(header::LOCATION, v);
+    }
+    Ok(response)
+}
+
+async fn status(
+    State(service): State<AppState>,
+    Path(id): Path<String>,
+) -> Result<Json<serde_json::Value>, ApiError> {
+    service.store.status(&id).map(Json)
+}
+
+async fn delete(
+    State(service): State<AppState>,
+    Path(id): Path<String>,
+) -> Result<StatusCode, ApiError> {
+    service.store.delete(&id)?;
+    Ok(StatusCode::NO_CONTENT)
+}
+
+fn download(body: Bytes, content_type: &'static str, filename: String) -> Response {
+    let mut response = Body::from(body).into_response();
+    let headers = response.headers_mut();
+    headers.insert(header::CONTENT_TYPE, HeaderValue::from_static(content_type));
+    if let Ok(v) = HeaderValue::from_str(&format!("attachment; filename=\"{filename}\"")) {
+        headers.insert(header::CONTENT_DISPOSITION, v);
+    }
+    response
+}
+
+async fn result(
+    State(service): State<AppState>,
+    Path(id): Path<String>,
+) -> Result<Response, ApiError> {
+    let JobResult {
+        body, content_type, ..
+    } = service.store.result(&id)?;
+    let ext = if content_type == "model/gltf-binary" {
+        "glb"
+    } else {
+        "json"
+    };
+    Ok(download(body, content_type, format!("{id}.{ext}")))
+}
+
+async fn form_factors(
+    State(service): State<AppState>,
+    Path(id): Path<String>,
+) -> Result<Response, ApiError> {
+    let body = service.store.form_factors(&id)?;
+    Ok(download(
+        body,
+        "application/json",
+        format!("{id}.form-factors.json"),
+    ))
+}

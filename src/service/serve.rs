@@ -1,0 +1,134 @@
+//! The running service: its configuration, its workers and rayon pool, and the server loop
+//! with graceful shutdown.
+
+use std::future::Future;
+use std::sync::{Arc, Mutex};
+use std::thread::JoinHandle;
+
+use super::jobs::{JobStore, StoreLimits};
+use super::worker::{self, JobHook};
+
+/// How the service runs (the `serve` flags).
+#[derive(Clone)]
+pub struct Config {
+    /// Threads of the solver's rayon pool, and jobs solved at once.
+    pub workers: usize,
+    /// Largest upload, in bytes (413 beyond).
+    pub max_upload_bytes: usize,
+    /// Jobs waiting for a worker (429 beyond).
+    pub queue: usize,
+    /// Bytes of finished results kept in memory; beyond it the oldest are dropped and their
+    /// jobs become `expired`.
+    pub result_budget_bytes: usize,
+    /// Job records kept; beyond it the oldest finished ones are forgotten (404).
+    pub history: usize,
+    /// Called before each solve (see [`JobHook`]).
+    pub hook: Option<JobHook>,
+}
+
+impl Default for Config {
+    fn default() -> Self {
+        Config {
+            workers: std::thread::available_parallelism().map_or(2, |n| n.get()),
+            max_upload_bytes: 256 << 20,
+            queue: 64,
+            result_budget_bytes: 1 << 30,
+            history: 10_000,
+            hook: None,
+        }
+    }
+}
+
+/// The job store, the workers and the limits the handlers apply.
+pub struct Service {
+    pub(super) store: Arc<JobStore>,
+    pub(super) workers: usize,
+    pub(super) max_upload_bytes: usize,
+    threads: Mutex<Vec<JoinHandle<()>>>,
+}
+
+impl Service {
+    /// Builds the rayon pool and starts the workers.
+    pub fn start(config: Config) -> std::io::Result<Arc<Service>> {
+        let workers = config.workers.max(1);
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(workers)
+            .thread_name(|i| format!("hemibake-solve-{i}"))
+            // Jobs catch their own panics; this only guards tasks spawned outside a job.
+            .panic_handler(|_| tracing::error!("a solver task panicked outside a job"))
+            .build()
+            .map_err(std::io::Error::other)?;
+        let store = Arc::new(JobStore::new(StoreLimits {
+            queue: config.queue,
+            result_budget: config.result_budget_bytes,
+            history: config.history.max(1),
+        }));
+        let threads = worker::start(store.clone(), Arc::new(pool), workers, config.hook)?;
+        Ok(Arc::new(Service {
+            store,
+            workers,
+            max_upload_bytes: config.max_upload_bytes,
+            threads: Mutex::new(threads),
+        }))
+    }
+
+    /// Refuses new jobs (503) and cancels the queued and running ones.
+    pub fn stop_accepting(&self) {
+        self.store.close();
+    }
+
+    /// [`stop_accepting`](Self::stop_accepting), then waits for the workers to end (a
+    /// running solve stops within one batch of shots). Blocking.
+    pub fn shutdown(&self) {
+        self.stop_accepting();
+        let threads = std::mem::take(&mut *self.threads.lock().unwrap_or_else(|p| p.into_inner()));
+        for t in threads {
+            let _ = t.join();
+        }
+    }
+}
+
+/// Serves `service` on `listener` until `shutdown` completes; then stops accepting jobs,
+/// cancels running ones, lets in-flight requests finish and waits for the workers.
+pub async fn serve(
+    listener: tokio::net::TcpListener,
+    service: Arc<Service>,
+    shutdown: impl Future<Output = ()> + Send + 'static,
+) -> std::io::Result<()> {
+    let app = super::app(service.clone());
+    let stopping = service.clone();
+    axum::serve(listener, app)
+        .with_graceful_shutdown(async move {
+            shutdown.await;
+            tracing::info!("shutting down: cancelling jobs, finishing requests");
+            stopping.stop_accepting();
+        })
+        .await?;
+    tokio::task::spawn_blocking(move || service.shutdown())
+        .await
+        .map_err(std::io::Error::other)?;
+    tracing::info!("stopped");
+    Ok(())
+}
+
+/// Completes on SIGINT (Ctrl-C) or SIGTERM.
+pub async fn shutdown_signal() {
+    let interrupt = async {
+        let _ = tokio::signal::ctrl_c().await;
+    };
+    #[cfg(unix)]
+    let terminate = async {
+        match tokio::signal::unix::signal(tokio::signal::unix::SignalKind::terminate()) {
+            Ok(mut s) => {
+                s.recv().await;
+            }
+            Err(_) => std::future::pending::<()>().await,
+        }
+    };
+    #[cfg(not(unix))]
+    let terminate = std::future::pending::<()>();
+    tokio::select! {
+        _ = interrupt => {},
+        _ = terminate => {},
+    }
+}

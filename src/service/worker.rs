@@ -1,0 +1,151 @@
+//! The workers: threads that take jobs from the store and solve each on the service's rayon
+//! pool, never on the async runtime. Each job runs inside `catch_unwind`, so a panicking job
+//! fails alone and the worker goes on with the next.
+
+use std::panic::{self, AssertUnwindSafe};
+use std::sync::Arc;
+use std::thread::JoinHandle;
+use std::time::Instant;
+
+use axum::body::Bytes;
+use tracing::{error, info, info_span};
+
+use super::jobs::{JobInput, JobResult, JobStore, Outcome};
+use crate::bake::{bake_glb, write_form_factor_json, write_solution_json};
+use crate::params::{Output, SolveParams};
+use crate::solver::{solve_meshed, Control};
+
+/// Called on the worker before each solve, with the job's parameters: a hook for embedding
+/// and for tests (which use it to make a job panic).
+pub type JobHook = Arc<dyn Fn(&SolveParams) + Send + Sync>;
+
+/// Starts `n` worker threads.
+pub fn start(
+    store: Arc<JobStore>,
+    pool: Arc<rayon::ThreadPool>,
+    n: usize,
+    hook: Option<JobHook>,
+) -> std::io::Result<Vec<JoinHandle<()>>> {
+    (0..n)
+        .map(|i| {
+            let (store, pool, hook) = (store.clone(), pool.clone(), hook.clone());
+            std::thread::Builder::new()
+                .name(format!("hemibake-job-{i}"))
+                .spawn(move || work(&store, &pool, hook.as_deref()))
+        })
+        .collect()
+}
+
+fn work(
+    store: &JobStore,
+    pool: &rayon::ThreadPool,
+    hook: Option<&(dyn Fn(&SolveParams) + Send + Sync)>,
+) {
+    while let Some((id, input, control)) = store.next() {
+        let span = info_span!(
+            "job",
+            %id,
+            method = %input.params.method,
+            resolution = input.params.resolution,
+            elements = input.mesh.elements.len(),
+            patches = input.mesh.patches.len(),
+        );
+        let start = Instant::now();
+        span.in_scope(|| info!("job started"));
+        let outcome = pool.install(|| {
+            let _entered = span.enter();
+            panic::catch_unwind(AssertUnwindSafe(|| execute(input, &control, hook))).unwrap_or_else(
+                |payload| {
+                    error!(panic = %panic_message(&*payload), "job panicked");
+                    Outcome::Failed {
+                        title: "Internal error".into(),
+                        detail: format!(
+                            "the solver failed unexpectedly (a panic); the server log has the \
+                             cause under job {id}"
+                        ),
+                    }
+                },
+            )
+        });
+        span.in_scope(|| {
+            let status = match &outcome {
+                Outcome::Succeeded { .. } => "succeeded",
+                Outcome::Failed { .. } => "failed",
+                Outcome::Cancelled => "cancelled",
+            };
+            info!(
+                status,
+                ms = start.elapsed().as_millis() as u64,
+                "job finished"
+            );
+        });
+        store.finish(&id, outcome, start.elapsed());
+    }
+}
+
+fn panic_message(payload: &(dyn std::any::Any + Send)) -> String {
+    payload
+        .downcast_ref::<&str>()
+        .map(|s| s.to_string())
+        .or_else(|| payload.downcast_ref::<String>().cloned())
+        .unwrap_or_else(|| "non-text panic payload".into())
+}
+
+/// Solves one job and encodes its downloads.
+fn execute(
+    input: JobInput,
+    control: &Control,
+    hook: Option<&(dyn Fn(&SolveParams) + Send + Sync)>,
+) -> Outcome {
+    if let Some(hook) = hook {
+        hook(&input.params);
+    }
+    let JobInput {
+        scene,
+        mesh,
+        params,
+    } = input;
+    let solved = solve_meshed(&scene, mesh, &params, control, Instant::now());
+    if control.cancelled() {
+        return Outcome::Cancelled;
+    }
+    let encode = || -> serde_json::Result<JobResult> {
+        let (body, content_type) = match params.output {
+            Output::Gltf => (bake_glb(&scene, &params, &solved), "model/gltf-binary"),
+            Output::Json => {
+                let mut out = Vec::new();
+                write_solution_json(&scene, &params, &solved, &mut out)?;
+                (out, "application/json")
+            }
+        };
+        let form_factors = match &solved.matrix {
+            Some(m) => {
+                let mut out = Vec::new();
+                write_form_factor_json(&scene, &params, &solved.mesh, m, &solved.stats, &mut out)?;
+                Some(Bytes::from(out))
+            }
+            None => None,
+        };
+        Ok(JobResult {
+            body: Bytes::from(body),
+            content_type,
+            form_factors,
+        })
+    };
+    match encode() {
+        Ok(result) => Outcome::Succeeded {
+            result,
+            stats: solved.stats,
+            stop: solved.solution.stop,
+            warnings: solved
+                .solution
+                .shortfall(params.tolerance)
+                .into_iter()
+                .collect(),
+        },
+        Err(e) => Outcome::Failed {
+            title: "Internal error".into(),
+            detail: format!("the result could not be encoded: {e}"),
+        },
+    }
+}
