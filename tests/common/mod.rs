@@ -242,3 +242,6 @@ pub fn node_mean(scene: &Scene, solved: &hemibake::solver::Solved, name: &str) -
     }
     sum.map(|s| s / area)
 }
+
+#[cfg(feature = "server")]
+pub mod server;

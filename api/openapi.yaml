@@ -1,0 +1,337 @@
+openapi: 3.1.0
+info:
+  title: hemibake
+  version: 0.1.0
+  summary: Bakes diffuse global illumination (hemicube radiosity) into glTF scenes.
+  description: |
+    POST a scene, poll the job, download the baked glTF (vertex colours) or JSON.
+    The contract in words is API.md; this file is its machine-readable form and a test
+    checks that it lists exactly the routes of the router and exactly the solve parameters
+    the service accepts. Errors are RFC 9457 problem documents.
+  license:
+    name: MIT OR Apache-2.0
+    identifier: MIT OR Apache-2.0
+servers:
+  - url: http://127.0.0.1:8080
+    description: the default address of `hemibake serve`
+tags:
+  - name: jobs
+  - name: service
+paths:
+  /healthz:
+    get:
+      tags: [service]
+      operationId: healthz
+      summary: Liveness and load.
+      responses:
+        "200":
+          description: The service is up.
+          content:
+            application/json:
+              schema:
+                type: object
+                required: [status]
+                properties:
+                  status: {const: ok}
+                  version: {type: string}
+                  workers: {type: integer, minimum: 1}
+                  queued: {type: integer, minimum: 0}
+                  running: {type: integer, minimum: 0}
+  /v1/jobs:
+    post:
+      tags: [jobs]
+      operationId: submitJob
+      summary: Submit a scene to bake.
+      description: |
+        The upload is parsed, its parameters validated against the scene and the scene
+        meshed before the answer: a job that is accepted can run. Checks run in this order:
+        content type (415), parameter names (400), size (413), queue room (429), the scene
+        (422), parameter values (400).
+      parameters:
+        - {$ref: "#/components/parameters/method"}
+        - {$ref: "#/components/parameters/resolution"}
+        - {$ref: "#/components/parameters/element_size"}
+        - {$ref: "#/components/parameters/patch_size"}
+        - {$ref: "#/components/parameters/tolerance"}
+        - {$ref: "#/components/parameters/max_shots"}
+        - {$ref: "#/components/parameters/time_limit"}
+        - {$ref: "#/components/parameters/samples"}
+        - {$ref: "#/components/parameters/rotate"}
+        - {$ref: "#/components/parameters/seed"}
+        - {$ref: "#/components/parameters/batch"}
+        - {$ref: "#/components/parameters/transfer"}
+        - {$ref: "#/components/parameters/form_factors"}
+        - {$ref: "#/components/parameters/exposure"}
+        - {$ref: "#/components/parameters/output"}
+      requestBody:
+        required: true
+        content:
+          model/gltf-binary:
+            schema: {type: string, contentMediaType: model/gltf-binary}
+          model/gltf+json:
+            schema:
+              type: object
+              description: a glTF 2.0 document whose buffers are data URIs
+      responses:
+        "202":
+          description: Accepted and queued.
+          headers:
+            Location:
+              description: the job's status URL
+              schema: {type: string, example: /v1/jobs/5f0c2d0e8c8b4d6c9f1e2a3b4c5d6e7f}
+          content:
+            application/json:
+              schema:
+                type: object
+                required: [id, status, links]
+                properties:
+                  id: {type: string}
+                  status: {const: queued}
+                  links: {$ref: "#/components/schemas/Links"}
+        "400": {$ref: "#/components/responses/BadParameter"}
+        "413": {$ref: "#/components/responses/PayloadTooLarge"}
+        "415": {$ref: "#/components/responses/UnsupportedMediaType"}
+        "422": {$ref: "#/components/responses/InvalidScene"}
+        "429": {$ref: "#/components/responses/QueueFull"}
+        "503": {$ref: "#/components/responses/ShuttingDown"}
+    get:
+      tags: [jobs]
+      operationId: listJobs
+      summary: Every job's status, oldest first.
+      parameters:
+        - name: status
+          in: query
+          description: only the jobs in this state
+          schema: {$ref: "#/components/schemas/State"}
+      responses:
+        "200":
+          description: The jobs the service remembers (at most `--history`).
+          content:
+            application/json:
+              schema:
+                type: array
+                items: {$ref: "./schemas/job.schema.json"}
+        "400": {$ref: "#/components/responses/BadParameter"}
+  /v1/jobs/{id}:
+    parameters:
+      - {$ref: "#/components/parameters/id"}
+    get:
+      tags: [jobs]
+      operationId: getJob
+      summary: A job's status, progress and statistics.
+      responses:
+        "200":
+          description: The job status.
+          content:
+            application/json:
+              schema: {$ref: "./schemas/job.schema.json"}
+        "404": {$ref: "#/components/responses/NotFound"}
+    delete:
+      tags: [jobs]
+      operationId: deleteJob
+      summary: Cancel a queued or running job; forget a finished one.
+      description: |
+        A queued or running job ends as `cancelled` at once (a running solve stops within
+        one batch of shots, freeing its worker). A finished job is forgotten with its result:
+        its URLs answer 404 afterwards.
+      responses:
+        "204": {description: "Cancelled or forgotten."}
+        "404": {$ref: "#/components/responses/NotFound"}
+  /v1/jobs/{id}/result:
+    parameters:
+      - {$ref: "#/components/parameters/id"}
+    get:
+      tags: [jobs]
+      operationId: getResult
+      summary: The baked .glb (output=gltf) or the solution JSON (output=json).
+      responses:
+        "200":
+          description: The result.
+          headers:
+            Content-Disposition:
+              schema: {type: string, example: 'attachment; filename="5f0c....glb"'}
+          content:
+            model/gltf-binary:
+              schema: {type: string, contentMediaType: model/gltf-binary}
+            application/json:
+              schema: {$ref: "./schemas/solution.schema.json"}
+        "404": {$ref: "#/components/responses/NotFound"}
+        "409": {$ref: "#/components/responses/NotFinished"}
+        "410": {$ref: "#/components/responses/Expired"}
+  /v1/jobs/{id}/form-factors:
+    parameters:
+      - {$ref: "#/components/parameters/id"}
+    get:
+      tags: [jobs]
+      operationId: getFormFactors
+      summary: The element form-factor matrix of a job submitted with form_factors=true.
+      responses:
+        "200":
+          description: Elements and their CSR rows.
+          content:
+            application/json:
+              schema: {$ref: "./schemas/solution.schema.json"}
+        "404": {$ref: "#/components/responses/NotFound"}
+        "409": {$ref: "#/components/responses/NotFinished"}
+        "410": {$ref: "#/components/responses/Expired"}
+components:
+  parameters:
+    id:
+      name: id
+      in: path
+      required: true
+      schema: {type: string}
+    method:
+      name: method
+      in: query
+      description: hemicube visibility variant
+      schema:
+        enum: [bitbuffer, bsp-front-to-back, bsp-back-to-front, zbuffer]
+        default: bitbuffer
+    resolution:
+      name: resolution
+      in: query
+      description: hemicube top face N × N, side faces N × N/2; even
+      schema: {type: integer, minimum: 8, maximum: 4096, multipleOf: 2, default: 256}
+    element_size:
+      name: element_size
+      in: query
+      description: longest edge of a receiver element (scene units); 0 = no subdivision; default the bounding-box diagonal / 40
+      schema: {type: number, minimum: 0}
+    patch_size:
+      name: patch_size
+      in: query
+      description: longest edge of a shooting patch; 0 = patches are the elements; default 4 × element_size
+      schema: {type: number, minimum: 0}
+    tolerance:
+      name: tolerance
+      in: query
+      description: stop when unshot power < tolerance × emitted power
+      schema: {type: number, exclusiveMinimum: 0, exclusiveMaximum: 1, default: 0.001}
+    max_shots:
+      name: max_shots
+      in: query
+      description: hard cap on shooting steps
+      schema: {type: integer, minimum: 1}
+    time_limit:
+      name: time_limit
+      in: query
+      description: seconds of solving before the solver stops where it is
+      schema: {type: number, exclusiveMinimum: 0}
+    samples:
+      name: samples
+      in: query
+      description: hemicube sample points per shooting patch (a square)
+      schema: {enum: [1, 4, 9, 16, 25, 36, 49, 64], default: 1}
+    rotate:
+      name: rotate
+      in: query
+      description: turn each shot's hemicube by a pseudo-random angle about its normal
+      schema: {type: boolean, default: false}
+    seed:
+      name: seed
+      in: query
+      description: seed of the rotations
+      schema: {type: integer, minimum: 0, maximum: 18446744073709551615, default: 0}
+    batch:
+      name: batch
+      in: query
+      description: patches shot together, their hemicubes in parallel; results depend on batch, not on the cores
+      schema: {type: integer, minimum: 1, maximum: 256, default: 8}
+    transfer:
+      name: transfer
+      in: query
+      description: how a shot reaches receivers; analytic = closed-form point-to-polygon factors with hemicube visibility
+      schema: {enum: [analytic, hemicube], default: analytic}
+    form_factors:
+      name: form_factors
+      in: query
+      description: also compute and keep the element form-factor matrix (solved by Gauss–Seidel)
+      schema: {type: boolean, default: false}
+    exposure:
+      name: exposure
+      in: query
+      description: scale before COLOR_0 is clamped to [0, 1]; auto maps the brightest non-emitting element to 1
+      schema:
+        oneOf:
+          - {const: auto}
+          - {type: number, exclusiveMinimum: 0}
+        default: auto
+    output:
+      name: output
+      in: query
+      description: what /result returns
+      schema: {enum: [gltf, json], default: gltf}
+  schemas:
+    State:
+      enum: [queued, running, succeeded, failed, cancelled, expired]
+    Links:
+      type: object
+      required: [self, result]
+      properties:
+        self: {type: string}
+        result: {type: string}
+        form_factors: {type: string}
+    Problem:
+      type: object
+      description: RFC 9457 problem details, with hemibake's extension members
+      required: [type, title, status, detail]
+      properties:
+        type: {type: string, format: uri, example: "urn:hemibake:problem:bad-parameter"}
+        title: {type: string}
+        status: {type: integer}
+        detail: {type: string}
+        parameter: {type: string, description: "the parameter at fault (400)"}
+        element: {type: string, description: "the glTF element at fault (422), e.g. meshes[2].primitives[0]"}
+        limit_bytes: {type: integer, description: "the upload limit (413)"}
+        retry_after: {type: integer, description: "seconds, as in Retry-After (429)"}
+  responses:
+    BadParameter:
+      description: A parameter is unknown, repeated or out of range; `parameter` names it and `detail` the allowed range.
+      content:
+        application/problem+json:
+          schema: {$ref: "#/components/schemas/Problem"}
+    PayloadTooLarge:
+      description: The upload is larger than `--max-upload-mb`.
+      content:
+        application/problem+json:
+          schema: {$ref: "#/components/schemas/Problem"}
+    UnsupportedMediaType:
+      description: The content type is neither model/gltf-binary nor model/gltf+json.
+      content:
+        application/problem+json:
+          schema: {$ref: "#/components/schemas/Problem"}
+    InvalidScene:
+      description: The scene is invalid (`detail` and `element` name the glTF element) or refers to an external file.
+      content:
+        application/problem+json:
+          schema: {$ref: "#/components/schemas/Problem"}
+    QueueFull:
+      description: Every queue slot (`--queue`) is taken.
+      headers:
+        Retry-After:
+          description: seconds, from the mean duration of recent jobs
+          schema: {type: integer, minimum: 1}
+      content:
+        application/problem+json:
+          schema: {$ref: "#/components/schemas/Problem"}
+    ShuttingDown:
+      description: The server is shutting down and accepts no new jobs.
+      content:
+        application/problem+json:
+          schema: {$ref: "#/components/schemas/Problem"}
+    NotFound:
+      description: No such job (never submitted, deleted, or beyond `--history`), or the job was not submitted with form_factors=true.
+      content:
+        application/problem+json:
+          schema: {$ref: "#/components/schemas/Problem"}
+    NotFinished:
+      description: The job is queued or running, or it failed or was cancelled and has no result.
+      content:
+        application/problem+json:
+          schema: {$ref: "#/components/schemas/Problem"}
+    Expired:
+      description: The job succeeded but its result was dropped to keep within `--result-budget-mb`.
+      content:
+        application/problem+json:
+          schema: {$ref: "#/components/schemas/Problem"}

@@ -1,0 +1,600 @@
+//! The HTTP service end to end: a real server on 127.0.0.1 and a real HTTP client. Every
+//! endpoint and error path of API.md, cancellation, the queue limit, concurrency, a panicking
+//! job, result expiry and shutdown.
+#![cfg(feature = "server")]
+
+mod common;
+
+use std::sync::Arc;
+use std::time::{Duration, Instant};
+
+use common::server::{problem, Server};
+use common::{assert_valid, load, mesh_doc, schema_validator, TRI};
+use hemibake::service::Config;
+use hemibake::{params::RawParams, scenes, solver};
+use serde_json::{json, Value};
+
+/// A small lit scene that solves in milliseconds.
+const QUICK: &str = "resolution=32&element_size=0.25&patch_size=0.5";
+
+fn squares(d: f64) -> Vec<u8> {
+    scenes::parallel_squares(d).to_glb()
+}
+
+/// A job that runs for minutes unless cancelled.
+fn long_job(server: &Server) -> String {
+    server.submit(
+        scenes::cornell_box().to_glb(),
+        "resolution=1024&tolerance=0.000001&batch=1",
+    )
+}
+
+fn config(workers: usize, queue: usize) -> Config {
+    Config {
+        workers,
+        queue,
+        ..Config::default()
+    }
+}
+
+const LONG: Duration = Duration::from_secs(60);
+
+#[test]
+fn a_glb_is_baked_and_downloaded_with_colours() {
+    let server = Server::start(config(2, 8));
+    let id = server.submit(squares(1.0), QUICK);
+    let status = server.wait_for(&id, "succeeded", LONG);
+    assert_valid(&schema_validator("job"), &status);
+    assert_eq!(status["params"]["resolution"], 32);
+    assert_eq!(status["stop"], "converged");
+    assert!(status["progress"]["shots"].as_u64().unwrap() > 0);
+    assert!(status["stats"]["elements"].as_u64().unwrap() > 0);
+    for stamp in ["created_at", "started_at", "finished_at"] {
+        assert!(status[stamp].as_str().unwrap().ends_with('Z'), "{stamp}");
+    }
+    let r = server.get(&format!("/v1/jobs/{id}/result"));
+    assert_eq!(r.status(), 200);
+    assert_eq!(r.headers()["content-type"], "model/gltf-binary");
+    let glb = r.bytes().unwrap();
+    let doc = gltf::Gltf::from_slice(&glb).unwrap().document;
+    let prims: Vec<_> = doc.meshes().flat_map(|m| m.primitives()).collect();
+    assert!(!prims.is_empty());
+    for p in prims {
+        assert!(
+            p.get(&gltf::Semantic::Colors(0)).is_some(),
+            "COLOR_0 missing"
+        );
+    }
+    // The baked file is the same as the library's bake of the same scene and parameters.
+    let scene = load(&squares(1.0)).unwrap();
+    let params = RawParams::from_pairs(QUICK.split('&').map(|kv| kv.split_once('=').unwrap()))
+        .unwrap()
+        .validate(scene.bounds().diagonal())
+        .unwrap();
+    let solved = solver::solve(&scene, &params, &Default::default()).unwrap();
+    let local = hemibake::bake::bake_glb(&scene, &params, &solved);
+    let strip = |b: &[u8]| -> Value {
+        let d = gltf::Gltf::from_slice(b).unwrap();
+        let mut j = serde_json::to_value(d.document.into_json()).unwrap();
+        j["asset"]["extras"] = Value::Null; // holds timings
+        j
+    };
+    assert_eq!(strip(&glb), strip(&local));
+}
+
+#[test]
+fn a_gltf_with_data_uris_is_accepted() {
+    let server = Server::start(config(2, 8));
+    let r = server.post(
+        scenes::parallel_squares(1.0).to_gltf(),
+        "model/gltf+json",
+        QUICK,
+    );
+    assert_eq!(r.status(), 202);
+    let id = r.json::<Value>().unwrap()["id"]
+        .as_str()
+        .unwrap()
+        .to_string();
+    server.wait_for(&id, "succeeded", LONG);
+    let glb = server
+        .get(&format!("/v1/jobs/{id}/result"))
+        .bytes()
+        .unwrap();
+    assert!(gltf::Gltf::from_slice(&glb).is_ok());
+    // A Khronos sample (no light: zero radiosity, still a valid bake).
+    let khronos = std::fs::read("tests/data/khronos/Box.gltf").unwrap();
+    let r = server.post(khronos, "model/gltf+json; charset=utf-8", "resolution=16");
+    assert_eq!(r.status(), 202);
+    let id = r.json::<Value>().unwrap()["id"]
+        .as_str()
+        .unwrap()
+        .to_string();
+    let s = server.wait_for(&id, "succeeded", LONG);
+    assert_eq!(s["stop"], "no_light");
+}
+
+#[test]
+fn json_output_and_form_factors_follow_the_contract() {
+    let server = Server::start(config(2, 8));
+    let id = server.submit(
+        squares(1.0),
+        &format!("{QUICK}&output=json&form_factors=true"),
+    );
+    let status = server.wait_for(&id, "succeeded", LONG);
+    assert_eq!(
+        status["links"]["form_factors"],
+        format!("/v1/jobs/{id}/form-factors")
+    );
+    let r = server.get(&format!("/v1/jobs/{id}/result"));
+    assert_eq!(r.headers()["content-type"], "application/json");
+    let solution: Value = r.json().unwrap();
+    let validator = schema_validator("solution");
+    assert_valid(&validator, &solution);
+    let n = solution["patches"].as_array().unwrap().len();
+    assert_eq!(solution["radiosity"].as_array().unwrap().len(), n);
+    let r = server.get(&format!("/v1/jobs/{id}/form-factors"));
+    assert_eq!(r.status(), 200);
+    assert_eq!(r.headers()["content-type"], "application/json");
+    let ff: Value = r.json().unwrap();
+    assert_valid(&validator, &ff);
+    assert_eq!(ff["method"], "bitbuffer");
+    assert_eq!(ff["resolution"], 32);
+    let offsets = ff["form_factors"]["row_offsets"].as_array().unwrap();
+    assert_eq!(offsets.len(), n + 1);
+    let values: Vec<f64> = ff["form_factors"]["values"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|v| v.as_f64().unwrap())
+        .collect();
+    for i in 0..n {
+        let (a, b) = (
+            offsets[i].as_u64().unwrap() as usize,
+            offsets[i + 1].as_u64().unwrap() as usize,
+        );
+        let row: f64 = values[a..b].iter().sum();
+        assert!(row > 0.0 && row <= 1.0 + 1e-9, "row {i} sums to {row}");
+    }
+    // A job that did not ask for form factors has none.
+    let plain = server.submit(squares(1.0), QUICK);
+    server.wait_for(&plain, "succeeded", LONG);
+    let p = problem(server.get(&format!("/v1/jobs/{plain}/form-factors")), 404);
+    assert!(p["detail"].as_str().unwrap().contains("form_factors=true"));
+}
+
+#[test]
+fn every_parameter_out_of_range_is_a_400_naming_it() {
+    let server = Server::start(config(1, 8));
+    let cases = [
+        ("method", "fast"),
+        ("resolution", "7"),
+        ("resolution", "4098"),
+        ("resolution", "abc"),
+        ("element_size", "-1"),
+        ("patch_size", "nan"),
+        ("tolerance", "0"),
+        ("tolerance", "1"),
+        ("max_shots", "0"),
+        ("time_limit", "0"),
+        ("samples", "3"),
+        ("samples", "81"),
+        ("rotate", "maybe"),
+        ("seed", "-1"),
+        ("batch", "0"),
+        ("batch", "257"),
+        ("transfer", "magic"),
+        ("form_factors", "yes"),
+        ("exposure", "0"),
+        ("exposure", "-2"),
+        ("output", "png"),
+        ("element_size", "0.0000001"),
+    ];
+    for (name, value) in cases {
+        let p = problem(
+            server.post(
+                squares(1.0),
+                "model/gltf-binary",
+                &format!("{name}={value}"),
+            ),
+            400,
+        );
+        assert_eq!(p["parameter"], name, "{name}={value}: {p}");
+        let detail = p["detail"].as_str().unwrap();
+        assert!(detail.contains(name), "{detail}");
+        assert_eq!(p["type"], "urn:hemibake:problem:bad-parameter");
+    }
+    let p = problem(
+        server.post(squares(1.0), "model/gltf-binary", "colour=red"),
+        400,
+    );
+    assert!(p["detail"].as_str().unwrap().contains("resolution"), "{p}");
+    let p = problem(
+        server.post(squares(1.0), "model/gltf-binary", "seed=1&seed=2"),
+        400,
+    );
+    assert_eq!(p["parameter"], "seed");
+    // Nothing was accepted.
+    let list: Value = server.get("/v1/jobs").json().unwrap();
+    assert_eq!(list, json!([]));
+}
+
+#[test]
+fn unknown_jobs_and_endpoints_are_404() {
+    let server = Server::start(config(1, 8));
+    for path in [
+        "/v1/jobs/nope",
+        "/v1/jobs/nope/result",
+        "/v1/jobs/nope/form-factors",
+    ] {
+        let p = problem(server.get(path), 404);
+        assert!(p["detail"].as_str().unwrap().contains("nope"));
+    }
+    problem(server.delete("nope"), 404);
+    problem(server.get("/v2/anything"), 404);
+    let r = server.client.put(server.url("/v1/jobs")).send().unwrap();
+    problem(r, 405);
+}
+
+#[test]
+fn uploads_beyond_the_limit_are_413_with_or_without_a_length() {
+    let server = Server::start(Config {
+        max_upload_bytes: 1024,
+        ..config(1, 8)
+    });
+    let big = squares(1.0);
+    assert!(big.len() > 1024);
+    let p = problem(server.post(big.clone(), "model/gltf-binary", ""), 413);
+    assert_eq!(p["limit_bytes"], 1024);
+    // Chunked: no Content-Length, the limit applies as the bytes arrive.
+    let r = server
+        .client
+        .post(server.url("/v1/jobs"))
+        .header("content-type", "model/gltf-binary")
+        .body(reqwest::blocking::Body::new(std::io::Cursor::new(big)))
+        .send()
+        .unwrap();
+    problem(r, 413);
+}
+
+#[test]
+fn wrong_content_types_are_415() {
+    let server = Server::start(config(1, 8));
+    for ct in ["application/json", "application/octet-stream", "text/plain"] {
+        let p = problem(server.post(squares(1.0), ct, ""), 415);
+        assert!(p["detail"].as_str().unwrap().contains("model/gltf-binary"));
+    }
+    let r = server
+        .client
+        .post(server.url("/v1/jobs"))
+        .body(squares(1.0))
+        .send()
+        .unwrap();
+    problem(r, 415);
+}
+
+#[test]
+fn invalid_scenes_are_422_naming_the_element() {
+    let server = Server::start(config(1, 8));
+    let glb = squares(1.0);
+    let truncated = glb[..glb.len() - 40].to_vec();
+    let p = problem(server.post(truncated, "model/gltf-binary", ""), 422);
+    assert!(p["detail"].as_str().unwrap().starts_with("GLB"), "{p}");
+
+    let (mut b, mesh) = mesh_doc(&TRI, Some(&[0, 1, 812]), 4);
+    let n = b.push("nodes", json!({"mesh": mesh}));
+    b.set_scene(&[n]);
+    let p = problem(server.post(b.to_glb(), "model/gltf-binary", ""), 422);
+    assert_eq!(
+        p["detail"],
+        "meshes[0].primitives[0]: index 812 out of range for 3 vertices"
+    );
+    assert_eq!(p["element"], "meshes[0].primitives[0]");
+
+    let (mut b, mesh) = mesh_doc(
+        &[[0.0, 0.0, 0.0], [1.0, f32::NAN, 0.0], [0.0, 1.0, 0.0]],
+        None,
+        4,
+    );
+    let n = b.push("nodes", json!({"mesh": mesh}));
+    b.set_scene(&[n]);
+    b.json_mut()["accessors"][0]["min"] = json!([0, 0, 0]);
+    b.json_mut()["accessors"][0]["max"] = json!([1, 1, 0]);
+    let p = problem(server.post(b.to_glb(), "model/gltf-binary", ""), 422);
+    assert!(p["detail"].as_str().unwrap().contains("not finite"), "{p}");
+
+    for uri in ["scene.bin", "file:///etc/passwd", "http://127.0.0.1/x.bin"] {
+        let mut doc: Value =
+            serde_json::from_slice(&scenes::parallel_squares(1.0).to_gltf()).unwrap();
+        doc["buffers"][0]["uri"] = json!(uri);
+        let p = problem(
+            server.post(serde_json::to_vec(&doc).unwrap(), "model/gltf+json", ""),
+            422,
+        );
+        assert_eq!(p["type"], "urn:hemibake:problem:external-uri");
+        assert_eq!(p["element"], "buffers[0]");
+    }
+    let p = problem(server.post(b"{}".to_vec(), "model/gltf-binary", ""), 422);
+    assert!(p["detail"].as_str().unwrap().contains("GLB magic"));
+    let list: Value = server.get("/v1/jobs").json().unwrap();
+    assert_eq!(list, json!([]));
+}
+
+#[test]
+fn a_result_before_the_job_finished_is_409_and_cancel_frees_the_worker() {
+    let server = Server::start(config(1, 8));
+    let id = server.submit(
+        scenes::cornell_box().to_glb(),
+        "resolution=1024&tolerance=0.000001&batch=1&form_factors=true",
+    );
+    let running = server.wait_for(&id, "running", LONG);
+    assert_valid(&schema_validator("job"), &running);
+    let p = problem(server.get(&format!("/v1/jobs/{id}/result")), 409);
+    assert!(p["detail"].as_str().unwrap().contains("running"), "{p}");
+    problem(server.get(&format!("/v1/jobs/{id}/form-factors")), 409);
+
+    let cancelled_at = Instant::now();
+    assert_eq!(server.delete(&id).status(), 204);
+    let s = server.wait_for(&id, "cancelled", Duration::from_secs(1));
+    assert!(cancelled_at.elapsed() < Duration::from_secs(1));
+    assert!(s["finished_at"].is_string());
+    problem(server.get(&format!("/v1/jobs/{id}/result")), 409);
+    // The one worker is free: a small job runs at once.
+    let next = server.submit(squares(1.0), QUICK);
+    server.wait_for(&next, "succeeded", Duration::from_secs(20));
+}
+
+#[test]
+fn a_full_queue_is_429_with_retry_after_and_queued_jobs_cancel() {
+    let server = Server::start(config(1, 1));
+    let running = long_job(&server);
+    server.wait_for(&running, "running", LONG);
+    let queued = long_job(&server);
+    assert_eq!(server.status(&queued)["status"], "queued");
+    let r = server.post(squares(1.0), "model/gltf-binary", QUICK);
+    let retry: u64 = r.headers()["retry-after"]
+        .to_str()
+        .unwrap()
+        .parse()
+        .unwrap();
+    assert!(retry >= 1);
+    let p = problem(r, 429);
+    assert_eq!(p["retry_after"], retry);
+    // Cancelling the queued job frees its slot.
+    assert_eq!(server.delete(&queued).status(), 204);
+    assert_eq!(server.status(&queued)["status"], "cancelled");
+    let third = server.submit(squares(1.0), QUICK);
+    assert_eq!(server.delete(&running).status(), 204);
+    server.wait_for(&third, "succeeded", Duration::from_secs(20));
+    let cancelled: Value = server.get("/v1/jobs?status=cancelled").json().unwrap();
+    assert_eq!(cancelled.as_array().unwrap().len(), 2);
+    problem(server.get("/v1/jobs?status=sleeping"), 400);
+    problem(server.get("/v1/jobs?colour=red"), 400);
+}
+
+#[test]
+fn fifty_concurrent_submissions_all_succeed_with_their_own_results() {
+    let server = Arc::new(Server::start(config(2, 64)));
+    let query = format!("{QUICK}&output=json");
+    let distance = |i: usize| 0.5 + 0.02 * i as f64;
+    let results: Vec<(usize, Vec<Value>)> = std::thread::scope(|s| {
+        let handles: Vec<_> = (0..50)
+            .map(|i| {
+                let (server, query) = (server.clone(), query.clone());
+                s.spawn(move || {
+                    let id = server.submit(squares(distance(i)), &query);
+                    server.wait_for(&id, "succeeded", Duration::from_secs(120));
+                    let doc: Value = server.get(&format!("/v1/jobs/{id}/result")).json().unwrap();
+                    (i, doc["radiosity"].as_array().unwrap().clone())
+                })
+            })
+            .collect();
+        handles.into_iter().map(|h| h.join().unwrap()).collect()
+    });
+    assert_eq!(results.len(), 50);
+    let list: Value = server.get("/v1/jobs?status=succeeded").json().unwrap();
+    assert_eq!(list.as_array().unwrap().len(), 50);
+    for (i, radiosity) in results {
+        let scene = load(&squares(distance(i))).unwrap();
+        let params = RawParams::from_pairs(query.split('&').map(|kv| kv.split_once('=').unwrap()))
+            .unwrap()
+            .validate(scene.bounds().diagonal())
+            .unwrap();
+        let solved = solver::solve(&scene, &params, &Default::default()).unwrap();
+        let want = &solved.solution.radiosity;
+        assert_eq!(radiosity.len(), want.len(), "job {i}: element count");
+        // JSON text round-trips f64 to within an ulp or so; neighbouring scenes differ by
+        // ~1e-3, so 1e-12 tells a job's own result from another's.
+        for (k, (got, want)) in radiosity.iter().zip(want).enumerate() {
+            for c in 0..3 {
+                let g = got[c].as_f64().unwrap();
+                assert!(
+                    (g - want[c]).abs() <= 1e-12 * want[c].abs(),
+                    "job {i} element {k}: {g} vs {}",
+                    want[c]
+                );
+            }
+        }
+    }
+}
+
+#[test]
+fn a_panicking_job_fails_alone() {
+    let hook: hemibake::service::JobHook = Arc::new(|p| {
+        if p.seed == 13 {
+            panic!("test hook: job with seed 13");
+        }
+    });
+    let server = Server::start(Config {
+        hook: Some(hook),
+        ..config(1, 8)
+    });
+    let bad = server.submit(squares(1.0), &format!("{QUICK}&seed=13"));
+    let s = server.wait_for(&bad, "failed", LONG);
+    assert_valid(&schema_validator("job"), &s);
+    assert!(s["error"]["title"].is_string());
+    assert!(s["error"]["detail"].as_str().unwrap().contains(&bad));
+    assert!(!s["error"]["detail"].as_str().unwrap().contains("seed 13"));
+    let p = problem(server.get(&format!("/v1/jobs/{bad}/result")), 409);
+    assert!(p["detail"].as_str().unwrap().contains("failed"));
+    let good = server.submit(squares(1.0), QUICK);
+    server.wait_for(&good, "succeeded", LONG);
+    assert_eq!(server.get("/healthz").status(), 200);
+}
+
+#[test]
+fn results_beyond_the_budget_expire_oldest_first() {
+    let server = Server::start(Config {
+        result_budget_bytes: 1,
+        ..config(1, 8)
+    });
+    let first = server.submit(squares(1.0), QUICK);
+    server.wait_for(&first, "succeeded", LONG);
+    assert_eq!(
+        server.get(&format!("/v1/jobs/{first}/result")).status(),
+        200
+    );
+    let second = server.submit(squares(1.0), QUICK);
+    server.wait_for(&second, "succeeded", LONG);
+    assert_eq!(server.status(&first)["status"], "expired");
+    problem(server.get(&format!("/v1/jobs/{first}/result")), 410);
+    assert_eq!(
+        server.get(&format!("/v1/jobs/{second}/result")).status(),
+        200
+    );
+}
+
+#[test]
+fn deleting_a_finished_job_forgets_it() {
+    let server = Server::start(config(1, 8));
+    let id = server.submit(squares(1.0), QUICK);
+    server.wait_for(&id, "succeeded", LONG);
+    assert_eq!(server.delete(&id).status(), 204);
+    problem(server.get(&format!("/v1/jobs/{id}")), 404);
+    problem(server.get(&format!("/v1/jobs/{id}/result")), 404);
+}
+
+#[test]
+fn healthz_reports_the_load() {
+    let server = Server::start(config(2, 8));
+    let r = server.get("/healthz");
+    assert_eq!(r.status(), 200);
+    assert!(r.headers().contains_key("x-request-id"));
+    let h: Value = r.json().unwrap();
+    assert_eq!(h["status"], "ok");
+    assert_eq!(h["workers"], 2);
+}
+
+#[test]
+fn shutdown_cancels_running_jobs_and_returns() {
+    let server = Server::start(config(1, 8));
+    let id = long_job(&server);
+    server.wait_for(&id, "running", LONG);
+    let service = server.service.clone();
+    let start = Instant::now();
+    server.stop().unwrap();
+    assert!(start.elapsed() < Duration::from_secs(10));
+    // The store outlives the listener: the job says why it ended.
+    let router = hemibake::service::app(service);
+    let rt = tokio::runtime::Runtime::new().unwrap();
+    let status: Value = rt.block_on(async {
+        use tower::ServiceExt;
+        let req = axum::http::Request::get(format!("/v1/jobs/{id}"))
+            .body(axum::body::Body::empty())
+            .unwrap();
+        let r = router.oneshot(req).await.unwrap();
+        let bytes = axum::body::to_bytes(r.into_body(), 1 << 20).await.unwrap();
+        serde_json::from_slice(&bytes).unwrap()
+    });
+    assert_eq!(status["status"], "cancelled");
+    assert!(status["warnings"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .any(|w| w.as_str().unwrap().contains("shut down")));
+}
+
+/// The real binary: `hemibake serve` on an ephemeral port, a running job, SIGTERM → the job is
+/// cancelled and the process exits 0 within seconds.
+#[cfg(unix)]
+#[test]
+fn the_binary_exits_0_on_sigterm_while_a_job_runs() {
+    use std::io::BufRead;
+    use std::process::{Command, Stdio};
+    let mut child = Command::new(env!("CARGO_BIN_EXE_hemibake"))
+        .args([
+            "serve",
+            "--addr",
+            "127.0.0.1:0",
+            "--workers",
+            "1",
+            "--log-format",
+            "json",
+        ])
+        .env("RUST_LOG", "info")
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    let stderr = std::io::BufReader::new(child.stderr.take().unwrap());
+    let (tx, rx) = std::sync::mpsc::channel();
+    let reader = std::thread::spawn(move || {
+        for line in stderr.lines().map_while(Result::ok) {
+            let _ = tx.send(line);
+        }
+    });
+    let mut lines = Vec::new();
+    let base = loop {
+        let line = rx.recv_timeout(Duration::from_secs(20)).unwrap();
+        if let Some(rest) = line.split("listening on ").nth(1) {
+            break rest.split_whitespace().next().unwrap().to_string();
+        }
+        lines.push(line);
+    };
+    let client = reqwest::blocking::Client::new();
+    let r = client
+        .post(format!("{base}/v1/jobs?resolution=1024&tolerance=0.000001"))
+        .header("content-type", "model/gltf-binary")
+        .body(scenes::cornell_box().to_glb())
+        .send()
+        .unwrap();
+    assert_eq!(r.status(), 202);
+    let id = r.json::<Value>().unwrap()["id"]
+        .as_str()
+        .unwrap()
+        .to_string();
+    let start = Instant::now();
+    while client
+        .get(format!("{base}/v1/jobs/{id}"))
+        .send()
+        .unwrap()
+        .json::<Value>()
+        .unwrap()["status"]
+        != "running"
+    {
+        assert!(start.elapsed() < LONG);
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    let kill = Command::new("kill")
+        .args(["-TERM", &child.id().to_string()])
+        .status()
+        .unwrap();
+    assert!(kill.success());
+    let start = Instant::now();
+    let status = loop {
+        if let Some(s) = child.try_wait().unwrap() {
+            break s;
+        }
+        assert!(start.elapsed() < Duration::from_secs(10), "still running");
+        std::thread::sleep(Duration::from_millis(20));
+    };
+    assert!(status.success(), "{status:?}");
+    // The logs are JSON lines: the job's span and its end.
+    reader.join().unwrap();
+    lines.extend(rx.try_iter());
+    let logs: Vec<Value> = lines
+        .iter()
+        .filter_map(|l| serde_json::from_str(l).ok())
+        .collect();
+    assert!(logs.iter().any(|l| l["fields"]["message"] == "job finished"
+        && l["fields"]["status"] == "cancelled"
+        && l["span"]["id"] == id.as_str()));
+}
