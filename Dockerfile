@@ -1,6 +1,10 @@
 # Multi-stage build: compile in the Rust image, run from a small Debian image as a non-root
-# user. Build with `docker build -t hemibake .`; run with
-# `docker run --rm -v "$PWD:/data" hemibake inspect /data/scene.glb`.
+# user. The image runs the HTTP service, bound to 0.0.0.0 inside the container only; publish
+# the port to the host's loopback so it stays local:
+#
+#   docker build -t hemibake .
+#   docker run --rm -p 127.0.0.1:8080:8080 hemibake
+#   docker run --rm -v "$PWD:/data" hemibake bake /data/scene.glb -o /data/baked.glb
 FROM rust:1-bookworm AS build
 WORKDIR /src
 COPY Cargo.toml Cargo.lock ./
@@ -8,8 +12,17 @@ COPY src ./src
 RUN cargo build --release --locked --bin hemibake
 
 FROM debian:bookworm-slim
-RUN useradd --system --uid 10001 --no-create-home hemibake
+# curl only for the HEALTHCHECK.
+RUN apt-get update \
+    && apt-get install -y --no-install-recommends curl \
+    && rm -rf /var/lib/apt/lists/* \
+    && useradd --system --uid 10001 --no-create-home hemibake
 COPY --from=build /src/target/release/hemibake /usr/local/bin/hemibake
 USER hemibake
+EXPOSE 8080
+HEALTHCHECK --interval=30s --timeout=3s --start-period=5s --retries=3 \
+    CMD curl -fsS http://127.0.0.1:8080/healthz || exit 1
+# SIGTERM (docker stop) cancels running jobs and exits 0.
+STOPSIGNAL SIGTERM
 ENTRYPOINT ["hemibake"]
-CMD ["--help"]
+CMD ["serve", "--addr", "0.0.0.0:8080"]

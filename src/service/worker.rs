@@ -68,16 +68,20 @@ fn work(
             )
         });
         span.in_scope(|| {
-            let status = match &outcome {
-                Outcome::Succeeded { .. } => "succeeded",
-                Outcome::Failed { .. } => "failed",
-                Outcome::Cancelled => "cancelled",
-            };
-            info!(
-                status,
-                ms = start.elapsed().as_millis() as u64,
-                "job finished"
-            );
+            let ms = start.elapsed().as_millis() as u64;
+            match &outcome {
+                Outcome::Succeeded { stats, stop, .. } => info!(
+                    status = "succeeded",
+                    ms,
+                    shots = stats.shots,
+                    form_factor_ms = stats.form_factor_ms as u64,
+                    solve_ms = stats.solve_ms as u64,
+                    stop = ?stop,
+                    "job finished"
+                ),
+                Outcome::Failed { .. } => info!(status = "failed", ms, "job finished"),
+                Outcome::Cancelled => info!(status = "cancelled", ms, "job finished"),
+            }
         });
         store.finish(&id, outcome, start.elapsed());
     }
