@@ -63,6 +63,8 @@ paths:
         - {$ref: "#/components/parameters/form_factors"}
         - {$ref: "#/components/parameters/exposure"}
         - {$ref: "#/components/parameters/output"}
+        - {$ref: "#/components/parameters/aggregate"}
+        - {$ref: "#/components/parameters/ff_format"}
       requestBody:
         required: true
         content:
@@ -164,13 +166,23 @@ paths:
     get:
       tags: [jobs]
       operationId: getFormFactors
-      summary: The element form-factor matrix of a job submitted with form_factors=true.
+      summary: The form factors of a job submitted with form_factors=true (or aggregate=node, or ff_format=safetensors).
       responses:
         "200":
-          description: Elements and their CSR rows.
+          description: |
+            Elements and their CSR rows (aggregate=none), or the node-to-node matrix
+            (aggregate=node: method, resolution, aggregate, surfaces, matrix); as JSON, or as a
+            safetensors file with ff_format=safetensors (tensors row_offsets U64, columns U32,
+            values F32, areas F64 and the patches in the header's __metadata__; or matrix F64
+            and areas F64 with the surfaces in the metadata).
           content:
             application/json:
-              schema: {$ref: "./schemas/solution.schema.json"}
+              schema:
+                oneOf:
+                  - {$ref: "./schemas/solution.schema.json"}
+                  - {$ref: "#/components/schemas/SurfaceFormFactors"}
+            application/octet-stream:
+              schema: {type: string, contentMediaType: application/octet-stream}
         "404": {$ref: "#/components/responses/NotFound"}
         "409": {$ref: "#/components/responses/NotFinished"}
         "410": {$ref: "#/components/responses/Expired"}
@@ -262,9 +274,41 @@ components:
       in: query
       description: what /result returns
       schema: {enum: [gltf, json], default: gltf}
+    aggregate:
+      name: aggregate
+      in: query
+      description: form factors per element (none) or per glTF node (node, the area-weighted surface-to-surface matrix); node implies form_factors=true
+      schema: {enum: [none, node], default: none}
+    ff_format:
+      name: ff_format
+      in: query
+      description: encoding of the form-factor download; safetensors (the CSR arrays, or the node matrix) implies form_factors=true
+      schema: {enum: [json, safetensors], default: json}
   schemas:
     State:
       enum: [queued, running, succeeded, failed, cancelled, expired]
+    SurfaceFormFactors:
+      type: object
+      required: [method, resolution, aggregate, surfaces, matrix]
+      properties:
+        method: {type: string}
+        resolution: {type: integer}
+        aggregate: {const: node}
+        surfaces:
+          type: array
+          items:
+            type: object
+            required: [node, area, elements]
+            properties:
+              node: {type: string}
+              index: {type: integer, description: "the glTF node index"}
+              area: {type: number}
+              elements: {type: integer}
+        matrix:
+          type: array
+          description: "matrix[a][b] = F(A → B)"
+          items: {type: array, items: {type: number, minimum: 0}}
+        stats: {$ref: "./schemas/stats.schema.json"}
     Links:
       type: object
       required: [self, result]

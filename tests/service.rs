@@ -598,3 +598,57 @@ fn the_binary_exits_0_on_sigterm_while_a_job_runs() {
         && l["fields"]["status"] == "cancelled"
         && l["span"]["id"] == id.as_str()));
 }
+
+#[test]
+fn aggregated_and_safetensors_form_factors_download() {
+    let server = Server::start(config(2, 8));
+    let cube = scenes::closed_cube(0.5, 1.0).to_glb();
+    let id = server.submit(
+        cube.clone(),
+        "resolution=64&element_size=0.25&aggregate=node",
+    );
+    let s = server.wait_for(&id, "succeeded", LONG);
+    assert_eq!(
+        s["params"]["form_factors"], true,
+        "aggregate=node implies it"
+    );
+    let r = server.get(&format!("/v1/jobs/{id}/form-factors"));
+    assert_eq!(r.headers()["content-type"], "application/json");
+    let doc: Value = r.json().unwrap();
+    assert_eq!(doc["aggregate"], "node");
+    let names: Vec<&str> = doc["surfaces"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|s| s["node"].as_str().unwrap())
+        .collect();
+    assert_eq!(names, ["x0", "x1", "y0", "y1", "z0", "z1"]);
+    for row in doc["matrix"].as_array().unwrap() {
+        let sum: f64 = row
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|v| v.as_f64().unwrap())
+            .sum();
+        assert!(
+            (sum - 1.0).abs() < 1e-9,
+            "a closed cube's row sums to {sum}"
+        );
+    }
+    let id = server.submit(
+        cube,
+        "resolution=64&element_size=0.25&ff_format=safetensors",
+    );
+    server.wait_for(&id, "succeeded", LONG);
+    let r = server.get(&format!("/v1/jobs/{id}/form-factors"));
+    assert_eq!(r.headers()["content-type"], "application/octet-stream");
+    assert!(r.headers()["content-disposition"]
+        .to_str()
+        .unwrap()
+        .ends_with(".safetensors\""));
+    let bytes = r.bytes().unwrap();
+    let st = safetensors::SafeTensors::deserialize(&bytes).unwrap();
+    let mut names = st.names();
+    names.sort();
+    assert_eq!(names, ["areas", "columns", "row_offsets", "values"]);
+}

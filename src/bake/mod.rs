@@ -1,9 +1,14 @@
 //! Outputs of a solve: the baked glTF (vertex radiosity) and the JSON documents of API.md.
 
+mod form_factors;
 mod gltf;
 mod json;
 mod vertex;
 
+pub use form_factors::{
+    form_factor_bytes, form_factor_media_type, write_form_factor_file, write_form_factor_json,
+    FfData, FfWriteError,
+};
 pub use gltf::write_glb;
 pub use json::{
     element_records, surface_means, write_json, Document, ElementRecord, Stats, SurfaceMean,
@@ -112,31 +117,6 @@ pub fn write_solution_json(
         surfaces: Some(&surfaces),
         solve: Some(run_summary(params, solved, exposure)),
         stats: &solved.stats,
-    };
-    write_json(&doc, out)
-}
-
-/// The form-factor document of API.md (elements and their CSR rows, no radiosity), written
-/// to `out`.
-pub fn write_form_factor_json(
-    scene: &Scene,
-    params: &SolveParams,
-    mesh: &Mesh,
-    matrix: &crate::visibility::FormFactorMatrix,
-    stats: &Stats,
-    out: impl std::io::Write,
-) -> serde_json::Result<()> {
-    let records = element_records(scene, mesh);
-    let doc = Document {
-        method: params.method,
-        resolution: params.resolution,
-        patches: &records,
-        radiosity: None,
-        irradiance: None,
-        form_factors: Some(matrix),
-        surfaces: None,
-        solve: None,
-        stats,
     };
     write_json(&doc, out)
 }

@@ -1,11 +1,12 @@
-//! `hemibake form-factors IN -o FF.json [solve parameters]`.
+//! `hemibake form-factors IN -o FF.(json|safetensors) [--aggregate node] [--ff-format F]
+//! [solve parameters]`.
 
-use std::io::{BufWriter, Write};
 use std::path::PathBuf;
 
 use clap::Args;
-use hemibake::bake::write_form_factor_json;
-use hemibake::solver::form_factors;
+use hemibake::bake::{write_form_factor_file, FfData};
+use hemibake::params::Aggregate;
+use hemibake::solver::{form_factors, surface_form_factors};
 
 use super::{load_scene, print_warnings, progress_bar, CliError, SolveArgs};
 
@@ -13,7 +14,7 @@ use super::{load_scene, print_warnings, progress_bar, CliError, SolveArgs};
 pub struct FormFactorArgs {
     /// The scene: .glb, or .gltf with data: URIs only
     pub input: PathBuf,
-    /// Where to write the form-factor JSON
+    /// Where to write the form factors (JSON, or safetensors with --ff-format safetensors)
     #[arg(short, long)]
     pub output: PathBuf,
     #[command(flatten)]
@@ -29,20 +30,38 @@ pub fn run(args: &FormFactorArgs) -> Result<(), CliError> {
         bar.set_length(total as u64);
         bar.set_position(done as u64);
     };
-    let ff = form_factors(&scene, &params, &progress)
-        .map_err(|e| CliError::BadArguments(e.to_string()))?;
-    bar.finish_and_clear();
-    let write = || -> std::io::Result<()> {
-        let mut out = BufWriter::new(std::fs::File::create(&args.output)?);
-        write_form_factor_json(&scene, &params, &ff.mesh, &ff.matrix, &ff.stats, &mut out)?;
-        out.flush()
+    let bad = |e: hemibake::Error| CliError::BadArguments(e.to_string());
+    let cannot_write = |e: hemibake::bake::FfWriteError| {
+        CliError::Other(format!("cannot write {}: {e}", args.output.display()))
     };
-    write().map_err(|e| CliError::Other(format!("cannot write {}: {e}", args.output.display())))?;
+    let summary = match params.aggregate {
+        Aggregate::None => {
+            let ff = form_factors(&scene, &params, &progress).map_err(bad)?;
+            bar.finish_and_clear();
+            let data = FfData::Elements(&ff.matrix);
+            write_form_factor_file(&scene, &params, &ff.mesh, data, &ff.stats, &args.output)
+                .map_err(cannot_write)?;
+            format!(
+                "{} elements, {} non-zero form factors, {:.0} ms",
+                ff.stats.elements,
+                ff.matrix.values.len(),
+                ff.stats.form_factor_ms
+            )
+        }
+        Aggregate::Node => {
+            let ff = surface_form_factors(&scene, &params, &progress).map_err(bad)?;
+            bar.finish_and_clear();
+            let data = FfData::Surfaces(&ff.nodes, &ff.aggregated);
+            write_form_factor_file(&scene, &params, &ff.mesh, data, &ff.stats, &args.output)
+                .map_err(cannot_write)?;
+            format!(
+                "{} elements in {} nodes, {:.0} ms",
+                ff.stats.elements, ff.aggregated.groups, ff.stats.form_factor_ms
+            )
+        }
+    };
     eprintln!(
-        "{} elements, {} non-zero form factors, {:.0} ms ({}, N = {}) → {}",
-        ff.stats.elements,
-        ff.matrix.values.len(),
-        ff.stats.form_factor_ms,
+        "{summary} ({}, N = {}) → {}",
         params.method,
         params.resolution,
         args.output.display()

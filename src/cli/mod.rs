@@ -92,6 +92,13 @@ pub struct SolveArgs {
     /// Scale before COLOR_0 is clamped to [0, 1]: a number > 0, or auto [default: auto]
     #[arg(long, allow_hyphen_values = true)]
     pub exposure: Option<String>,
+    /// Form factors per element (none) or per glTF node (node: the area-weighted
+    /// surface-to-surface matrix, computed without holding the element matrix) [default: none]
+    #[arg(long)]
+    pub aggregate: Option<String>,
+    /// Encoding of form-factor output: json or safetensors (CSR arrays) [default: json]
+    #[arg(long)]
+    pub ff_format: Option<String>,
 }
 
 impl SolveArgs {
@@ -113,6 +120,8 @@ impl SolveArgs {
             form_factors: flag(self.form_factors),
             exposure: self.exposure.clone(),
             output: None,
+            aggregate: self.aggregate.clone(),
+            ff_format: self.ff_format.clone(),
         }
     }
 

@@ -8,6 +8,6 @@ mod solve;
 pub use error::ParamError;
 pub use method::Method;
 pub use solve::{
-    check_resolution, Exposure, Output, RawParams, SolveParams, Transfer, MAX_RESOLUTION,
-    MIN_RESOLUTION, NAMES,
+    check_resolution, Aggregate, Exposure, FfFormat, Output, RawParams, SolveParams, Transfer,
+    MAX_RESOLUTION, MIN_RESOLUTION, NAMES,
 };

@@ -32,6 +32,8 @@ pub const NAMES: &[&str] = &[
     "form_factors",
     "exposure",
     "output",
+    "aggregate",
+    "ff_format",
 ];
 
 /// Parameters as they arrive: text, unvalidated; `None` means "the default".
@@ -52,6 +54,8 @@ pub struct RawParams {
     pub form_factors: Option<String>,
     pub exposure: Option<String>,
     pub output: Option<String>,
+    pub aggregate: Option<String>,
+    pub ff_format: Option<String>,
 }
 
 /// How radiosity maps to the clamped `COLOR_0` of the baked file.
@@ -86,6 +90,28 @@ pub enum Output {
     Json,
 }
 
+/// How form factors are reported.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Aggregate {
+    /// Element to element (the CSR matrix).
+    #[default]
+    None,
+    /// glTF node to glTF node: the area-weighted surface-to-surface matrix.
+    Node,
+}
+
+/// The encoding of form-factor output.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "lowercase")]
+pub enum FfFormat {
+    #[default]
+    Json,
+    /// A safetensors file: the CSR arrays (or the surface matrix) as tensors, for numpy and
+    /// PyTorch users with large scenes.
+    Safetensors,
+}
+
 /// The validated settings of one solve.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize)]
 pub struct SolveParams {
@@ -113,6 +139,10 @@ pub struct SolveParams {
     pub form_factors: bool,
     pub exposure: Exposure,
     pub output: Output,
+    /// Form factors per element or per glTF node; `node` implies `form_factors`.
+    pub aggregate: Aggregate,
+    /// `safetensors` implies `form_factors`.
+    pub ff_format: FfFormat,
 }
 
 impl RawParams {
@@ -149,6 +179,8 @@ impl RawParams {
             "form_factors" => &mut self.form_factors,
             "exposure" => &mut self.exposure,
             "output" => &mut self.output,
+            "aggregate" => &mut self.aggregate,
+            "ff_format" => &mut self.ff_format,
             _ => return None,
         })
     }
@@ -261,6 +293,19 @@ impl RawParams {
             Some("json") => Output::Json,
             Some(o) => return Err(ParamError::new("output", o, "gltf or json")),
         };
+        let aggregate = match self.aggregate.as_deref().map(str::trim) {
+            None | Some("none") => Aggregate::None,
+            Some("node") => Aggregate::Node,
+            Some(a) => return Err(ParamError::new("aggregate", a, "none or node")),
+        };
+        let ff_format = match self.ff_format.as_deref().map(str::trim) {
+            None | Some("json") => FfFormat::Json,
+            Some("safetensors") => FfFormat::Safetensors,
+            Some(f) => return Err(ParamError::new("ff_format", f, "json or safetensors")),
+        };
+        // Asking for a form-factor output asks for the form factors.
+        let form_factors =
+            form_factors || aggregate != Aggregate::None || ff_format != FfFormat::Json;
         Ok(SolveParams {
             method,
             resolution,
@@ -276,6 +321,8 @@ impl RawParams {
             form_factors,
             exposure,
             output,
+            aggregate,
+            ff_format,
         })
     }
 }

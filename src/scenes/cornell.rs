@@ -119,3 +119,63 @@ fn block(top: [[f64; 2]; 4], height: f64) -> Vec<[[f64; 3]; 4]> {
     }
     quads
 }
+
+/// The Cornell box closed at the front by a white wall (node `front_wall`), so that every
+/// row of its form factors sums to 1.
+pub fn closed_cornell_box() -> SceneSpec {
+    let mut s = cornell_box();
+    let white = 0;
+    let front = [
+        [552.8, 0.0, 0.0],
+        [0.0, 0.0, 0.0],
+        [0.0, H, 0.0],
+        [556.0, H, 0.0],
+    ];
+    s.quads(
+        "front_wall",
+        &[front.map(|p| p.map(|c| c * 0.001))],
+        white,
+        Facing::Toward([0.278, 0.2744, 0.2796]),
+    );
+    s
+}
+
+/// The Cornell box's floor runs on under the blocks, which have no bottom: a floor element
+/// whose centre is under a block sees only the blocks' insides, back faces that absorb and
+/// count for nothing. This is the area fraction of such elements among the floor's (node
+/// `floor`), so that the floor's row of form factors sums to 1 less it, every other row of
+/// the closed box to 1.
+pub fn floor_fraction_under_blocks(scene: &crate::scene::Scene, mesh: &crate::mesh::Mesh) -> f64 {
+    use glam::DVec3;
+    let node = |surface: u32| scene.surfaces[surface as usize].node_name.as_str();
+    let tops: Vec<[DVec3; 3]> = scene
+        .triangles
+        .iter()
+        .filter(|t| {
+            let [a, b, c] = t.vertices;
+            node(t.surface).ends_with("_block") && (b - a).cross(c - a).normalize().y > 0.99
+        })
+        .map(|t| t.vertices)
+        .collect();
+    let under = |p: DVec3| {
+        tops.iter().any(|&[a, b, c]| {
+            let side = |u: DVec3, v: DVec3| (v.x - u.x) * (p.z - u.z) - (v.z - u.z) * (p.x - u.x);
+            let s = [side(a, b), side(b, c), side(c, a)];
+            s.iter().all(|&x| x >= 0.0) || s.iter().all(|&x| x <= 0.0)
+        })
+    };
+    let (mut hidden, mut floor) = (0.0, 0.0);
+    for e in &mesh.elements {
+        if node(scene.triangles[e.triangle as usize].surface) == "floor" {
+            floor += e.area;
+            if under(e.centroid) {
+                hidden += e.area;
+            }
+        }
+    }
+    if floor > 0.0 {
+        hidden / floor
+    } else {
+        0.0
+    }
+}

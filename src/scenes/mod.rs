@@ -9,7 +9,7 @@ pub use analytic::{
     blocked_parallel_squares, closed_cube, element_under_disk, parallel_squares,
     perpendicular_squares,
 };
-pub use cornell::cornell_box;
+pub use cornell::{closed_cornell_box, cornell_box, floor_fraction_under_blocks};
 pub use spec::{Facing, MaterialSpec, SceneSpec, SurfaceSpec};
 
 /// Every canonical scene with the file name the example generator gives it.

@@ -84,6 +84,49 @@ impl SceneSpec {
         });
     }
 
+    /// Cuts every quad added by [`quads`](Self::quads) into a `nu × nv` grid of quads (bilinear
+    /// in its corners), `(nu, nv) = cells(surface name, corners)`; `nu` runs along the first
+    /// edge. Triangles added otherwise are kept as they are.
+    pub fn gridded(mut self, cells: impl Fn(&str, [DVec3; 4]) -> (usize, usize)) -> Self {
+        for s in &mut self.surfaces {
+            let quads: Option<Vec<[DVec3; 4]>> = s
+                .indices
+                .chunks(6)
+                .map(|t| {
+                    let b = t[0];
+                    (t == [b, b + 1, b + 2, b, b + 2, b + 3])
+                        .then(|| [0, 1, 2, 3].map(|k| DVec3::from(s.positions[(b + k) as usize])))
+                })
+                .collect();
+            let Some(quads) = quads.filter(|_| s.indices.len() % 6 == 0) else {
+                continue;
+            };
+            let (mut positions, mut indices) = (Vec::new(), Vec::new());
+            for q in quads {
+                let (nu, nv) = cells(&s.name, q);
+                let (nu, nv) = (nu.max(1), nv.max(1));
+                let at = |u: usize, v: usize| {
+                    let (u, v) = (u as f64 / nu as f64, v as f64 / nv as f64);
+                    let p = q[0] * (1.0 - u) * (1.0 - v)
+                        + q[1] * u * (1.0 - v)
+                        + q[2] * u * v
+                        + q[3] * (1.0 - u) * v;
+                    p.to_array()
+                };
+                for v in 0..nv {
+                    for u in 0..nu {
+                        let base = positions.len() as u32;
+                        positions.extend([at(u, v), at(u + 1, v), at(u + 1, v + 1), at(u, v + 1)]);
+                        indices.extend([0, 1, 2, 0, 2, 3].map(|i| base + i));
+                    }
+                }
+            }
+            s.positions = positions;
+            s.indices = indices;
+        }
+        self
+    }
+
     /// Multiplies every coordinate by `k`.
     pub fn scaled(mut self, k: f64) -> Self {
         for s in &mut self.surfaces {

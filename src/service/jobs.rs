@@ -53,12 +53,13 @@ pub struct JobInput {
 pub struct JobResult {
     pub body: Bytes,
     pub content_type: &'static str,
-    pub form_factors: Option<Bytes>,
+    /// The form-factor download and its media type.
+    pub form_factors: Option<(Bytes, &'static str)>,
 }
 
 impl JobResult {
     fn bytes(&self) -> usize {
-        self.body.len() + self.form_factors.as_ref().map_or(0, Bytes::len)
+        self.body.len() + self.form_factors.as_ref().map_or(0, |f| f.0.len())
     }
 }
 
@@ -340,8 +341,8 @@ impl JobStore {
         }
     }
 
-    /// A job's form-factor document.
-    pub fn form_factors(&self, id: &str) -> Result<Bytes, ApiError> {
+    /// A job's form-factor download and its media type.
+    pub fn form_factors(&self, id: &str) -> Result<(Bytes, &'static str), ApiError> {
         let asked = {
             let inner = self.lock();
             let job = inner

@@ -190,10 +190,15 @@ async fn form_factors(
     State(service): State<AppState>,
     Path(id): Path<String>,
 ) -> Result<Response, ApiError> {
-    let body = service.store.form_factors(&id)?;
+    let (body, media_type) = service.store.form_factors(&id)?;
+    let ext = if media_type == "application/json" {
+        "json"
+    } else {
+        "safetensors"
+    };
     Ok(download(
         body,
-        "application/json",
-        format!("{id}.form-factors.json"),
+        media_type,
+        format!("{id}.form-factors.{ext}"),
     ))
 }

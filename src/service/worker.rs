@@ -11,9 +11,12 @@ use axum::body::Bytes;
 use tracing::{error, info, info_span};
 
 use super::jobs::{JobInput, JobResult, JobStore, Outcome};
-use crate::bake::{bake_glb, write_form_factor_json, write_solution_json};
-use crate::params::{Output, SolveParams};
-use crate::solver::{solve_meshed, Control};
+use crate::bake::{
+    bake_glb, form_factor_bytes, form_factor_media_type, write_solution_json, FfData,
+};
+use crate::params::{Aggregate, Output, SolveParams};
+use crate::solver::{solve_meshed, Control, NodeGroups};
+use crate::visibility::Aggregated;
 
 /// Called on the worker before each solve, with the job's parameters: a hook for embedding
 /// and for tests (which use it to make a job panic).
@@ -113,20 +116,32 @@ fn execute(
     if control.cancelled() {
         return Outcome::Cancelled;
     }
-    let encode = || -> serde_json::Result<JobResult> {
+    let encode = || -> Result<JobResult, String> {
         let (body, content_type) = match params.output {
             Output::Gltf => (bake_glb(&scene, &params, &solved), "model/gltf-binary"),
             Output::Json => {
                 let mut out = Vec::new();
-                write_solution_json(&scene, &params, &solved, &mut out)?;
+                write_solution_json(&scene, &params, &solved, &mut out)
+                    .map_err(|e| e.to_string())?;
                 (out, "application/json")
             }
         };
         let form_factors = match &solved.matrix {
             Some(m) => {
-                let mut out = Vec::new();
-                write_form_factor_json(&scene, &params, &solved.mesh, m, &solved.stats, &mut out)?;
-                Some(Bytes::from(out))
+                let (scene, mesh, stats) = (&scene, &solved.mesh, &solved.stats);
+                let bytes = match params.aggregate {
+                    Aggregate::None => {
+                        form_factor_bytes(scene, &params, mesh, FfData::Elements(m), stats)
+                    }
+                    Aggregate::Node => {
+                        let nodes = NodeGroups::new(scene, mesh);
+                        let agg = Aggregated::from_matrix(mesh, &nodes.group, nodes.nodes.len(), m);
+                        let data = FfData::Surfaces(&nodes, &agg);
+                        form_factor_bytes(scene, &params, mesh, data, stats)
+                    }
+                }
+                .map_err(|e| e.to_string())?;
+                Some((Bytes::from(bytes), form_factor_media_type(params.ff_format)))
             }
             None => None,
         };

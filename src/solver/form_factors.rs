@@ -8,7 +8,10 @@ use crate::hemicube::DeltaTable;
 use crate::mesh::{subdivide, Mesh};
 use crate::params::SolveParams;
 use crate::scene::Scene;
-use crate::visibility::{element_rows, hemicube_bytes, FormFactorMatrix, VisScene, Workspaces};
+use crate::visibility::{
+    aggregate_rows, element_rows, hemicube_bytes, Aggregated, FormFactorMatrix, VisScene,
+    Workspaces,
+};
 use crate::Error;
 
 /// The matrix with the mesh it is over.
@@ -43,6 +46,82 @@ pub fn form_factors(
     Ok(FormFactors {
         mesh: prepared.mesh,
         matrix,
+        stats,
+    })
+}
+
+/// The node-to-node matrix with the mesh it is over.
+pub struct SurfaceFormFactors {
+    pub mesh: Mesh,
+    pub nodes: NodeGroups,
+    pub aggregated: Aggregated,
+    pub stats: Stats,
+}
+
+/// Elements grouped by the glTF node they came from.
+#[derive(Clone, Debug, PartialEq)]
+pub struct NodeGroups {
+    /// Each element's group.
+    pub group: Vec<usize>,
+    /// Each group's glTF node index and name (`node<index>` where it has none), in node order.
+    pub nodes: Vec<(usize, String)>,
+}
+
+impl NodeGroups {
+    pub fn new(scene: &Scene, mesh: &Mesh) -> Self {
+        let mut nodes: Vec<(usize, String)> = scene
+            .surfaces
+            .iter()
+            .map(|s| (s.node, s.node_name.clone()))
+            .collect();
+        nodes.sort();
+        nodes.dedup_by_key(|n| n.0);
+        let group = mesh
+            .elements
+            .iter()
+            .map(|e| {
+                let node =
+                    scene.surfaces[scene.triangles[e.triangle as usize].surface as usize].node;
+                nodes.partition_point(|n| n.0 < node)
+            })
+            .collect();
+        NodeGroups { group, nodes }
+    }
+}
+
+/// Meshes `scene` and computes the area-weighted node-to-node form factors, streaming element
+/// rows into per-node sums (the element matrix is never held). `progress(done, total)` is
+/// called as rows finish.
+pub fn surface_form_factors(
+    scene: &Scene,
+    params: &SolveParams,
+    progress: &(dyn Fn(usize, usize) + Sync),
+) -> Result<SurfaceFormFactors, Error> {
+    let start = Instant::now();
+    let prepared = Prepared::new(scene, params)?;
+    let nodes = NodeGroups::new(scene, &prepared.mesh);
+    let total = prepared.mesh.elements.len();
+    let done = std::sync::atomic::AtomicUsize::new(0);
+    let tick = |k: usize| {
+        let d = done.fetch_add(k, std::sync::atomic::Ordering::Relaxed) + k;
+        progress(d, total);
+    };
+    let aggregated = aggregate_rows(
+        &prepared.mesh,
+        &prepared.vis,
+        &prepared.workspaces,
+        &nodes.group,
+        nodes.nodes.len(),
+        &tick,
+    );
+    let stats = Stats {
+        form_factor_ms: start.elapsed().as_secs_f64() * 1e3,
+        ..prepared.stats(params)
+    };
+    Ok(SurfaceFormFactors {
+        mesh: prepared.mesh,
+        nodes,
+        aggregated,
         stats,
     })
 }

@@ -12,6 +12,8 @@ mod solution;
 mod solve;
 
 pub use control::{Control, Progress, ProgressSnapshot, StopReason};
-pub use form_factors::{form_factors, FormFactors};
+pub use form_factors::{
+    form_factors, surface_form_factors, FormFactors, NodeGroups, SurfaceFormFactors,
+};
 pub use solution::{Energy, Solution};
 pub use solve::{solve, solve_meshed, Solved};

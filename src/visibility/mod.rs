@@ -2,6 +2,7 @@
 //! computation of form-factor rows.
 
 mod accum;
+mod aggregate;
 mod bitbuffer;
 mod bsp_back_to_front;
 mod bsp_front_to_back;
@@ -13,6 +14,7 @@ mod scene;
 mod zbuffer;
 
 pub use accum::Accum;
+pub use aggregate::{aggregate_rows, Aggregated};
 pub use pool::Workspaces;
 pub use rows::{element_frame, element_rows, FormFactorMatrix};
 pub use scene::{Polygon, VisScene, ABSORBED};

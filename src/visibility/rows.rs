@@ -53,9 +53,54 @@ pub fn element_frame(mesh: &Mesh, vis: &VisScene, i: usize) -> Frame {
     Frame::new(e.centroid - vis.centre, e.normal, 0.0)
 }
 
+/// Computes the rows `F(i → j)` of the elements `i` that `selected` accepts, in parallel on
+/// the current rayon pool with `workspaces`, and hands each (with `i`) to `visit` together with
+/// the state of its chunk of consecutive elements (made by `init`). No row outlives its
+/// visit: memory is one row per worker plus what the states keep. Returns the states in
+/// element order, so that folding them in order is deterministic. `progress` is called once
+/// per finished row.
+pub fn fold_rows<S: Send>(
+    mesh: &Mesh,
+    vis: &VisScene,
+    workspaces: &Workspaces,
+    selected: &(dyn Fn(usize) -> bool + Sync),
+    progress: &(dyn Fn(usize) + Sync),
+    init: &(dyn Fn() -> S + Sync),
+    visit: &(dyn Fn(&mut S, usize, &[(u32, f64)]) + Sync),
+) -> Vec<S> {
+    let n = mesh.elements.len();
+    let chunk = (n / (rayon::current_num_threads() * 8)).max(1);
+    (0..n.div_ceil(chunk))
+        .into_par_iter()
+        .map(|c| {
+            workspaces.with(|ws, acc| {
+                let mut state = init();
+                let mut row = Vec::new();
+                for i in c * chunk..((c + 1) * chunk).min(n) {
+                    if !selected(i) {
+                        continue;
+                    }
+                    ws.form_factors(vis, &element_frame(mesh, vis, i), acc);
+                    acc.drain_sorted(&mut row);
+                    visit(&mut state, i, &row);
+                    progress(1);
+                }
+                state
+            })
+        })
+        .collect()
+}
+
+/// A chunk's rows: `(element, end)` marks where each row ends in `columns`/`values`.
+#[derive(Default)]
+struct PartialRows {
+    ends: Vec<(usize, usize)>,
+    columns: Vec<u32>,
+    values: Vec<f64>,
+}
+
 /// The rows `F(i → j)` of the elements `i` that `selected` accepts (the others are left
-/// empty), computed in parallel on the current rayon pool with `workspaces`. `progress` is
-/// called once per finished row.
+/// empty), as one CSR matrix; see [`fold_rows`].
 pub fn element_rows(
     mesh: &Mesh,
     vis: &VisScene,
@@ -63,33 +108,42 @@ pub fn element_rows(
     selected: &(dyn Fn(usize) -> bool + Sync),
     progress: &(dyn Fn(usize) + Sync),
 ) -> FormFactorMatrix {
+    let parts = fold_rows(
+        mesh,
+        vis,
+        workspaces,
+        selected,
+        progress,
+        &PartialRows::default,
+        &|part: &mut PartialRows, i, row| {
+            part.columns.extend(row.iter().map(|&(c, _)| c));
+            part.values.extend(row.iter().map(|&(_, v)| v));
+            part.ends.push((i, part.columns.len()));
+        },
+    );
     let n = mesh.elements.len();
-    let mut rows: Vec<Vec<(u32, f64)>> = vec![Vec::new(); n];
-    let chunk = (n / (rayon::current_num_threads() * 8)).max(1);
-    rows.par_chunks_mut(chunk)
-        .enumerate()
-        .for_each(|(ci, out)| {
-            workspaces.with(|ws, acc| {
-                for (k, row) in out.iter_mut().enumerate() {
-                    let i = ci * chunk + k;
-                    if !selected(i) {
-                        continue;
-                    }
-                    ws.form_factors(vis, &element_frame(mesh, vis, i), acc);
-                    acc.drain_sorted(row);
-                    progress(1);
-                }
-            })
-        });
+    let nnz = parts.iter().map(|p| p.columns.len()).sum();
     let mut m = FormFactorMatrix {
         rows: n,
         row_offsets: Vec::with_capacity(n + 1),
-        ..Default::default()
+        columns: Vec::with_capacity(nnz),
+        values: Vec::with_capacity(nnz),
     };
     m.row_offsets.push(0);
-    for row in rows {
-        m.columns.extend(row.iter().map(|&(c, _)| c));
-        m.values.extend(row.iter().map(|&(_, v)| v));
+    for part in parts {
+        let mut start = 0;
+        for &(i, end) in &part.ends {
+            // Rows skipped before `i` are empty.
+            while m.row_offsets.len() <= i {
+                m.row_offsets.push(m.columns.len() as u64);
+            }
+            m.columns.extend_from_slice(&part.columns[start..end]);
+            m.values.extend_from_slice(&part.values[start..end]);
+            m.row_offsets.push(m.columns.len() as u64);
+            start = end;
+        }
+    }
+    while m.row_offsets.len() <= n {
         m.row_offsets.push(m.columns.len() as u64);
     }
     m
