@@ -53,6 +53,10 @@ pub fn element_frame(mesh: &Mesh, vis: &VisScene, i: usize) -> Frame {
     Frame::new(e.centroid - vis.centre, e.normal, 0.0)
 }
 
+/// What [`fold_rows`] calls with each row: the chunk's state, the element, its row
+/// `(column, F)` in column order.
+pub type RowVisitor<'a, S> = dyn Fn(&mut S, usize, &[(u32, f64)]) + Sync + 'a;
+
 /// Computes the rows `F(i → j)` of the elements `i` that `selected` accepts, in parallel on
 /// the current rayon pool with `workspaces`, and hands each (with `i`) to `visit` together with
 /// the state of its chunk of consecutive elements (made by `init`). No row outlives its
@@ -66,7 +70,7 @@ pub fn fold_rows<S: Send>(
     selected: &(dyn Fn(usize) -> bool + Sync),
     progress: &(dyn Fn(usize) + Sync),
     init: &(dyn Fn() -> S + Sync),
-    visit: &(dyn Fn(&mut S, usize, &[(u32, f64)]) + Sync),
+    visit: &RowVisitor<'_, S>,
 ) -> Vec<S> {
     let n = mesh.elements.len();
     let chunk = (n / (rayon::current_num_threads() * 8)).max(1);
