@@ -65,6 +65,7 @@ paths:
         - {$ref: "#/components/parameters/output"}
         - {$ref: "#/components/parameters/aggregate"}
         - {$ref: "#/components/parameters/ff_format"}
+        - {$ref: "#/components/parameters/force_full"}
       requestBody:
         required: true
         content:
@@ -284,6 +285,11 @@ components:
       in: query
       description: encoding of the form-factor download; safetensors (the CSR arrays, or the node matrix) implies form_factors=true
       schema: {enum: [json, safetensors], default: json}
+    force_full:
+      name: force_full
+      in: query
+      description: simulate every effect even where the solve plan would skip it (for checking)
+      schema: {type: boolean, default: false}
   schemas:
     State:
       enum: [queued, running, succeeded, failed, cancelled, expired]

@@ -15,6 +15,8 @@ pub struct Report {
     pub elements: usize,
     pub patches: usize,
     pub mesh: MeshParams,
+    /// The solve plan (API.md's `plan`).
+    pub plan: crate::plan::Plan,
 }
 
 #[derive(Clone, Debug, Serialize)]
@@ -31,6 +33,8 @@ pub struct SceneReport {
     pub bounds: Bounds,
     pub dropped: DroppedReport,
     pub materials: Vec<MaterialReport>,
+    /// `KHR_lights_punctual` lights placed in the scene.
+    pub lights: Vec<crate::scene::Light>,
     pub warnings: Vec<String>,
 }
 
@@ -59,8 +63,8 @@ pub struct MaterialReport {
     pub triangles: usize,
 }
 
-/// Builds the report of `scene` meshed as `mesh`.
-pub fn report(scene: &Scene, mesh: &Mesh) -> Report {
+/// Builds the report of `scene` meshed as `mesh`, with the plan (`force_full` as given).
+pub fn report(scene: &Scene, mesh: &Mesh, force_full: bool) -> Report {
     let mut triangles_per_material = vec![0usize; scene.materials.len()];
     let mut emitter_area = 0.0;
     let mut power = [0.0; 3];
@@ -121,11 +125,13 @@ pub fn report(scene: &Scene, mesh: &Mesh) -> Report {
                     triangles,
                 })
                 .collect(),
+            lights: scene.lights.clone(),
             warnings: scene.warnings.clone(),
         },
         elements: mesh.elements.len(),
         patches: mesh.patches.len(),
         mesh: mesh.params,
+        plan: crate::plan::analyse(scene, force_full),
     }
 }
 
@@ -186,6 +192,21 @@ impl fmt::Display for Report {
                 if m.double_sided { " double-sided" } else { "" },
                 m.triangles
             )?;
+        }
+        for l in &s.lights {
+            writeln!(
+                f,
+                "light      {:?} {} at {} toward {}, intensity {}",
+                l.kind,
+                l.name.as_deref().unwrap_or("-"),
+                xyz(l.position.to_array()),
+                xyz(l.direction.to_array()),
+                rgb(l.intensity)
+            )?;
+        }
+        writeln!(f, "plan")?;
+        for n in &self.plan.notes {
+            writeln!(f, "  {n}")?;
         }
         for w in &s.warnings {
             writeln!(f, "warning    {w}")?;

@@ -19,6 +19,7 @@ pub mod hemicube;
 pub mod inspect;
 pub mod mesh;
 pub mod params;
+pub mod plan;
 pub mod scene;
 pub mod scenes;
 #[cfg(feature = "server")]

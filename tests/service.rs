@@ -46,6 +46,10 @@ fn a_glb_is_baked_and_downloaded_with_colours() {
     let status = server.wait_for(&id, "succeeded", LONG);
     assert_valid(&schema_validator("job"), &status);
     assert_eq!(status["params"]["resolution"], 32);
+    // Facing squares cannot hide each other; both are grey.
+    assert_eq!(status["plan"]["effects"]["occlusion"], false);
+    assert_eq!(status["plan"]["effects"]["colour"], false);
+    assert_eq!(status["plan"]["notes"].as_array().unwrap().len(), 6);
     assert_eq!(status["stop"], "converged");
     assert!(status["progress"]["shots"].as_u64().unwrap() > 0);
     assert!(status["stats"]["elements"].as_u64().unwrap() > 0);
@@ -65,6 +69,9 @@ fn a_glb_is_baked_and_downloaded_with_colours() {
             "COLOR_0 missing"
         );
     }
+    let extras = doc.as_json().asset.extras.as_ref().unwrap().get();
+    let extras: Value = serde_json::from_str(extras).unwrap();
+    assert_eq!(extras["hemibake"]["plan"], status["plan"]);
     // The baked file is the same as the library's bake of the same scene and parameters.
     let scene = load(&squares(1.0)).unwrap();
     let params = RawParams::from_pairs(QUICK.split('&').map(|kv| kv.split_once('=').unwrap()))

@@ -10,7 +10,9 @@ use hemibake::solver::StopReason;
 #[test]
 fn a_closed_uniform_cube_reaches_e_over_one_minus_rho() {
     // Every face emits E = 1 and reflects ρ: in a closed room B = E / (1 − ρ) everywhere.
-    for rho in [0.5, 0.9] {
+    // The plan shoots closed forms here (nothing can hide anything); `force_full` draws the
+    // hemicubes: both must hold.
+    for (rho, full) in [(0.5, "false"), (0.9, "false"), (0.5, "true"), (0.9, "true")] {
         let exact = 1.0 / (1.0 - rho);
         let (_, solved) = solve_spec(
             &scenes::closed_cube(rho, 1.0),
@@ -19,8 +21,10 @@ fn a_closed_uniform_cube_reaches_e_over_one_minus_rho() {
                 ("patch_size", "0.5"),
                 ("resolution", "256"),
                 ("tolerance", "0.0001"),
+                ("force_full", full),
             ],
         );
+        assert_eq!(solved.plan.effects.occlusion, full == "true");
         let s = &solved.solution;
         assert_eq!(s.stop, Some(StopReason::Converged));
         for (i, l) in s.radiosity.iter().enumerate() {
@@ -312,6 +316,9 @@ fn rotating_the_hemicube_reduces_aliasing() {
             ("tolerance", "1e-6"),
             ("resolution", n),
             ("rotate", rotate),
+            // The squares cannot hide each other, so the plan would shoot closed forms and
+            // draw no hemicube at all; this test is about the hemicube.
+            ("force_full", "true"),
         ];
         solve_spec(&spec, &p).1.solution.radiosity
     };

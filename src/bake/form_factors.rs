@@ -91,6 +91,7 @@ pub fn write_form_factor_json(
                 irradiance: None,
                 form_factors: Some(matrix),
                 surfaces: None,
+                plan: None,
                 solve: None,
                 stats,
             };

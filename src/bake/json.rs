@@ -157,6 +157,9 @@ pub struct Document<'a> {
     pub form_factors: Option<&'a FormFactorMatrix>,
     #[serde(skip_serializing_if = "Option::is_none")]
     pub surfaces: Option<&'a [SurfaceMean]>,
+    /// The solve plan (solve results only).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub plan: Option<&'a crate::plan::Plan>,
     /// How the solve ended (an extension of API.md): params, stop reason, energy.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub solve: Option<serde_json::Value>,

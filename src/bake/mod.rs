@@ -67,6 +67,7 @@ pub fn run_summary(params: &SolveParams, solved: &Solved, exposure: f64) -> serd
     let s = &solved.solution;
     serde_json::json!({
         "params": params,
+        "plan": solved.plan,
         "stats": solved.stats,
         "stop": s.stop,
         "unshot_fraction": s.unshot_fraction,
@@ -115,6 +116,7 @@ pub fn write_solution_json(
         irradiance: Some(&s.irradiance),
         form_factors: solved.matrix.as_ref(),
         surfaces: Some(&surfaces),
+        plan: Some(&solved.plan),
         solve: Some(run_summary(params, solved, exposure)),
         stats: &solved.stats,
     };

@@ -5,6 +5,7 @@
 //! first) or back to front from an arbitrary point.
 
 mod build;
+mod segment;
 mod split;
 mod traverse;
 mod validate;
@@ -56,7 +57,7 @@ pub struct Node {
 }
 
 /// The tree.
-#[derive(Clone, Debug, Default)]
+#[derive(Clone, Debug)]
 pub struct Bsp {
     pub points: Vec<DVec3>,
     pub fragments: Vec<Fragment>,
@@ -66,6 +67,20 @@ pub struct Bsp {
     pub epsilon: f64,
     /// Longest root-to-leaf path, in nodes.
     pub depth: usize,
+}
+
+/// The empty tree (no root), what a scene with nothing to hide builds.
+impl Default for Bsp {
+    fn default() -> Self {
+        Bsp {
+            points: Vec::new(),
+            fragments: Vec::new(),
+            nodes: Vec::new(),
+            root: NONE,
+            epsilon: 0.0,
+            depth: 0,
+        }
+    }
 }
 
 impl Bsp {

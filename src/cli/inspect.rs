@@ -17,6 +17,9 @@ pub struct InspectArgs {
     pub json: bool,
     #[command(flatten)]
     pub mesh: MeshArgs,
+    /// Plan as if every effect were simulated (the solve's --force-full)
+    #[arg(long)]
+    pub force_full: bool,
 }
 
 pub fn run(args: &InspectArgs) -> Result<(), CliError> {
@@ -31,7 +34,7 @@ pub fn run(args: &InspectArgs) -> Result<(), CliError> {
         .map_err(|e| CliError::BadArguments(e.to_string()))?;
     let mesh =
         subdivide(&scene, &params.mesh).map_err(|e| CliError::BadArguments(e.to_string()))?;
-    let report = hemibake::inspect::report(&scene, &mesh);
+    let report = hemibake::inspect::report(&scene, &mesh, args.force_full);
     if args.json {
         let text =
             serde_json::to_string_pretty(&report).map_err(|e| CliError::Other(e.to_string()))?;

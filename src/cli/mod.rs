@@ -99,6 +99,9 @@ pub struct SolveArgs {
     /// Encoding of form-factor output: json or safetensors (CSR arrays) [default: json]
     #[arg(long)]
     pub ff_format: Option<String>,
+    /// Simulate every effect even where the solve plan would skip it (for checking)
+    #[arg(long)]
+    pub force_full: bool,
 }
 
 impl SolveArgs {
@@ -122,6 +125,7 @@ impl SolveArgs {
             output: None,
             aggregate: self.aggregate.clone(),
             ff_format: self.ff_format.clone(),
+            force_full: flag(self.force_full),
         }
     }
 

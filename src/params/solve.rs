@@ -34,6 +34,7 @@ pub const NAMES: &[&str] = &[
     "output",
     "aggregate",
     "ff_format",
+    "force_full",
 ];
 
 /// Parameters as they arrive: text, unvalidated; `None` means "the default".
@@ -56,6 +57,7 @@ pub struct RawParams {
     pub output: Option<String>,
     pub aggregate: Option<String>,
     pub ff_format: Option<String>,
+    pub force_full: Option<String>,
 }
 
 /// How radiosity maps to the clamped `COLOR_0` of the baked file.
@@ -143,6 +145,8 @@ pub struct SolveParams {
     pub aggregate: Aggregate,
     /// `safetensors` implies `form_factors`.
     pub ff_format: FfFormat,
+    /// Simulate every effect even where the plan would skip it (for checking).
+    pub force_full: bool,
 }
 
 impl RawParams {
@@ -181,6 +185,7 @@ impl RawParams {
             "output" => &mut self.output,
             "aggregate" => &mut self.aggregate,
             "ff_format" => &mut self.ff_format,
+            "force_full" => &mut self.force_full,
             _ => return None,
         })
     }
@@ -303,6 +308,7 @@ impl RawParams {
             Some("safetensors") => FfFormat::Safetensors,
             Some(f) => return Err(ParamError::new("ff_format", f, "json or safetensors")),
         };
+        let force_full = boolean("force_full", &self.force_full)?.unwrap_or(false);
         // Asking for a form-factor output asks for the form factors.
         let form_factors =
             form_factors || aggregate != Aggregate::None || ff_format != FfFormat::Json;
@@ -323,6 +329,7 @@ impl RawParams {
             output,
             aggregate,
             ff_format,
+            force_full,
         })
     }
 }

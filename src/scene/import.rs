@@ -76,6 +76,7 @@ pub fn import(bytes: &[u8], limits: &ImportLimits) -> Result<Scene, ImportError>
         .materials()
         .map(|m| material::convert(&m, &mut scene.warnings))
         .collect::<Result<_, _>>()?;
+    scene.lights = super::lights::placed_lights(&doc, &scene.nodes)?;
     note_ignored_features(&doc, &mut scene.warnings);
     let mut builder = Builder {
         root: doc.as_json(),
@@ -183,11 +184,6 @@ fn walk_scene(
 
 fn note_ignored_features(doc: &gltf::Document, warnings: &mut Vec<String>) {
     let json = doc.as_json();
-    if let Some(n) = doc.lights().map(|l| l.len()).filter(|&n| n > 0) {
-        warnings.push(format!(
-            "KHR_lights_punctual: {n} punctual lights are not simulated yet"
-        ));
-    }
     if !json.skins.is_empty() || !json.animations.is_empty() {
         warnings.push("skins and animations are ignored: the rest pose is imported".into());
     }

@@ -6,6 +6,7 @@ mod buffers;
 mod error;
 mod glb;
 mod import;
+mod lights;
 mod material;
 mod model;
 mod nodes;
@@ -13,4 +14,5 @@ mod primitive;
 
 pub use error::ImportError;
 pub use import::{import, ImportLimits};
+pub use lights::{Light, LightKind};
 pub use model::{Dropped, LocalTransform, Material, NodeInfo, Scene, Surface, Triangle};

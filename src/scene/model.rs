@@ -16,6 +16,8 @@ pub struct Scene {
     pub materials: Vec<Material>,
     /// The nodes of the imported glTF scene, in traversal order.
     pub nodes: Vec<NodeInfo>,
+    /// `KHR_lights_punctual` lights placed by those nodes, in node order.
+    pub lights: Vec<super::Light>,
     /// Triangles dropped during import, by reason.
     pub dropped: Dropped,
     /// Things the importer skipped or could not honour; the import still succeeded.

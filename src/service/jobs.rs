@@ -13,6 +13,7 @@ use super::problem::ApiError;
 use crate::bake::Stats;
 use crate::mesh::Mesh;
 use crate::params::SolveParams;
+use crate::plan::Plan;
 use crate::scene::Scene;
 use crate::solver::{Control, ProgressSnapshot, StopReason};
 
@@ -46,6 +47,8 @@ pub struct JobInput {
     pub scene: Scene,
     pub mesh: Mesh,
     pub params: SolveParams,
+    /// What the solve will simulate, and why.
+    pub plan: Plan,
 }
 
 /// A finished job's downloads.
@@ -92,6 +95,7 @@ struct Job {
     started_at: Option<SystemTime>,
     finished_at: Option<SystemTime>,
     params: SolveParams,
+    plan: Plan,
     control: Control,
     input: Option<JobInput>,
     result: Option<JobResult>,
@@ -188,6 +192,7 @@ impl JobStore {
             started_at: None,
             finished_at: None,
             params: input.params,
+            plan: input.plan.clone(),
             control: Control::default(),
             stats: Stats {
                 patches: input.mesh.patches.len(),
@@ -472,6 +477,7 @@ struct StatusView<'a> {
     started_at: Option<String>,
     finished_at: Option<String>,
     params: &'a SolveParams,
+    plan: &'a Plan,
     progress: ProgressSnapshot,
     stats: &'a Stats,
     /// Why the solve stopped (an extension): converged, max_shots, time_limit, ….
@@ -495,6 +501,7 @@ fn status_view(id: &str, job: &Job) -> serde_json::Value {
         started_at: job.started_at.map(stamp),
         finished_at: job.finished_at.map(stamp),
         params: &job.params,
+        plan: &job.plan,
         progress,
         stats: &job.stats,
         stop: job.stop,

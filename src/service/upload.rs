@@ -101,10 +101,12 @@ pub fn prepare(
     let scene = import(bytes, &limits).map_err(ApiError::InvalidScene)?;
     let params = raw.validate(scene.bounds().diagonal())?;
     let mesh = subdivide(&scene, &params.mesh).map_err(ParamError::from)?;
+    let plan = crate::plan::analyse(&scene, params.force_full);
     Ok(JobInput {
         scene,
         mesh,
         params,
+        plan,
     })
 }
 

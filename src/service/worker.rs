@@ -111,6 +111,7 @@ fn execute(
         scene,
         mesh,
         params,
+        ..
     } = input;
     let solved = solve_meshed(&scene, mesh, &params, control, Instant::now());
     if control.cancelled() {

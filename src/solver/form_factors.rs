@@ -135,12 +135,21 @@ pub(super) struct Prepared {
 
 impl Prepared {
     pub fn new(scene: &Scene, params: &SolveParams) -> Result<Prepared, Error> {
-        Ok(Prepared::with_mesh(subdivide(scene, &params.mesh)?, params))
+        Ok(Prepared::with_mesh(
+            subdivide(scene, &params.mesh)?,
+            params,
+            true,
+        ))
     }
 
-    /// Builds on a mesh made already (by [`subdivide`] with `params.mesh`).
-    pub fn with_mesh(mesh: Mesh, params: &SolveParams) -> Prepared {
-        let vis = VisScene::new(&mesh, Default::default());
+    /// Builds on a mesh made already (by [`subdivide`] with `params.mesh`); the BSP tree only
+    /// when `tree` (hemicubes will be drawn).
+    pub fn with_mesh(mesh: Mesh, params: &SolveParams, tree: bool) -> Prepared {
+        let vis = if tree {
+            VisScene::new(&mesh, Default::default())
+        } else {
+            VisScene::without_tree(&mesh)
+        };
         let table = Arc::new(DeltaTable::new(params.resolution as usize));
         let workspaces = Workspaces::new(params.method, table, mesh.elements.len());
         Prepared {

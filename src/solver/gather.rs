@@ -33,9 +33,17 @@ pub fn gauss_seidel(
         let mut change = 0.0;
         for i in 0..ne {
             let mut g = [0.0; 3];
-            for (j, v) in f.row(i) {
-                for (gc, lc) in g.iter_mut().zip(s.radiosity[j]) {
-                    *gc += v * lc;
+            if p.channels == 1 {
+                // Grey: one channel gathered, copied to the others.
+                for (j, v) in f.row(i) {
+                    g[0] += v * s.radiosity[j][0];
+                }
+                g = [g[0]; 3];
+            } else {
+                for (j, v) in f.row(i) {
+                    for (gc, lc) in g.iter_mut().zip(s.radiosity[j]) {
+                        *gc += v * lc;
+                    }
                 }
             }
             for c in 0..3 {
@@ -53,6 +61,11 @@ pub fn gauss_seidel(
             s.unshot_fraction,
             start.elapsed().as_millis() as u64,
         );
+        if p.direct_only {
+            // Nothing reflects: one sweep gathered the direct light, L = source exactly.
+            s.stop = Some(super::StopReason::Converged);
+            break;
+        }
         s.stop = control.stop(
             s.unshot_fraction,
             params.tolerance,
@@ -69,7 +82,7 @@ pub fn gauss_seidel(
     let (mut received, mut leaving) = (0.0, 0.0);
     for (i, e) in mesh.elements.iter().enumerate() {
         for c in 0..3 {
-            s.irradiance[i][c] = std::f64::consts::PI * gathered[i][c];
+            s.irradiance[i][c] = p.direct[i][c] + std::f64::consts::PI * gathered[i][c];
             received += e.area * gathered[i][c];
             leaving += e.area * (s.radiosity[i][c] - p.emission[i][c]);
             s.energy.absorbed += e.area * (1.0 - p.reflectance[i][c]) * gathered[i][c];

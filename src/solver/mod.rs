@@ -3,6 +3,7 @@
 //! Gauss–Seidel.
 
 mod control;
+mod direct;
 mod form_factors;
 mod gather;
 mod problem;
@@ -12,6 +13,7 @@ mod solution;
 mod solve;
 
 pub use control::{Control, Progress, ProgressSnapshot, StopReason};
+pub use direct::{direct_irradiance, range_window, solid_angle, spot_falloff};
 pub use form_factors::{
     form_factors, surface_form_factors, FormFactors, NodeGroups, SurfaceFormFactors,
 };

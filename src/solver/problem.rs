@@ -9,22 +9,49 @@ pub struct Problem<'a> {
     pub mesh: &'a Mesh,
     pub vis: &'a VisScene,
     pub reflectance: Vec<[f64; 3]>,
+    /// Each element's source radiance: its own emission plus what it reflects of the
+    /// punctual lights' direct light, `L_emit + ρ E_direct / π`. Both solvers solve
+    /// `L = source + ρ Σ F L` with it.
     pub emission: Vec<[f64; 3]>,
+    /// Illuminance from the punctual lights on each element's front (part of `irradiance`).
+    pub direct: Vec<[f64; 3]>,
+    /// Channels solved: 3, or 1 when everything is grey (channel 0 is copied to the others).
+    pub channels: usize,
+    /// Nothing reflects: every source shoots once, whatever the tolerance.
+    pub direct_only: bool,
+    /// Nothing can hide anything: shots are closed forms, no hemicube is drawn.
+    pub closed_form: bool,
 }
 
 impl<'a> Problem<'a> {
     pub fn new(scene: &Scene, mesh: &'a Mesh, vis: &'a VisScene) -> Problem<'a> {
         let material =
             |e: &crate::mesh::Element| scene.material_of(&scene.triangles[e.triangle as usize]);
+        let reflectance: Vec<[f64; 3]> = mesh
+            .elements
+            .iter()
+            .map(|e| material(e).reflectance)
+            .collect();
+        let direct = super::direct::direct_irradiance(scene, mesh, vis);
+        let emission = mesh
+            .elements
+            .iter()
+            .zip(&reflectance)
+            .zip(&direct)
+            .map(|((e, rho), d)| {
+                let own = material(e).emission;
+                std::array::from_fn(|c| own[c] + rho[c] * d[c] / std::f64::consts::PI)
+            })
+            .collect();
         Problem {
             mesh,
             vis,
-            reflectance: mesh
-                .elements
-                .iter()
-                .map(|e| material(e).reflectance)
-                .collect(),
-            emission: mesh.elements.iter().map(|e| material(e).emission).collect(),
+            reflectance,
+            emission,
+            direct,
+            channels: 3,
+            direct_only: false,
+            closed_form: false,
         }
     }
 
@@ -45,7 +72,7 @@ impl<'a> Problem<'a> {
         let emitted = self.emitted_power();
         let mut s = Solution {
             radiosity: self.emission.clone(),
-            irradiance: vec![[0.0; 3]; self.mesh.elements.len()],
+            irradiance: self.direct.clone(),
             energy: Energy {
                 emitted,
                 unshot: emitted,
@@ -55,7 +82,13 @@ impl<'a> Problem<'a> {
             ..Default::default()
         };
         if emitted <= 0.0 {
-            s.stop = Some(StopReason::NoLight);
+            // Punctual light on surfaces that reflect none of it is direct light only.
+            let lit = self.direct.iter().any(|d| d.iter().any(|&e| e > 0.0));
+            s.stop = Some(if lit {
+                StopReason::Converged
+            } else {
+                StopReason::NoLight
+            });
             s.unshot_fraction = 0.0;
             s.energy.unshot = 0.0;
             s.history = vec![0.0];

@@ -45,11 +45,22 @@ pub fn shoot(
         return s;
     }
     let emitted = s.energy.emitted;
-    // Unshot radiance per patch; a patch's elements share its triangle's material.
+    // Unshot radiance per patch: the area-weighted mean of its elements' sources (which
+    // differ within a patch only where punctual lights light it unevenly).
     let mut unshot: Vec<[f64; 3]> = mesh
         .patches
         .iter()
-        .map(|pt| p.emission[pt.first_element as usize])
+        .map(|pt| {
+            let first = pt.first_element as usize;
+            let mut sum = [0.0; 3];
+            for j in first..first + pt.element_count as usize {
+                let a = mesh.elements[j].area / pt.area;
+                for c in 0..3 {
+                    sum[c] += a * p.emission[j][c];
+                }
+            }
+            sum
+        })
         .collect();
     // One slot of reused buffers per patch of a batch: nothing is allocated per shot once
     // the first batch has sized them.
@@ -70,9 +81,11 @@ pub fn shoot(
             s.unshot_fraction,
             start.elapsed().as_millis() as u64,
         );
+        // Direct light only: every source shoots once, so run until nothing is unshot.
+        let tolerance = if p.direct_only { 0.0 } else { params.tolerance };
         let stop = control.stop(
             s.unshot_fraction,
-            params.tolerance,
+            tolerance,
             s.shots,
             params.max_shots,
             params.time_limit,
@@ -152,6 +165,10 @@ fn shoot_row(
     slot: &mut Slot,
 ) {
     let patch = &p.mesh.patches[pi];
+    if p.closed_form {
+        closed_form_row(p, pi, slot);
+        return;
+    }
     let side = (params.samples as f64).sqrt().round() as usize;
     sample_points(&patch.corners, side, &mut slot.points);
     for (si, &pt) in slot.points.iter().enumerate() {
@@ -184,6 +201,24 @@ fn shoot_row(
             &mut slot.scratch,
         );
         slot.row.push((j, t));
+    }
+}
+
+/// The row of a shot where nothing can hide anything (the plan's `occlusion: false`): every
+/// receiver outside the patch gets the closed-form factor from its centre to the patch, which
+/// is what the analytic transfer gives with full visibility, with no hemicube drawn.
+fn closed_form_row(p: &Problem, pi: usize, slot: &mut Slot) {
+    let patch = &p.mesh.patches[pi];
+    let own = patch.first_element as usize..(patch.first_element + patch.element_count) as usize;
+    slot.row.clear();
+    for (j, e) in p.mesh.elements.iter().enumerate() {
+        if own.contains(&j) {
+            continue;
+        }
+        let f = point_to_polygon(e.centroid, e.normal, &patch.corners, &mut slot.scratch);
+        if f > 0.0 {
+            slot.row.push((j as u32, f));
+        }
     }
 }
 
@@ -261,14 +296,18 @@ fn distribute(
         let parent = e.patch as usize;
         let share = e.area / mesh.patches[parent].area;
         let rho = p.reflectance[j];
-        for c in 0..3 {
+        // Grey scenes (one channel): channel 0's update is the others' too.
+        for c in 0..p.channels {
             let dg = g * dl[c];
             let r = rho[c] * dg;
-            s.irradiance[j][c] += std::f64::consts::PI * dg;
-            s.radiosity[j][c] += r;
-            unshot[parent][c] += r * share;
-            received += dg * e.area;
-            s.energy.absorbed += (dg - r) * e.area;
+            let copies = if p.channels == 1 { 0..3 } else { c..c + 1 };
+            for k in copies {
+                s.irradiance[j][k] += std::f64::consts::PI * dg;
+                s.radiosity[j][k] += r;
+                unshot[parent][k] += r * share;
+                received += dg * e.area;
+                s.energy.absorbed += (dg - r) * e.area;
+            }
         }
     }
     s.energy.escaped += (shot - received).max(0.0);

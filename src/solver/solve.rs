@@ -9,7 +9,7 @@ use super::shoot::shoot;
 use super::{Control, Solution};
 use crate::bake::Stats;
 use crate::mesh::{subdivide, Mesh};
-use crate::params::SolveParams;
+use crate::params::{SolveParams, Transfer};
 use crate::scene::Scene;
 use crate::visibility::{element_rows, FormFactorMatrix};
 use crate::Error;
@@ -21,6 +21,8 @@ pub struct Solved {
     /// The element form-factor matrix, when `form_factors` asked for it.
     pub matrix: Option<FormFactorMatrix>,
     pub stats: Stats,
+    /// What was simulated and why.
+    pub plan: crate::plan::Plan,
 }
 
 /// Meshes `scene` and solves for radiosity with `params`, steered by `control`. Runs on the
@@ -41,9 +43,17 @@ pub fn solve_meshed(
     control: &Control,
     start: Instant,
 ) -> Solved {
-    let prepared = Prepared::with_mesh(mesh, params);
+    let plan = crate::plan::analyse(scene, params.force_full);
+    // Closed-form shots: nothing can hide anything, and the analytic transfer needs only the
+    // hemicube's visibility, which is then always full.
+    let closed_form =
+        !plan.effects.occlusion && params.transfer == Transfer::Analytic && !params.form_factors;
+    let prepared = Prepared::with_mesh(mesh, params, !closed_form);
     let (mesh, vis, workspaces) = (&prepared.mesh, &prepared.vis, &prepared.workspaces);
-    let problem = Problem::new(scene, mesh, vis);
+    let mut problem = Problem::new(scene, mesh, vis);
+    problem.channels = if plan.effects.colour { 3 } else { 1 };
+    problem.direct_only = !plan.effects.interreflection;
+    problem.closed_form = closed_form;
     let (solution, matrix, ff_ms) = if params.form_factors {
         let keep_going = |_: usize| !control.cancelled();
         let matrix = element_rows(mesh, vis, workspaces, &keep_going, &|_| {});
@@ -71,5 +81,6 @@ pub fn solve_meshed(
         solution,
         matrix,
         stats,
+        plan,
     }
 }

@@ -36,6 +36,19 @@ pub struct VisScene {
 
 impl VisScene {
     pub fn new(mesh: &Mesh, heuristic: SplitHeuristic) -> VisScene {
+        let mut v = VisScene::without_tree(mesh);
+        let input: Vec<(Vec<DVec3>, DVec3)> = v
+            .polygons
+            .iter()
+            .map(|p| (p.corners.to_vec(), p.normal))
+            .collect();
+        v.bsp = bsp::build(&input, heuristic);
+        v
+    }
+
+    /// The polygons with an empty tree: for scenes where nothing can hide anything (the
+    /// plan's `occlusion: false`), which no hemicube is drawn for.
+    pub fn without_tree(mesh: &Mesh) -> VisScene {
         let bounds: Aabb = mesh.positions.iter().copied().collect();
         let centre = if bounds.is_empty() {
             DVec3::ZERO
@@ -56,15 +69,10 @@ impl VisScene {
                 back,
             });
         }
-        let input: Vec<(Vec<DVec3>, DVec3)> = polygons
-            .iter()
-            .map(|p| (p.corners.to_vec(), p.normal))
-            .collect();
-        let bsp = bsp::build(&input, heuristic);
         VisScene {
             centre,
             polygons,
-            bsp,
+            bsp: Bsp::default(),
             receivers: mesh.elements.len(),
         }
     }

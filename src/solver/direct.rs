@@ -1,0 +1,189 @@
+//! Direct light from `KHR_lights_punctual` lights: the illuminance each element's front
+//! receives, with exact point-to-point visibility through the BSP tree (a shadow segment from
+//! the light to the element's centre).
+//!
+//! Conventions of the extension: point and spot intensity is luminous intensity (candela),
+//! so an unoccluded element at distance `d` receives `E = I cos θ / d²` lux; a directional
+//! light's intensity is the illuminance (lux) on a surface facing it, `E = I cos θ`. With a
+//! `range`, the extension's recommended window `clamp(1 − (d / range)⁴, 0, 1)` multiplies
+//! the inverse square. A spot's angular falloff is the extension's: with
+//! `s = 1 / max(0.001, cos inner − cos outer)` and `o = −cos outer · s`,
+//! `a = clamp(cos φ · s + o, 0, 1)²` for the angle `φ` from the spot's axis.
+//!
+//! A point or spot light's `cos θ / d²` is averaged over the element exactly: it is the
+//! solid angle the element subtends at the light over its area (Van Oosterom and Strackee's
+//! formula), so elements close to a light are right however large; the spot falloff and the
+//! range window are taken at the element's centre, and so is visibility (an element is lit
+//! or in shadow as a whole).
+
+use glam::DVec3;
+use rayon::prelude::*;
+
+use crate::mesh::Mesh;
+use crate::scene::{Light, LightKind, Scene};
+use crate::visibility::VisScene;
+
+/// The solid angle of the triangle `v` seen from `x`, positive when `x` is in front of it
+/// (on the side its counter-clockwise winding faces).
+pub fn solid_angle(x: DVec3, v: [DVec3; 3]) -> f64 {
+    let [a, b, c] = v.map(|p| p - x);
+    let (la, lb, lc) = (a.length(), b.length(), c.length());
+    let triple = a.dot(b.cross(c));
+    let den = la * lb * lc + a.dot(b) * lc + a.dot(c) * lb + b.dot(c) * la;
+    // x in front makes the triple product negative (the corners turn clockwise seen from x).
+    2.0 * (-triple).atan2(den)
+}
+
+/// The extension's angular falloff of a spot light at angle `cos_phi` from its axis.
+pub fn spot_falloff(cos_phi: f64, inner: f64, outer: f64) -> f64 {
+    let scale = 1.0 / (inner.cos() - outer.cos()).max(0.001);
+    let offset = -outer.cos() * scale;
+    let a = (cos_phi * scale + offset).clamp(0.0, 1.0);
+    a * a
+}
+
+/// The extension's range window at distance `d`.
+pub fn range_window(d: f64, range: Option<f64>) -> f64 {
+    match range {
+        None => 1.0,
+        Some(r) => (1.0 - (d / r).powi(4)).clamp(0.0, 1.0),
+    }
+}
+
+/// The illuminance on each element's front from every light (lux per channel; all zero
+/// without lights). Runs on the current rayon pool.
+pub fn direct_irradiance(scene: &Scene, mesh: &Mesh, vis: &VisScene) -> Vec<[f64; 3]> {
+    let n = mesh.elements.len();
+    if scene.lights.is_empty() {
+        return vec![[0.0; 3]; n];
+    }
+    // Each element's polygon in the visibility scene (a double-sided pair shares one).
+    let mut polygon = vec![u32::MAX; n];
+    for (k, p) in vis.polygons.iter().enumerate() {
+        for r in [p.front, p.back] {
+            if (r as usize) < n {
+                polygon[r as usize] = k as u32;
+            }
+        }
+    }
+    // Far enough that a directional light's shadow segment leaves the scene.
+    let bounds = scene.bounds();
+    let far = 4.0 * bounds.diagonal().max(f64::MIN_POSITIVE);
+    (0..n)
+        .into_par_iter()
+        .map_init(Vec::new, |stack, i| {
+            let e = &mesh.elements[i];
+            let corners = mesh.element_corners(i);
+            let own = polygon[i];
+            let blocked = |from: DVec3, stack: &mut Vec<u32>| {
+                vis.bsp.segment_blocked(
+                    from - vis.centre,
+                    e.centroid - vis.centre,
+                    |s| s == own,
+                    stack,
+                )
+            };
+            let mut sum = [0.0; 3];
+            for light in &scene.lights {
+                let (g, from) = match geometry(light, e.centroid, e.normal, corners, e.area, far) {
+                    Some(x) => x,
+                    None => continue,
+                };
+                if blocked(from, stack) {
+                    continue;
+                }
+                for c in 0..3 {
+                    sum[c] += light.intensity[c] * g;
+                }
+            }
+            sum
+        })
+        .collect()
+}
+
+/// The light's geometric factor at the element (`E = intensity × factor`) and the point its
+/// shadow segment starts from; `None` when the element's front cannot receive it.
+fn geometry(
+    light: &Light,
+    centroid: DVec3,
+    normal: DVec3,
+    corners: [DVec3; 3],
+    area: f64,
+    far: f64,
+) -> Option<(f64, DVec3)> {
+    match light.kind {
+        LightKind::Directional => {
+            let toward = -light.direction;
+            let cos = normal.dot(toward);
+            (cos > 0.0).then(|| (cos, centroid + toward * far))
+        }
+        LightKind::Point | LightKind::Spot { .. } => {
+            let d = centroid - light.position;
+            let dist = d.length();
+            // `is_nan` too: a NaN distance or mean must not light anything.
+            if dist.is_nan() || dist <= 0.0 || area <= 0.0 {
+                return None;
+            }
+            let mean = solid_angle(light.position, corners) / area;
+            if mean.is_nan() || mean <= 0.0 {
+                return None;
+            }
+            let falloff = match light.kind {
+                LightKind::Spot {
+                    inner_cone_angle,
+                    outer_cone_angle,
+                } => spot_falloff(
+                    light.direction.dot(d / dist),
+                    inner_cone_angle,
+                    outer_cone_angle,
+                ),
+                _ => 1.0,
+            };
+            let g = mean * falloff * range_window(dist, light.range);
+            (g > 0.0).then_some((g, light.position))
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_small_triangle_subtends_its_projected_area_over_d_squared() {
+        let h = 10.0;
+        let t = [
+            DVec3::new(0.0, 0.0, 0.0),
+            DVec3::new(0.01, 0.0, 0.0),
+            DVec3::new(0.0, 0.01, 0.0),
+        ];
+        let above = solid_angle(DVec3::new(0.0, 0.0, h), t);
+        let want = 0.5e-4 / (h * h);
+        assert!((above - want).abs() < 1e-6 * want, "{above} vs {want}");
+        assert!(solid_angle(DVec3::new(0.0, 0.0, -h), t) < 0.0);
+    }
+
+    #[test]
+    fn a_hemisphere_of_triangles_subtends_two_pi() {
+        // The big triangle's plane seen from just above its centre: almost a hemisphere.
+        let t = [
+            DVec3::new(-1e6, -1e6, 0.0),
+            DVec3::new(2e6, -1e6, 0.0),
+            DVec3::new(-1e6, 2e6, 0.0),
+        ];
+        let w = solid_angle(DVec3::new(0.0, 0.0, 1e-3), t);
+        assert!((w - 2.0 * std::f64::consts::PI).abs() < 1e-6, "{w}");
+    }
+
+    #[test]
+    fn spot_falloff_follows_the_cone() {
+        let (inner, outer) = (0.3, 0.5);
+        assert_eq!(spot_falloff(1.0, inner, outer), 1.0);
+        assert_eq!(spot_falloff((0.29f64).cos(), inner, outer), 1.0);
+        assert_eq!(spot_falloff((0.51f64).cos(), inner, outer), 0.0);
+        let mid = spot_falloff((0.4f64).cos(), inner, outer);
+        assert!(mid > 0.0 && mid < 1.0);
+        assert_eq!(range_window(2.0, Some(2.0)), 0.0);
+        assert_eq!(range_window(1.0, None), 1.0);
+    }
+}
