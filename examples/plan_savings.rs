@@ -59,7 +59,12 @@ fn black_squares() -> SceneSpec {
 }
 
 /// A scene, what its plan skips, and its parameters.
-type Case = (&'static str, &'static str, SceneSpec, Vec<(&'static str, &'static str)>);
+type Case = (
+    &'static str,
+    &'static str,
+    SceneSpec,
+    Vec<(&'static str, &'static str)>,
+);
 
 fn main() {
     let cases: Vec<Case> = vec![
