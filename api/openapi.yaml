@@ -66,6 +66,7 @@ paths:
         - {$ref: "#/components/parameters/aggregate"}
         - {$ref: "#/components/parameters/ff_format"}
         - {$ref: "#/components/parameters/force_full"}
+        - {$ref: "#/components/parameters/quality"}
       requestBody:
         required: true
         content:
@@ -290,6 +291,11 @@ components:
       in: query
       description: simulate every effect even where the solve plan would skip it (for checking)
       schema: {type: boolean, default: false}
+    quality:
+      name: quality
+      in: query
+      description: "a preset for resolution, element size, samples and tolerance (README: presets); explicit parameters override it"
+      schema: {enum: [draft, medium, high, reference]}
   schemas:
     State:
       enum: [queued, running, succeeded, failed, cancelled, expired]

@@ -102,6 +102,10 @@ pub struct SolveArgs {
     /// Simulate every effect even where the solve plan would skip it (for checking)
     #[arg(long)]
     pub force_full: bool,
+    /// A preset for resolution, element size, samples and tolerance: draft, medium, high or
+    /// reference; explicit parameters override it
+    #[arg(long)]
+    pub quality: Option<String>,
 }
 
 impl SolveArgs {
@@ -126,6 +130,7 @@ impl SolveArgs {
             aggregate: self.aggregate.clone(),
             ff_format: self.ff_format.clone(),
             force_full: flag(self.force_full),
+            quality: self.quality.clone(),
         }
     }
 

@@ -1,8 +1,9 @@
-//! Geometry in f64: triangles, bounding boxes, convex clipping, and the closed-form form
-//! factor from a point to a polygon.
+//! Geometry in f64: triangles, bounding boxes, convex clipping, the closed-form form factor
+//! from a point to a polygon, and closed-form factors between rectangles.
 
 mod bounds;
 mod clip;
+pub mod configuration;
 mod form_factor;
 mod triangle;
 

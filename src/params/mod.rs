@@ -3,10 +3,12 @@
 
 mod error;
 mod method;
+mod quality;
 mod solve;
 
 pub use error::ParamError;
 pub use method::Method;
+pub use quality::{Preset, Quality};
 pub use solve::{
     check_resolution, Aggregate, Exposure, FfFormat, Output, RawParams, SolveParams, Transfer,
     MAX_RESOLUTION, MIN_RESOLUTION, NAMES,

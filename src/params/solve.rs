@@ -35,6 +35,7 @@ pub const NAMES: &[&str] = &[
     "aggregate",
     "ff_format",
     "force_full",
+    "quality",
 ];
 
 /// Parameters as they arrive: text, unvalidated; `None` means "the default".
@@ -58,6 +59,7 @@ pub struct RawParams {
     pub aggregate: Option<String>,
     pub ff_format: Option<String>,
     pub force_full: Option<String>,
+    pub quality: Option<String>,
 }
 
 /// How radiosity maps to the clamped `COLOR_0` of the baked file.
@@ -147,6 +149,8 @@ pub struct SolveParams {
     pub ff_format: FfFormat,
     /// Simulate every effect even where the plan would skip it (for checking).
     pub force_full: bool,
+    /// The preset the unset parameters came from, if any.
+    pub quality: Option<super::Quality>,
 }
 
 impl RawParams {
@@ -186,6 +190,7 @@ impl RawParams {
             "aggregate" => &mut self.aggregate,
             "ff_format" => &mut self.ff_format,
             "force_full" => &mut self.force_full,
+            "quality" => &mut self.quality,
             _ => return None,
         })
     }
@@ -196,17 +201,22 @@ impl RawParams {
             Some(m) => m.parse()?,
             None => Method::default(),
         };
+        let quality: Option<super::Quality> =
+            self.quality.as_deref().map(str::parse).transpose()?;
+        let preset = quality.map(super::Quality::preset);
         let resolution = match &self.resolution {
             Some(r) => check_resolution(int("resolution", r, "an even integer in 8..=4096")?)?,
-            None => DEFAULT_RESOLUTION,
+            None => preset.map_or(DEFAULT_RESOLUTION, |p| p.resolution),
         };
         let size = |name: &'static str, v: &Option<String>| -> Result<Option<f64>, ParamError> {
             v.as_deref()
                 .map(|s| number(name, s, "a finite number ≥ 0 (scene units)"))
                 .transpose()
         };
+        let element_size = size("element_size", &self.element_size)?
+            .or_else(|| preset.map(|p| bounds_diagonal / p.elements_per_diagonal));
         let mesh = MeshParams::resolve(
-            size("element_size", &self.element_size)?,
+            element_size,
             size("patch_size", &self.patch_size)?,
             bounds_diagonal,
         )?;
@@ -219,7 +229,7 @@ impl RawParams {
                 }
                 v
             }
-            None => DEFAULT_TOLERANCE,
+            None => preset.map_or(DEFAULT_TOLERANCE, |p| p.tolerance),
         };
         let positive_int = |name: &'static str,
                             v: &Option<String>,
@@ -252,7 +262,7 @@ impl RawParams {
         };
         let samples_want = "a square number of points: 1, 4, 9, …, 64";
         let samples = match positive_int("samples", &self.samples, 64, samples_want)? {
-            None => 1,
+            None => preset.map_or(1, |p| p.samples),
             Some(n) => {
                 let side = (n as f64).sqrt().round() as i64;
                 if side * side != n || side as u32 > MAX_SAMPLES_PER_SIDE {
@@ -261,7 +271,7 @@ impl RawParams {
                 n as u32
             }
         };
-        let rotate = boolean("rotate", &self.rotate)?.unwrap_or(false);
+        let rotate = boolean("rotate", &self.rotate)?.unwrap_or(preset.is_some_and(|p| p.rotate));
         let seed = match &self.seed {
             Some(s) => s
                 .trim()
@@ -330,6 +340,7 @@ impl RawParams {
             aggregate,
             ff_format,
             force_full,
+            quality,
         })
     }
 }
@@ -392,6 +403,41 @@ mod tests {
             .unwrap_err()
             .to_string()
             .starts_with("resolution = abc"));
+    }
+
+    #[test]
+    fn a_preset_sets_what_is_not_given_and_explicit_values_win() {
+        let p = raw(&[("quality", "draft")]).unwrap();
+        assert_eq!((p.resolution, p.samples, p.tolerance), (64, 1, 1e-2));
+        assert_eq!(p.mesh.element_size, 4.0 / 12.0);
+        assert_eq!(p.quality, Some(crate::params::Quality::Draft));
+        let p = raw(&[
+            ("quality", "reference"),
+            ("resolution", "128"),
+            ("element_size", "0.5"),
+        ])
+        .unwrap();
+        assert_eq!(
+            (p.resolution, p.mesh.element_size, p.tolerance),
+            (128, 0.5, 1e-4)
+        );
+        let e = raw(&[("quality", "best")]).unwrap_err().to_string();
+        assert_eq!(
+            e,
+            "quality = best is out of range: expected draft, medium, high or reference"
+        );
+        // `high` is the API defaults, with rotation.
+        let (h, d) = (raw(&[("quality", "high")]).unwrap(), raw(&[]).unwrap());
+        assert_eq!(
+            (h.resolution, h.mesh, h.samples, h.tolerance),
+            (d.resolution, d.mesh, d.samples, d.tolerance)
+        );
+        assert!(h.rotate && !d.rotate);
+        assert!(
+            !raw(&[("quality", "high"), ("rotate", "false")])
+                .unwrap()
+                .rotate
+        );
     }
 
     #[test]

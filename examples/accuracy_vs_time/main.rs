@@ -1,0 +1,374 @@
+//! The accuracy-vs-time study: what each setting costs and what it buys, on scenes with known
+//! answers. Writes `docs/accuracy.md` (tables) and `docs/accuracy.svg` (plots).
+//!
+//! ```sh
+//! cargo run --release --example accuracy_vs_time              # the full study (< 10 min, 2 cores)
+//! cargo run --release --example accuracy_vs_time -- --quick   # under a minute, to target/
+//! cargo run --release --example accuracy_vs_time -- --out DIR # write elsewhere
+//! ```
+//!
+//! Form factors: the three analytic cases (Howell's closed forms), every method × resolution ×
+//! element size; error of the source-to-receiver factor aggregated over the source's elements,
+//! and per element against the closed-form point factor where nothing blocks. Radiosity: the
+//! closed cube, B = E / (1 − ρ), through the hemicube (`force_full`) by resolution × samples ×
+//! rotation, and as planned (closed forms). Cornell box: each quality preset against the
+//! `reference` preset (no closed form exists; the reference is the finest run, stated as such).
+//! CPU time and peak memory come from Linux's /proc.
+
+mod measure;
+mod plot;
+
+use std::fmt::Write as _;
+use std::path::PathBuf;
+use std::time::Instant;
+
+use hemibake::params::{Method, Quality};
+use measure::{CubeRun, FfRun};
+
+/// The closed cube's reflectance: B = 1 / (1 − ρ) = 2.
+const RHO: f64 = 0.5;
+
+fn opt(v: Option<f64>, f: impl Fn(f64) -> String) -> String {
+    v.map_or("n/a".into(), f)
+}
+
+fn main() -> Result<(), Box<dyn std::error::Error>> {
+    let args: Vec<String> = std::env::args().collect();
+    let quick = args.iter().any(|a| a == "--quick");
+    let out = args
+        .iter()
+        .position(|a| a == "--out")
+        .and_then(|k| args.get(k + 1))
+        .map(PathBuf::from)
+        .unwrap_or_else(|| {
+            PathBuf::from(if quick {
+                "target/accuracy-quick"
+            } else {
+                "docs"
+            })
+        });
+    std::fs::create_dir_all(&out)?;
+    let started = Instant::now();
+    let (resolutions, elements): (&[usize], &[f64]) = if quick {
+        (&[32, 64, 128, 256], &[0.2])
+    } else {
+        (&[32, 64, 128, 256, 512, 1024, 2048], &[0.2, 0.1])
+    };
+    let cases = measure::cases();
+
+    // 1. Form factors.
+    let mut ff: Vec<FfRun> = Vec::new();
+    for &element in elements {
+        // The finer elements stop at N = 1024: past it their error is the element size's.
+        for &n in resolutions.iter().filter(|&&n| element >= 0.2 || n <= 1024) {
+            for m in Method::ALL {
+                for c in &cases {
+                    ff.push(measure::form_factors(c, m, n, element));
+                }
+            }
+            eprintln!(
+                "form factors: element {element}, N = {n} [{:.0} s]",
+                started.elapsed().as_secs_f64()
+            );
+        }
+    }
+    // One point per setting: the worst error over the cases, the CPU time of all three.
+    struct Setting {
+        method: Method,
+        n: usize,
+        element: f64,
+        error: f64,
+        seconds: f64,
+    }
+    let mut settings: Vec<Setting> = Vec::new();
+    for chunk in ff.chunks(cases.len()) {
+        settings.push(Setting {
+            method: chunk[0].method,
+            n: chunk[0].n,
+            element: chunk[0].element,
+            error: chunk.iter().map(|r| r.aggregate_error).fold(0.0, f64::max),
+            seconds: chunk
+                .iter()
+                .map(|r| r.ms_per_hemicube * r.rows as f64 / 1e3)
+                .sum(),
+        });
+    }
+    let mut order: Vec<usize> = (0..settings.len()).collect();
+    order.sort_by(|&a, &b| settings[a].seconds.total_cmp(&settings[b].seconds));
+    let mut front = Vec::new();
+    let mut best = f64::INFINITY;
+    for &k in &order {
+        if settings[k].error < best {
+            best = settings[k].error;
+            front.push((settings[k].seconds, settings[k].error.max(1e-9)));
+        }
+    }
+    let cheapest = |threshold: f64| {
+        order
+            .iter()
+            .map(|&k| &settings[k])
+            .find(|s| s.error <= threshold)
+            .map(|s| {
+                format!(
+                    "{} at N = {}, element size {} ({:.3} s of CPU for the three cases; worst error {:.2e})",
+                    s.method, s.n, s.element, s.seconds, s.error
+                )
+            })
+            .unwrap_or_else(|| "not reached in this sweep".into())
+    };
+
+    // 2. Radiosity in the closed cube.
+    let (cube_n, combos): (&[usize], &[(u32, bool)]) = if quick {
+        (&[32, 64], &[(1, false), (1, true)])
+    } else {
+        (
+            &[32, 64, 128, 256],
+            &[(1, false), (1, true), (4, false), (4, true)],
+        )
+    };
+    let mut cube: Vec<CubeRun> = Vec::new();
+    for &n in cube_n {
+        for &(samples, rotate) in combos {
+            cube.push(measure::cube(RHO, n, samples, rotate, false));
+        }
+    }
+    cube.push(measure::cube(RHO, 256, 1, false, true));
+    eprintln!("closed cube [{:.0} s]", started.elapsed().as_secs_f64());
+
+    // 3. The Cornell box at each preset.
+    let presets: &[Quality] = if quick {
+        &[Quality::Draft, Quality::Medium]
+    } else {
+        &Quality::ALL
+    };
+    let cornell: Vec<measure::CornellRun> = presets.iter().map(|&q| measure::cornell(q)).collect();
+    eprintln!("Cornell box [{:.0} s]", started.elapsed().as_secs_f64());
+    let reference = cornell.last().expect("a preset ran");
+
+    // 4. The paper's figure: time per hemicube against resolution.
+    let fig_n: &[usize] = if quick {
+        &[64, 128, 256, 512]
+    } else {
+        &[64, 128, 256, 512, 1024, 2048]
+    };
+    let shots = if quick { 5 } else { 20 };
+    let per: Vec<(usize, [f64; 4])> = fig_n
+        .iter()
+        .map(|&n| (n, measure::per_hemicube(n, shots)))
+        .collect();
+    eprintln!(
+        "per-hemicube times [{:.0} s]",
+        started.elapsed().as_secs_f64()
+    );
+
+    // The report.
+    let mut md = String::new();
+    writeln!(md, "# Accuracy against time")?;
+    writeln!(md)?;
+    writeln!(
+        md,
+        "Generated by `cargo run --release --example accuracy_vs_time{}` on a {}-thread machine in {:.0} s. \
+         CPU times are user + system time of all threads.",
+        if quick { " -- --quick" } else { "" },
+        rayon::current_num_threads(),
+        started.elapsed().as_secs_f64()
+    )?;
+    writeln!(md)?;
+    writeln!(
+        md,
+        "![error vs time, time and memory vs resolution](accuracy.svg)"
+    )?;
+    writeln!(md)?;
+    writeln!(md, "## Form factors on the analytic cases")?;
+    writeln!(md)?;
+    writeln!(
+        md,
+        "Exact: {} (Howell C-11/C-12/C-14; the blocked case by inclusion–exclusion). The \
+         error is |F − exact| / exact of the source-to-receiver factor aggregated over the \
+         source's elements; per element, |F(i → receiver) − F(centroid → receiver)| against \
+         the closed-form point factor (unblocked cases). Rows are the source's elements, each \
+         its own patch.",
+        cases.iter().map(|c| c.name).collect::<Vec<_>>().join(", ")
+    )?;
+    writeln!(md)?;
+    writeln!(
+        md,
+        "Cheapest setting reaching **1%** on all three cases: {}.  \nCheapest reaching **0.1%**: {}.",
+        cheapest(0.01),
+        cheapest(0.001)
+    )?;
+    writeln!(md)?;
+    writeln!(md, "| method | N | element | ms/hemicube | bytes | peak MiB | parallel | perpendicular | blocked | element max (par, perp) | element RMS (par, perp) |")?;
+    writeln!(md, "|---|---|---|---|---|---|---|---|---|---|---|")?;
+    for chunk in ff.chunks(cases.len()) {
+        let r = &chunk[0];
+        let ms: f64 = chunk.iter().map(|c| c.ms_per_hemicube).sum::<f64>() / chunk.len() as f64;
+        let e = |k: usize| format!("{:.2e}", chunk[k].aggregate_error);
+        let pair = |f: &dyn Fn(&FfRun) -> Option<f64>| {
+            format!(
+                "{}, {}",
+                opt(f(&chunk[0]), |v| format!("{v:.1e}")),
+                opt(f(&chunk[1]), |v| format!("{v:.1e}"))
+            )
+        };
+        writeln!(
+            md,
+            "| {} | {} | {} | {ms:.3} | {} | {} | {} | {} | {} | {} | {} |",
+            r.method,
+            r.n,
+            r.element,
+            r.bytes,
+            opt(
+                chunk.iter().filter_map(|c| c.peak_mib).reduce(f64::max),
+                |v| format!("{v:.0}")
+            ),
+            e(0),
+            e(1),
+            e(2),
+            pair(&|c| c.element_max),
+            pair(&|c| c.element_rms)
+        )?;
+    }
+    writeln!(md)?;
+    writeln!(
+        md,
+        "## Radiosity in the closed cube (ρ = 0.9, B = 10 exactly)"
+    )?;
+    writeln!(md)?;
+    writeln!(
+        md,
+        "Elements 0.125, patches 0.25, tolerance 1e-4. `hemicube` runs draw every shot's \
+         hemicube (`force_full=true`); the planned run sees that nothing can hide anything and \
+         shoots closed forms. Errors are relative, over every element."
+    )?;
+    writeln!(md)?;
+    writeln!(
+        md,
+        "| run | N | samples | rotate | max error | RMS error | seconds | shots |"
+    )?;
+    writeln!(md, "|---|---|---|---|---|---|---|---|")?;
+    for c in &cube {
+        writeln!(
+            md,
+            "| {} | {} | {} | {} | {:.2e} | {:.2e} | {:.2} | {} |",
+            c.label, c.n, c.samples, c.rotate, c.max_error, c.rms_error, c.seconds, c.shots
+        )?;
+    }
+    writeln!(md)?;
+    writeln!(md, "## The Cornell box at each quality preset")?;
+    writeln!(md)?;
+    writeln!(
+        md,
+        "No closed form exists: the reference is the `{}` run (the finest here), and the error \
+         is the largest relative difference of a node's mean radiosity (any channel) from it.",
+        reference.quality.name()
+    )?;
+    writeln!(md)?;
+    writeln!(md, "| quality | N | element size | samples | tolerance | elements | shots | seconds | peak MiB | max error of node means |")?;
+    writeln!(md, "|---|---|---|---|---|---|---|---|---|---|")?;
+    for r in &cornell {
+        let p = r.quality.preset();
+        let mut err: f64 = 0.0;
+        for (a, b) in r.means.iter().zip(&reference.means) {
+            for c in 0..3 {
+                err = err.max((a[c] - b[c]).abs() / b[c].max(1e-12));
+            }
+        }
+        writeln!(
+            md,
+            "| {} | {} | {:.4} | {} | {:e} | {} | {} | {:.1} | {} | {:.2}% |",
+            r.quality.name(),
+            p.resolution,
+            r.solved.mesh.params.element_size,
+            p.samples,
+            p.tolerance,
+            r.solved.mesh.elements.len(),
+            r.solved.solution.shots,
+            r.seconds,
+            opt(r.peak_mib, |v| format!("{v:.0}")),
+            100.0 * err
+        )?;
+    }
+    writeln!(md)?;
+    writeln!(
+        md,
+        "Node means of the reference run (red channel): {}.",
+        reference
+            .names
+            .iter()
+            .zip(&reference.means)
+            .map(|(n, m)| format!("{n} {:.4}", m[0]))
+            .collect::<Vec<_>>()
+            .join(", ")
+    )?;
+    writeln!(md)?;
+    writeln!(
+        md,
+        "## Time per hemicube and memory against resolution (the paper's figure)"
+    )?;
+    writeln!(md)?;
+    writeln!(md, "Cornell box at element size 0.03, {shots} shooters spread over the box, one thread, best of three passes; bytes are one hemicube's per-pixel buffers.")?;
+    writeln!(md)?;
+    write!(md, "| N |")?;
+    for m in Method::ALL {
+        write!(md, " {m} ms |")?;
+    }
+    writeln!(
+        md,
+        " zbuffer / bitbuffer | bitbuffer bytes | zbuffer bytes |"
+    )?;
+    writeln!(md, "|---|---|---|---|---|---|---|---|")?;
+    for (n, t) in &per {
+        writeln!(
+            md,
+            "| {n} | {:.3} | {:.3} | {:.3} | {:.3} | {:.2} | {} | {} |",
+            t[0],
+            t[1],
+            t[2],
+            t[3],
+            t[3] / t[0],
+            hemibake::visibility::hemicube_bytes(Method::Bitbuffer, *n),
+            hemibake::visibility::hemicube_bytes(Method::Zbuffer, *n)
+        )?;
+    }
+    std::fs::write(out.join("accuracy.md"), md)?;
+
+    let figure = plot::Figure {
+        error_vs_time: Method::ALL
+            .iter()
+            .map(|&m| {
+                let mut pts: Vec<(f64, f64)> = settings
+                    .iter()
+                    .filter(|s| s.method == m && s.element == elements[elements.len() - 1])
+                    .map(|s| (s.seconds, s.error.max(1e-9)))
+                    .collect();
+                pts.sort_by(|a, b| a.0.total_cmp(&b.0));
+                (m, pts)
+            })
+            .collect(),
+        front,
+        time_vs_n: Method::ALL
+            .iter()
+            .enumerate()
+            .map(|(k, &m)| (m, per.iter().map(|(n, t)| (*n as f64, t[k])).collect()))
+            .collect(),
+        bytes_vs_n: Method::ALL
+            .iter()
+            .map(|&m| {
+                let pts = fig_n
+                    .iter()
+                    .map(|&n| (n as f64, hemibake::visibility::hemicube_bytes(m, n) as f64))
+                    .collect();
+                (m, pts)
+            })
+            .collect(),
+    };
+    plot::write(&out.join("accuracy.svg"), &figure)?;
+    eprintln!(
+        "wrote {} and {} in {:.0} s",
+        out.join("accuracy.md").display(),
+        out.join("accuracy.svg").display(),
+        started.elapsed().as_secs_f64()
+    );
+    Ok(())
+}

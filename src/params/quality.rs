@@ -1,0 +1,80 @@
+//! Quality presets: named settings for resolution, element size, samples and tolerance,
+//! chosen from the accuracy-vs-time study (`docs/accuracy.md`). Explicit parameters override
+//! a preset's values one by one.
+
+use serde::Serialize;
+
+use super::ParamError;
+
+/// A preset, cheapest first.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Quality {
+    /// A look at the light in seconds: coarse elements, a small hemicube.
+    Draft,
+    /// Coarser elements and hemicube: a quick look with the shadows roughly in place.
+    Medium,
+    /// The API defaults (plus hemicube rotation): shadows resolved at 1/40 of the scene.
+    High,
+    /// Fine elements, a large hemicube and a tight tolerance: what the others are measured
+    /// against.
+    Reference,
+}
+
+/// What a preset sets.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Preset {
+    pub resolution: u32,
+    /// Turn each shot's hemicube by a seeded angle: on in every preset, because it cuts the
+    /// aliasing of small receivers several-fold at no cost (the study's closed-cube table).
+    pub rotate: bool,
+    /// `element_size` = bounding-box diagonal / this.
+    pub elements_per_diagonal: f64,
+    pub samples: u32,
+    pub tolerance: f64,
+}
+
+impl Quality {
+    pub const ALL: [Quality; 4] = [
+        Quality::Draft,
+        Quality::Medium,
+        Quality::High,
+        Quality::Reference,
+    ];
+
+    pub fn preset(self) -> Preset {
+        let (resolution, elements_per_diagonal, samples, tolerance) = match self {
+            Quality::Draft => (64, 12.0, 1, 1e-2),
+            Quality::Medium => (128, 20.0, 1, 3e-3),
+            Quality::High => (256, 40.0, 1, 1e-3),
+            Quality::Reference => (512, 48.0, 1, 1e-4),
+        };
+        Preset {
+            resolution,
+            rotate: true,
+            elements_per_diagonal,
+            samples,
+            tolerance,
+        }
+    }
+
+    pub fn name(self) -> &'static str {
+        match self {
+            Quality::Draft => "draft",
+            Quality::Medium => "medium",
+            Quality::High => "high",
+            Quality::Reference => "reference",
+        }
+    }
+}
+
+impl std::str::FromStr for Quality {
+    type Err = ParamError;
+
+    fn from_str(s: &str) -> Result<Self, ParamError> {
+        Quality::ALL
+            .into_iter()
+            .find(|q| q.name() == s.trim())
+            .ok_or_else(|| ParamError::new("quality", s, "draft, medium, high or reference"))
+    }
+}
