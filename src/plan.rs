@@ -103,6 +103,15 @@ pub fn analyse(scene: &Scene, force_full: bool) -> Plan {
         }
     });
 
+    if materials
+        .iter()
+        .any(|m| m.reflectance.iter().any(|&r| r >= 1.0))
+    {
+        notes.push(
+            "interreflection: a material reflects everything (reflectance 1 in a channel):              a room of it absorbs nothing and cannot converge, so the solve stops at max_shots,              the time limit or the shot cap, and says so"
+                .to_string(),
+        );
+    }
     let all_grey = materials
         .iter()
         .all(|m| grey(m.reflectance) && grey(m.emission))

@@ -232,7 +232,8 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     writeln!(md)?;
     writeln!(
         md,
-        "## Radiosity in the closed cube (ρ = 0.9, B = 10 exactly)"
+        "## Radiosity in the closed cube (ρ = {RHO}, B = {} exactly)",
+        1.0 / (1.0 - RHO)
     )?;
     writeln!(md)?;
     writeln!(

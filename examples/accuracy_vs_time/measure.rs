@@ -248,8 +248,8 @@ pub fn cornell(quality: Quality) -> CornellRun {
     let mut sums = vec![([0.0; 3], 0.0); nodes.nodes.len()];
     for (i, e) in solved.mesh.elements.iter().enumerate() {
         let (s, a) = &mut sums[nodes.group[i]];
-        for c in 0..3 {
-            s[c] += e.area * solved.solution.radiosity[i][c];
+        for (sc, l) in s.iter_mut().zip(solved.solution.radiosity[i]) {
+            *sc += e.area * l;
         }
         *a += e.area;
     }

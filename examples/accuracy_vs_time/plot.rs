@@ -39,7 +39,10 @@ fn panel(
         .configure_mesh()
         .x_desc(x_desc)
         .y_desc(y_desc)
-        .x_label_formatter(&|v| format!("{v:.2e}"))
+        .x_labels(6)
+        .y_labels(6)
+        .max_light_lines(1)
+        .x_label_formatter(&|v| format!("{v:.3}"))
         .y_label_formatter(&|v| format!("{v:.0e}"))
         .draw()?;
     for (k, (name, points)) in series.iter().enumerate() {

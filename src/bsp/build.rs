@@ -44,8 +44,22 @@ struct Work {
 /// Builds a tree over convex polygons (`points`, unit `normal`), which should be centred near
 /// the origin for the epsilon to be relative.
 pub fn build(polygons: &[(Vec<DVec3>, DVec3)], heuristic: SplitHeuristic) -> Bsp {
+    build_with_noise(polygons, heuristic, 0.0)
+}
+
+/// [`build`] for polygons whose coordinates carry absolute rounding `noise` from before they
+/// were centred (world coordinates far from the origin: about 1e-16 of their magnitude): the
+/// epsilon is never below a few times that, or a polygon's own corners would fall outside its
+/// plane.
+pub fn build_with_noise(
+    polygons: &[(Vec<DVec3>, DVec3)],
+    heuristic: SplitHeuristic,
+    noise: f64,
+) -> Bsp {
     let extent: Aabb = polygons.iter().flat_map(|p| p.0.iter().copied()).collect();
-    let epsilon = EPSILON_REL * extent.diagonal().max(f64::MIN_POSITIVE);
+    let epsilon = (EPSILON_REL * extent.diagonal())
+        .max(8.0 * noise)
+        .max(f64::MIN_POSITIVE);
     let mut points = Vec::new();
     let mut temp = Vec::new();
     let mut planes = Vec::with_capacity(polygons.len());
@@ -76,12 +90,18 @@ pub fn build(polygons: &[(Vec<DVec3>, DVec3)], heuristic: SplitHeuristic) -> Bsp
         if w.fragments.is_empty() {
             continue;
         }
-        let plane = planes[temp
-            [choose(&w.fragments, &temp, &points, &planes, epsilon, heuristic) as usize]
-            .source as usize];
+        let splitter =
+            temp[choose(&w.fragments, &temp, &points, &planes, epsilon, heuristic) as usize].source;
+        let plane = planes[splitter as usize];
         let (mut here, mut front, mut back) = (Vec::new(), Vec::new(), Vec::new());
         for &f in &w.fragments {
             let frag = temp[f as usize];
+            // Pieces of the splitter's own polygon lie in its plane by definition, whatever
+            // rounding says: so every node keeps at least one fragment and the build ends.
+            if frag.source == splitter {
+                here.push(f);
+                continue;
+            }
             let pts = &points[frag.first as usize..(frag.first + frag.count) as usize];
             match classify(pts, &plane, epsilon) {
                 Class::Coplanar => here.push(f),

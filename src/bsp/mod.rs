@@ -10,7 +10,7 @@ mod split;
 mod traverse;
 mod validate;
 
-pub use build::{build, SplitHeuristic};
+pub use build::{build, build_with_noise, SplitHeuristic};
 pub use traverse::Order;
 
 use glam::DVec3;

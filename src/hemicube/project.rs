@@ -42,6 +42,8 @@ pub struct Projector {
     /// Its plane in frame coordinates: `normal · p = offset`.
     normal: DVec3,
     offset: f64,
+    /// Absolute rounding of the coordinates (see [`Projector::set_noise`]).
+    noise: f64,
     local: Vec<DVec3>,
     a: Vec<DVec3>,
     b: Vec<DVec3>,
@@ -56,6 +58,7 @@ impl Projector {
             above: Vec::with_capacity(16),
             normal: DVec3::ZERO,
             offset: 0.0,
+            noise: 0.0,
             local: Vec::with_capacity(16),
             a: Vec::with_capacity(16),
             b: Vec::with_capacity(16),
@@ -71,6 +74,14 @@ impl Projector {
     /// Prepares convex polygon `poly` with unit normal `normal` (world coordinates, as the
     /// frame). Returns the side the apex sees, or `None` when nothing of it can cover a pixel:
     /// seen edge-on, or wholly below the base plane.
+    /// The absolute rounding of the scene's coordinates (`VisScene::noise`): a polygon whose
+    /// plane passes within a few times it of the eye is edge-on too, however far away (a
+    /// shooter's coplanar neighbour far from the origin would otherwise show a sliver of its
+    /// back or front, by rounding alone).
+    pub fn set_noise(&mut self, noise: f64) {
+        self.noise = noise;
+    }
+
     pub fn prepare(&mut self, frame: &Frame, poly: &[DVec3], normal: DVec3) -> Option<Side> {
         self.local.clear();
         self.local.extend(poly.iter().map(|&p| frame.to_local(p)));
@@ -86,7 +97,8 @@ impl Projector {
             .fold(0.0, f64::max)
             .sqrt();
         // Also rejects a NaN offset.
-        if offset.abs().partial_cmp(&(EDGE_ON * reach)) != Some(std::cmp::Ordering::Greater) {
+        let edge_on = EDGE_ON * reach + 16.0 * self.noise;
+        if offset.abs().partial_cmp(&edge_on) != Some(std::cmp::Ordering::Greater) {
             return None;
         }
         self.normal = n;

@@ -27,6 +27,9 @@ use crate::hemicube::Frame;
 use crate::params::{SolveParams, Transfer};
 use crate::visibility::{Accum, Visibility, Workspaces};
 
+/// Shots per patch when `max_shots` is not given (see [`shoot`]).
+pub const DEFAULT_SHOTS_PER_PATCH: u64 = 1000;
+
 fn sum3(v: [f64; 3]) -> f64 {
     v[0] + v[1] + v[2]
 }
@@ -45,6 +48,12 @@ pub fn shoot(
         return s;
     }
     let emitted = s.energy.emitted;
+    // Without max_shots, a cap that only a room that never absorbs (reflectance 1) or barely
+    // absorbs reaches: each patch shooting 1000 times is 1000 bounces, and ρ^1000 < 1e-4 for
+    // every ρ ≤ 0.99.
+    let max_shots = params.max_shots.or(Some(
+        DEFAULT_SHOTS_PER_PATCH * mesh.patches.len().max(1) as u64,
+    ));
     // Unshot radiance per patch: the area-weighted mean of its elements' sources (which
     // differ within a patch only where punctual lights light it unevenly).
     let mut unshot: Vec<[f64; 3]> = mesh
@@ -87,7 +96,7 @@ pub fn shoot(
             s.unshot_fraction,
             tolerance,
             s.shots,
-            params.max_shots,
+            max_shots,
             params.time_limit,
             start,
         );
@@ -95,7 +104,7 @@ pub fn shoot(
             s.stop = stop;
             return s;
         }
-        let room = params.max_shots.map_or(u64::MAX, |m| m - s.shots);
+        let room = max_shots.map_or(u64::MAX, |m| m - s.shots);
         select(
             &unshot,
             mesh,

@@ -45,7 +45,9 @@ impl Solution {
     /// `max_shots` or the time limit with more unshot power than the tolerance allows.
     pub fn shortfall(&self, tolerance: f64) -> Option<String> {
         let why = match self.stop? {
-            StopReason::MaxShots => "max_shots was reached",
+            StopReason::MaxShots => {
+                "max_shots (or, without it, the cap of 1000 shots per patch) was reached"
+            }
             StopReason::TimeLimit => "time_limit ran out",
             _ => return None,
         };

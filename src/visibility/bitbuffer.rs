@@ -112,6 +112,7 @@ impl Visibility for BitBuffer {
             faces,
             stack,
         } = self;
+        projector.set_noise(scene.noise);
         let n = table.resolution();
         let wpr = words_per_row(n);
         faces.iter_mut().for_each(|f| f.fill(0));

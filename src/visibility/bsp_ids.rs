@@ -45,6 +45,7 @@ impl BspIds {
             ids,
             stack,
         } = self;
+        projector.set_noise(scene.noise);
         ids.clear();
         let cull = |b: &_| below(b, frame.apex, frame.n);
         scene.bsp.traverse(frame.apex, order, stack, cull, |f| {

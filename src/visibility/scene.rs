@@ -32,6 +32,9 @@ pub struct VisScene {
     pub bsp: Bsp,
     /// Number of receivers (mesh elements): the length of a form-factor row.
     pub receivers: usize,
+    /// Absolute rounding of the world coordinates (their magnitude × f64 epsilon): what
+    /// "in a plane" must allow for beyond any tolerance relative to the scene's size.
+    pub noise: f64,
 }
 
 impl VisScene {
@@ -42,7 +45,7 @@ impl VisScene {
             .iter()
             .map(|p| (p.corners.to_vec(), p.normal))
             .collect();
-        v.bsp = bsp::build(&input, heuristic);
+        v.bsp = bsp::build_with_noise(&input, heuristic, v.noise);
         v
     }
 
@@ -69,11 +72,21 @@ impl VisScene {
                 back,
             });
         }
+        // World coordinates carry rounding of ~1.1e-16 of their magnitude, which centring
+        // does not remove: far from the origin it can exceed any epsilon relative to the
+        // scene's own size.
+        let magnitude = centre.abs().max_element()
+            + polygons
+                .iter()
+                .flat_map(|p| p.corners)
+                .map(|c| c.abs().max_element())
+                .fold(0.0, f64::max);
         VisScene {
             centre,
             polygons,
             bsp: Bsp::default(),
             receivers: mesh.elements.len(),
+            noise: magnitude * f64::EPSILON,
         }
     }
 

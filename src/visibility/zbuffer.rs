@@ -38,6 +38,7 @@ impl Visibility for ZBuffer {
             ids,
             depth,
         } = self;
+        projector.set_noise(scene.noise);
         let n = table.resolution();
         ids.clear();
         depth.iter_mut().for_each(|d| d.fill(0.0));
