@@ -246,3 +246,29 @@ fn bake_writes_the_glb_and_json_and_says_what_it_ignored() {
     );
     assert!(err.contains("NoLight"), "{err}");
 }
+
+#[test]
+fn bake_warns_when_it_stops_short_and_takes_a_preset() {
+    let dir = scratch("short");
+    let input = dir.join("cube.glb");
+    std::fs::write(&input, scenes::closed_cube(0.9, 1.0).to_glb()).unwrap();
+    let out = dir.join("out.glb");
+    let args = ["bake", input.to_str().unwrap(), "-o", out.to_str().unwrap()];
+    let o = hemibake(&[&args[..], &["--element-size", "0.5", "--max-shots", "3"]].concat());
+    assert!(o.status.success());
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(err.contains("warning: not converged: max_shots"), "{err}");
+    let o = hemibake(&[&args[..], &["--quality", "draft"]].concat());
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let doc = gltf::Gltf::from_slice(&std::fs::read(&out).unwrap()).unwrap();
+    let extras: serde_json::Value =
+        serde_json::from_str(doc.as_json().asset.extras.as_ref().unwrap().get()).unwrap();
+    let params = &extras["hemibake"]["params"];
+    assert_eq!(
+        (params["quality"].as_str(), params["resolution"].as_u64()),
+        (Some("draft"), Some(64))
+    );
+    let o = hemibake(&[&args[..], &["--quality", "best"]].concat());
+    assert_eq!(o.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("quality = best"));
+}

@@ -195,6 +195,10 @@ fn every_parameter_out_of_range_is_a_400_naming_it() {
         ("exposure", "-2"),
         ("output", "png"),
         ("element_size", "0.0000001"),
+        ("quality", "best"),
+        ("aggregate", "surface"),
+        ("ff_format", "npz"),
+        ("force_full", "maybe"),
     ];
     for (name, value) in cases {
         let p = problem(

@@ -64,6 +64,9 @@ pub fn run(args: &BakeArgs) -> Result<(), CliError> {
     let solved = solved
         .map_err(|_| CliError::Other("the solver panicked".into()))?
         .map_err(|e| CliError::BadArguments(e.to_string()))?;
+    if let Some(why) = solved.solution.shortfall(params.tolerance) {
+        eprintln!("hemibake: warning: {why}");
+    }
     let glb = bake_glb(&scene, &params, &solved);
     write_file(&args.output, |out| out.write_all(&glb))?;
     if let Some(path) = &args.json {
