@@ -10,7 +10,7 @@ use std::time::Instant;
 
 use hemibake::params::RawParams;
 use hemibake::scene::{import, ImportLimits};
-use hemibake::scenes::{self, Facing, SceneSpec};
+use hemibake::scenes::{self, SceneSpec};
 use hemibake::solver::{solve, Solved};
 
 fn run(spec: &SceneSpec, pairs: &[(&str, &str)], full: bool) -> (f64, Solved) {
@@ -38,24 +38,6 @@ fn max_rel_diff(a: &[[f64; 3]], b: &[[f64; 3]]) -> f64 {
     } else {
         d
     }
-}
-
-/// A lamp over a black floor with a black card between: nothing reflects.
-fn black_squares() -> SceneSpec {
-    let mut s = SceneSpec::default();
-    let lamp = s.material("lamp", [0.0; 3], [1.0, 0.5, 0.25]);
-    let black = s.material("black", [0.0; 3], [0.0; 3]);
-    let sq = |z: f64| [[0.0, 0.0, z], [1.0, 0.0, z], [1.0, 1.0, z], [0.0, 1.0, z]];
-    s.quads("lamp", &[sq(1.0)], lamp, Facing::Toward([0.5, 0.5, 0.0]));
-    s.quads("floor", &[sq(0.0)], black, Facing::Toward([0.5, 0.5, 1.0]));
-    let card = [
-        [0.4, 0.4, 0.5],
-        [0.6, 0.4, 0.5],
-        [0.6, 0.6, 0.5],
-        [0.4, 0.6, 0.5],
-    ];
-    s.quads("card", &[card], black, Facing::Toward([0.5, 0.5, 0.0]));
-    s
 }
 
 /// A scene, what its plan skips, and its parameters.
@@ -93,7 +75,7 @@ fn main() {
         (
             "lamp over a black floor (nothing reflects)",
             "interreflection",
-            black_squares(),
+            scenes::lamp_over_black_floor(),
             vec![("element_size", "0.04"), ("tolerance", "1e-6")],
         ),
     ];

@@ -4,7 +4,7 @@
 
 mod common;
 
-use common::{load, solve_spec};
+use common::{load, solve_glb, solve_spec};
 use glam::DVec3;
 use hemibake::gltf_writer::GltfBuilder;
 use hemibake::scenes::{self, Facing, SceneSpec};
@@ -84,26 +84,6 @@ fn the_colour_skip_gives_the_same_radiosity_as_three_channels() {
     }
 }
 
-/// Facing squares that reflect nothing, with a small black card between them (so that only
-/// the interreflection skip applies: the scene is coloured and occluded): the lamp lights the
-/// floor, nothing bounces.
-fn black_squares() -> SceneSpec {
-    let mut s = SceneSpec::default();
-    let lamp = s.material("lamp", [0.0; 3], [1.0, 0.5, 0.25]);
-    let black = s.material("black", [0.0; 3], [0.0; 3]);
-    let sq = |z: f64| [[0.0, 0.0, z], [1.0, 0.0, z], [1.0, 1.0, z], [0.0, 1.0, z]];
-    s.quads("lamp", &[sq(1.0)], lamp, Facing::Toward([0.5, 0.5, 0.0]));
-    s.quads("floor", &[sq(0.0)], black, Facing::Toward([0.5, 0.5, 1.0]));
-    let card = [
-        [0.4, 0.4, 0.5],
-        [0.6, 0.4, 0.5],
-        [0.6, 0.6, 0.5],
-        [0.4, 0.6, 0.5],
-    ];
-    s.quads("card", &[card], black, Facing::Toward([0.5, 0.5, 0.0]));
-    s
-}
-
 #[test]
 fn the_interreflection_skip_shoots_each_source_once() {
     let p = [
@@ -112,8 +92,8 @@ fn the_interreflection_skip_shoots_each_source_once() {
         ("resolution", "64"),
         ("tolerance", "1e-9"),
     ];
-    let (scene, skip) = solve_spec(&black_squares(), &with_force(&p, false));
-    let (_, full) = solve_spec(&black_squares(), &with_force(&p, true));
+    let (scene, skip) = solve_spec(&scenes::lamp_over_black_floor(), &with_force(&p, false));
+    let (_, full) = solve_spec(&scenes::lamp_over_black_floor(), &with_force(&p, true));
     assert!(!skip.plan.effects.interreflection && full.plan.effects.interreflection);
     assert_eq!(skip.solution.radiosity, full.solution.radiosity);
     let d = max_rel_diff(&skip.solution.irradiance, &full.solution.irradiance);
@@ -125,7 +105,7 @@ fn the_interreflection_skip_shoots_each_source_once() {
     });
     assert_eq!(skip.solution.shots, lamp_patches.count() as u64);
     let (_, loose) = solve_spec(
-        &black_squares(),
+        &scenes::lamp_over_black_floor(),
         &[
             ("element_size", "0.1"),
             ("patch_size", "0.2"),
@@ -197,7 +177,11 @@ fn inspect_prints_the_expected_plans() {
             scenes::blocked_parallel_squares(1.0, 0.5),
             [true, false, true, false, true],
         ),
-        ("black", black_squares(), [true, false, false, true, true]),
+        (
+            "black",
+            scenes::lamp_over_black_floor(),
+            [true, false, false, true, true],
+        ),
     ];
     let dir = std::env::temp_dir().join(format!("hemibake-plan-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
@@ -258,19 +242,6 @@ fn lit_floor(size: f64, reflectance: f64, light: Value, node: Value) -> GltfBuil
         .unwrap()
         .push(json!(n));
     b
-}
-
-fn solve_glb(
-    glb: &[u8],
-    pairs: &[(&str, &str)],
-) -> (hemibake::scene::Scene, hemibake::solver::Solved) {
-    let scene = load(glb).unwrap();
-    let params = hemibake::params::RawParams::from_pairs(pairs.iter().copied())
-        .unwrap()
-        .validate(scene.bounds().diagonal())
-        .unwrap();
-    let solved = hemibake::solver::solve(&scene, &params, &Default::default()).unwrap();
-    (scene, solved)
 }
 
 #[test]

@@ -121,3 +121,24 @@ pub fn closed_cube(reflectance: f64, emission: f64) -> SceneSpec {
     }
     s
 }
+
+/// A lamp (`lamp`, z = 1, facing down, emitting (1, 0.5, 0.25)) over a black floor (`floor`,
+/// z = 0) with a small black card (`card`) between them: nothing reflects, the light is
+/// coloured and the card can hide the lamp from parts of the floor (so, of the plan's skips,
+/// only `interreflection` applies).
+pub fn lamp_over_black_floor() -> SceneSpec {
+    let mut s = SceneSpec::default();
+    let lamp = s.material("lamp", [0.0; 3], [1.0, 0.5, 0.25]);
+    let black = s.material("black", [0.0; 3], [0.0; 3]);
+    let sq = |z: f64| [[0.0, 0.0, z], [1.0, 0.0, z], [1.0, 1.0, z], [0.0, 1.0, z]];
+    s.quads("lamp", &[sq(1.0)], lamp, Facing::Toward([0.5, 0.5, 0.0]));
+    s.quads("floor", &[sq(0.0)], black, Facing::Toward([0.5, 0.5, 1.0]));
+    let card = [
+        [0.4, 0.4, 0.5],
+        [0.6, 0.4, 0.5],
+        [0.6, 0.6, 0.5],
+        [0.4, 0.6, 0.5],
+    ];
+    s.quads("card", &[card], black, Facing::Toward([0.5, 0.5, 0.0]));
+    s
+}

@@ -6,8 +6,8 @@ mod cornell;
 mod spec;
 
 pub use analytic::{
-    blocked_parallel_squares, closed_cube, element_under_disk, parallel_squares,
-    perpendicular_squares,
+    blocked_parallel_squares, closed_cube, element_under_disk, lamp_over_black_floor,
+    parallel_squares, perpendicular_squares,
 };
 pub use cornell::{closed_cornell_box, cornell_box, floor_fraction_under_blocks};
 pub use spec::{Facing, MaterialSpec, SceneSpec, SurfaceSpec};

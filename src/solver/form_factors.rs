@@ -33,12 +33,8 @@ pub fn form_factors(
     let prepared = Prepared::new(scene, params)?;
     let (mesh, vis, workspaces) = (&prepared.mesh, &prepared.vis, &prepared.workspaces);
     let total = mesh.elements.len();
-    let done = std::sync::atomic::AtomicUsize::new(0);
-    let tick = |k: usize| {
-        let d = done.fetch_add(k, std::sync::atomic::Ordering::Relaxed) + k;
-        progress(d, total);
-    };
-    let matrix = element_rows(mesh, vis, workspaces, &|_| true, &tick);
+    let tick = Ticker::new(progress, total);
+    let matrix = element_rows(mesh, vis, workspaces, &|_| true, &|k| tick.add(k));
     let stats = Stats {
         form_factor_ms: start.elapsed().as_secs_f64() * 1e3,
         ..prepared.stats(params)
@@ -48,6 +44,28 @@ pub fn form_factors(
         matrix,
         stats,
     })
+}
+
+/// Counts finished rows (from any worker) and reports `(done, total)` to a progress callback.
+struct Ticker<'a> {
+    done: std::sync::atomic::AtomicUsize,
+    total: usize,
+    progress: &'a (dyn Fn(usize, usize) + Sync),
+}
+
+impl<'a> Ticker<'a> {
+    fn new(progress: &'a (dyn Fn(usize, usize) + Sync), total: usize) -> Self {
+        Ticker {
+            done: Default::default(),
+            total,
+            progress,
+        }
+    }
+
+    fn add(&self, k: usize) {
+        let d = self.done.fetch_add(k, std::sync::atomic::Ordering::Relaxed) + k;
+        (self.progress)(d, self.total);
+    }
 }
 
 /// The node-to-node matrix with the mesh it is over.
@@ -101,18 +119,14 @@ pub fn surface_form_factors(
     let prepared = Prepared::new(scene, params)?;
     let nodes = NodeGroups::new(scene, &prepared.mesh);
     let total = prepared.mesh.elements.len();
-    let done = std::sync::atomic::AtomicUsize::new(0);
-    let tick = |k: usize| {
-        let d = done.fetch_add(k, std::sync::atomic::Ordering::Relaxed) + k;
-        progress(d, total);
-    };
+    let tick = Ticker::new(progress, total);
     let aggregated = aggregate_rows(
         &prepared.mesh,
         &prepared.vis,
         &prepared.workspaces,
         &nodes.group,
         nodes.nodes.len(),
-        &tick,
+        &|k| tick.add(k),
     );
     let stats = Stats {
         form_factor_ms: start.elapsed().as_secs_f64() * 1e3,

@@ -219,7 +219,12 @@ pub fn solve_spec(
     spec: &hemibake::scenes::SceneSpec,
     pairs: &[(&str, &str)],
 ) -> (Scene, hemibake::solver::Solved) {
-    let scene = load(&spec.to_glb()).unwrap();
+    solve_glb(&spec.to_glb(), pairs)
+}
+
+/// Imports `glb` and solves it with the parameters given as `name = value` pairs.
+pub fn solve_glb(glb: &[u8], pairs: &[(&str, &str)]) -> (Scene, hemibake::solver::Solved) {
+    let scene = load(glb).unwrap();
     let params = hemibake::params::RawParams::from_pairs(pairs.iter().copied())
         .unwrap()
         .validate(scene.bounds().diagonal())
