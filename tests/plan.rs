@@ -350,7 +350,8 @@ fn a_directional_light_gives_e_cos_theta_and_casts_shadows() {
 fn a_spot_lights_its_cone_and_nothing_beyond() {
     // Pointing straight down from 1 m: inner 20°, outer 30°.
     let (inner, outer) = (20f64.to_radians(), 30f64.to_radians());
-    let down = [(-std::f64::consts::FRAC_PI_4).sin() * 0.0, 0.0, 0.0, 1.0]; // −Z already points down
+    // No rotation: a light shines along its node's −Z, which is already straight down.
+    let down = [0.0, 0.0, 0.0, 1.0];
     let b = lit_floor(
         3.0,
         0.0,

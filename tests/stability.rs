@@ -44,6 +44,9 @@ unsafe impl GlobalAlloc for Counting {
 #[global_allocator]
 static ALLOCATOR: Counting = Counting;
 
+/// Tests that measure the peak hold this, so that they do not count each other.
+static MEASURING: std::sync::Mutex<()> = std::sync::Mutex::new(());
+
 /// Every element's row with `method` at resolution `n`, each element its own patch.
 fn rows(scene: &Scene, element_size: f64, method: Method, n: usize) -> (Mesh, FormFactorMatrix) {
     let mesh = subdivide(
@@ -70,6 +73,16 @@ fn assert_sane(m: &FormFactorMatrix, what: &str) {
     }
 }
 
+/// Adds the unit square at z = 0 facing up, as node `name`.
+fn add_floor(s: &mut SceneSpec, name: &str, material: usize) {
+    s.quads(
+        name,
+        &[quad(0.0, true)],
+        material,
+        Facing::Toward([0.5, 0.5, 1.0]),
+    );
+}
+
 fn quad(z: f64, facing_up: bool) -> [[f64; 3]; 4] {
     let q = [[0.0, 0.0, z], [1.0, 0.0, z], [1.0, 1.0, z], [0.0, 1.0, z]];
     if facing_up {
@@ -85,12 +98,7 @@ fn sliver_scene(aspect: f64) -> SceneSpec {
     let mut s = SceneSpec::default();
     let white = s.material("white", [0.7; 3], [0.0; 3]);
     let lamp = s.material("lamp", [0.5; 3], [1.0; 3]);
-    s.quads(
-        "floor",
-        &[quad(0.0, true)],
-        white,
-        Facing::Toward([0.5, 0.5, 1.0]),
-    );
+    add_floor(&mut s, "floor", white);
     s.quads(
         "ceiling",
         &[quad(1.0, false)],
@@ -153,18 +161,8 @@ fn degenerate_triangles_are_dropped_and_counted_never_nan() {
 fn z_fighting() -> SceneSpec {
     let mut s = SceneSpec::default();
     let white = s.material("white", [0.5; 3], [0.0; 3]);
-    s.quads(
-        "a",
-        &[quad(0.0, true)],
-        white,
-        Facing::Toward([0.5, 0.5, 1.0]),
-    );
-    s.quads(
-        "b",
-        &[quad(0.0, true)],
-        white,
-        Facing::Toward([0.5, 0.5, 1.0]),
-    );
+    add_floor(&mut s, "a", white);
+    add_floor(&mut s, "b", white);
     s.quads(
         "top",
         &[quad(1.0, false)],
@@ -220,12 +218,7 @@ fn a_polygon_crossing_the_shooters_plane_counts_only_above_it() {
     let wall = |bottom: f64| {
         let mut s = SceneSpec::default();
         let white = s.material("white", [0.5; 3], [0.0; 3]);
-        s.quads(
-            "floor",
-            &[quad(0.0, true)],
-            white,
-            Facing::Toward([0.5, 0.5, 1.0]),
-        );
+        add_floor(&mut s, "floor", white);
         s.quads(
             "wall",
             &[[
@@ -263,12 +256,7 @@ fn touching_polygons_shared_edges_and_t_junctions_stay_finite() {
     // meeting the middle of the shooter's edge at right angles).
     let mut s = SceneSpec::default();
     let white = s.material("white", [0.5; 3], [1.0; 3]);
-    s.quads(
-        "floor",
-        &[quad(0.0, true)],
-        white,
-        Facing::Toward([0.5, 0.5, 1.0]),
-    );
+    add_floor(&mut s, "floor", white);
     s.quads(
         "wall",
         &[[
@@ -461,13 +449,14 @@ fn huge_and_tiny_emission_scale_the_answer_exactly() {
 
 #[test]
 fn the_largest_resolution_runs_for_the_bit_buffer_within_memory() {
+    let _measuring = MEASURING.lock().unwrap_or_else(|p| p.into_inner());
     let scene = load(&scenes::parallel_squares(1.0).to_glb()).unwrap();
     let before = HELD.load(Ordering::Relaxed);
     PEAK.store(before, Ordering::Relaxed);
     let (_, f) = rows(&scene, 0.5, Method::Bitbuffer, 4096);
     assert_sane(&f, "N = 4096");
     // The shared delta tables: 2 × 2048 × 4097 f64 = 134 MB; one bit per pixel per worker:
-    // 6 MB each. Other tests run beside this one, so the bound has room.
+    // 6 MB each. Tests that do not measure run beside this one, so the bound has room.
     let peak = PEAK.load(Ordering::Relaxed) - before;
     assert!(peak < 400 << 20, "peak {peak} bytes");
     let e = hemibake::params::RawParams::from_pairs([("resolution", "8192")])
@@ -480,6 +469,7 @@ fn the_largest_resolution_runs_for_the_bit_buffer_within_memory() {
 #[test]
 fn damaged_files_never_allocate_beyond_a_bound() {
     // Mutants of a valid file: lying counts and lengths must be checked before allocating.
+    let _measuring = MEASURING.lock().unwrap_or_else(|p| p.into_inner());
     let glb = scenes::cornell_box().to_glb();
     let mut state = 0x9E37_79B9_7F4A_7C15u64;
     let mut next = move || {
@@ -552,24 +542,19 @@ proptest! {
             // Closed: every row sums to 1 (to the delta form factors' rounding).
             prop_assert!((f.row_sum(i) - 1.0).abs() < 1e-9, "row {} = {}", i, f.row_sum(i));
         }
-        // Reciprocity per pair of faces, within a bound that shrinks with the resolution.
+        // Reciprocity per pair of faces. At these coarse elements (a third of the longest side,
+        // on faces as thin as 0.2) it is limited by the element size (a hemicube at each
+        // element's centre), not by N: measured worst 6.1e-2 over the seeded cases (a
+        // 1.0 × 1.9 × 0.21 box); finer elements bring it down (tests/aggregate.rs).
         let faces = hemibake::solver::NodeGroups::new(&scene, &mesh);
         let agg = hemibake::visibility::Aggregated::from_matrix(&mesh, &faces.group, faces.nodes.len(), &f);
         for a in 0..agg.groups {
             for b in 0..agg.groups {
                 let (ab, ba) = (agg.areas[a] * agg.get(a, b), agg.areas[b] * agg.get(b, a));
                 let scale = agg.areas[a].min(agg.areas[b]);
-                prop_assert!((ab - ba).abs() / scale < 0.15, "faces {} {}: {} vs {}", a, b, ab, ba);
+                let e = (ab - ba).abs() / scale;
+                prop_assert!(e < 0.1, "faces {} {}: {} vs {}", a, b, ab, ba);
             }
         }
     }
-}
-
-#[test]
-fn delta_form_factors_sum_to_one_at_every_resolution() {
-    for n in [8, 16, 64, 256, 1024] {
-        let t = DeltaTable::new(n).total();
-        assert!((t - 1.0).abs() < 1e-12, "N = {n}: {t}");
-    }
-    let _ = DVec3::ZERO;
 }

@@ -39,6 +39,18 @@ impl JobState {
     pub fn finished(self) -> bool {
         !matches!(self, JobState::Queued | JobState::Running)
     }
+
+    /// The name API.md gives it (as serialized).
+    pub fn name(self) -> &'static str {
+        match self {
+            JobState::Queued => "queued",
+            JobState::Running => "running",
+            JobState::Succeeded => "succeeded",
+            JobState::Failed => "failed",
+            JobState::Cancelled => "cancelled",
+            JobState::Expired => "expired",
+        }
+    }
 }
 
 /// What a worker needs to run a job: the imported scene, its mesh and the parameters, all
@@ -393,18 +405,11 @@ fn not_finished(id: &str, job: &Job, state: JobState) -> String {
         (JobState::Queued | JobState::Running, _) => {
             format!(
                 "job {id} is {}; poll its status until it has succeeded",
-                state_name(state)
+                state.name()
             )
         }
-        _ => format!("job {id} is {}; it has no result", state_name(state)),
+        _ => format!("job {id} is {}; it has no result", state.name()),
     }
-}
-
-fn state_name(s: JobState) -> String {
-    serde_json::to_value(s)
-        .ok()
-        .and_then(|v| v.as_str().map(str::to_string))
-        .unwrap_or_default()
 }
 
 /// Drops the oldest results (never `keep`'s) until the kept bytes fit the budget.

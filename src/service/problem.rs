@@ -17,6 +17,9 @@ pub enum ApiError {
     /// The query string itself does not parse.
     #[error("{0}")]
     BadQuery(String),
+    /// The upload broke off or could not be read.
+    #[error("the upload could not be read: {0}")]
+    UnreadableBody(String),
     /// The upload is larger than `--max-upload-mb`.
     #[error("the upload is larger than the limit of {limit} bytes (--max-upload-mb)")]
     PayloadTooLarge { limit: usize },
@@ -68,6 +71,7 @@ impl ApiError {
         match self {
             BadParameter(_) => (StatusCode::BAD_REQUEST, "bad-parameter", "Bad parameter"),
             BadQuery(_) => (StatusCode::BAD_REQUEST, "bad-query", "Bad query string"),
+            UnreadableBody(_) => (StatusCode::BAD_REQUEST, "bad-upload", "Unreadable upload"),
             PayloadTooLarge { .. } => (
                 StatusCode::PAYLOAD_TOO_LARGE,
                 "payload-too-large",

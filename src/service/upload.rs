@@ -55,9 +55,7 @@ pub async fn read_body(headers: &HeaderMap, body: Body, limit: usize) -> Result<
         Err(e) if e.downcast_ref::<LengthLimitError>().is_some() => {
             Err(ApiError::PayloadTooLarge { limit })
         }
-        Err(e) => Err(ApiError::BadQuery(format!(
-            "the upload could not be read: {e}"
-        ))),
+        Err(e) => Err(ApiError::UnreadableBody(e.to_string())),
     }
 }
 

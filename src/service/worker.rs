@@ -111,9 +111,9 @@ fn execute(
         scene,
         mesh,
         params,
-        ..
+        plan,
     } = input;
-    let solved = solve_meshed(&scene, mesh, &params, control, Instant::now());
+    let solved = solve_meshed(&scene, mesh, plan, &params, control, Instant::now());
     if control.cancelled() {
         return Outcome::Cancelled;
     }

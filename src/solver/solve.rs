@@ -30,20 +30,22 @@ pub struct Solved {
 pub fn solve(scene: &Scene, params: &SolveParams, control: &Control) -> Result<Solved, Error> {
     let start = Instant::now();
     let mesh = subdivide(scene, &params.mesh)?;
-    Ok(solve_meshed(scene, mesh, params, control, start))
+    let plan = crate::plan::analyse(scene, params.force_full);
+    Ok(solve_meshed(scene, mesh, plan, params, control, start))
 }
 
-/// [`solve`] on a mesh made already by [`subdivide`] with `params.mesh` (the service meshes
-/// while it validates an upload, so that a job it accepts can run). `start` is when the
-/// caller's clock for `stats` and `time_limit` began.
+/// [`solve`] on a mesh made already by [`subdivide`] with `params.mesh` and the scene's plan
+/// from [`crate::plan::analyse`] with `params.force_full` (the service makes both while it
+/// validates an upload, so that a job it accepts can run and its status can show the plan).
+/// `start` is when the caller's clock for `stats` and `time_limit` began.
 pub fn solve_meshed(
     scene: &Scene,
     mesh: Mesh,
+    plan: crate::plan::Plan,
     params: &SolveParams,
     control: &Control,
     start: Instant,
 ) -> Solved {
-    let plan = crate::plan::analyse(scene, params.force_full);
     // Closed-form shots: nothing can hide anything, and the analytic transfer needs only the
     // hemicube's visibility, which is then always full.
     let closed_form =
