@@ -18,6 +18,7 @@ pub mod gltf_writer;
 pub mod hemicube;
 pub mod inspect;
 pub mod mesh;
+pub mod meter;
 pub mod params;
 pub mod plan;
 pub mod scene;

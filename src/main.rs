@@ -7,7 +7,12 @@ use std::process::ExitCode;
 
 use clap::Parser;
 
+/// Counts heap bytes, so that jobs report their measured peak memory (`hemibake::meter`).
+#[global_allocator]
+static ALLOC: hemibake::meter::CountingAlloc = hemibake::meter::CountingAlloc;
+
 fn main() -> ExitCode {
+    ALLOC.install();
     let args = cli::Cli::parse();
     cli::init_tracing(&args);
     match cli::run(args) {

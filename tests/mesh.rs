@@ -163,13 +163,30 @@ fn too_many_elements_is_an_error_not_an_allocation() {
     let scene = cornell();
     let mut p = params(0.001, 0.0);
     p.max_elements = 1000;
-    assert_eq!(
-        subdivide(&scene, &p).unwrap_err(),
-        MeshError::TooManyElements {
-            element_size: 0.001,
-            limit: 1000
+    match subdivide(&scene, &p).unwrap_err() {
+        MeshError::TooMany {
+            name: "element_size",
+            value,
+            limit: 1000,
+            estimated,
+            ..
+        } => {
+            assert_eq!(value, 0.001);
+            // The box's 1.92 m² at leaves of about 0.001² / 3 m² is some 5e6.
+            assert!((1e6..2e7).contains(&estimated), "{estimated}");
         }
-    );
+        e => panic!("{e:?}"),
+    }
+}
+
+/// Regression (issue 13): `patch_size=5e-324` bisected until the process was killed.
+#[test]
+fn sizes_far_below_the_scene_are_refused_at_once() {
+    let scene = cornell();
+    for (es, ps) in [(1e-300, 0.0), (5e-324, 0.0), (5e-324, 5e-324)] {
+        let e = subdivide(&scene, &params(es, ps)).unwrap_err();
+        assert!(matches!(e, MeshError::TooMany { .. }), "{e:?}");
+    }
 }
 
 #[test]

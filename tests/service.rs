@@ -25,7 +25,7 @@ fn squares(d: f64) -> Vec<u8> {
 fn long_job(server: &Server) -> String {
     server.submit(
         scenes::cornell_box().to_glb(),
-        "resolution=1024&tolerance=0.000001&batch=1",
+        "resolution=1024&element_size=0.05&tolerance=0.000001&batch=1&form_factors=true",
     )
 }
 
@@ -335,7 +335,7 @@ fn a_result_before_the_job_finished_is_409_and_cancel_frees_the_worker() {
     let server = Server::start(config(1, 8));
     let id = server.submit(
         scenes::cornell_box().to_glb(),
-        "resolution=1024&tolerance=0.000001&batch=1&form_factors=true",
+        "resolution=1024&element_size=0.05&tolerance=0.000001&batch=1&form_factors=true",
     );
     let running = server.wait_for(&id, "running", LONG);
     assert_valid(&schema_validator("job"), &running);

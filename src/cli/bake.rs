@@ -47,6 +47,7 @@ pub fn run(args: &BakeArgs) -> Result<(), CliError> {
         indicatif::ProgressStyle::with_template("{spinner} {msg} [{elapsed}]")
             .unwrap_or_else(|_| indicatif::ProgressStyle::default_spinner()),
     );
+    let interval = hemibake::meter::Interval::begin();
     let solved = std::thread::scope(|s| {
         let job = s.spawn(|| solve(&scene, &params, &control));
         while !job.is_finished() {
@@ -75,8 +76,11 @@ pub fn run(args: &BakeArgs) -> Result<(), CliError> {
         })?;
     }
     let s = &solved.solution;
+    let peak = interval.map_or(String::new(), |i| {
+        format!(", peak heap {:.1} MiB", i.end() as f64 / (1 << 20) as f64)
+    });
     eprintln!(
-        "{} elements in {} patches: {} shots{}, unshot {:.1e} ({:?}), {:.0} ms → {}",
+        "{} elements in {} patches: {} shots{}, unshot {:.1e} ({:?}), {:.0} ms{peak} → {}",
         solved.stats.elements,
         solved.stats.patches,
         s.shots,

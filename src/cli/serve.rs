@@ -28,6 +28,14 @@ pub struct ServeArgs {
     /// Job records kept; beyond it the oldest finished jobs are forgotten
     #[arg(long, default_value_t = 10_000, value_parser = clap::value_parser!(u32).range(1..))]
     pub history: u32,
+    /// MiB that uploads being read, scenes being prepared and accepted jobs may hold
+    /// together, by their estimates (503 with Retry-After beyond; a job whose estimate alone
+    /// is larger gets a 400) [default: half the machine's memory]
+    #[arg(long, value_parser = clap::value_parser!(u64).range(1..))]
+    pub memory_budget_mb: Option<u64>,
+    /// Uploads imported, validated and meshed at once (503 when none is free for 10 s)
+    #[arg(long, default_value_t = 2, value_parser = clap::value_parser!(u16).range(1..))]
+    pub admissions: u16,
     /// Log lines as text or as JSON objects (levels from RUST_LOG, default info)
     #[arg(long, value_enum, default_value_t = LogFormat::Text)]
     pub log_format: LogFormat,
@@ -48,6 +56,10 @@ impl ServeArgs {
             queue: self.queue as usize,
             result_budget_bytes: (self.result_budget_mb as usize) << 20,
             history: self.history as usize,
+            memory_budget_bytes: self
+                .memory_budget_mb
+                .map_or(defaults.memory_budget_bytes, |mb| mb.saturating_mul(1 << 20)),
+            admissions: self.admissions as usize,
             hook: None,
         }
     }
@@ -70,10 +82,14 @@ pub fn run(args: &ServeArgs) -> Result<(), CliError> {
             .local_addr()
             .map_err(|e| CliError::Other(e.to_string()))?;
         let workers = config.workers;
+        let budget_mib = config.memory_budget_bytes >> 20;
         let service =
             Service::start(config).map_err(|e| CliError::Other(format!("cannot start: {e}")))?;
-        tracing::info!(addr = %local, workers, "hemibake listening");
-        eprintln!("hemibake: listening on http://{local} ({workers} workers)");
+        tracing::info!(addr = %local, workers, budget_mib, "hemibake listening");
+        eprintln!(
+            "hemibake: listening on http://{local} ({workers} workers, memory budget \
+             {budget_mib} MiB)"
+        );
         serve(listener, service, shutdown_signal())
             .await
             .map_err(|e| CliError::Other(format!("server error: {e}")))

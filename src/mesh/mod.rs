@@ -13,11 +13,13 @@
 //! conforms across primitives and nodes, not only within one indexed mesh.
 
 mod bisect;
+mod count;
 mod model;
 mod params;
 mod subdivide;
 mod weld;
 
+pub use count::{count, MeshCount};
 pub use model::{Element, Mesh, Patch};
 pub use params::{MeshError, MeshParams};
 pub use subdivide::subdivide;

@@ -8,12 +8,39 @@ pub enum MeshError {
     /// A size parameter is not a finite number ≥ 0.
     #[error("{name} = {value} is out of range: expected a finite number ≥ 0 (scene units)")]
     InvalidSize { name: &'static str, value: f64 },
-    /// The sizes would make more elements than the limit.
+    /// A patch is a group of elements, so it cannot be smaller than one.
     #[error(
-        "element_size = {element_size} would make more than {limit} elements; \
-         use a larger element_size"
+        "patch_size = {patch_size:?} is smaller than element_size = {element_size:?}: a patch is a \
+         group of elements, so use patch_size ≥ element_size, or patch_size = 0 for patches \
+         that are the elements"
     )]
-    TooManyElements { element_size: f64, limit: usize },
+    PatchSmallerThanElement { patch_size: f64, element_size: f64 },
+    /// The sizes would make more patches or elements than the limit (counted before anything
+    /// is allocated).
+    #[error(
+        "{name} = {value:?} would make {} {what}, more than the limit of {limit} (counted \
+         before meshing); use a larger {name}",
+        about(*estimated)
+    )]
+    TooMany {
+        /// The parameter that sets the count: `element_size` or `patch_size`.
+        name: &'static str,
+        value: f64,
+        /// `elements` or `patches`.
+        what: &'static str,
+        /// The count extrapolated from the area walked when the limit was passed (infinite
+        /// when the leaves walked were too small to have an area in f64).
+        estimated: f64,
+        limit: usize,
+    },
+}
+
+fn about(estimated: f64) -> String {
+    if estimated.is_finite() {
+        format!("about {estimated:.2e}")
+    } else {
+        "unboundedly many".into()
+    }
 }
 
 /// Sizes that drive subdivision, in scene units.
@@ -25,6 +52,10 @@ pub struct MeshParams {
     pub patch_size: f64,
     /// Most elements meshing may create before it fails.
     pub max_elements: usize,
+    /// Whether `patch_size` was given rather than derived from `element_size`: an error about
+    /// too many patches names the size the caller chose.
+    #[serde(skip)]
+    pub patch_size_given: bool,
 }
 
 /// The default limit on elements: far beyond what a hemicube solve can afford, small enough
@@ -40,7 +71,10 @@ impl MeshParams {
     /// Resolves the defaults of API.md: `element_size` = bounding-box diagonal / 40,
     /// `patch_size` = 4 × `element_size`. With `element_size = 0` there is no subdivision at
     /// all: each triangle is one element and its own patch (a patch cannot be smaller than its
-    /// elements), so `patch_size` resolves to 0 too.
+    /// elements), so `patch_size` resolves to 0 too. An explicit `patch_size` below
+    /// `element_size` (other than 0) is refused rather than clamped: it names a patch finer
+    /// than its elements, which is no layout at all, and silently raising it would solve
+    /// something other than what was asked.
     pub fn resolve(
         element_size: Option<f64>,
         patch_size: Option<f64>,
@@ -52,14 +86,22 @@ impl MeshParams {
             }
         }
         let element_size = element_size.unwrap_or(bounds_diagonal / DEFAULT_ELEMENTS_PER_DIAGONAL);
+        let patch_size_given = patch_size.is_some();
         let patch_size = match element_size {
             0.0 => 0.0,
             e => patch_size.unwrap_or(DEFAULT_PATCH_FACTOR * e),
         };
+        if patch_size != 0.0 && patch_size < element_size {
+            return Err(MeshError::PatchSmallerThanElement {
+                patch_size,
+                element_size,
+            });
+        }
         Ok(MeshParams {
             element_size,
             patch_size,
             max_elements: DEFAULT_MAX_ELEMENTS,
+            patch_size_given: patch_size_given && patch_size > 0.0,
         })
     }
 }
@@ -88,5 +130,21 @@ mod tests {
             .unwrap_err()
             .to_string();
         assert!(e.starts_with("patch_size = NaN"), "{e}");
+    }
+
+    #[test]
+    fn a_patch_finer_than_its_elements_is_refused() {
+        let e = MeshParams::resolve(None, Some(5e-324), 8.0).unwrap_err();
+        assert_eq!(
+            e,
+            MeshError::PatchSmallerThanElement {
+                patch_size: 5e-324,
+                element_size: 0.2
+            }
+        );
+        assert!(e.to_string().starts_with("patch_size = 5e-324 is smaller"));
+        // Equal sizes, and 0 (patches are the elements), are layouts.
+        assert!(MeshParams::resolve(Some(0.2), Some(0.2), 8.0).is_ok());
+        assert!(MeshParams::resolve(Some(0.2), Some(0.0), 8.0).is_ok());
     }
 }

@@ -4,26 +4,20 @@ use glam::DVec3;
 
 use super::bisect::bisect;
 use super::weld::Welder;
+use super::count::{count, layout};
 use super::{Element, Mesh, MeshError, MeshParams, Patch};
 use crate::geometry::{triangle_area, triangle_centroid, triangle_normal};
 use crate::scene::Scene;
 
-/// Meshes every triangle of `scene` at the sizes of `params`.
+/// Meshes every triangle of `scene` at the sizes of `params`. The mesh is counted first
+/// ([`count`]): sizes that would pass `params.max_elements` are refused before anything is
+/// allocated, and the lists are allocated once at their final length.
 pub fn subdivide(scene: &Scene, params: &MeshParams) -> Result<Mesh, MeshError> {
-    let mut welder = Welder::default();
-    let mut patches = Vec::new();
-    let mut elements: Vec<Element> = Vec::new();
-    let too_many = MeshError::TooManyElements {
-        element_size: params.element_size,
-        limit: params.max_elements,
-    };
-    // (patch size, element size within a patch): patch_size = 0 makes every element its own
-    // patch; element_size = 0 makes every triangle one element and one patch.
-    let (patch_size, element_size) = match (params.element_size, params.patch_size) {
-        (0.0, _) => (0.0, 0.0),
-        (e, 0.0) => (e, 0.0),
-        (e, p) => (p, e),
-    };
+    let counted = count(scene, params)?;
+    let mut welder = Welder::with_capacity(counted.vertices as usize);
+    let mut patches = Vec::with_capacity(counted.patches as usize);
+    let mut elements: Vec<Element> = Vec::with_capacity(counted.elements as usize);
+    let (patch_size, element_size) = layout(params);
     for (ti, tri) in scene.triangles.iter().enumerate() {
         // The importer keeps only triangles that have a normal.
         let normal = triangle_normal(&tri.vertices).unwrap_or(DVec3::Z);
@@ -32,9 +26,6 @@ pub fn subdivide(scene: &Scene, params: &MeshParams) -> Result<Mesh, MeshError> 
         let mut patch_leaf = |corners: [DVec3; 3]| -> Result<(), MeshError> {
             let first = elements.len();
             bisect(corners, element_size, &mut |v: [DVec3; 3]| {
-                if elements.len() >= params.max_elements {
-                    return Err(too_many.clone());
-                }
                 elements.push(Element {
                     vertices: v.map(|p| welder.index_of(p)),
                     patch: patches.len() as u32,
@@ -59,13 +50,7 @@ pub fn subdivide(scene: &Scene, params: &MeshParams) -> Result<Mesh, MeshError> 
         };
         bisect(tri.vertices, patch_size, &mut patch_leaf)?;
         if scene.material_of(tri).double_sided {
-            add_back_faces(
-                &mut patches,
-                &mut elements,
-                first_patch,
-                params.max_elements,
-            )
-            .map_err(|()| too_many.clone())?;
+            add_back_faces(&mut patches, &mut elements, first_patch);
         }
     }
     Ok(Mesh {
@@ -78,17 +63,9 @@ pub fn subdivide(scene: &Scene, params: &MeshParams) -> Result<Mesh, MeshError> 
 
 /// Gives the patches from `first_patch` on (one triangle's) a back face each: the same
 /// elements wound the other way, with the normal negated, linked to their front as twins.
-fn add_back_faces(
-    patches: &mut Vec<Patch>,
-    elements: &mut Vec<Element>,
-    first_patch: usize,
-    max_elements: usize,
-) -> Result<(), ()> {
+fn add_back_faces(patches: &mut Vec<Patch>, elements: &mut Vec<Element>, first_patch: usize) {
     for p in first_patch..patches.len() {
         let front = patches[p];
-        if elements.len() + front.elements().len() > max_elements {
-            return Err(());
-        }
         let first = elements.len();
         for i in front.elements() {
             let e = elements[i];
@@ -109,5 +86,4 @@ fn add_back_faces(
             ..front
         });
     }
-    Ok(())
 }

@@ -13,6 +13,16 @@ pub struct Welder {
 }
 
 impl Welder {
+    /// A welder with room for `n` vertices (capped: `n` is an upper bound that can be several
+    /// times the welded count, so it only saves the first few reallocations).
+    pub fn with_capacity(n: usize) -> Self {
+        let n = n.min(1 << 20);
+        Welder {
+            positions: Vec::with_capacity(n),
+            index: HashMap::with_capacity(n),
+        }
+    }
+
     pub fn index_of(&mut self, p: DVec3) -> u32 {
         // `+ 0.0` turns -0.0 into +0.0 so the two zeros weld.
         let key = [p.x + 0.0, p.y + 0.0, p.z + 0.0].map(f64::to_bits);

@@ -17,6 +17,10 @@ pub enum ParamError {
     },
     #[error("unknown parameter {0:?}; the parameters are: {known}", known = super::solve::NAMES.join(", "))]
     Unknown(String),
+    /// A value in range that this scene cannot afford (too many elements, or more memory
+    /// than the server's budget); `why` says by how much.
+    #[error("{why}")]
+    Refused { name: &'static str, why: String },
     /// The same parameter given twice (which value was meant is not clear).
     #[error("parameter {0} is given more than once")]
     Repeated(String),
@@ -35,6 +39,7 @@ impl ParamError {
     pub fn name(&self) -> &str {
         match self {
             ParamError::OutOfRange { name, .. } => name,
+            ParamError::Refused { name, .. } => name,
             ParamError::Unknown(name) | ParamError::Repeated(name) => name,
         }
     }
@@ -46,11 +51,14 @@ impl From<MeshError> for ParamError {
             MeshError::InvalidSize { name, value } => {
                 ParamError::new(name, value, "a finite number ≥ 0 (scene units)")
             }
-            MeshError::TooManyElements { element_size, .. } => ParamError::new(
-                "element_size",
-                element_size,
-                "a size that makes fewer elements than the limit",
-            ),
+            MeshError::PatchSmallerThanElement { .. } => ParamError::Refused {
+                name: "patch_size",
+                why: e.to_string(),
+            },
+            MeshError::TooMany { name, .. } => ParamError::Refused {
+                name,
+                why: e.to_string(),
+            },
         }
     }
 }

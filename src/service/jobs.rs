@@ -9,13 +9,14 @@ use std::time::{Duration, SystemTime};
 use axum::body::Bytes;
 use serde::Serialize;
 
+use super::budget::Reservation;
 use super::problem::ApiError;
 use crate::bake::Stats;
 use crate::mesh::Mesh;
 use crate::params::SolveParams;
 use crate::plan::Plan;
 use crate::scene::Scene;
-use crate::solver::{Control, ProgressSnapshot, StopReason};
+use crate::solver::{Control, MemoryEstimate, ProgressSnapshot, StopReason};
 
 /// A job's state (API.md's `status`).
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, serde::Deserialize)]
@@ -61,6 +62,38 @@ pub struct JobInput {
     pub params: SolveParams,
     /// What the solve will simulate, and why.
     pub plan: Plan,
+    /// What the job was estimated to need (and has reserved).
+    pub estimate: MemoryEstimate,
+    /// The job's hold on the memory budget: released when the input is dropped (cancelled
+    /// while queued) or when its worker is done with it.
+    pub reservation: Option<Reservation>,
+}
+
+impl JobInput {
+    /// Heap bytes of the scene and mesh, measured from their lists.
+    pub fn heap_bytes(&self) -> u64 {
+        let bytes = |len: usize, each: usize| (len * each) as u64;
+        let m = &self.mesh;
+        bytes(self.scene.triangles.capacity(), size_of::<crate::scene::Triangle>())
+            + bytes(m.elements.capacity(), size_of::<crate::mesh::Element>())
+            + bytes(m.patches.capacity(), size_of::<crate::mesh::Patch>())
+            + bytes(m.positions.capacity(), size_of::<glam::DVec3>())
+    }
+}
+
+/// A job's memory (an extension of API.md's status): what it was estimated to need, what its
+/// scene and mesh hold while it waits, and the measured peak of its run.
+#[derive(Clone, Copy, Debug, Default, Serialize)]
+pub struct MemoryView {
+    /// The estimate it was admitted on (and holds against the server's memory budget).
+    pub estimated_bytes: u64,
+    /// Heap of its scene and mesh, measured from their lists.
+    pub input_bytes: u64,
+    /// The measured peak: its input plus the most the process's heap grew above where it
+    /// stood when the run began. Jobs that run at once share the growth, so each one's figure
+    /// then includes the others'. `null` until the job has run (or when the server does not
+    /// count its heap).
+    pub peak_bytes: Option<u64>,
 }
 
 /// A finished job's downloads.
@@ -117,6 +150,7 @@ struct Job {
     error: Option<JobError>,
     /// The last progress, kept when the solve is over.
     progress: ProgressSnapshot,
+    memory: MemoryView,
 }
 
 /// Limits of the store.
@@ -187,10 +221,15 @@ impl JobStore {
         if inner.queue.len() >= self.limits.queue {
             return Err(ApiError::QueueFull {
                 capacity: self.limits.queue,
-                retry_after: inner.mean_job_secs.ceil().clamp(1.0, 3600.0) as u64,
+                retry_after: retry_after(inner),
             });
         }
         Ok(())
+    }
+
+    /// Seconds a client refused for want of room should wait: the recent mean job time.
+    pub fn retry_after(&self) -> u64 {
+        retry_after(&self.lock())
     }
 
     /// Queues a validated job and returns its id.
@@ -212,6 +251,11 @@ impl JobStore {
                 ..Stats::default()
             },
             warnings: input.scene.warnings.clone(),
+            memory: MemoryView {
+                estimated_bytes: input.estimate.total(),
+                input_bytes: input.heap_bytes(),
+                peak_bytes: None,
+            },
             input: Some(input),
             result: None,
             stop: None,
@@ -250,9 +294,9 @@ impl JobStore {
         }
     }
 
-    /// Records how a running job ended. A job cancelled meanwhile stays cancelled and its
-    /// result is dropped.
-    pub fn finish(&self, id: &str, outcome: Outcome, took: Duration) {
+    /// Records how a running job ended and its measured peak memory. A job cancelled
+    /// meanwhile stays cancelled and its result is dropped.
+    pub fn finish(&self, id: &str, outcome: Outcome, took: Duration, peak: Option<u64>) {
         let mut inner = self.lock();
         let inner = &mut *inner;
         inner.mean_job_secs = 0.8 * inner.mean_job_secs + 0.2 * took.as_secs_f64();
@@ -260,6 +304,7 @@ impl JobStore {
             return;
         };
         job.progress = job.control.progress.snapshot();
+        job.memory.peak_bytes = peak;
         if job.state != JobState::Running {
             return;
         }
@@ -389,6 +434,10 @@ impl JobStore {
     }
 }
 
+fn retry_after(inner: &Inner) -> u64 {
+    inner.mean_job_secs.ceil().clamp(1.0, 3600.0) as u64
+}
+
 fn cancel(job: &mut Job, why: &str) {
     job.control
         .cancel
@@ -491,6 +540,7 @@ struct StatusView<'a> {
     /// What the importer skipped and how the solve fell short (an extension).
     warnings: &'a [String],
     error: Option<&'a JobError>,
+    memory: MemoryView,
     links: Links,
 }
 
@@ -512,6 +562,7 @@ fn status_view(id: &str, job: &Job) -> serde_json::Value {
         stop: job.stop,
         warnings: &job.warnings,
         error: job.error.as_ref(),
+        memory: job.memory,
         links: Links::of(id, job.params.form_factors),
     };
     serde_json::to_value(view).unwrap_or_default()

@@ -1,6 +1,7 @@
 //! The HTTP solving service (`hemibake serve`): an axum router over a job store, with
 //! workers that solve on a dedicated rayon pool. Only this module depends on axum and tokio.
 
+mod budget;
 mod jobs;
 mod problem;
 mod routes;
@@ -11,5 +12,5 @@ mod worker;
 pub use jobs::JobState;
 pub use problem::ApiError;
 pub use routes::{app, routes};
-pub use serve::{serve, shutdown_signal, Config, Service};
+pub use serve::{default_memory_budget, serve, shutdown_signal, Config, Service, ADMISSION_WAIT};
 pub use worker::JobHook;

@@ -56,6 +56,10 @@ pub enum ApiError {
     /// The job was not submitted with `form_factors=true`.
     #[error("job {0} was not submitted with form_factors=true: it has no form factors")]
     NoFormFactors(String),
+    /// The memory budget (or the admission slots) cannot take this request now; what is
+    /// held is released as jobs finish.
+    #[error("{what}; retry in {retry_after} s")]
+    Busy { what: String, retry_after: u64 },
     /// The server is shutting down and accepts no new jobs.
     #[error("the server is shutting down and accepts no new jobs")]
     ShuttingDown,
@@ -107,6 +111,7 @@ impl ApiError {
             NotFinished(_) => (StatusCode::CONFLICT, "not-finished", "Job has no result"),
             Expired(_) => (StatusCode::GONE, "expired", "Result expired"),
             NoFormFactors(_) => (StatusCode::NOT_FOUND, "no-form-factors", "No form factors"),
+            Busy { .. } => (StatusCode::SERVICE_UNAVAILABLE, "busy", "Server busy"),
             ShuttingDown => (
                 StatusCode::SERVICE_UNAVAILABLE,
                 "shutting-down",
@@ -135,7 +140,7 @@ impl ApiError {
             ApiError::PayloadTooLarge { limit } => {
                 m.insert("limit_bytes".into(), json!(limit));
             }
-            ApiError::QueueFull { retry_after, .. } => {
+            ApiError::QueueFull { retry_after, .. } | ApiError::Busy { retry_after, .. } => {
                 m.insert("retry_after".into(), json!(retry_after));
             }
             _ => {}
@@ -180,7 +185,8 @@ impl IntoResponse for ApiError {
             header::CONTENT_TYPE,
             HeaderValue::from_static("application/problem+json"),
         );
-        if let ApiError::QueueFull { retry_after, .. } = self {
+        if let ApiError::QueueFull { retry_after, .. } | ApiError::Busy { retry_after, .. } = self
+        {
             headers.insert(header::RETRY_AFTER, HeaderValue::from(retry_after));
         }
         response

@@ -15,8 +15,8 @@ use tracing::Level;
 
 use super::jobs::{links, JobResult, JobState};
 use super::problem::ApiError;
-use super::upload::{prepare, raw_params, read_body, scene_format};
-use super::Service;
+use super::upload::{prepare, raw_params, read_body, scene_format, Admission};
+use super::{Service, ADMISSION_WAIT};
 
 type AppState = Arc<Service>;
 
@@ -91,6 +91,10 @@ async fn healthz(State(service): State<AppState>) -> Json<serde_json::Value> {
         "workers": service.workers,
         "queued": queued,
         "running": running,
+        "memory": {
+            "budget_bytes": service.budget.limit(),
+            "reserved_bytes": service.budget.used(),
+        },
     }))
 }
 
@@ -127,12 +131,36 @@ async fn submit(State(service): State<AppState>, req: Request) -> Result<Respons
     let Query(pairs) = Query::<Vec<(String, String)>>::try_from_uri(&parts.uri)
         .map_err(|e| ApiError::BadQuery(e.body_text()))?;
     let raw = raw_params(&pairs)?;
-    let limit = service.max_upload_bytes;
-    let bytes = read_body(&parts.headers, body, limit).await?;
     service.store.admissible()?;
-    let input = tokio::task::spawn_blocking(move || prepare(&bytes, format, &raw, limit))
+    let limit = service.max_upload_bytes;
+    let retry_after = service.store.retry_after();
+    let busy = |what: &str| ApiError::Busy {
+        what: what.to_string(),
+        retry_after,
+    };
+    let mut reservation = service
+        .budget
+        .reserve(0)
+        .ok_or_else(|| busy("the server's memory budget is spent"))?;
+    let bytes = read_body(&parts.headers, body, limit, &mut reservation, retry_after).await?;
+    service.store.admissible()?;
+    let _permit = tokio::time::timeout(ADMISSION_WAIT, service.admissions.acquire())
         .await
-        .map_err(|e| ApiError::Internal(format!("upload validation task: {e}")))??;
+        .map_err(|_| busy("every admission slot stayed busy (--admissions)"))?
+        .map_err(|_| ApiError::ShuttingDown)?;
+    let svc = service.clone();
+    let input = tokio::task::spawn_blocking(move || {
+        let admission = Admission {
+            max_bytes: limit,
+            reservation,
+            threads: svc.workers,
+            retry_after,
+            budget: &svc.budget,
+        };
+        prepare(bytes, format, &raw, admission)
+    })
+    .await
+    .map_err(|e| ApiError::Internal(format!("upload validation task: {e}")))??;
     let form_factors = input.params.form_factors;
     let (elements, patches) = (input.mesh.elements.len(), input.mesh.patches.len());
     let id = service.store.submit(input)?;

@@ -5,6 +5,7 @@ use std::future::Future;
 use std::sync::{Arc, Mutex};
 use std::thread::JoinHandle;
 
+use super::budget::Budget;
 use super::jobs::{JobStore, StoreLimits};
 use super::worker::{self, JobHook};
 
@@ -22,8 +23,32 @@ pub struct Config {
     pub result_budget_bytes: usize,
     /// Job records kept; beyond it the oldest finished ones are forgotten (404).
     pub history: usize,
+    /// Bytes that uploads being read, scenes being prepared and accepted jobs may hold
+    /// together, by their estimates (`503` with `Retry-After` beyond; a job whose estimate
+    /// alone exceeds it is a `400`). Finished results are under `result_budget_bytes` instead.
+    pub memory_budget_bytes: u64,
+    /// Uploads imported, validated and meshed at once (each on a blocking thread); a request
+    /// that finds none free within [`ADMISSION_WAIT`] gets a `503`.
+    pub admissions: usize,
     /// Called before each solve (see [`JobHook`]).
     pub hook: Option<JobHook>,
+}
+
+/// How long an upload waits for an admission slot before it is refused: long enough to ride
+/// out another upload's meshing (seconds at the element limit), short enough that a client is
+/// told to come back rather than left hanging.
+pub const ADMISSION_WAIT: std::time::Duration = std::time::Duration::from_secs(10);
+
+/// The default memory budget: half of the machine's memory (`MemTotal`), so that the budget
+/// plus the result budget and the process's own code stay well inside it; 4 GiB where the
+/// machine's size cannot be read.
+pub fn default_memory_budget() -> u64 {
+    let total = std::fs::read_to_string("/proc/meminfo").ok().and_then(|m| {
+        let line = m.lines().find(|l| l.starts_with("MemTotal:"))?;
+        let kib: u64 = line.split_whitespace().nth(1)?.parse().ok()?;
+        Some(kib * 1024)
+    });
+    total.map_or(4 << 30, |t| t / 2)
 }
 
 impl Default for Config {
@@ -34,6 +59,8 @@ impl Default for Config {
             queue: 64,
             result_budget_bytes: 1 << 30,
             history: 10_000,
+            memory_budget_bytes: default_memory_budget(),
+            admissions: 2,
             hook: None,
         }
     }
@@ -44,6 +71,8 @@ pub struct Service {
     pub(super) store: Arc<JobStore>,
     pub(super) workers: usize,
     pub(super) max_upload_bytes: usize,
+    pub(super) budget: Arc<Budget>,
+    pub(super) admissions: tokio::sync::Semaphore,
     threads: Mutex<Vec<JoinHandle<()>>>,
 }
 
@@ -68,6 +97,8 @@ impl Service {
             store,
             workers,
             max_upload_bytes: config.max_upload_bytes,
+            budget: Budget::new(config.memory_budget_bytes),
+            admissions: tokio::sync::Semaphore::new(config.admissions.max(1)),
             threads: Mutex::new(threads),
         }))
     }

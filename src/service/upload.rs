@@ -6,11 +6,13 @@ use axum::body::{Body, Bytes};
 use axum::http::{header, HeaderMap};
 use http_body_util::{BodyExt, LengthLimitError, Limited};
 
+use super::budget::{Budget, Reservation};
 use super::jobs::JobInput;
 use super::problem::ApiError;
-use crate::mesh::subdivide;
+use crate::mesh::{self, subdivide};
 use crate::params::{ParamError, RawParams};
-use crate::scene::{import, ImportLimits};
+use crate::scene::{import, ImportLimits, Triangle};
+use crate::solver::estimate_memory;
 
 /// The two encodings of a glTF scene API.md accepts.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -41,8 +43,16 @@ pub fn scene_format(headers: &HeaderMap) -> Result<SceneFormat, ApiError> {
 }
 
 /// Reads the whole body, refusing it (413) as soon as it passes `limit` bytes; a declared
-/// `Content-Length` past the limit is refused before anything is read.
-pub async fn read_body(headers: &HeaderMap, body: Body, limit: usize) -> Result<Bytes, ApiError> {
+/// `Content-Length` past the limit is refused before anything is read. Every byte read is
+/// held against `reservation` first (a declared length is reserved at once): when the
+/// budget cannot cover it the upload is refused with `busy` (503) before it is read further.
+pub async fn read_body(
+    headers: &HeaderMap,
+    body: Body,
+    limit: usize,
+    reservation: &mut Reservation,
+    retry_after: u64,
+) -> Result<Bytes, ApiError> {
     let declared = headers
         .get(header::CONTENT_LENGTH)
         .and_then(|v| v.to_str().ok())
@@ -50,13 +60,34 @@ pub async fn read_body(headers: &HeaderMap, body: Body, limit: usize) -> Result<
     if declared.is_some_and(|n| n > limit as u64) {
         return Err(ApiError::PayloadTooLarge { limit });
     }
-    match Limited::new(body, limit).collect().await {
-        Ok(collected) => Ok(collected.to_bytes()),
-        Err(e) if e.downcast_ref::<LengthLimitError>().is_some() => {
-            Err(ApiError::PayloadTooLarge { limit })
+    let busy = |bytes: u64| ApiError::Busy {
+        what: format!(
+            "the server's memory budget cannot hold this upload now ({bytes} bytes)"
+        ),
+        retry_after,
+    };
+    if let Some(n) = declared {
+        if !reservation.resize(n) {
+            return Err(busy(n));
         }
-        Err(e) => Err(ApiError::UnreadableBody(e.to_string())),
     }
+    let mut body = Limited::new(body, limit);
+    let mut data = Vec::with_capacity(declared.unwrap_or(0) as usize);
+    while let Some(frame) = body.frame().await {
+        let frame = frame.map_err(|e| match e.downcast_ref::<LengthLimitError>() {
+            Some(_) => ApiError::PayloadTooLarge { limit },
+            None => ApiError::UnreadableBody(e.to_string()),
+        })?;
+        let Ok(chunk) = frame.into_data() else {
+            continue;
+        };
+        let needed = (data.len() + chunk.len()) as u64;
+        if needed > reservation.bytes() && !reservation.resize(needed.max(2 * data.len() as u64).min(limit as u64)) {
+            return Err(busy(needed));
+        }
+        data.extend_from_slice(&chunk);
+    }
+    Ok(Bytes::from(data))
 }
 
 /// Query-string pairs into raw parameters (unknown or repeated names refused).
@@ -66,13 +97,34 @@ pub fn raw_params(pairs: &[(String, String)]) -> Result<RawParams, ParamError> {
 
 const GLB_MAGIC: &[u8] = b"glTF";
 
-/// Imports the scene, validates the parameters against it and meshes it. Blocking: call it
-/// off the async runtime.
+/// Heap the importer may hold beyond the upload itself, as a bound from the upload's size:
+/// at most one triangle per byte (a strip of u8 indices), each a [`Triangle`] of the scene;
+/// positions read as f64 (at most twice the bytes of f32 data); 1 MiB for the JSON document.
+fn import_bound(bytes: usize, max_triangles: usize) -> u64 {
+    let triangles = bytes.min(max_triangles) as u64;
+    triangles * std::mem::size_of::<Triangle>() as u64 + 2 * bytes as u64 + (1 << 20)
+}
+
+/// What [`prepare`] needs from the service: the limits and the budget.
+pub struct Admission<'a> {
+    pub max_bytes: usize,
+    /// The upload's reservation; [`prepare`] grows it to cover each step before the step
+    /// runs, and leaves it at the job's estimate.
+    pub reservation: Reservation,
+    /// Threads a solve uses (for the hemicube workspaces in the estimate).
+    pub threads: usize,
+    pub retry_after: u64,
+    pub budget: &'a Budget,
+}
+
+/// Imports the scene, validates the parameters against it, counts the mesh, estimates the
+/// job's memory and, when the budget holds it, meshes it. Blocking: call it off the async
+/// runtime.
 pub fn prepare(
-    bytes: &[u8],
+    bytes: Bytes,
     format: SceneFormat,
     raw: &RawParams,
-    max_bytes: usize,
+    admission: Admission<'_>,
 ) -> Result<JobInput, ApiError> {
     let is_glb = bytes.starts_with(GLB_MAGIC);
     match (format, is_glb) {
@@ -92,19 +144,65 @@ pub fn prepare(
         }
         _ => {}
     }
+    let Admission {
+        max_bytes,
+        mut reservation,
+        threads,
+        retry_after,
+        budget,
+    } = admission;
     let limits = ImportLimits {
         max_bytes,
         ..ImportLimits::default()
     };
-    let scene = import(bytes, &limits).map_err(ApiError::InvalidScene)?;
+    let held = bytes.len() as u64;
+    let busy = |step: &str, bytes: u64| ApiError::Busy {
+        what: format!(
+            "the server's memory budget cannot hold this job's {step} now ({bytes} bytes \
+             estimated, {} of {} in use)",
+            budget.used(),
+            budget.limit()
+        ),
+        retry_after,
+    };
+    let importing = held + import_bound(bytes.len(), limits.max_triangles);
+    if !reservation.resize(importing) {
+        return Err(busy("import", importing));
+    }
+    let scene = import(&bytes, &limits).map_err(ApiError::InvalidScene)?;
     let params = raw.validate(scene.bounds().diagonal())?;
+    let count = mesh::count(&scene, &params.mesh).map_err(ParamError::from)?;
+    let estimate = estimate_memory(scene.triangles.len(), &count, &params, threads);
+    if estimate.total() > budget.limit() {
+        let name = estimate.dominant_parameter();
+        return Err(ApiError::BadParameter(ParamError::Refused {
+            name,
+            why: format!(
+                "this job would need about {} MiB ({} elements in {} patches at {name} as \
+                 given), more than the server's whole memory budget of {} MiB \
+                 (--memory-budget-mb); change {name}",
+                estimate.total() >> 20,
+                count.elements,
+                count.patches,
+                budget.limit() >> 20
+            ),
+        }));
+    }
+    let meshing = held + estimate.total();
+    if !reservation.resize(meshing.max(reservation.bytes())) {
+        return Err(busy("mesh and solve", meshing));
+    }
     let mesh = subdivide(&scene, &params.mesh).map_err(ParamError::from)?;
+    drop(bytes);
+    reservation.resize(estimate.total());
     let plan = crate::plan::analyse(&scene, params.force_full);
     Ok(JobInput {
         scene,
         mesh,
         params,
         plan,
+        estimate,
+        reservation: Some(reservation),
     })
 }
 
@@ -138,17 +236,55 @@ mod tests {
         assert!(scene_format(&HeaderMap::new()).is_err());
     }
 
+    fn admission(budget: &std::sync::Arc<Budget>) -> Admission<'_> {
+        Admission {
+            max_bytes: 1 << 20,
+            reservation: budget.reserve(0).unwrap(),
+            threads: 1,
+            retry_after: 1,
+            budget,
+        }
+    }
+
     #[test]
     fn a_declared_type_must_match_the_bytes() {
         let raw = RawParams::default();
-        let e = prepare(b"{}", SceneFormat::Binary, &raw, 1 << 20)
+        let budget = Budget::new(1 << 30);
+        let e = prepare(Bytes::from_static(b"{}"), SceneFormat::Binary, &raw, admission(&budget))
             .err()
             .unwrap();
         assert!(matches!(e, ApiError::ContentMismatch(_)));
-        let e = prepare(b"glTF\x02\0\0\0", SceneFormat::Json, &raw, 1 << 20)
+        let glb = Bytes::from_static(b"glTF\x02\0\0\0");
+        let e = prepare(glb, SceneFormat::Json, &raw, admission(&budget))
             .err()
             .unwrap();
         assert!(matches!(e, ApiError::ContentMismatch(_)));
+    }
+
+    #[test]
+    fn a_job_is_held_at_its_estimate_and_refused_past_the_budget() {
+        let glb = Bytes::from(crate::scenes::cornell_box().to_glb());
+        let raw = RawParams::from_pairs([("element_size", "0.05")]).unwrap();
+        let budget = Budget::new(1 << 30);
+        let input = prepare(glb.clone(), SceneFormat::Binary, &raw, admission(&budget)).unwrap();
+        assert_eq!(budget.used(), input.estimate.total());
+        assert!(input.estimate.total() > input.heap_bytes());
+        drop(input);
+        assert_eq!(budget.used(), 0);
+        // A budget smaller than the job: a 400 naming what to change.
+        let small = Budget::new(2 << 20);
+        match prepare(glb.clone(), SceneFormat::Binary, &raw, admission(&small)) {
+            Err(ApiError::BadParameter(e)) => assert_eq!(e.name(), "element_size"),
+            other => panic!("{:?}", other.err()),
+        }
+        // A budget that holds the job but not now, beside another reservation: a 503.
+        let busy = Budget::new(64 << 20);
+        let _other = busy.reserve(60 << 20).unwrap();
+        match prepare(glb, SceneFormat::Binary, &raw, admission(&busy)) {
+            Err(ApiError::Busy { .. }) => {}
+            other => panic!("{:?}", other.err()),
+        }
+        assert_eq!(busy.used(), 60 << 20);
     }
 
     #[test]

@@ -44,7 +44,7 @@ fn work(
     pool: &rayon::ThreadPool,
     hook: Option<&(dyn Fn(&SolveParams) + Send + Sync)>,
 ) {
-    while let Some((id, input, control)) = store.next() {
+    while let Some((id, mut input, control)) = store.next() {
         let span = info_span!(
             "job",
             %id,
@@ -55,6 +55,11 @@ fn work(
         );
         let start = Instant::now();
         span.in_scope(|| info!("job started"));
+        // Held until the job is recorded as finished: the budget covers the run, not the
+        // result (which the result budget covers).
+        let held = input.reservation.take();
+        let input_bytes = input.heap_bytes();
+        let interval = crate::meter::Interval::begin();
         let outcome = pool.install(|| {
             let _entered = span.enter();
             panic::catch_unwind(AssertUnwindSafe(|| execute(input, &control, hook))).unwrap_or_else(
@@ -86,7 +91,12 @@ fn work(
                 Outcome::Cancelled => info!(status = "cancelled", ms, "job finished"),
             }
         });
-        store.finish(&id, outcome, start.elapsed());
+        let peak = interval.map(|i| {
+            let start = i.start() as u64;
+            input_bytes + (i.end() as u64).saturating_sub(start)
+        });
+        store.finish(&id, outcome, start.elapsed(), peak);
+        drop(held);
     }
 }
 
@@ -112,6 +122,7 @@ fn execute(
         mesh,
         params,
         plan,
+        ..
     } = input;
     let solved = solve_meshed(&scene, mesh, plan, &params, control, Instant::now());
     if control.cancelled() {

@@ -6,6 +6,7 @@ mod control;
 mod direct;
 mod form_factors;
 mod gather;
+mod memory;
 mod problem;
 mod samples;
 mod shoot;
@@ -17,5 +18,6 @@ pub use direct::{direct_irradiance, range_window, solid_angle, spot_falloff};
 pub use form_factors::{
     form_factors, surface_form_factors, FormFactors, NodeGroups, SurfaceFormFactors,
 };
+pub use memory::{estimate as estimate_memory, MemoryEstimate};
 pub use solution::{Energy, Solution};
 pub use solve::{solve, solve_meshed, Solved};

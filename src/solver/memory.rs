@@ -1,0 +1,132 @@
+//! What a solve will hold in memory, estimated from the mesh's counts before anything is
+//! allocated, so that a server can refuse (or defer) what it cannot afford.
+//!
+//! Each term is a count times the bytes of what is held per item. The per-element figure of
+//! the solve is measured, not derived: `hemibake bake` prints the heap's high-water mark, and
+//! on the Cornell box at 3,696, 22,944 and 91,712 elements it is 1,050, 845 and 817 bytes per
+//! element (mesh, BSP polygons and fragments, solver arrays, per-thread accumulators, the
+//! baked glb); [`SOLVE_BYTES_PER_ELEMENT`] rounds that up with room for BSP splits.
+
+use serde::Serialize;
+
+use crate::mesh::{Element, MeshCount, Patch};
+use crate::params::{FfFormat, SolveParams};
+use crate::scene::Triangle;
+use crate::visibility::hemicube_bytes;
+
+/// Heap bytes per element during a solve beyond the mesh itself: measured 0.8–1.0 KiB (see
+/// the module documentation), plus half again for scenes whose BSP splits polygons.
+const SOLVE_BYTES_PER_ELEMENT: u64 = 1536;
+/// A welded vertex: its position, plus the welding table's entry (24-byte key, 4-byte index,
+/// a control byte, at hashbrown's 7/8 load) while meshing.
+const BYTES_PER_VERTEX: u64 = 24 + 34;
+/// A stored form factor: its column (u32) and value (f64) in the CSR matrix.
+const MATRIX_BYTES_PER_ENTRY: u64 = 12;
+/// A form factor written as JSON (measured: 27.5 bytes per entry on the Cornell box), or as
+/// safetensors (u32 column, f32 value).
+const JSON_BYTES_PER_ENTRY: u64 = 32;
+const SAFETENSORS_BYTES_PER_ENTRY: u64 = 8;
+/// What a job holds however small: the plan, the status, the parameters, small buffers.
+const FIXED_BYTES: u64 = 1 << 20;
+
+/// The estimate, term by term (bytes).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize)]
+pub struct MemoryEstimate {
+    /// The scene and its mesh: what a queued job holds.
+    pub input: u64,
+    /// The solve's per-element structures (BSP, solver arrays, accumulators, output).
+    pub solve: u64,
+    /// Hemicube buffers (one per thread) and the delta form factor tables.
+    pub hemicubes: u64,
+    /// The element form-factor matrix and its encoding, when `form_factors` is on.
+    pub form_factors: u64,
+}
+
+impl MemoryEstimate {
+    pub fn total(&self) -> u64 {
+        self.input + self.solve + self.hemicubes + self.form_factors
+    }
+
+    /// The parameter that most changes the total: what an error should tell a client to
+    /// change.
+    pub fn dominant_parameter(&self) -> &'static str {
+        let terms = [
+            (self.input + self.solve, "element_size"),
+            (self.hemicubes, "resolution"),
+            (self.form_factors, "form_factors"),
+        ];
+        terms
+            .iter()
+            .max_by_key(|t| t.0)
+            .map_or("element_size", |t| t.1)
+    }
+}
+
+/// Estimates the heap of solving a scene of `triangles` triangles meshed to `count` with
+/// `params` on `threads` threads.
+pub fn estimate(
+    triangles: usize,
+    count: &MeshCount,
+    params: &SolveParams,
+    threads: usize,
+) -> MemoryEstimate {
+    let size = |n: u64, each: usize| n.saturating_mul(each as u64);
+    let input = FIXED_BYTES
+        + size(triangles as u64, std::mem::size_of::<Triangle>())
+        + size(count.elements, std::mem::size_of::<Element>())
+        + size(count.patches, std::mem::size_of::<Patch>())
+        + count.vertices.saturating_mul(BYTES_PER_VERTEX);
+    let solve = count.elements.saturating_mul(SOLVE_BYTES_PER_ELEMENT);
+    let n = params.resolution as u64;
+    let tables = n * (n + 1) * 8;
+    let hemicubes = tables + (threads.max(1) as u64) * hemicube_bytes(params.method, n as usize) as u64;
+    let form_factors = if params.form_factors {
+        // Every row can hold at most one entry per element and per hemicube pixel.
+        let pixels = n * n + 4 * n * (n / 2);
+        let entries = count.elements.saturating_mul(count.elements.min(pixels));
+        let encoded = match params.ff_format {
+            FfFormat::Json => JSON_BYTES_PER_ENTRY,
+            FfFormat::Safetensors => SAFETENSORS_BYTES_PER_ENTRY,
+        };
+        entries.saturating_mul(MATRIX_BYTES_PER_ENTRY + encoded)
+    } else {
+        0
+    };
+    MemoryEstimate {
+        input,
+        solve,
+        hemicubes,
+        form_factors,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::params::RawParams;
+
+    fn params(pairs: &[(&str, &str)]) -> SolveParams {
+        RawParams::from_pairs(pairs.iter().copied())
+            .unwrap()
+            .validate(1.0)
+            .unwrap()
+    }
+
+    #[test]
+    fn terms_follow_their_parameters() {
+        let count = MeshCount {
+            patches: 1_000,
+            elements: 10_000,
+            vertices: 12_000,
+        };
+        let base = estimate(100, &count, &params(&[]), 2);
+        assert_eq!(base.form_factors, 0);
+        assert_eq!(base.dominant_parameter(), "element_size");
+        let big = estimate(100, &count, &params(&[("method", "zbuffer"), ("resolution", "4096")]), 2);
+        assert!(big.hemicubes > 256 << 20);
+        assert_eq!(big.dominant_parameter(), "resolution");
+        let ff = estimate(100, &count, &params(&[("form_factors", "true")]), 2);
+        assert_eq!(ff.dominant_parameter(), "form_factors");
+        assert!(ff.total() > 10_000 * 10_000 * 12);
+    }
+}
