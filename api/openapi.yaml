@@ -37,6 +37,12 @@ paths:
                   workers: {type: integer, minimum: 1}
                   queued: {type: integer, minimum: 0}
                   running: {type: integer, minimum: 0}
+                  memory:
+                    type: object
+                    description: the memory budget (--memory-budget-mb) and what is reserved against it now
+                    properties:
+                      budget_bytes: {type: integer, minimum: 0}
+                      reserved_bytes: {type: integer, minimum: 0}
   /v1/jobs:
     post:
       tags: [jobs]
@@ -45,8 +51,11 @@ paths:
       description: |
         The upload is parsed, its parameters validated against the scene and the scene
         meshed before the answer: a job that is accepted can run. Checks run in this order:
-        content type (415), parameter names (400), size (413), queue room (429), the scene
-        (422), parameter values (400).
+        content type (415), parameter names (400), queue room (429), size (413), memory for
+        the upload (429), the scene (422), parameter values (400), the mesh counted before it
+        is made (400 when the sizes would pass 4,000,000 elements), the job's memory estimate
+        (400 when it exceeds the whole budget, 429 with Retry-After while the budget is held
+        by other uploads and jobs).
       parameters:
         - {$ref: "#/components/parameters/method"}
         - {$ref: "#/components/parameters/resolution"}
@@ -92,12 +101,25 @@ paths:
                   id: {type: string}
                   status: {const: queued}
                   links: {$ref: "#/components/schemas/Links"}
+          links:
+            GetJob:
+              operationId: getJob
+              parameters: {id: "$response.body#/id"}
+              description: the job's status
+            GetResult:
+              operationId: getResult
+              parameters: {id: "$response.body#/id"}
+              description: the job's result, once it has succeeded
+            DeleteJob:
+              operationId: deleteJob
+              parameters: {id: "$response.body#/id"}
+              description: cancel the job, or forget it once finished
         "400": {$ref: "#/components/responses/BadParameter"}
         "413": {$ref: "#/components/responses/PayloadTooLarge"}
         "415": {$ref: "#/components/responses/UnsupportedMediaType"}
         "422": {$ref: "#/components/responses/InvalidScene"}
         "429": {$ref: "#/components/responses/QueueFull"}
-        "503": {$ref: "#/components/responses/ShuttingDown"}
+        "503": {$ref: "#/components/responses/Unavailable"}
     get:
       tags: [jobs]
       operationId: listJobs
@@ -207,15 +229,17 @@ components:
       in: query
       description: hemicube top face N × N, side faces N × N/2; even
       schema: {type: integer, minimum: 8, maximum: 4096, multipleOf: 2, default: 256}
+      example: 64
     element_size:
       name: element_size
       in: query
       description: longest edge of a receiver element (scene units); 0 = no subdivision; default the bounding-box diagonal / 40
       schema: {type: number, minimum: 0}
+      example: 0.1
     patch_size:
       name: patch_size
       in: query
-      description: longest edge of a shooting patch; 0 = patches are the elements; default 4 × element_size
+      description: longest edge of a shooting patch, 0 or ≥ element_size (a smaller one is a 400); 0 = patches are the elements; default 4 × element_size
       schema: {type: number, minimum: 0}
     tolerance:
       name: tolerance
@@ -296,6 +320,7 @@ components:
       in: query
       description: "a preset for resolution, element size, samples and tolerance (README: presets); explicit parameters override it"
       schema: {enum: [draft, medium, high, reference]}
+      example: draft
   schemas:
     State:
       enum: [queued, running, succeeded, failed, cancelled, expired]
@@ -363,7 +388,10 @@ components:
         application/problem+json:
           schema: {$ref: "#/components/schemas/Problem"}
     QueueFull:
-      description: Every queue slot (`--queue`) is taken.
+      description: |
+        Come back later: every queue slot (`--queue`) is taken (type queue-full), or the
+        memory budget (`--memory-budget-mb`) is held by other uploads and jobs, or every
+        admission slot (`--admissions`) stayed busy (type busy).
       headers:
         Retry-After:
           description: seconds, from the mean duration of recent jobs
@@ -371,7 +399,7 @@ components:
       content:
         application/problem+json:
           schema: {$ref: "#/components/schemas/Problem"}
-    ShuttingDown:
+    Unavailable:
       description: The server is shutting down and accepts no new jobs.
       content:
         application/problem+json:

@@ -8,6 +8,7 @@ mod common;
 use std::sync::Arc;
 use std::time::{Duration, Instant};
 
+use common::binary::Binary;
 use common::server::{problem, Server};
 use common::{assert_valid, load, mesh_doc, schema_validator, TRI};
 use hemibake::service::Config;
@@ -529,37 +530,8 @@ fn shutdown_cancels_running_jobs_and_returns() {
 #[cfg(unix)]
 #[test]
 fn the_binary_exits_0_on_sigterm_while_a_job_runs() {
-    use std::io::BufRead;
-    use std::process::{Command, Stdio};
-    let mut child = Command::new(env!("CARGO_BIN_EXE_hemibake"))
-        .args([
-            "serve",
-            "--addr",
-            "127.0.0.1:0",
-            "--workers",
-            "1",
-            "--log-format",
-            "json",
-        ])
-        .env("RUST_LOG", "info")
-        .stderr(Stdio::piped())
-        .spawn()
-        .unwrap();
-    let stderr = std::io::BufReader::new(child.stderr.take().unwrap());
-    let (tx, rx) = std::sync::mpsc::channel();
-    let reader = std::thread::spawn(move || {
-        for line in stderr.lines().map_while(Result::ok) {
-            let _ = tx.send(line);
-        }
-    });
-    let mut lines = Vec::new();
-    let base = loop {
-        let line = rx.recv_timeout(Duration::from_secs(20)).unwrap();
-        if let Some(rest) = line.split("listening on ").nth(1) {
-            break rest.split_whitespace().next().unwrap().to_string();
-        }
-        lines.push(line);
-    };
+    let mut server = Binary::spawn(&["--workers", "1", "--log-format", "json"]);
+    let base = server.base.clone();
     let client = reqwest::blocking::Client::new();
     let r = client
         .post(format!("{base}/v1/jobs?resolution=1024&tolerance=0.000001"))
@@ -584,24 +556,11 @@ fn the_binary_exits_0_on_sigterm_while_a_job_runs() {
         assert!(start.elapsed() < LONG);
         std::thread::sleep(Duration::from_millis(20));
     }
-    let kill = Command::new("kill")
-        .args(["-TERM", &child.id().to_string()])
-        .status()
-        .unwrap();
-    assert!(kill.success());
-    let start = Instant::now();
-    let status = loop {
-        if let Some(s) = child.try_wait().unwrap() {
-            break s;
-        }
-        assert!(start.elapsed() < Duration::from_secs(10), "still running");
-        std::thread::sleep(Duration::from_millis(20));
-    };
+    let status = server.terminate(Duration::from_secs(10));
     assert!(status.success(), "{status:?}");
     // The logs are JSON lines: the job's span and its end.
-    reader.join().unwrap();
-    lines.extend(rx.try_iter());
-    let logs: Vec<Value> = lines
+    let logs: Vec<Value> = server
+        .all_lines()
         .iter()
         .filter_map(|l| serde_json::from_str(l).ok())
         .collect();

@@ -29,11 +29,11 @@ pub struct ServeArgs {
     #[arg(long, default_value_t = 10_000, value_parser = clap::value_parser!(u32).range(1..))]
     pub history: u32,
     /// MiB that uploads being read, scenes being prepared and accepted jobs may hold
-    /// together, by their estimates (503 with Retry-After beyond; a job whose estimate alone
+    /// together, by their estimates (429 with Retry-After beyond; a job whose estimate alone
     /// is larger gets a 400) [default: half the machine's memory]
     #[arg(long, value_parser = clap::value_parser!(u64).range(1..))]
     pub memory_budget_mb: Option<u64>,
-    /// Uploads imported, validated and meshed at once (503 when none is free for 10 s)
+    /// Uploads imported, validated and meshed at once (429 when none is free for 10 s)
     #[arg(long, default_value_t = 2, value_parser = clap::value_parser!(u16).range(1..))]
     pub admissions: u16,
     /// Log lines as text or as JSON objects (levels from RUST_LOG, default info)
@@ -58,7 +58,9 @@ impl ServeArgs {
             history: self.history as usize,
             memory_budget_bytes: self
                 .memory_budget_mb
-                .map_or(defaults.memory_budget_bytes, |mb| mb.saturating_mul(1 << 20)),
+                .map_or(defaults.memory_budget_bytes, |mb| {
+                    mb.saturating_mul(1 << 20)
+                }),
             admissions: self.admissions as usize,
             hook: None,
         }

@@ -133,7 +133,10 @@ mod tests {
             DVec3::new(0.4, 1.7, 0.5),
         ];
         for size in [0.0, 0.05, 0.3, 1.0, 10.0] {
-            assert_eq!(count_leaves(t, size, u64::MAX).0, leaves(t, size).len() as u64);
+            assert_eq!(
+                count_leaves(t, size, u64::MAX).0,
+                leaves(t, size).len() as u64
+            );
         }
         assert_eq!(count_leaves(t, 1e-9, 1000).0, 1001);
     }

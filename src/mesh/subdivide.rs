@@ -3,8 +3,8 @@
 use glam::DVec3;
 
 use super::bisect::bisect;
-use super::weld::Welder;
 use super::count::{count, layout};
+use super::weld::Welder;
 use super::{Element, Mesh, MeshError, MeshParams, Patch};
 use crate::geometry::{triangle_area, triangle_centroid, triangle_normal};
 use crate::scene::Scene;

@@ -1,6 +1,6 @@
 //! The server's memory budget: every upload being read, every scene being prepared and every
 //! accepted job holds a reservation of its estimated bytes until it is done with them, and a
-//! reservation the budget cannot cover is refused at once (503 with `Retry-After`), never
+//! reservation the budget cannot cover is refused at once (429 with `Retry-After`), never
 //! waited for, so that no burst of requests can take the process past the budget.
 
 use std::sync::{Arc, Mutex};
@@ -58,7 +58,10 @@ impl Reservation {
     pub fn resize(&mut self, bytes: u64) -> bool {
         let mut used = self.budget.used.lock().unwrap_or_else(|p| p.into_inner());
         let others = *used - self.bytes;
-        match others.checked_add(bytes).filter(|&u| u <= self.budget.limit) {
+        match others
+            .checked_add(bytes)
+            .filter(|&u| u <= self.budget.limit)
+        {
             Some(after) if bytes > self.bytes => *used = after,
             _ if bytes <= self.bytes => *used = others + bytes,
             _ => return false,

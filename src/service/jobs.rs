@@ -74,8 +74,10 @@ impl JobInput {
     pub fn heap_bytes(&self) -> u64 {
         let bytes = |len: usize, each: usize| (len * each) as u64;
         let m = &self.mesh;
-        bytes(self.scene.triangles.capacity(), size_of::<crate::scene::Triangle>())
-            + bytes(m.elements.capacity(), size_of::<crate::mesh::Element>())
+        bytes(
+            self.scene.triangles.capacity(),
+            size_of::<crate::scene::Triangle>(),
+        ) + bytes(m.elements.capacity(), size_of::<crate::mesh::Element>())
             + bytes(m.patches.capacity(), size_of::<crate::mesh::Patch>())
             + bytes(m.positions.capacity(), size_of::<glam::DVec3>())
     }

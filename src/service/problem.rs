@@ -111,7 +111,9 @@ impl ApiError {
             NotFinished(_) => (StatusCode::CONFLICT, "not-finished", "Job has no result"),
             Expired(_) => (StatusCode::GONE, "expired", "Result expired"),
             NoFormFactors(_) => (StatusCode::NOT_FOUND, "no-form-factors", "No form factors"),
-            Busy { .. } => (StatusCode::SERVICE_UNAVAILABLE, "busy", "Server busy"),
+            // 429, like a full queue: the client is to come back later, and nothing is wrong
+            // with the server (a 5xx would say there is).
+            Busy { .. } => (StatusCode::TOO_MANY_REQUESTS, "busy", "Server busy"),
             ShuttingDown => (
                 StatusCode::SERVICE_UNAVAILABLE,
                 "shutting-down",
@@ -185,8 +187,7 @@ impl IntoResponse for ApiError {
             header::CONTENT_TYPE,
             HeaderValue::from_static("application/problem+json"),
         );
-        if let ApiError::QueueFull { retry_after, .. } | ApiError::Busy { retry_after, .. } = self
-        {
+        if let ApiError::QueueFull { retry_after, .. } | ApiError::Busy { retry_after, .. } = self {
             headers.insert(header::RETRY_AFTER, HeaderValue::from(retry_after));
         }
         response

@@ -24,11 +24,11 @@ pub struct Config {
     /// Job records kept; beyond it the oldest finished ones are forgotten (404).
     pub history: usize,
     /// Bytes that uploads being read, scenes being prepared and accepted jobs may hold
-    /// together, by their estimates (`503` with `Retry-After` beyond; a job whose estimate
+    /// together, by their estimates (`429` with `Retry-After` beyond; a job whose estimate
     /// alone exceeds it is a `400`). Finished results are under `result_budget_bytes` instead.
     pub memory_budget_bytes: u64,
     /// Uploads imported, validated and meshed at once (each on a blocking thread); a request
-    /// that finds none free within [`ADMISSION_WAIT`] gets a `503`.
+    /// that finds none free within [`ADMISSION_WAIT`] gets a `429`.
     pub admissions: usize,
     /// Called before each solve (see [`JobHook`]).
     pub hook: Option<JobHook>,

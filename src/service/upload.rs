@@ -45,7 +45,7 @@ pub fn scene_format(headers: &HeaderMap) -> Result<SceneFormat, ApiError> {
 /// Reads the whole body, refusing it (413) as soon as it passes `limit` bytes; a declared
 /// `Content-Length` past the limit is refused before anything is read. Every byte read is
 /// held against `reservation` first (a declared length is reserved at once): when the
-/// budget cannot cover it the upload is refused with `busy` (503) before it is read further.
+/// budget cannot cover it the upload is refused with `busy` (429) before it is read further.
 pub async fn read_body(
     headers: &HeaderMap,
     body: Body,
@@ -61,9 +61,7 @@ pub async fn read_body(
         return Err(ApiError::PayloadTooLarge { limit });
     }
     let busy = |bytes: u64| ApiError::Busy {
-        what: format!(
-            "the server's memory budget cannot hold this upload now ({bytes} bytes)"
-        ),
+        what: format!("the server's memory budget cannot hold this upload now ({bytes} bytes)"),
         retry_after,
     };
     if let Some(n) = declared {
@@ -82,7 +80,9 @@ pub async fn read_body(
             continue;
         };
         let needed = (data.len() + chunk.len()) as u64;
-        if needed > reservation.bytes() && !reservation.resize(needed.max(2 * data.len() as u64).min(limit as u64)) {
+        if needed > reservation.bytes()
+            && !reservation.resize(needed.max(2 * data.len() as u64).min(limit as u64))
+        {
             return Err(busy(needed));
         }
         data.extend_from_slice(&chunk);
@@ -250,9 +250,14 @@ mod tests {
     fn a_declared_type_must_match_the_bytes() {
         let raw = RawParams::default();
         let budget = Budget::new(1 << 30);
-        let e = prepare(Bytes::from_static(b"{}"), SceneFormat::Binary, &raw, admission(&budget))
-            .err()
-            .unwrap();
+        let e = prepare(
+            Bytes::from_static(b"{}"),
+            SceneFormat::Binary,
+            &raw,
+            admission(&budget),
+        )
+        .err()
+        .unwrap();
         assert!(matches!(e, ApiError::ContentMismatch(_)));
         let glb = Bytes::from_static(b"glTF\x02\0\0\0");
         let e = prepare(glb, SceneFormat::Json, &raw, admission(&budget))

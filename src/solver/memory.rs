@@ -79,7 +79,8 @@ pub fn estimate(
     let solve = count.elements.saturating_mul(SOLVE_BYTES_PER_ELEMENT);
     let n = params.resolution as u64;
     let tables = n * (n + 1) * 8;
-    let hemicubes = tables + (threads.max(1) as u64) * hemicube_bytes(params.method, n as usize) as u64;
+    let hemicubes =
+        tables + (threads.max(1) as u64) * hemicube_bytes(params.method, n as usize) as u64;
     let form_factors = if params.form_factors {
         // Every row can hold at most one entry per element and per hemicube pixel.
         let pixels = n * n + 4 * n * (n / 2);
@@ -122,7 +123,12 @@ mod tests {
         let base = estimate(100, &count, &params(&[]), 2);
         assert_eq!(base.form_factors, 0);
         assert_eq!(base.dominant_parameter(), "element_size");
-        let big = estimate(100, &count, &params(&[("method", "zbuffer"), ("resolution", "4096")]), 2);
+        let big = estimate(
+            100,
+            &count,
+            &params(&[("method", "zbuffer"), ("resolution", "4096")]),
+            2,
+        );
         assert!(big.hemicubes > 256 << 20);
         assert_eq!(big.dominant_parameter(), "resolution");
         let ff = estimate(100, &count, &params(&[("form_factors", "true")]), 2);

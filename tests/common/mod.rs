@@ -249,4 +249,5 @@ pub fn node_mean(scene: &Scene, solved: &hemibake::solver::Solved, name: &str) -
 }
 
 #[cfg(feature = "server")]
+pub mod binary;
 pub mod server;
