@@ -622,3 +622,44 @@ fn aggregated_and_safetensors_form_factors_download() {
     names.sort();
     assert_eq!(names, ["areas", "columns", "row_offsets", "values"]);
 }
+
+/// A 260k-triangle level (issue 16): accepted, its progress moves through the stages, and a
+/// cancel while its BSP tree is being built frees the one worker for the next job.
+#[test]
+fn a_dense_level_is_accepted_and_cancel_during_the_bsp_frees_the_worker() {
+    let server = Server::start(config(1, 8));
+    let level = scenes::hall(16).to_glb();
+    let id = server.submit(level.clone(), "quality=medium");
+    let mut seen = std::collections::BTreeSet::new();
+    let start = Instant::now();
+    loop {
+        let s = server.status(&id);
+        let stage = s["progress"]["stage"].as_str().unwrap().to_string();
+        seen.insert(stage.clone());
+        if stage == "shooting" {
+            break;
+        }
+        assert!(start.elapsed() < LONG, "stuck at {stage}: {s}");
+        std::thread::sleep(Duration::from_millis(5));
+    }
+    assert!(seen.contains("shooting"), "{seen:?}");
+    assert_eq!(server.delete(&id).status(), 204);
+    // Again, cancelled while the tree is built (or as soon as the worker takes it).
+    let id = server.submit(level, "quality=medium");
+    let start = Instant::now();
+    loop {
+        let s = server.status(&id);
+        if s["progress"]["stage"] == "bsp" || start.elapsed() > LONG {
+            break;
+        }
+        std::thread::sleep(Duration::from_millis(2));
+    }
+    let cancelled_at = Instant::now();
+    assert_eq!(server.delete(&id).status(), 204);
+    let next = server.submit(squares(1.0), QUICK);
+    server.wait_for(&next, "succeeded", Duration::from_secs(20));
+    eprintln!(
+        "stages seen {seen:?}; after a cancel in the BSP build the next job finished in {:?}",
+        cancelled_at.elapsed()
+    );
+}

@@ -14,6 +14,17 @@ pub enum SplitHeuristic {
     /// (every fragment is projected in every hemicube), balance as the tie-breaker (depth
     /// only costs traversal steps). The default; cost O(candidates × n) per node.
     Sampled { candidates: usize, balance: f64 },
+    /// Axis-aligned planes at the median of the fragments' centroids, across the longest
+    /// extent, while a node holds more than `leaf` fragments; [`Sampled`](Self::Sampled) with
+    /// `candidates` and `balance` below. The default: depth grows like log n whatever the
+    /// shapes, where polygon planes alone chain (each polygon of a convex object has all the
+    /// others on one side: a 260k-triangle level went 56,133 deep), at the price of the
+    /// fragments the median planes cut (a few per cent of the polygons).
+    Spatial {
+        leaf: usize,
+        candidates: usize,
+        balance: f64,
+    },
     /// The first polygon's plane: the cheapest build, for scenes known to need no splits
     /// (and as a baseline for the heuristic).
     First,
@@ -21,9 +32,36 @@ pub enum SplitHeuristic {
 
 impl Default for SplitHeuristic {
     fn default() -> Self {
-        SplitHeuristic::Sampled {
+        SplitHeuristic::Spatial {
+            leaf: 64,
             candidates: 16,
             balance: 0.01,
+        }
+    }
+}
+
+impl SplitHeuristic {
+    /// The heuristic for polygon planes (what [`Spatial`](Self::Spatial) uses below its leaf
+    /// size).
+    fn polygon_planes(self) -> SplitHeuristic {
+        match self {
+            SplitHeuristic::Spatial {
+                candidates,
+                balance,
+                ..
+            } => SplitHeuristic::Sampled {
+                candidates,
+                balance,
+            },
+            h => h,
+        }
+    }
+
+    /// Nodes above this many fragments are split by a median plane.
+    fn leaf(self) -> usize {
+        match self {
+            SplitHeuristic::Spatial { leaf, .. } => leaf.max(1),
+            _ => usize::MAX,
         }
     }
 }
@@ -39,6 +77,8 @@ struct Work {
     /// Node whose child this becomes, and whether it is the front child.
     parent: Option<(u32, bool)>,
     depth: usize,
+    /// Whether axis-aligned planes may split it.
+    spatial: bool,
 }
 
 /// Builds a tree over convex polygons (`points`, unit `normal`), which should be centred near
@@ -47,15 +87,28 @@ pub fn build(polygons: &[(Vec<DVec3>, DVec3)], heuristic: SplitHeuristic) -> Bsp
     build_with_noise(polygons, heuristic, 0.0)
 }
 
-/// [`build`] for polygons whose coordinates carry absolute rounding `noise` from before they
-/// were centred (world coordinates far from the origin: about 1e-16 of their magnitude): the
-/// epsilon is never below a few times that, or a polygon's own corners would fall outside its
-/// plane.
+/// [`build_cancellable`] that is never cancelled.
 pub fn build_with_noise(
     polygons: &[(Vec<DVec3>, DVec3)],
     heuristic: SplitHeuristic,
     noise: f64,
 ) -> Bsp {
+    build_cancellable(polygons, heuristic, noise, &|| false).unwrap_or_default()
+}
+
+/// How many nodes are made between two looks at the cancel flag: a few milliseconds of work.
+const NODES_PER_CANCEL_CHECK: usize = 256;
+
+/// [`build`] for polygons whose coordinates carry absolute rounding `noise` from before they
+/// were centred (world coordinates far from the origin: about 1e-16 of their magnitude): the
+/// epsilon is never below a few times that, or a polygon's own corners would fall outside its
+/// plane. `None` when `cancelled` said so (it is asked every few hundred nodes).
+pub fn build_cancellable(
+    polygons: &[(Vec<DVec3>, DVec3)],
+    heuristic: SplitHeuristic,
+    noise: f64,
+    cancelled: &dyn Fn() -> bool,
+) -> Option<Bsp> {
     let extent: Aabb = polygons.iter().flat_map(|p| p.0.iter().copied()).collect();
     let epsilon = (EPSILON_REL * extent.diagonal())
         .max(8.0 * noise)
@@ -84,15 +137,30 @@ pub fn build_with_noise(
         fragments: (0..temp.len() as u32).collect(),
         parent: None,
         depth: 1,
+        spatial: true,
     }];
     let (mut front_pts, mut back_pts) = (Vec::new(), Vec::new());
     while let Some(w) = work.pop() {
         if w.fragments.is_empty() {
             continue;
         }
-        let splitter =
-            temp[choose(&w.fragments, &temp, &points, &planes, epsilon, heuristic) as usize].source;
-        let plane = planes[splitter as usize];
+        if bsp.nodes.len() % NODES_PER_CANCEL_CHECK == 0 && cancelled() {
+            return None;
+        }
+        let large = w.spatial && w.fragments.len() > heuristic.leaf();
+        let h = heuristic.polygon_planes();
+        let polygon = choose(&w.fragments, &temp, &points, &planes, epsilon, h, large);
+        let median = large
+            .then(|| median_plane(&w.fragments, &temp, &points, epsilon, polygon.0))
+            .flatten();
+        // A median plane belongs to no polygon: no fragment is kept by its source.
+        let (plane, splitter) = match median {
+            Some(plane) => (plane, u32::MAX),
+            None => {
+                let splitter = temp[polygon.1 as usize].source;
+                (planes[splitter as usize], splitter)
+            }
+        };
         let (mut here, mut front, mut back) = (Vec::new(), Vec::new(), Vec::new());
         for &f in &w.fragments {
             let frag = temp[f as usize];
@@ -133,6 +201,7 @@ pub fn build_with_noise(
             front: NONE,
             back: NONE,
             bounds: Aabb::EMPTY,
+            contained: false,
         });
         bsp.fragments.extend(here.iter().map(|&f| temp[f as usize]));
         match w.parent {
@@ -145,19 +214,106 @@ pub fn build_with_noise(
             fragments: back,
             parent: Some((index, false)),
             depth: w.depth + 1,
+            spatial: w.spatial,
         });
         work.push(Work {
             fragments: front,
             parent: Some((index, true)),
             depth: w.depth + 1,
+            spatial: w.spatial,
         });
     }
     bsp.points = points;
     compute_bounds(&mut bsp);
-    bsp
+    bsp.mark_contained();
+    Some(bsp)
 }
 
-/// Index (into `fragments`) of the fragment whose plane splits the node.
+/// Axis-aligned planes at the quartiles of the fragments' centroids along each axis: the one
+/// that scores best, if it beats `to_beat` (the best polygon plane's score) and divides the
+/// node (neither side keeps every fragment, counting the ones it cuts on both sides: so the
+/// build always progresses).
+fn median_plane(
+    fragments: &[u32],
+    temp: &[Fragment],
+    points: &[DVec3],
+    eps: f64,
+    to_beat: f64,
+) -> Option<Plane> {
+    let pts = |f: u32| {
+        let frag = temp[f as usize];
+        &points[frag.first as usize..(frag.first + frag.count) as usize]
+    };
+    let centroids: Vec<DVec3> = fragments
+        .iter()
+        .map(|&f| {
+            let p = pts(f);
+            p.iter().copied().sum::<DVec3>() / p.len() as f64
+        })
+        .collect();
+    let mut best: Option<(f64, Plane)> = None;
+    let mut coords = Vec::with_capacity(centroids.len());
+    for axis in 0..3 {
+        coords.clear();
+        coords.extend(centroids.iter().map(|c| c[axis]));
+        for q in [1, 2, 3] {
+            let k = (coords.len() * q / 4).min(coords.len() - 1);
+            let (_, &mut offset, _) = coords.select_nth_unstable_by(k, f64::total_cmp);
+            let mut normal = DVec3::ZERO;
+            normal[axis] = 1.0;
+            let plane = Plane { normal, offset };
+            let sc = score(
+                fragments,
+                temp,
+                points,
+                &plane,
+                eps,
+                LARGE_NODE_BALANCE,
+                true,
+            );
+            if sc < to_beat
+                && best.is_none_or(|b| sc < b.0)
+                && divides(fragments, &pts, &plane, eps)
+            {
+                best = Some((sc, plane));
+            }
+        }
+    }
+    best.map(|b| b.1)
+}
+
+/// Whether both sides of `plane` get at most three quarters of the node's fragments: a plane
+/// that cuts nearly everything (fragments as large as the node) divides nothing.
+fn divides<'a>(
+    fragments: &[u32],
+    pts: &impl Fn(u32) -> &'a [DVec3],
+    plane: &Plane,
+    eps: f64,
+) -> bool {
+    let (mut front, mut back) = (0, 0);
+    for &f in fragments {
+        match classify(pts(f), plane, eps) {
+            Class::Front => front += 1,
+            Class::Back => back += 1,
+            Class::Spanning => {
+                front += 1;
+                back += 1;
+            }
+            Class::Coplanar => {}
+        }
+    }
+    4 * front <= 3 * fragments.len() && 4 * back <= 3 * fragments.len()
+}
+
+/// In a node above the leaf size, a fragment of imbalance costs this much against one cut:
+/// there a chain is what must be avoided (a convex object's polygons would otherwise be split
+/// off one at a time), while cuts still cost every hemicube a fragment. Measured on the hall
+/// at 260k triangles: 0.1–0.5 give depths 193–200 and 1.56–1.58 fragments per polygon; lower
+/// weights chain (0.05: depth 929).
+const LARGE_NODE_BALANCE: f64 = 0.2;
+
+/// The score and the fragment (an index into `temp`) whose plane splits the node best. In a
+/// `large` node balance weighs [`LARGE_NODE_BALANCE`].
 fn choose(
     fragments: &[u32],
     temp: &[Fragment],
@@ -165,39 +321,70 @@ fn choose(
     planes: &[Plane],
     eps: f64,
     heuristic: SplitHeuristic,
-) -> u32 {
-    let SplitHeuristic::Sampled {
-        candidates,
-        balance,
-    } = heuristic
-    else {
-        return fragments[0];
+    large: bool,
+) -> (f64, u32) {
+    let (candidates, balance) = match heuristic {
+        SplitHeuristic::Sampled {
+            candidates,
+            balance,
+        }
+        | SplitHeuristic::Spatial {
+            candidates,
+            balance,
+            ..
+        } => (candidates, balance),
+        SplitHeuristic::First => return (f64::INFINITY, fragments[0]),
     };
     let k = candidates.clamp(1, fragments.len());
     let mut best = (f64::INFINITY, fragments[0]);
     for c in 0..k {
         let cand = fragments[c * fragments.len() / k];
         let plane = planes[temp[cand as usize].source as usize];
-        let (mut f, mut b, mut s) = (0i64, 0i64, 0i64);
-        for &g in fragments {
-            let frag = temp[g as usize];
-            match classify(
-                &points[frag.first as usize..(frag.first + frag.count) as usize],
-                &plane,
-                eps,
-            ) {
-                Class::Front => f += 1,
-                Class::Back => b += 1,
-                Class::Spanning => s += 1,
-                Class::Coplanar => {}
-            }
-        }
-        let score = s as f64 + balance * (f - b).abs() as f64;
+        let score = score(fragments, temp, points, &plane, eps, balance, large);
         if score < best.0 {
             best = (score, cand);
         }
     }
-    best.1
+    best
+}
+
+/// `(fragments cut) + balance × |front − back|` for `plane`; in a `large` node, unless the
+/// plane holds a sixteenth of it, the balance weighs [`LARGE_NODE_BALANCE`] and a peel costs
+/// the node's size.
+fn score(
+    fragments: &[u32],
+    temp: &[Fragment],
+    points: &[DVec3],
+    plane: &Plane,
+    eps: f64,
+    balance: f64,
+    large: bool,
+) -> f64 {
+    let (mut f, mut b, mut s) = (0i64, 0i64, 0i64);
+    for &g in fragments {
+        let frag = temp[g as usize];
+        match classify(
+            &points[frag.first as usize..(frag.first + frag.count) as usize],
+            plane,
+            eps,
+        ) {
+            Class::Front => f += 1,
+            Class::Back => b += 1,
+            Class::Spanning => s += 1,
+            Class::Coplanar => {}
+        }
+    }
+    let n = fragments.len() as i64;
+    let here = n - f - b - s;
+    // A plane that holds a good share of the node (a wall of a room) progresses whatever its
+    // balance; one that holds a few fragments and leaves less than a quarter on one side
+    // peels, and peeling a convex object's polygons one plane at a time is the chain that
+    // large nodes must avoid.
+    if !large || 16 * here >= n {
+        return s as f64 + balance * (f - b).abs() as f64;
+    }
+    let peel = if 4 * f.min(b) < n { n as f64 } else { 0.0 };
+    s as f64 + LARGE_NODE_BALANCE * (f - b).abs() as f64 + peel
 }
 
 /// Each node's bounds cover its own fragments and its subtree. Children are created after

@@ -5,12 +5,13 @@
 //! first) or back to front from an arbitrary point.
 
 mod build;
+mod contained;
 mod segment;
 mod split;
 mod traverse;
 mod validate;
 
-pub use build::{build, build_with_noise, SplitHeuristic};
+pub use build::{build, build_cancellable, build_with_noise, SplitHeuristic};
 pub use traverse::Order;
 
 use glam::DVec3;
@@ -54,6 +55,9 @@ pub struct Node {
     pub back: u32,
     /// Bounds of every fragment in this subtree.
     pub bounds: Aabb,
+    /// Every polygon with a fragment in this subtree has all its fragments in it (see
+    /// `contained.rs`): the subtree can be skipped whole.
+    pub contained: bool,
 }
 
 /// The tree.

@@ -3,6 +3,7 @@
 
 mod analytic;
 mod cornell;
+mod level;
 mod spec;
 
 pub use analytic::{
@@ -10,7 +11,19 @@ pub use analytic::{
     parallel_squares, perpendicular_squares,
 };
 pub use cornell::{closed_cornell_box, cornell_box, floor_fraction_under_blocks};
-pub use spec::{Facing, MaterialSpec, SceneSpec, SurfaceSpec};
+pub use level::{building, hall};
+pub use spec::{Facing, LightSpec, MaterialSpec, SceneSpec, SurfaceSpec};
+
+/// The scale benchmarks' levels at the densities of `examples/scale.rs` (about 1.3k, 20k, 80k
+/// and 260k triangles for the hall), with their file names; not among [`all`], which CI bakes
+/// at default settings.
+pub fn levels() -> Vec<(String, SceneSpec)> {
+    let mut out: Vec<(String, SceneSpec)> = [1, 4, 8, 16]
+        .map(|d| (format!("hall_d{d}"), hall(d)))
+        .into();
+    out.push(("building_4x4".into(), building(4, 2)));
+    out
+}
 
 /// Every canonical scene with the file name the example generator gives it.
 pub fn all() -> Vec<(&'static str, SceneSpec)> {

@@ -23,10 +23,33 @@ pub struct SurfaceSpec {
     pub material: usize,
 }
 
+/// A `KHR_lights_punctual` directional light on a node of its own.
+#[derive(Clone, Debug, PartialEq)]
+pub struct LightSpec {
+    pub name: String,
+    /// The direction the light travels (need not be unit length).
+    pub direction: [f64; 3],
+    pub color: [f64; 3],
+    /// Lux at normal incidence.
+    pub intensity: f64,
+}
+
+impl LightSpec {
+    pub fn directional(name: &str, direction: [f64; 3], color: [f64; 3], intensity: f64) -> Self {
+        LightSpec {
+            name: name.into(),
+            direction,
+            color,
+            intensity,
+        }
+    }
+}
+
 #[derive(Clone, Debug, Default, PartialEq)]
 pub struct SceneSpec {
     pub materials: Vec<MaterialSpec>,
     pub surfaces: Vec<SurfaceSpec>,
+    pub lights: Vec<LightSpec>,
 }
 
 impl SceneSpec {
@@ -152,6 +175,26 @@ impl SceneSpec {
                               "material": s.material});
             let mesh = b.push("meshes", json!({"name": s.name, "primitives": [prim]}));
             roots.push(b.push("nodes", json!({"name": s.name, "mesh": mesh})));
+        }
+        if !self.lights.is_empty() {
+            b.use_extension("KHR_lights_punctual");
+            let lights: Vec<_> = self
+                .lights
+                .iter()
+                .map(|l| {
+                    json!({"name": l.name, "type": "directional", "color": l.color,
+                           "intensity": l.intensity})
+                })
+                .collect();
+            b.json_mut()["extensions"] = json!({"KHR_lights_punctual": {"lights": lights}});
+            for (i, l) in self.lights.iter().enumerate() {
+                // A directional light shines along its node's local -Z.
+                let to = DVec3::from(l.direction).normalize_or(DVec3::NEG_Z);
+                let q = glam::DQuat::from_rotation_arc(DVec3::NEG_Z, to);
+                let node = json!({"name": l.name, "rotation": [q.x, q.y, q.z, q.w],
+                                  "extensions": {"KHR_lights_punctual": {"light": i}}});
+                roots.push(b.push("nodes", node));
+            }
         }
         b.set_scene(&roots);
         b

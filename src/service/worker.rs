@@ -15,7 +15,7 @@ use crate::bake::{
     bake_glb, form_factor_bytes, form_factor_media_type, write_solution_json, FfData,
 };
 use crate::params::{Aggregate, Output, SolveParams};
-use crate::solver::{solve_meshed, Control, NodeGroups};
+use crate::solver::{solve_meshed, Control, NodeGroups, Stage};
 use crate::visibility::Aggregated;
 
 /// Called on the worker before each solve, with the job's parameters: a hook for embedding
@@ -95,6 +95,7 @@ fn work(
             let start = i.start() as u64;
             input_bytes + (i.end() as u64).saturating_sub(start)
         });
+        control.progress.set_stage(Stage::Done);
         store.finish(&id, outcome, start.elapsed(), peak);
         drop(held);
     }
@@ -128,6 +129,7 @@ fn execute(
     if control.cancelled() {
         return Outcome::Cancelled;
     }
+    control.progress.set_stage(Stage::Encoding);
     let encode = || -> Result<JobResult, String> {
         let (body, content_type) = match params.output {
             Output::Gltf => (bake_glb(&scene, &params, &solved), "model/gltf-binary"),

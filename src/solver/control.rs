@@ -1,10 +1,40 @@
 //! How a caller steers a running solve and watches it: a cancel flag and a progress handle,
 //! both owned by the solver's caller and shared with whoever reports on the job.
 
-use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
+use std::sync::atomic::{AtomicBool, AtomicU64, AtomicU8, Ordering};
 use std::sync::Arc;
 
 use serde::Serialize;
+
+/// What a solve is doing (an extension of API.md's `progress`).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Stage {
+    /// Not started (a queued job; its mesh was made when it was accepted).
+    #[default]
+    Waiting,
+    /// Building the BSP tree.
+    Bsp,
+    /// Shooting (progressive refinement).
+    Shooting,
+    /// Computing every element's form-factor row, then Gauss–Seidel.
+    FormFactors,
+    /// Writing the result.
+    Encoding,
+    /// Finished.
+    Done,
+}
+
+impl Stage {
+    const ALL: [Stage; 6] = [
+        Stage::Waiting,
+        Stage::Bsp,
+        Stage::Shooting,
+        Stage::FormFactors,
+        Stage::Encoding,
+        Stage::Done,
+    ];
+}
 
 /// Shared by the solver (which writes) and observers (which read), lock-free.
 #[derive(Debug, Default)]
@@ -12,6 +42,7 @@ pub struct Progress {
     shots: AtomicU64,
     unshot_bits: AtomicU64,
     elapsed_ms: AtomicU64,
+    stage: AtomicU8,
 }
 
 /// A copy of the progress at one moment (the `progress` object of the job status).
@@ -20,6 +51,7 @@ pub struct ProgressSnapshot {
     pub shots: u64,
     pub unshot_fraction: f64,
     pub elapsed_ms: u64,
+    pub stage: Stage,
 }
 
 impl Progress {
@@ -30,11 +62,17 @@ impl Progress {
         self.elapsed_ms.store(elapsed_ms, Ordering::Relaxed);
     }
 
+    pub fn set_stage(&self, stage: Stage) {
+        let i = Stage::ALL.iter().position(|&s| s == stage).unwrap_or(0);
+        self.stage.store(i as u8, Ordering::Relaxed);
+    }
+
     pub fn snapshot(&self) -> ProgressSnapshot {
         ProgressSnapshot {
             shots: self.shots.load(Ordering::Relaxed),
             unshot_fraction: f64::from_bits(self.unshot_bits.load(Ordering::Relaxed)),
             elapsed_ms: self.elapsed_ms.load(Ordering::Relaxed),
+            stage: Stage::ALL[self.stage.load(Ordering::Relaxed) as usize % Stage::ALL.len()],
         }
     }
 }

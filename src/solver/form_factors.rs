@@ -3,6 +3,7 @@
 use std::sync::Arc;
 use std::time::Instant;
 
+use super::{Control, Stage};
 use crate::bake::Stats;
 use crate::hemicube::DeltaTable;
 use crate::mesh::{subdivide, Mesh};
@@ -153,14 +154,20 @@ impl Prepared {
             subdivide(scene, &params.mesh)?,
             params,
             true,
+            &Control::default(),
         ))
     }
 
     /// Builds on a mesh made already (by [`subdivide`] with `params.mesh`); the BSP tree only
-    /// when `tree` (hemicubes will be drawn).
-    pub fn with_mesh(mesh: Mesh, params: &SolveParams, tree: bool) -> Prepared {
+    /// when `tree` (hemicubes will be drawn). A cancel during the tree's build stops it at once
+    /// and leaves the scene without a tree: the solve that follows sees the cancel before its
+    /// first shot.
+    pub fn with_mesh(mesh: Mesh, params: &SolveParams, tree: bool, control: &Control) -> Prepared {
         let vis = if tree {
-            VisScene::new(&mesh, Default::default())
+            control.progress.set_stage(Stage::Bsp);
+            let cancelled = || control.cancelled();
+            VisScene::cancellable(&mesh, Default::default(), &cancelled)
+                .unwrap_or_else(|| VisScene::without_tree(&mesh))
         } else {
             VisScene::without_tree(&mesh)
         };

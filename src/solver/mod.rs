@@ -13,7 +13,7 @@ mod shoot;
 mod solution;
 mod solve;
 
-pub use control::{Control, Progress, ProgressSnapshot, StopReason};
+pub use control::{Control, Progress, ProgressSnapshot, Stage, StopReason};
 pub use direct::{direct_irradiance, range_window, solid_angle, spot_falloff};
 pub use form_factors::{
     form_factors, surface_form_factors, FormFactors, NodeGroups, SurfaceFormFactors,

@@ -6,7 +6,7 @@ use super::form_factors::Prepared;
 use super::gather::gauss_seidel;
 use super::problem::Problem;
 use super::shoot::shoot;
-use super::{Control, Solution};
+use super::{Control, Solution, Stage};
 use crate::bake::Stats;
 use crate::mesh::{subdivide, Mesh};
 use crate::params::{SolveParams, Transfer};
@@ -50,12 +50,17 @@ pub fn solve_meshed(
     // hemicube's visibility, which is then always full.
     let closed_form =
         !plan.effects.occlusion && params.transfer == Transfer::Analytic && !params.form_factors;
-    let prepared = Prepared::with_mesh(mesh, params, !closed_form);
+    let prepared = Prepared::with_mesh(mesh, params, !closed_form, control);
     let (mesh, vis, workspaces) = (&prepared.mesh, &prepared.vis, &prepared.workspaces);
     let mut problem = Problem::new(scene, mesh, vis);
     problem.channels = if plan.effects.colour { 3 } else { 1 };
     problem.direct_only = !plan.effects.interreflection;
     problem.closed_form = closed_form;
+    control.progress.set_stage(if params.form_factors {
+        Stage::FormFactors
+    } else {
+        Stage::Shooting
+    });
     let (solution, matrix, ff_ms) = if params.form_factors {
         let keep_going = |_: usize| !control.cancelled();
         let matrix = element_rows(mesh, vis, workspaces, &keep_going, &|_| {});

@@ -39,14 +39,24 @@ pub struct VisScene {
 
 impl VisScene {
     pub fn new(mesh: &Mesh, heuristic: SplitHeuristic) -> VisScene {
+        VisScene::cancellable(mesh, heuristic, &|| false)
+            .unwrap_or_else(|| VisScene::without_tree(mesh))
+    }
+
+    /// [`new`](Self::new), or `None` as soon as `cancelled` says so during the tree's build.
+    pub fn cancellable(
+        mesh: &Mesh,
+        heuristic: SplitHeuristic,
+        cancelled: &dyn Fn() -> bool,
+    ) -> Option<VisScene> {
         let mut v = VisScene::without_tree(mesh);
         let input: Vec<(Vec<DVec3>, DVec3)> = v
             .polygons
             .iter()
             .map(|p| (p.corners.to_vec(), p.normal))
             .collect();
-        v.bsp = bsp::build_with_noise(&input, heuristic, v.noise);
-        v
+        v.bsp = bsp::build_cancellable(&input, heuristic, v.noise, cancelled)?;
+        Some(v)
     }
 
     /// The polygons with an empty tree: for scenes where nothing can hide anything (the
