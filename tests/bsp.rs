@@ -172,7 +172,7 @@ fn culling_skips_whole_subtrees_and_only_those() {
         DVec3::ZERO,
         Order::FrontToBack,
         &mut stack,
-        |b| b.max.x < 0.0,
+        |node| node.bounds.max.x < 0.0,
         |f| {
             let index = (f as *const _ as usize - bsp.fragments.as_ptr() as usize)
                 / std::mem::size_of_val(f);

@@ -144,7 +144,7 @@ pub fn build_cancellable(
         if w.fragments.is_empty() {
             continue;
         }
-        if bsp.nodes.len() % NODES_PER_CANCEL_CHECK == 0 && cancelled() {
+        if bsp.nodes.len().is_multiple_of(NODES_PER_CANCEL_CHECK) && cancelled() {
             return None;
         }
         let large = w.spatial && w.fragments.len() > heuristic.leaf();
@@ -202,6 +202,7 @@ pub fn build_cancellable(
             back: NONE,
             bounds: Aabb::EMPTY,
             contained: false,
+            subtree_fragments: 0,
         });
         bsp.fragments.extend(here.iter().map(|&f| temp[f as usize]));
         match w.parent {
@@ -393,6 +394,7 @@ fn compute_bounds(bsp: &mut Bsp) {
     for i in (0..bsp.nodes.len()).rev() {
         let node = bsp.nodes[i];
         let mut b = Aabb::EMPTY;
+        let mut count = node.fragment_count;
         for f in &bsp.fragments
             [node.first_fragment as usize..(node.first_fragment + node.fragment_count) as usize]
         {
@@ -402,6 +404,7 @@ fn compute_bounds(bsp: &mut Bsp) {
         }
         for child in [node.front, node.back] {
             if child != NONE {
+                count += bsp.nodes[child as usize].subtree_fragments;
                 let c = bsp.nodes[child as usize].bounds;
                 if !c.is_empty() {
                     b.add(c.min);
@@ -410,5 +413,6 @@ fn compute_bounds(bsp: &mut Bsp) {
             }
         }
         bsp.nodes[i].bounds = b;
+        bsp.nodes[i].subtree_fragments = count;
     }
 }

@@ -49,7 +49,7 @@ impl Bsp {
         }
         // A node strictly below a split polygon's common ancestor, on the way up from one of
         // its fragments, holds part of it but not all.
-        let mut mark = |mut at: u32, top: u32, nodes: &mut Vec<super::Node>| {
+        let mark = |mut at: u32, top: u32, nodes: &mut Vec<super::Node>| {
             while at != top && at != NONE {
                 nodes[at as usize].contained = false;
                 at = parent[at as usize];

@@ -58,6 +58,8 @@ pub struct Node {
     /// Every polygon with a fragment in this subtree has all its fragments in it (see
     /// `contained.rs`): the subtree can be skipped whole.
     pub contained: bool,
+    /// Fragments in this subtree, its own included.
+    pub subtree_fragments: u32,
 }
 
 /// The tree.

@@ -4,8 +4,7 @@ use std::ops::ControlFlow;
 
 use glam::DVec3;
 
-use super::{Bsp, Fragment, NONE};
-use crate::geometry::Aabb;
+use super::{Bsp, Fragment, Node, NONE};
 
 /// Visiting order relative to the viewpoint.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -17,15 +16,15 @@ pub enum Order {
 }
 
 impl Bsp {
-    /// Visits every fragment in `order` as seen from `eye`, skipping subtrees whose bounds
-    /// `cull` rejects, until `visit` breaks. Uses an explicit stack (no recursion), so deep
+    /// Visits every fragment in `order` as seen from `eye`, skipping subtrees whose root
+    /// `cull` rejects (by its bounds, or by what it has seen so far), until `visit` breaks. Uses an explicit stack (no recursion), so deep
     /// trees cannot overflow the thread's stack; `stack` is reused scratch.
     pub fn traverse(
         &self,
         eye: DVec3,
         order: Order,
         stack: &mut Vec<(u32, bool)>,
-        cull: impl Fn(&Aabb) -> bool,
+        mut cull: impl FnMut(&Node) -> bool,
         mut visit: impl FnMut(&Fragment) -> ControlFlow<()>,
     ) {
         stack.clear();
@@ -44,7 +43,7 @@ impl Bsp {
                 }
                 continue;
             }
-            if cull(&node.bounds) {
+            if cull(node) {
                 continue;
             }
             let in_front = node.plane.distance(eye) >= 0.0;

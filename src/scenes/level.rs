@@ -257,8 +257,10 @@ pub fn hall(density: usize) -> SceneSpec {
         DVec3::new(15.75, 1.0, 8.25),
         false,
     );
-    let mut p = SceneSpec::default();
-    p.materials = s.materials.clone();
+    let mut p = SceneSpec {
+        materials: s.materials.clone(),
+        ..Default::default()
+    };
     p.quads("plinth", &plinth, stone, Facing::AwayFrom([15.0, 0.5, 7.5]));
     s.surfaces.extend(grid(p, d).surfaces);
     sphere(
@@ -330,7 +332,16 @@ pub fn building(rooms: usize, density: usize) -> SceneSpec {
                     [p(u0, y0), p(u1, y0), p(u1, y1), p(u0, y1)]
                 };
                 if neighbour {
-                    let m = (a + b) / 2.0;
+                    // The doorway between two rooms sits at a place of its own along the wall,
+                    // the same from both sides, so that doorways rarely line up.
+                    let (i, j) = if along_x {
+                        (rx, rz.min(rz.wrapping_sub((at == z0) as usize)))
+                    } else {
+                        (rx.min(rx.wrapping_sub((at == x0) as usize)), rz)
+                    };
+                    let key = (i * 31 + j * 17 + along_x as usize * 7) as u64;
+                    let t = Rng(key).next();
+                    let m = a + door[0] + t * (b - a - 2.0 * door[0]);
                     let (d0, d1) = (m - door[0] / 2.0, m + door[0] / 2.0);
                     walls.push(quad(a, d0, 0.0, height));
                     walls.push(quad(d1, b, 0.0, height));

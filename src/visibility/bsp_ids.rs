@@ -47,7 +47,7 @@ impl BspIds {
         } = self;
         projector.set_noise(scene.noise);
         ids.clear();
-        let cull = |b: &_| below(b, frame.apex, frame.n);
+        let cull = |node: &crate::bsp::Node| below(&node.bounds, frame.apex, frame.n);
         scene.bsp.traverse(frame.apex, order, stack, cull, |f| {
             let poly = &scene.polygons[f.source as usize];
             if let Some(side) = projector.prepare(frame, scene.bsp.fragment_points(f), poly.normal)

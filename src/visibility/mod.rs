@@ -7,6 +7,7 @@ mod bitbuffer;
 mod bsp_back_to_front;
 mod bsp_front_to_back;
 mod bsp_ids;
+mod coverage;
 mod idbuffer;
 mod pool;
 mod rows;
@@ -15,6 +16,7 @@ mod zbuffer;
 
 pub use accum::Accum;
 pub use aggregate::{aggregate_rows, Aggregated};
+pub use bitbuffer::{BitBuffer, CullCounts};
 pub use pool::Workspaces;
 pub use rows::{element_frame, element_rows, FormFactorMatrix};
 pub use scene::{Polygon, VisScene, ABSORBED};

@@ -1,0 +1,302 @@
+//! Hierarchical occlusion culling for the bit buffer: a coarse level of the coverage mask, and
+//! the test that skips a BSP subtree whose projection falls wholly on occupied pixels
+//! (Greene, "Hierarchical Polygon Tiling with Coverage Masks", 1996). Exact: a subtree is
+//! skipped only when every pixel any of its polygons could cover is occupied already, so the
+//! form factors are those of the full traversal, bit for bit.
+
+use glam::DVec3;
+
+use crate::geometry::Aabb;
+use crate::hemicube::{Face, Frame, FACES};
+
+/// Rows per band of the coarse level.
+pub const BAND: usize = 8;
+
+/// Per face, one word per band of [`BAND`] rows: bit `w` is set when word `w` of every row of
+/// the band is full (all 64 pixels occupied). One word covers a band of rows up to N = 4096
+/// (64 words a row).
+#[derive(Debug)]
+pub struct Coarse {
+    bands: [Vec<u64>; 5],
+}
+
+/// A rectangle of pixels on one face: columns `c0..=c1`, rows `r0..=r1`.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Rect {
+    pub c0: usize,
+    pub c1: usize,
+    pub r0: usize,
+    pub r1: usize,
+}
+
+impl Coarse {
+    pub fn new(n: usize) -> Coarse {
+        Coarse {
+            bands: FACES.map(|f| vec![0; f.rows(n).div_ceil(BAND)]),
+        }
+    }
+
+    pub fn clear(&mut self) {
+        self.bands.iter_mut().for_each(|b| b.fill(0));
+    }
+
+    /// After words `w0..=w1` of `row` on `face` were marked: sets the bits of the words that
+    /// are now full in every row of their band. `words` is the face's fine mask.
+    #[inline]
+    pub fn update(
+        &mut self,
+        face: Face,
+        words: &[u64],
+        wpr: usize,
+        row: usize,
+        w0: usize,
+        w1: usize,
+    ) {
+        let band = row / BAND;
+        let rows = words.len() / wpr;
+        let (first, last) = (band * BAND, (band * BAND + BAND).min(rows));
+        let bits = &mut self.bands[face.index()][band];
+        for w in w0..=w1 {
+            if words[row * wpr + w] != !0 || *bits & (1 << w) != 0 {
+                continue;
+            }
+            if (first..last).all(|r| words[r * wpr + w] == !0) {
+                *bits |= 1 << w;
+            }
+        }
+    }
+
+    /// Whether every pixel of `rect` on `face` is occupied: whole bands and words from the
+    /// coarse level, the ragged edges from the fine mask.
+    pub fn full(&self, face: Face, words: &[u64], wpr: usize, rect: Rect) -> bool {
+        let bands = &self.bands[face.index()];
+        let (w0, w1) = (rect.c0 / 64, rect.c1 / 64);
+        let mut row = rect.r0;
+        while row <= rect.r1 {
+            let band = row / BAND;
+            let band_end = (band + 1) * BAND - 1;
+            if row.is_multiple_of(BAND) && band_end <= rect.r1 {
+                // A whole band: its coarse bits answer for the words it needs.
+                let need = ones_between(w0, w1);
+                if bands[band] & need == need {
+                    row = band_end + 1;
+                    continue;
+                }
+            }
+            if !row_full(&words[row * wpr..(row + 1) * wpr], rect.c0, rect.c1) {
+                return false;
+            }
+            row += 1;
+        }
+        true
+    }
+}
+
+/// Bits `w0..=w1` set.
+#[inline]
+fn ones_between(w0: usize, w1: usize) -> u64 {
+    let len = w1 - w0 + 1;
+    if len >= 64 {
+        !0
+    } else {
+        ((1u64 << len) - 1) << w0
+    }
+}
+
+impl Coarse {
+    /// Whether columns `c0..=c1` of `row` on a face (its fine mask `words`) are all occupied.
+    #[inline]
+    pub fn row_full(&self, words: &[u64], wpr: usize, row: usize, c0: usize, c1: usize) -> bool {
+        c0 > c1 || row_full(&words[row * wpr..(row + 1) * wpr], c0, c1)
+    }
+}
+
+/// Whether columns `c0..=c1` of one row are all occupied.
+#[inline]
+fn row_full(row: &[u64], c0: usize, c1: usize) -> bool {
+    let (w0, w1) = (c0 / 64, c1 / 64);
+    (w0..=w1).all(|w| {
+        let lo = if w == w0 { c0 % 64 } else { 0 };
+        let hi = if w == w1 { c1 % 64 } else { 63 };
+        let mask = ones_between(lo, hi);
+        row[w] & mask == mask
+    })
+}
+
+/// What a box can cover on one face: its bounding rectangle, and the projected corners, whose
+/// convex hull bounds it row by row.
+#[derive(Clone, Copy, Debug)]
+pub struct Footprint {
+    pub rect: Rect,
+    corners: [(f64, f64); 8],
+    n: usize,
+}
+
+impl Footprint {
+    /// Whether `full(row, c0, c1)` holds for every row of the rectangle, each row taken from
+    /// the hull's extent over that row widened by a pixel each way (so any polygon inside the
+    /// box, rounded as it is rasterized, covers no pixel outside it). Stops at the first row
+    /// that is not full.
+    pub fn rows(&self, mut full: impl FnMut(usize, usize, usize) -> bool) -> bool {
+        let hull = hull(&self.corners);
+        for row in self.rect.r0..=self.rect.r1 {
+            let (y0, y1) = (row as f64 - 1.0, row as f64 + 2.0);
+            let (mut lo, mut hi) = (f64::INFINITY, -f64::INFINITY);
+            for k in 0..hull.len() {
+                let (a, b) = (hull[k], hull[(k + 1) % hull.len()]);
+                // The part of edge a–b within the band y0..y1.
+                let (ya, yb) = (a.1, b.1);
+                let (t0, t1) = if ya == yb {
+                    if ya < y0 || ya > y1 {
+                        continue;
+                    }
+                    (0.0, 1.0)
+                } else {
+                    let (mut t0, mut t1) = ((y0 - ya) / (yb - ya), (y1 - ya) / (yb - ya));
+                    if t0 > t1 {
+                        std::mem::swap(&mut t0, &mut t1);
+                    }
+                    (t0.max(0.0), t1.min(1.0))
+                };
+                if t0 > t1 {
+                    continue;
+                }
+                for t in [t0, t1] {
+                    let x = a.0 + t * (b.0 - a.0);
+                    lo = lo.min(x);
+                    hi = hi.max(x);
+                }
+            }
+            if lo > hi {
+                continue;
+            }
+            let n = self.n as f64;
+            let c0 = (lo - 1.5).floor().clamp(0.0, n - 1.0) as usize;
+            let c1 = (hi + 0.5).ceil().clamp(0.0, n - 1.0) as usize;
+            if hi < 0.0 || lo > n {
+                continue;
+            }
+            if !full(row, c0.max(self.rect.c0), c1.min(self.rect.c1)) {
+                return false;
+            }
+        }
+        true
+    }
+}
+
+/// The convex hull of up to 8 points, counter-clockwise (Andrew's monotone chain).
+fn hull(points: &[(f64, f64); 8]) -> Vec<(f64, f64)> {
+    let mut p = points.to_vec();
+    p.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.total_cmp(&b.1)));
+    let cross = |o: (f64, f64), a: (f64, f64), b: (f64, f64)| {
+        (a.0 - o.0) * (b.1 - o.1) - (a.1 - o.1) * (b.0 - o.0)
+    };
+    let mut h: Vec<(f64, f64)> = Vec::with_capacity(16);
+    for pass in 0..2 {
+        let start = h.len();
+        let iter: Box<dyn Iterator<Item = &(f64, f64)>> = if pass == 0 {
+            Box::new(p.iter())
+        } else {
+            Box::new(p.iter().rev())
+        };
+        for &q in iter {
+            while h.len() >= start + 2 && cross(h[h.len() - 2], h[h.len() - 1], q) <= 0.0 {
+                h.pop();
+            }
+            h.push(q);
+        }
+        h.pop();
+    }
+    if h.is_empty() {
+        h.push(p[0]);
+    }
+    h
+}
+
+/// The footprints a box can cover on each face at resolution `n`: `None` for a face it
+/// cannot reach (every corner outside one plane of the face's frustum), `Err(())` when it
+/// cannot be bounded (a corner at or behind the face's eye plane while the box may reach the
+/// face). Rectangles are widened by a pixel on each side, so the rounding of any polygon's own
+/// projection stays inside.
+pub fn box_rects(frame: &Frame, bounds: &Aabb, n: usize) -> Result<[Option<Footprint>; 5], ()> {
+    let mut corners = [DVec3::ZERO; 8];
+    for (k, c) in corners.iter_mut().enumerate() {
+        let p = DVec3::new(
+            if k & 1 == 0 {
+                bounds.min.x
+            } else {
+                bounds.max.x
+            },
+            if k & 2 == 0 {
+                bounds.min.y
+            } else {
+                bounds.max.y
+            },
+            if k & 4 == 0 {
+                bounds.min.z
+            } else {
+                bounds.max.z
+            },
+        );
+        *c = frame.to_local(p);
+    }
+    let mut rects = [None; 5];
+    let half = n as f64 / 2.0;
+    for face in FACES {
+        let v = corners.map(|p| face.view(p));
+        // The face's frustum: d ≥ 0, |a| ≤ d, and |b| ≤ d (top) or 0 ≤ b ≤ d (sides).
+        let outside = |g: fn(DVec3) -> f64| v.iter().all(|&p| g(p) < 0.0);
+        let planes: [fn(DVec3) -> f64; 6] = [
+            |p| p.z,
+            |p| p.z - p.x,
+            |p| p.z + p.x,
+            |p| p.z - p.y,
+            |p| p.z + p.y,
+            |p| p.y,
+        ];
+        let used = if face.is_top() {
+            &planes[..5]
+        } else {
+            &planes[..]
+        };
+        if used.iter().any(|&g| outside(g)) {
+            continue;
+        }
+        if v.iter().any(|p| p.z <= 0.0) {
+            return Err(());
+        }
+        let b_shift = if face.is_top() { 1.0 } else { 0.0 };
+        let rows = face.rows(n) as f64;
+        let (mut c_lo, mut c_hi, mut r_lo, mut r_hi) =
+            (f64::INFINITY, -f64::INFINITY, f64::INFINITY, -f64::INFINITY);
+        let mut projected = [(0.0, 0.0); 8];
+        for (k, p) in v.iter().enumerate() {
+            let col = (p.x / p.z + 1.0) * half;
+            let row = (p.y / p.z + b_shift) * half;
+            projected[k] = (col, row);
+            c_lo = c_lo.min(col);
+            c_hi = c_hi.max(col);
+            r_lo = r_lo.min(row);
+            r_hi = r_hi.max(row);
+        }
+        // Pixel k's centre is at k + ½; widened by one pixel each way.
+        let clamp = |x: f64, hi: f64| x.clamp(0.0, hi - 1.0) as usize;
+        let (c0, c1) = (
+            clamp((c_lo - 1.5).floor(), n as f64),
+            clamp((c_hi + 0.5).ceil(), n as f64),
+        );
+        let (r0, r1) = (
+            clamp((r_lo - 1.5).floor(), rows),
+            clamp((r_hi + 0.5).ceil(), rows),
+        );
+        if c_hi < 0.0 || r_hi < 0.0 || c_lo > n as f64 || r_lo > rows {
+            continue;
+        }
+        rects[face.index()] = Some(Footprint {
+            rect: Rect { c0, c1, r0, r1 },
+            corners: projected,
+            n,
+        });
+    }
+    Ok(rects)
+}
