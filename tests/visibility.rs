@@ -132,8 +132,8 @@ fn culling_changes_no_form_factor_and_skips_hidden_rooms() {
         let vis = VisScene::new(&mesh, Default::default());
         for n in [64, 256] {
             let table = std::sync::Arc::new(DeltaTable::new(n));
-            let mut on = BitBuffer::with_culling(table.clone());
-            let mut off = BitBuffer::new(table);
+            let mut on = BitBuffer::new(table.clone());
+            let mut off = BitBuffer::without_culling(table);
             let (mut a, mut b) = (
                 Accum::new(mesh.elements.len()),
                 Accum::new(mesh.elements.len()),

@@ -203,6 +203,8 @@ pub fn build_cancellable(
             bounds: Aabb::EMPTY,
             contained: false,
             subtree_fragments: 0,
+            first_group: 0,
+            group_count: 0,
         });
         bsp.fragments.extend(here.iter().map(|&f| temp[f as usize]));
         match w.parent {
@@ -226,6 +228,7 @@ pub fn build_cancellable(
     }
     bsp.points = points;
     compute_bounds(&mut bsp);
+    bsp.group_fragments();
     bsp.mark_contained();
     Some(bsp)
 }

@@ -6,6 +6,7 @@
 
 mod build;
 mod contained;
+mod group;
 mod segment;
 mod split;
 mod traverse;
@@ -60,6 +61,20 @@ pub struct Node {
     pub contained: bool,
     /// Fragments in this subtree, its own included.
     pub subtree_fragments: u32,
+    /// Its own fragments' groups: `Bsp::groups[first_group..][..group_count]`.
+    pub first_group: u32,
+    pub group_count: u32,
+}
+
+/// A spatially coherent run of one node's fragments (`group.rs`).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Group {
+    /// Its fragments are `Bsp::fragments[first..first + count]`.
+    pub first: u32,
+    pub count: u32,
+    pub bounds: Aabb,
+    /// Each of its polygons has all its fragments in it: it can be skipped whole.
+    pub contained: bool,
 }
 
 /// The tree.
@@ -68,6 +83,7 @@ pub struct Bsp {
     pub points: Vec<DVec3>,
     pub fragments: Vec<Fragment>,
     pub nodes: Vec<Node>,
+    pub groups: Vec<Group>,
     pub root: u32,
     /// Distance below which a point counts as in a plane (see [`build`]).
     pub epsilon: f64,
@@ -82,6 +98,7 @@ impl Default for Bsp {
             points: Vec::new(),
             fragments: Vec::new(),
             nodes: Vec::new(),
+            groups: Vec::new(),
             root: NONE,
             epsilon: 0.0,
             depth: 0,

@@ -4,7 +4,7 @@ use std::ops::ControlFlow;
 
 use glam::DVec3;
 
-use super::{Bsp, Fragment, Node, NONE};
+use super::{Bsp, Fragment, Group, Node, NONE};
 
 /// Visiting order relative to the viewpoint.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -24,7 +24,21 @@ impl Bsp {
         eye: DVec3,
         order: Order,
         stack: &mut Vec<(u32, bool)>,
+        cull: impl FnMut(&Node) -> bool,
+        visit: impl FnMut(&Fragment) -> ControlFlow<()>,
+    ) {
+        self.traverse_groups(eye, order, stack, cull, |_| false, visit)
+    }
+
+    /// [`traverse`](Self::traverse) that also skips the groups of a node's own fragments
+    /// (`group.rs`) that `cull_group` rejects.
+    pub fn traverse_groups(
+        &self,
+        eye: DVec3,
+        order: Order,
+        stack: &mut Vec<(u32, bool)>,
         mut cull: impl FnMut(&Node) -> bool,
+        mut cull_group: impl FnMut(&Group) -> bool,
         mut visit: impl FnMut(&Fragment) -> ControlFlow<()>,
     ) {
         stack.clear();
@@ -34,11 +48,16 @@ impl Bsp {
         while let Some((index, expanded)) = stack.pop() {
             let node = &self.nodes[index as usize];
             if expanded {
-                let range = node.first_fragment as usize
-                    ..(node.first_fragment + node.fragment_count) as usize;
-                for f in &self.fragments[range] {
-                    if visit(f).is_break() {
-                        return;
+                let groups =
+                    node.first_group as usize..(node.first_group + node.group_count) as usize;
+                for g in &self.groups[groups] {
+                    if cull_group(g) {
+                        continue;
+                    }
+                    for f in &self.fragments[g.first as usize..(g.first + g.count) as usize] {
+                        if visit(f).is_break() {
+                            return;
+                        }
                     }
                 }
                 continue;

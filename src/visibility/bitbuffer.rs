@@ -3,20 +3,19 @@
 //! factor is the sum of the delta form factors of the free pixels it covers, taken while it is
 //! projected. Per span: build the word masks, `free = mask & !occupied`, add each run of free
 //! bits with one subtraction of the row's prefix sums, `occupied |= mask`. Traversal stops as
-//! soon as every pixel is occupied. [`BitBuffer::with_culling`] also skips every subtree
-//! (holding whole polygons) whose projected bounds fall on occupied pixels only
-//! (`coverage.rs`): hidden geometry then costs a box test, not its polygons. It is exact (the
-//! same form factors, bit for bit) but not yet the default: on the Cornell box, where nothing
-//! is hidden, its bookkeeping costs ~10% per hemicube, and in a building of rooms it skips only
-//! ~12% of the fragments so far (the box bounds of the spatial BSP levels span doorways).
+//! soon as every pixel is occupied, and it skips every subtree and every group of a node's
+//! fragments (holding whole polygons) whose projected bounds fall on occupied pixels only
+//! (`coverage.rs`): hidden geometry costs a box test, not its polygons. The skip is exact (the
+//! same form factors, bit for bit, as [`BitBuffer::without_culling`], the paper's method).
 
 use std::ops::ControlFlow;
 use std::sync::Arc;
 
-use super::coverage::{box_rects, Coarse};
+use super::coverage::{box_hidden, Coarse};
 use super::scene::below;
 use super::{Accum, VisScene, Visibility, ABSORBED};
-use crate::bsp::{Node, Order};
+use crate::bsp::{Group, Node, Order};
+use crate::geometry::Aabb;
 use crate::hemicube::{DeltaTable, Frame, Projector, Span, FACES};
 
 /// Words per row at resolution `n`.
@@ -37,7 +36,7 @@ pub struct BitBuffer {
     /// The coarse level of `faces`, for the subtree test.
     coarse: Coarse,
     stack: Vec<(u32, bool)>,
-    /// Skip hidden subtrees ([`BitBuffer::with_culling`]).
+    /// Skip hidden subtrees and groups (on unless [`BitBuffer::without_culling`]).
     culling: bool,
     /// Fragments projected and fragments skipped in culled subtrees, over all hemicubes.
     pub counts: CullCounts,
@@ -61,16 +60,16 @@ impl BitBuffer {
             coarse: Coarse::new(n),
             table,
             stack: Vec::new(),
-            culling: false,
+            culling: true,
             counts: CullCounts::default(),
         }
     }
 
-    /// The same with the hierarchical subtree test (every fragment in front of the base plane
-    /// is projected without it, as the paper's method does).
-    pub fn with_culling(table: Arc<DeltaTable>) -> Self {
+    /// The same without the hierarchical subtree test: every fragment in front of the base
+    /// plane is projected, as the paper's method does (to measure what culling saves).
+    pub fn without_culling(table: Arc<DeltaTable>) -> Self {
         BitBuffer {
-            culling: true,
+            culling: false,
             ..BitBuffer::new(table)
         }
     }
@@ -161,37 +160,43 @@ impl Visibility for BitBuffer {
         let coarse = std::cell::RefCell::new(coarse);
         let culled = std::cell::Cell::new(0u64);
         let tests = std::cell::Cell::new(0u64);
+        // Whether everything a box can cover is occupied already.
+        let hidden = |bounds: &Aabb| {
+            tests.set(tests.get() + 1);
+            let (faces, coarse) = (faces.borrow(), coarse.borrow());
+            box_hidden(frame, bounds, n, |face, r| {
+                let words = &faces[face.index()];
+                coarse.full(face, words, wpr, r.rect)
+                    || r.rows(|row, c0, c1| coarse.row_full(words, wpr, row, c0, c1))
+            })
+        };
         let cull = |node: &Node| {
             if below(&node.bounds, frame.apex, frame.n) {
                 return true;
             }
-            if !*culling
-                || (!node.contained && std::env::var("ANY").is_err())
-                || node.subtree_fragments < MIN_FRAGMENTS_TO_TEST
-            {
+            let worth = node.contained && node.subtree_fragments >= MIN_FRAGMENTS_TO_TEST;
+            if !*culling || !worth || !hidden(&node.bounds) {
                 return false;
             }
-            tests.set(tests.get() + 1);
-            let Ok(rects) = box_rects(frame, &node.bounds, n) else {
+            culled.set(culled.get() + node.subtree_fragments as u64);
+            true
+        };
+        let cull_group = |g: &Group| {
+            let worth = g.contained && g.count >= MIN_FRAGMENTS_TO_TEST;
+            if !*culling || !worth || !hidden(&g.bounds) {
                 return false;
-            };
-            let (faces, coarse) = (faces.borrow(), coarse.borrow());
-            let hidden = FACES.iter().all(|&face| {
-                rects[face.index()].as_ref().is_none_or(|r| {
-                    let words = &faces[face.index()];
-                    coarse.full(face, words, wpr, r.rect)
-                        || r.rows(|row, c0, c1| coarse.row_full(words, wpr, row, c0, c1))
-                })
-            });
-            if hidden {
-                culled.set(culled.get() + node.subtree_fragments as u64);
             }
-            hidden
+            culled.set(culled.get() + g.count as u64);
+            true
         };
         let mut projected = 0u64;
-        scene
-            .bsp
-            .traverse(frame.apex, Order::FrontToBack, stack, cull, |f| {
+        scene.bsp.traverse_groups(
+            frame.apex,
+            Order::FrontToBack,
+            stack,
+            cull,
+            cull_group,
+            |f| {
                 projected += 1;
                 let mut faces = faces.borrow_mut();
                 let mut coarse = coarse.borrow_mut();
@@ -227,7 +232,8 @@ impl Visibility for BitBuffer {
                 } else {
                     ControlFlow::Continue(())
                 }
-            });
+            },
+        );
         counts.projected += projected;
         counts.culled += culled.get();
         counts.tests += tests.get();

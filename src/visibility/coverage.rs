@@ -138,7 +138,8 @@ impl Footprint {
     /// box, rounded as it is rasterized, covers no pixel outside it). Stops at the first row
     /// that is not full.
     pub fn rows(&self, mut full: impl FnMut(usize, usize, usize) -> bool) -> bool {
-        let hull = hull(&self.corners);
+        let (points, len) = hull(&self.corners);
+        let hull = &points[..len];
         for row in self.rect.r0..=self.rect.r1 {
             let (y0, y1) = (row as f64 - 1.0, row as f64 + 2.0);
             let (mut lo, mut hi) = (f64::INFINITY, -f64::INFINITY);
@@ -184,41 +185,55 @@ impl Footprint {
     }
 }
 
-/// The convex hull of up to 8 points, counter-clockwise (Andrew's monotone chain).
-fn hull(points: &[(f64, f64); 8]) -> Vec<(f64, f64)> {
-    let mut p = points.to_vec();
+/// The convex hull of 8 points, counter-clockwise (Andrew's monotone chain), in a fixed
+/// array (no allocation per test): the points and the hull's length.
+fn hull(points: &[(f64, f64); 8]) -> ([(f64, f64); 17], usize) {
+    let mut p = *points;
     p.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.total_cmp(&b.1)));
     let cross = |o: (f64, f64), a: (f64, f64), b: (f64, f64)| {
         (a.0 - o.0) * (b.1 - o.1) - (a.1 - o.1) * (b.0 - o.0)
     };
-    let mut h: Vec<(f64, f64)> = Vec::with_capacity(16);
+    let mut h = [(0.0, 0.0); 17];
+    let mut len = 0;
     for pass in 0..2 {
-        let start = h.len();
-        let iter: Box<dyn Iterator<Item = &(f64, f64)>> = if pass == 0 {
-            Box::new(p.iter())
-        } else {
-            Box::new(p.iter().rev())
-        };
-        for &q in iter {
-            while h.len() >= start + 2 && cross(h[h.len() - 2], h[h.len() - 1], q) <= 0.0 {
-                h.pop();
+        let start = len;
+        for k in 0..8 {
+            let q = if pass == 0 { p[k] } else { p[7 - k] };
+            while len >= start + 2 && cross(h[len - 2], h[len - 1], q) <= 0.0 {
+                len -= 1;
             }
-            h.push(q);
+            h[len] = q;
+            len += 1;
         }
-        h.pop();
+        len -= 1;
     }
-    if h.is_empty() {
-        h.push(p[0]);
+    if len == 0 {
+        h[0] = p[0];
+        len = 1;
     }
-    h
+    (h, len)
 }
 
-/// The footprints a box can cover on each face at resolution `n`: `None` for a face it
-/// cannot reach (every corner outside one plane of the face's frustum), `Err(())` when it
-/// cannot be bounded (a corner at or behind the face's eye plane while the box may reach the
-/// face). Rectangles are widened by a pixel on each side, so the rounding of any polygon's own
-/// projection stays inside.
-pub fn box_rects(frame: &Frame, bounds: &Aabb, n: usize) -> Result<[Option<Footprint>; 5], ()> {
+/// Whether `full` holds for the footprint of the box on every face it can reach: stops at the
+/// first face where it does not, or that cannot be bounded (see [`face_footprint`]).
+pub fn box_hidden(
+    frame: &Frame,
+    bounds: &Aabb,
+    n: usize,
+    mut full: impl FnMut(Face, &Footprint) -> bool,
+) -> bool {
+    let corners = box_corners(frame, bounds);
+    FACES
+        .iter()
+        .all(|&face| match face_footprint(face, &corners, n) {
+            Err(()) => false,
+            Ok(None) => true,
+            Ok(Some(f)) => full(face, &f),
+        })
+}
+
+/// The box's corners in frame coordinates.
+fn box_corners(frame: &Frame, bounds: &Aabb) -> [DVec3; 8] {
     let mut corners = [DVec3::ZERO; 8];
     for (k, c) in corners.iter_mut().enumerate() {
         let p = DVec3::new(
@@ -240,9 +255,17 @@ pub fn box_rects(frame: &Frame, bounds: &Aabb, n: usize) -> Result<[Option<Footp
         );
         *c = frame.to_local(p);
     }
-    let mut rects = [None; 5];
+    corners
+}
+
+/// The footprint of a box (its corners in frame coordinates) on one face at resolution `n`:
+/// `None` when it cannot reach the face (every corner outside one plane of the face's
+/// frustum), `Err(())` when it cannot be bounded (a corner at or behind the face's eye plane
+/// while the box may reach the face). Rectangles are widened by a pixel on each side, so the
+/// rounding of any polygon's own projection stays inside.
+fn face_footprint(face: Face, corners: &[DVec3; 8], n: usize) -> Result<Option<Footprint>, ()> {
     let half = n as f64 / 2.0;
-    for face in FACES {
+    {
         let v = corners.map(|p| face.view(p));
         // The face's frustum: d ≥ 0, |a| ≤ d, and |b| ≤ d (top) or 0 ≤ b ≤ d (sides).
         let outside = |g: fn(DVec3) -> f64| v.iter().all(|&p| g(p) < 0.0);
@@ -260,7 +283,7 @@ pub fn box_rects(frame: &Frame, bounds: &Aabb, n: usize) -> Result<[Option<Footp
             &planes[..]
         };
         if used.iter().any(|&g| outside(g)) {
-            continue;
+            return Ok(None);
         }
         if v.iter().any(|p| p.z <= 0.0) {
             return Err(());
@@ -290,13 +313,12 @@ pub fn box_rects(frame: &Frame, bounds: &Aabb, n: usize) -> Result<[Option<Footp
             clamp((r_hi + 0.5).ceil(), rows),
         );
         if c_hi < 0.0 || r_hi < 0.0 || c_lo > n as f64 || r_lo > rows {
-            continue;
+            return Ok(None);
         }
-        rects[face.index()] = Some(Footprint {
+        Ok(Some(Footprint {
             rect: Rect { c0, c1, r0, r1 },
             corners: projected,
             n,
-        });
+        }))
     }
-    Ok(rects)
 }
