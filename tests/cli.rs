@@ -272,3 +272,24 @@ fn bake_warns_when_it_stops_short_and_takes_a_preset() {
     assert_eq!(o.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&o.stderr).contains("quality = best"));
 }
+
+/// Regression: `hemibake inspect … | head` panicked ("failed printing to stdout: Broken
+/// pipe") when the reader closed the pipe before the report was written.
+#[test]
+fn inspect_into_a_closed_pipe_is_no_error() {
+    let dir = scratch("pipe");
+    let glb = dir.join("level.glb");
+    std::fs::write(&glb, scenes::hall(4).to_glb()).unwrap();
+    let mut child = Command::new(env!("CARGO_BIN_EXE_hemibake"))
+        .args(["inspect", glb.to_str().unwrap()])
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    // Close the read end before the child has imported and meshed the level.
+    drop(child.stdout.take());
+    let out = child.wait_with_output().unwrap();
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(!stderr.contains("panicked"), "{stderr}");
+    assert_eq!(out.status.code(), Some(0), "{stderr}");
+}

@@ -35,12 +35,19 @@ pub fn run(args: &InspectArgs) -> Result<(), CliError> {
     let mesh =
         subdivide(&scene, &params.mesh).map_err(|e| CliError::BadArguments(e.to_string()))?;
     let report = hemibake::inspect::report(&scene, &mesh, args.force_full);
-    if args.json {
-        let text =
+    let text = if args.json {
+        let json =
             serde_json::to_string_pretty(&report).map_err(|e| CliError::Other(e.to_string()))?;
-        println!("{text}");
+        format!("{json}\n")
     } else {
-        print!("{report}");
+        report.to_string()
+    };
+    // A reader that stops early (`hemibake inspect … | head`) is no error: print! would panic.
+    use std::io::Write;
+    match std::io::stdout().lock().write_all(text.as_bytes()) {
+        Err(e) if e.kind() != std::io::ErrorKind::BrokenPipe => {
+            Err(CliError::Other(format!("cannot write the report: {e}")))
+        }
+        _ => Ok(()),
     }
-    Ok(())
 }
