@@ -1,5 +1,6 @@
 //! The tree's invariant, checked by tests: every fragment lies on the correct side of every
-//! ancestor plane, and in its own node's plane.
+//! ancestor plane, and in its own node's plane; each node's groups tile its fragments and
+//! bound them.
 
 use super::{Bsp, NONE};
 
@@ -41,6 +42,27 @@ impl Bsp {
                         ));
                     }
                 }
+            }
+            // Its groups cover its own fragments exactly, in order, and bound them.
+            let groups = &self.groups
+                [node.first_group as usize..(node.first_group + node.group_count) as usize];
+            let mut next = range.start;
+            for g in groups {
+                if g.first as usize != next || g.count == 0 {
+                    return Err(format!("node {index}: groups do not tile its fragments"));
+                }
+                next += g.count as usize;
+                let frags = &self.fragments[g.first as usize..next];
+                if !frags
+                    .iter()
+                    .flat_map(|f| self.fragment_points(f))
+                    .all(|&p| g.bounds.contains(p))
+                {
+                    return Err(format!("node {index}: a group's bounds miss a fragment"));
+                }
+            }
+            if next != range.end {
+                return Err(format!("node {index}: groups do not tile its fragments"));
             }
             for (child, front) in [(node.front, true), (node.back, false)] {
                 if child != NONE {
