@@ -12,14 +12,16 @@ pub enum SplitHeuristic {
     /// Score up to `candidates` planes, spread evenly over the node's polygons, by
     /// `(polygons split) + balance × |front − back|` and take the lowest: few splits first
     /// (every fragment is projected in every hemicube), balance as the tie-breaker (depth
-    /// only costs traversal steps). The default; cost O(candidates × n) per node.
+    /// only costs traversal steps). Cost O(candidates × n) per node; polygon planes alone
+    /// chain on curved meshes (each polygon of a convex object has all the others on one
+    /// side: a 260k-triangle level went 56,133 deep).
     Sampled { candidates: usize, balance: f64 },
-    /// Axis-aligned planes at the median of the fragments' centroids, across the longest
-    /// extent, while a node holds more than `leaf` fragments; [`Sampled`](Self::Sampled) with
-    /// `candidates` and `balance` below. The default: depth grows like log n whatever the
-    /// shapes, where polygon planes alone chain (each polygon of a convex object has all the
-    /// others on one side: a 260k-triangle level went 56,133 deep), at the price of the
-    /// fragments the median planes cut (a few per cent of the polygons).
+    /// The default. In nodes of more than `leaf` fragments, the sampled polygon planes and
+    /// axis-aligned planes at the quartiles of the fragments' centroids compete, scored by
+    /// cuts + 0.2 × imbalance with peeling planes charged the node's size;
+    /// [`Sampled`](Self::Sampled) with `candidates` and `balance` below. Depth then grows like
+    /// log n plus the leaf size (the 260k-triangle hall: 200, with 1.25 fragments per
+    /// polygon; a room of large quads keeps its walls as splitters and splits nothing more).
     Spatial {
         leaf: usize,
         candidates: usize,
@@ -57,7 +59,8 @@ impl SplitHeuristic {
         }
     }
 
-    /// Nodes above this many fragments are split by a median plane.
+    /// Nodes above this many fragments are scored for balance and may take axis-aligned
+    /// planes.
     fn leaf(self) -> usize {
         match self {
             SplitHeuristic::Spatial { leaf, .. } => leaf.max(1),
@@ -77,8 +80,6 @@ struct Work {
     /// Node whose child this becomes, and whether it is the front child.
     parent: Option<(u32, bool)>,
     depth: usize,
-    /// Whether axis-aligned planes may split it.
-    spatial: bool,
 }
 
 /// Builds a tree over convex polygons (`points`, unit `normal`), which should be centred near
@@ -137,7 +138,6 @@ pub fn build_cancellable(
         fragments: (0..temp.len() as u32).collect(),
         parent: None,
         depth: 1,
-        spatial: true,
     }];
     let (mut front_pts, mut back_pts) = (Vec::new(), Vec::new());
     while let Some(w) = work.pop() {
@@ -147,13 +147,13 @@ pub fn build_cancellable(
         if bsp.nodes.len().is_multiple_of(NODES_PER_CANCEL_CHECK) && cancelled() {
             return None;
         }
-        let large = w.spatial && w.fragments.len() > heuristic.leaf();
+        let large = w.fragments.len() > heuristic.leaf();
         let h = heuristic.polygon_planes();
         let polygon = choose(&w.fragments, &temp, &points, &planes, epsilon, h, large);
         let median = large
             .then(|| median_plane(&w.fragments, &temp, &points, epsilon, polygon.0))
             .flatten();
-        // A median plane belongs to no polygon: no fragment is kept by its source.
+        // An axis-aligned plane belongs to no polygon: no fragment is kept by its source.
         let (plane, splitter) = match median {
             Some(plane) => (plane, u32::MAX),
             None => {
@@ -217,13 +217,11 @@ pub fn build_cancellable(
             fragments: back,
             parent: Some((index, false)),
             depth: w.depth + 1,
-            spatial: w.spatial,
         });
         work.push(Work {
             fragments: front,
             parent: Some((index, true)),
             depth: w.depth + 1,
-            spatial: w.spatial,
         });
     }
     bsp.points = points;
@@ -311,9 +309,9 @@ fn divides<'a>(
 
 /// In a node above the leaf size, a fragment of imbalance costs this much against one cut:
 /// there a chain is what must be avoided (a convex object's polygons would otherwise be split
-/// off one at a time), while cuts still cost every hemicube a fragment. Measured on the hall
-/// at 260k triangles: 0.1–0.5 give depths 193–200 and 1.56–1.58 fragments per polygon; lower
-/// weights chain (0.05: depth 929).
+/// off one at a time), while cuts still cost every hemicube a fragment. With 0.2 the
+/// 260k-triangle hall builds in 1.2 s to depth 200 with 1.25 fragments per polygon; weights
+/// of 0.05 and below chained (depth 929 at 0.05).
 const LARGE_NODE_BALANCE: f64 = 0.2;
 
 /// The score and the fragment (an index into `temp`) whose plane splits the node best. In a
