@@ -10,7 +10,7 @@ use std::path::{Path, PathBuf};
 
 use clap::{Args, Parser, Subcommand};
 use hemibake::params::{RawParams, SolveParams};
-use hemibake::scene::{import, ImportLimits, Scene};
+use hemibake::scene::{import_with, ImportLimits, Scene};
 
 #[derive(Parser, Debug)]
 #[command(
@@ -219,10 +219,17 @@ pub fn print_warnings(scene: &Scene) {
 }
 
 /// Reads and imports a scene file.
+/// Reads a scene file; relative URIs in it are read from its own folder (never outside it).
 pub fn load_scene(path: &Path) -> Result<Scene, CliError> {
     let bytes = std::fs::read(path)
         .map_err(|e| CliError::Other(format!("cannot read {}: {e}", path.display())))?;
-    import(&bytes, &ImportLimits::default()).map_err(|source| CliError::InvalidScene {
+    let dir = path
+        .parent()
+        .filter(|d| !d.as_os_str().is_empty())
+        .unwrap_or(Path::new("."));
+    let files = hemibake::scene::Files::folder(dir)
+        .map_err(|e| CliError::Other(format!("cannot read {}: {e}", dir.display())))?;
+    import_with(&bytes, &ImportLimits::default(), &files).map_err(|source| CliError::InvalidScene {
         path: path.to_owned(),
         source,
     })

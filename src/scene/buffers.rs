@@ -1,15 +1,18 @@
-//! Resolving buffer data: the GLB binary chunk or base64 `data:` URIs, nothing else.
+//! Resolving buffer data: the GLB binary chunk, base64 `data:` URIs, and (for the command
+//! line only) files beside the `.gltf` (`files.rs`).
 
 use base64::Engine;
 use gltf::json::Root;
 
-use super::ImportError;
+use super::{Files, ImportError};
 
 /// Decoded bytes of every buffer, by buffer index.
 pub struct Buffers(pub Vec<Vec<u8>>);
 
-/// Refuses any image or buffer URI that is not a `data:` URI, before anything is decoded.
-pub fn refuse_external_uris(root: &Root) -> Result<(), ImportError> {
+/// Refuses any image or buffer URI that is not a `data:` URI and that `files` does not allow
+/// (with [`Files::None`]: every one), before anything is decoded. Images are only checked:
+/// textures are not read yet.
+pub fn check_external_uris(root: &Root, files: &Files) -> Result<(), ImportError> {
     let buffers = root.buffers.iter().map(|b| b.uri.as_deref());
     let images = root.images.iter().map(|i| i.uri.as_deref());
     let named = buffers
@@ -18,23 +21,35 @@ pub fn refuse_external_uris(root: &Root) -> Result<(), ImportError> {
         .chain(images.enumerate().map(|(i, u)| (format!("images[{i}]"), u)));
     for (at, uri) in named {
         if let Some(uri) = uri.filter(|u| !u.starts_with("data:")) {
-            return Err(ImportError::ExternalUri {
-                at,
-                uri: uri.chars().take(200).collect(),
-            });
+            if at.starts_with("images") {
+                files.check(&at, uri)?;
+            } else {
+                files.path(&at, uri)?;
+            }
         }
     }
     Ok(())
 }
 
-/// Decodes every buffer. `bin` is the GLB binary chunk, which only `buffers[0]` may use.
-pub fn load(root: &Root, bin: Option<&[u8]>) -> Result<Buffers, ImportError> {
+/// Decodes every buffer. `bin` is the GLB binary chunk, which only `buffers[0]` may use;
+/// files are read within `room` bytes in all.
+pub fn load(
+    root: &Root,
+    bin: Option<&[u8]>,
+    files: &Files,
+    mut room: usize,
+) -> Result<Buffers, ImportError> {
     let mut out = Vec::with_capacity(root.buffers.len());
     for (i, buffer) in root.buffers.iter().enumerate() {
         let at = format!("buffers[{i}]");
         let declared = buffer.byte_length.0;
         let data = match (buffer.uri.as_deref(), i, bin) {
-            (Some(uri), _, _) => decode_data_uri(&at, uri)?,
+            (Some(uri), _, _) if uri.starts_with("data:") => decode_data_uri(&at, uri)?,
+            (Some(uri), _, _) => {
+                let data = files.read(&at, uri, room)?;
+                room -= data.len();
+                data
+            }
             (None, 0, Some(bin)) => bin.to_vec(),
             (None, 0, None) => {
                 return Err(ImportError::invalid(

@@ -23,6 +23,14 @@ pub enum ImportError {
         "{at}: external URI \"{uri}\" refused: only data: URIs and the GLB binary chunk are read"
     )]
     ExternalUri { at: String, uri: String },
+    /// A relative URI the command line will not read: it has a scheme, is absolute, or leaves
+    /// the `.gltf`'s folder.
+    #[error("{at}: URI \"{uri}\" refused: {why}")]
+    UnsafeUri {
+        at: String,
+        uri: String,
+        why: String,
+    },
     /// A required extension this importer cannot honour.
     #[error("extensionsRequired: {0} is not supported")]
     UnsupportedExtension(String),

@@ -47,6 +47,17 @@ const HARMLESS_REQUIRED: &[&str] = &[
 /// Uses the default scene, or scene 0 when none is named, or every root node when the file
 /// has no scenes. Never reads a file or the network: any other URI is refused.
 pub fn import(bytes: &[u8], limits: &ImportLimits) -> Result<Scene, ImportError> {
+    import_with(bytes, limits, &super::Files::None)
+}
+
+/// [`import`], reading buffers whose URIs are relative paths from `files` (the `.gltf`'s
+/// folder, for the command line); the bytes read count against `limits.max_bytes` with the
+/// file's own.
+pub fn import_with(
+    bytes: &[u8],
+    limits: &ImportLimits,
+    files: &super::Files,
+) -> Result<Scene, ImportError> {
     if bytes.len() > limits.max_bytes {
         return Err(ImportError::TooLarge {
             size: bytes.len(),
@@ -68,8 +79,9 @@ pub fn import(bytes: &[u8], limits: &ImportLimits) -> Result<Scene, ImportError>
     )?;
     check_position_references(&root)?;
     let doc = gltf::Document::from_json(root).map_err(validation_error)?;
-    buffers::refuse_external_uris(doc.as_json())?;
-    let buffers = buffers::load(doc.as_json(), bin)?;
+    buffers::check_external_uris(doc.as_json(), files)?;
+    let room = limits.max_bytes - bytes.len();
+    let buffers = buffers::load(doc.as_json(), bin, files, room)?;
     let locals = nodes::local_transforms(json)?;
     scene.nodes = walk_scene(&doc, &locals, &mut scene.warnings)?;
     scene.materials = doc

@@ -4,6 +4,7 @@
 mod accessor;
 mod buffers;
 mod error;
+mod files;
 mod glb;
 mod import;
 mod lights;
@@ -13,6 +14,7 @@ mod nodes;
 mod primitive;
 
 pub use error::ImportError;
-pub use import::{import, ImportLimits};
+pub use files::Files;
+pub use import::{import, import_with, ImportLimits};
 pub use lights::{Light, LightKind};
 pub use model::{Dropped, LocalTransform, Material, NodeInfo, Scene, Surface, Triangle};

@@ -168,6 +168,7 @@ fn element_of(e: &ImportError) -> Option<&str> {
     match e {
         ImportError::Invalid { at, .. }
         | ImportError::ExternalUri { at, .. }
+        | ImportError::UnsafeUri { at, .. }
         | ImportError::TooManyTriangles { at, .. } => Some(at),
         _ => None,
     }
