@@ -52,7 +52,7 @@ fn main() {
                 ms_per_shot(&mut plain, &vis, &mesh),
                 ms_per_shot(&mut culling, &vis, &mesh),
             );
-            let skipped = 1.0 - culling.counts.projected as f64 / plain.counts.projected as f64;
+            let skipped = 1.0 - culling.projected as f64 / plain.projected as f64;
             println!(
                 "{:<20} {:>9} {:>6} {:>12.3} {:>12.3} {:>7.2}x {:>8.0}%",
                 name,

@@ -90,7 +90,7 @@ fn main() {
             off.form_factors(&vis, &frame, &mut acc);
             acc.drain_sorted(&mut Vec::new());
         }
-        let culled = 1.0 - on.counts.projected as f64 / off.counts.projected.max(1) as f64;
+        let culled = 1.0 - on.projected as f64 / off.projected.max(1) as f64;
         drop(vis);
         let (cpu0, wall) = (cpu_seconds(), Instant::now());
         let interval = Interval::begin();

@@ -33,6 +33,12 @@ fn post(base: &str, glb: Vec<u8>, query: &str) -> (u16, Value, Option<String>) {
     (status, r.json().unwrap_or(Value::Null), retry)
 }
 
+fn health(server: &Binary) -> Value {
+    let r = client().get(server.url("/healthz")).send().unwrap();
+    assert_eq!(r.status(), 200);
+    r.json().unwrap()
+}
+
 /// A k × k grid of unit quads (2k² triangles) lit by a small panel: an upload whose
 /// triangles, not its sizes, make it large.
 fn grid(k: usize) -> Vec<u8> {
@@ -137,12 +143,7 @@ fn absurd_sizes_are_a_400_naming_the_parameter_and_the_server_lives() {
             "{query}: {p}"
         );
     }
-    let health: Value = client()
-        .get(server.url("/healthz"))
-        .send()
-        .unwrap()
-        .json()
-        .unwrap();
+    let health = health(&server);
     assert_eq!(health["status"], "ok");
     assert_eq!(health["memory"]["reserved_bytes"], 0);
 }
@@ -262,11 +263,6 @@ fn twenty_concurrent_oversized_submissions_stay_within_the_budget() {
             assert_eq!(r.status(), 204);
         }
     }
-    let health: Value = client()
-        .get(server.url("/healthz"))
-        .send()
-        .unwrap()
-        .json()
-        .unwrap();
+    let health = health(&server);
     assert_eq!(health["status"], "ok");
 }

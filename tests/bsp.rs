@@ -12,13 +12,19 @@ use hemibake::scenes;
 use proptest::prelude::*;
 
 fn cornell_polygons(element_size: f64) -> Vec<(Vec<DVec3>, DVec3)> {
-    let scene = common::load(&scenes::cornell_box().to_glb()).unwrap();
+    polygons(&scenes::cornell_box(), element_size)
+}
+
+/// A scene's elements as BSP input, centred near the origin.
+fn polygons(spec: &scenes::SceneSpec, element_size: f64) -> Vec<(Vec<DVec3>, DVec3)> {
+    let scene = common::load(&spec.to_glb()).unwrap();
     let mesh = subdivide(
         &scene,
         &MeshParams::resolve(Some(element_size), Some(0.0), 1.0).unwrap(),
     )
     .unwrap();
-    let centre = DVec3::new(0.278, 0.2744, 0.2796);
+    let b = scene.bounds();
+    let centre = (b.min + b.max) / 2.0;
     (0..mesh.elements.len())
         .map(|i| {
             (
@@ -222,4 +228,23 @@ proptest! {
         prop_assert!(bsp.assert_well_formed().is_ok(), "{:?}", bsp.assert_well_formed());
         assert_visibility_order(&bsp, DVec3::from(eye), 200);
     }
+}
+
+/// A cancel during the build (issue 16) ends it within a few hundred nodes, with no tree.
+#[test]
+fn a_cancelled_build_stops_at_once() {
+    use hemibake::bsp::build_cancellable;
+    use std::cell::Cell;
+    // The hall's columns and statue make thousands of nodes.
+    let polys = polygons(&scenes::hall(2), 2.0);
+    let full = build(&polys, SplitHeuristic::default());
+    let asked = Cell::new(0);
+    let cancelled = || {
+        asked.set(asked.get() + 1);
+        asked.get() > 1
+    };
+    assert!(build_cancellable(&polys, SplitHeuristic::default(), 0.0, &cancelled).is_none());
+    // Asked once at the root, then every 256 nodes: the second look stops it.
+    assert_eq!(asked.get(), 2);
+    assert!(full.nodes.len() > 512, "{} nodes", full.nodes.len());
 }

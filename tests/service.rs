@@ -642,16 +642,14 @@ fn a_dense_level_is_accepted_and_cancel_during_the_bsp_frees_the_worker() {
         assert!(start.elapsed() < LONG, "stuck at {stage}: {s}");
         std::thread::sleep(Duration::from_millis(5));
     }
-    assert!(seen.contains("shooting"), "{seen:?}");
+    // The tree of 260k triangles takes about a second: polled every 5 ms, it is seen.
+    assert!(seen.contains("bsp"), "{seen:?}");
     assert_eq!(server.delete(&id).status(), 204);
     // Again, cancelled while the tree is built (or as soon as the worker takes it).
     let id = server.submit(level, "quality=medium");
     let start = Instant::now();
-    loop {
-        let s = server.status(&id);
-        if s["progress"]["stage"] == "bsp" || start.elapsed() > LONG {
-            break;
-        }
+    while server.status(&id)["progress"]["stage"] != "bsp" {
+        assert!(start.elapsed() < LONG, "never reached the BSP build");
         std::thread::sleep(Duration::from_millis(2));
     }
     let cancelled_at = Instant::now();

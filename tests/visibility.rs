@@ -151,17 +151,16 @@ fn culling_changes_no_form_factor_and_skips_hidden_rooms() {
                     assert_eq!(ra, rb, "{name}, N = {n}, element {i}");
                 }
             }
-            let c = on.counts;
-            let skipped = 1.0 - c.projected as f64 / off.counts.projected as f64;
+            let skipped = 1.0 - on.projected as f64 / off.projected as f64;
             eprintln!(
                 "{name} N = {n}: {} fragments projected with culling, {} without; {:.0}% skipped",
-                c.projected,
-                off.counts.projected,
+                on.projected,
+                off.projected,
                 100.0 * skipped
             );
             if name == "building" {
-                // Measured: 12% at N = 64 (3 × 3 rooms, 1 m elements).
-                assert!(skipped > 0.05, "{name}: only {skipped} culled");
+                // Measured: 72% at N = 64 and 79% at N = 256 (3 × 3 rooms, 1 m elements).
+                assert!(skipped > 0.6, "{name}: only {skipped} culled");
             }
         }
     }

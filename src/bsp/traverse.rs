@@ -17,8 +17,9 @@ pub enum Order {
 
 impl Bsp {
     /// Visits every fragment in `order` as seen from `eye`, skipping subtrees whose root
-    /// `cull` rejects (by its bounds, or by what it has seen so far), until `visit` breaks. Uses an explicit stack (no recursion), so deep
-    /// trees cannot overflow the thread's stack; `stack` is reused scratch.
+    /// `cull` rejects (by its bounds, or by what it has seen so far), until `visit` breaks.
+    /// Uses an explicit stack (no recursion), so deep trees cannot overflow the thread's
+    /// stack; `stack` is reused scratch.
     pub fn traverse(
         &self,
         eye: DVec3,

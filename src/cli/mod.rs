@@ -218,7 +218,6 @@ pub fn print_warnings(scene: &Scene) {
     }
 }
 
-/// Reads and imports a scene file.
 /// Reads a scene file; relative URIs in it are read from its own folder (never outside it).
 pub fn load_scene(path: &Path) -> Result<Scene, CliError> {
     let bytes = std::fs::read(path)

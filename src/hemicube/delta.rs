@@ -70,6 +70,12 @@ impl DeltaTable {
         DeltaTable { n, top, side }
     }
 
+    /// [`bytes`](Self::bytes) of the tables at resolution `n`, without building them: the top
+    /// and side faces' `n/2` rows of `n + 1` prefix entries each.
+    pub fn bytes_at(n: usize) -> usize {
+        2 * (n / 2) * (n + 1) * std::mem::size_of::<f64>()
+    }
+
     pub fn resolution(&self) -> usize {
         self.n
     }
@@ -110,6 +116,13 @@ impl DeltaTable {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn bytes_are_known_before_the_tables_are_built() {
+        for n in [8, 64, 256] {
+            assert_eq!(DeltaTable::new(n).bytes(), DeltaTable::bytes_at(n));
+        }
+    }
 
     #[test]
     fn delta_form_factors_sum_to_one() {

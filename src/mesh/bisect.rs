@@ -44,21 +44,21 @@ pub fn bisect<E>(
     Ok(())
 }
 
-/// The number of leaves [`bisect`] would emit for `t` and their total area, counted without
-/// allocating the leaves; the count stops as soon as it exceeds `cap` (at `cap + 1`), so it
-/// costs at most `cap + 1` leaves' work however small `size` is.
-pub fn count_leaves(t: [DVec3; 3], size: f64, cap: u64) -> (u64, f64) {
-    let (mut n, mut area) = (0u64, 0.0);
+/// The number of leaves [`bisect`] would emit for `t`, counted without allocating them; the
+/// count stops as soon as it exceeds `cap` (at `cap + 1`), so it costs at most `cap + 1`
+/// leaves' work however small `size` is. `each` sees every leaf counted.
+pub fn count_leaves(t: [DVec3; 3], size: f64, cap: u64, mut each: impl FnMut(&[DVec3; 3])) -> u64 {
+    let mut n = 0u64;
     let _ = bisect(t, size, &mut |leaf| {
         n += 1;
-        area += crate::geometry::triangle_area(&leaf);
+        each(&leaf);
         if n > cap {
             Err(())
         } else {
             Ok(())
         }
     });
-    (n, area)
+    n
 }
 
 /// The two halves of `t` (first the one [`bisect`] emits first), or `None` if `t` is a leaf.
@@ -134,11 +134,11 @@ mod tests {
         ];
         for size in [0.0, 0.05, 0.3, 1.0, 10.0] {
             assert_eq!(
-                count_leaves(t, size, u64::MAX).0,
+                count_leaves(t, size, u64::MAX, |_| {}),
                 leaves(t, size).len() as u64
             );
         }
-        assert_eq!(count_leaves(t, 1e-9, 1000).0, 1001);
+        assert_eq!(count_leaves(t, 1e-9, 1000, |_| {}), 1001);
     }
 
     /// Regression: at a size below the f64 spacing of the coordinates, midpoints round onto
@@ -148,11 +148,12 @@ mod tests {
     #[test]
     fn sizes_below_the_f64_spacing_end() {
         let tri = |o: DVec3, s: f64| [o, o + DVec3::X * s, o + DVec3::Y * s];
-        let n = count_leaves(tri(DVec3::splat(1e5), 1e-5), 5e-324, u64::MAX).0;
+        let count = |t| count_leaves(t, 5e-324, u64::MAX, |_| {});
+        let n = count(tri(DVec3::splat(1e5), 1e-5));
         assert!(n > 1 && n < 1 << 20, "{n}");
-        let m = count_leaves(tri(DVec3::splat(1e9), 1e-1), 5e-324, u64::MAX).0;
+        let m = count(tri(DVec3::splat(1e9), 1e-1));
         assert_eq!(n, m, "the floor is relative to the coordinates");
-        assert_eq!(count_leaves(tri(DVec3::ONE, 1.0), 5e-324, 10).0, 11);
+        assert_eq!(count_leaves(tri(DVec3::ONE, 1.0), 5e-324, 10, |_| {}), 11);
     }
 
     #[test]

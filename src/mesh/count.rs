@@ -5,6 +5,7 @@
 
 use super::bisect::{bisect, count_leaves};
 use super::{MeshError, MeshParams};
+use crate::geometry::triangle_area;
 use crate::scene::Scene;
 
 /// What meshing will make.
@@ -37,6 +38,16 @@ struct Over {
     counted_area: f64,
 }
 
+impl Over {
+    fn new(patches: bool, counted: u64, counted_area: f64) -> Over {
+        Over {
+            patches,
+            counted,
+            counted_area,
+        }
+    }
+}
+
 /// Counts the mesh of `scene` at `params`, or says which size makes it too large, with an
 /// estimate of the full count (extrapolated from the area counted so far).
 pub fn count(scene: &Scene, params: &MeshParams) -> Result<MeshCount, MeshError> {
@@ -53,21 +64,25 @@ pub fn count(scene: &Scene, params: &MeshParams) -> Result<MeshCount, MeshError>
         let (mut patches, mut elements, mut tri_area) = (0u64, 0u64, 0.0);
         let walked = bisect(tri.vertices, patch_size, &mut |p| {
             patches += 1;
-            let over = |patches_over: bool, n: u64, a: f64| Over {
-                patches: patches_over,
-                counted: n,
-                counted_area: a,
-            };
             if c.patches + patches * sides > limit {
-                return Err(over(true, c.patches + patches * sides, area + tri_area));
+                return Err(Over::new(
+                    true,
+                    c.patches + patches * sides,
+                    area + tri_area,
+                ));
             }
             let room = (limit - c.elements) / sides - elements;
-            let (n, a) = count_leaves(p, element_size, room);
+            let n = count_leaves(p, element_size, room, |_| {});
             elements += n;
-            tri_area += a;
             if n > room {
-                return Err(over(false, c.elements + elements * sides, area + tri_area));
+                // Only for the estimate: the area of the leaves this patch got to.
+                let mut walked = 0.0;
+                count_leaves(p, element_size, room, |l| walked += triangle_area(l));
+                let counted = c.elements + elements * sides;
+                return Err(Over::new(false, counted, area + tri_area + walked));
             }
+            // Bisection keeps area: the patch's leaves cover the patch.
+            tri_area += triangle_area(&p);
             Ok(())
         });
         if let Err(over) = walked {

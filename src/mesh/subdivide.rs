@@ -1,5 +1,7 @@
 //! Scene triangles → patches → elements.
 
+use std::convert::Infallible;
+
 use glam::DVec3;
 
 use super::bisect::bisect;
@@ -23,20 +25,25 @@ pub fn subdivide(scene: &Scene, params: &MeshParams) -> Result<Mesh, MeshError> 
         let normal = triangle_normal(&tri.vertices).unwrap_or(DVec3::Z);
         let triangle = ti as u32;
         let first_patch = patches.len();
-        let mut patch_leaf = |corners: [DVec3; 3]| -> Result<(), MeshError> {
+        // Infallible: the count above has refused what would pass the limit.
+        let mut patch_leaf = |corners: [DVec3; 3]| -> Result<(), Infallible> {
             let first = elements.len();
-            bisect(corners, element_size, &mut |v: [DVec3; 3]| {
-                elements.push(Element {
-                    vertices: v.map(|p| welder.index_of(p)),
-                    patch: patches.len() as u32,
-                    triangle,
-                    area: triangle_area(&v),
-                    centroid: triangle_centroid(&v),
-                    normal,
-                    twin: None,
-                });
-                Ok(())
-            })?;
+            bisect(
+                corners,
+                element_size,
+                &mut |v: [DVec3; 3]| -> Result<(), Infallible> {
+                    elements.push(Element {
+                        vertices: v.map(|p| welder.index_of(p)),
+                        patch: patches.len() as u32,
+                        triangle,
+                        area: triangle_area(&v),
+                        centroid: triangle_centroid(&v),
+                        normal,
+                        twin: None,
+                    });
+                    Ok(())
+                },
+            )?;
             patches.push(Patch {
                 corners,
                 triangle,
@@ -48,7 +55,7 @@ pub fn subdivide(scene: &Scene, params: &MeshParams) -> Result<Mesh, MeshError> 
             });
             Ok(())
         };
-        bisect(tri.vertices, patch_size, &mut patch_leaf)?;
+        let Ok(()) = bisect(tri.vertices, patch_size, &mut patch_leaf);
         if scene.material_of(tri).double_sided {
             add_back_faces(&mut patches, &mut elements, first_patch);
         }

@@ -235,8 +235,7 @@ pub fn hall(density: usize) -> SceneSpec {
         );
         k += 1;
     }
-    let s = grid(s, d);
-    let mut s = s;
+    let mut s = grid(s, d);
     for (row, z) in [(0, 3.5), (1, 11.5)] {
         for i in 0..8 {
             let x = 2.0 + i as f64 * (w - 4.0) / 7.0;
@@ -334,10 +333,11 @@ pub fn building(rooms: usize, density: usize) -> SceneSpec {
                 if neighbour {
                     // The doorway between two rooms sits at a place of its own along the wall,
                     // the same from both sides, so that doorways rarely line up.
-                    let (i, j) = if along_x {
-                        (rx, rz.min(rz.wrapping_sub((at == z0) as usize)))
-                    } else {
-                        (rx.min(rx.wrapping_sub((at == x0) as usize)), rz)
+                    // The wall is keyed by the room on its low side.
+                    let (i, j) = match (along_x, at == z0, at == x0) {
+                        (true, true, _) => (rx, rz - 1),
+                        (false, _, true) => (rx - 1, rz),
+                        _ => (rx, rz),
                     };
                     let key = (i * 31 + j * 17 + along_x as usize * 7) as u64;
                     let t = Rng(key).next();

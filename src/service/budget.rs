@@ -36,15 +36,19 @@ impl Budget {
         *self.used.lock().unwrap_or_else(|p| p.into_inner())
     }
 
-    /// Reserves `bytes`, or `None` if they do not fit beside what is reserved already.
-    pub fn reserve(self: &Arc<Self>, bytes: u64) -> Option<Reservation> {
-        let mut used = self.used.lock().unwrap_or_else(|p| p.into_inner());
-        let after = used.checked_add(bytes).filter(|&u| u <= self.limit)?;
-        *used = after;
-        Some(Reservation {
+    /// A reservation of nothing yet, to [`resize`](Reservation::resize) as a request grows.
+    pub fn empty(self: &Arc<Self>) -> Reservation {
+        Reservation {
             budget: self.clone(),
-            bytes,
-        })
+            bytes: 0,
+        }
+    }
+
+    /// Reserves `bytes`, or `None` if they do not fit beside what is reserved already.
+    #[cfg(test)]
+    pub fn reserve(self: &Arc<Self>, bytes: u64) -> Option<Reservation> {
+        let mut r = self.empty();
+        r.resize(bytes).then_some(r)
     }
 }
 

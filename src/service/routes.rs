@@ -138,10 +138,7 @@ async fn submit(State(service): State<AppState>, req: Request) -> Result<Respons
         what: what.to_string(),
         retry_after,
     };
-    let mut reservation = service
-        .budget
-        .reserve(0)
-        .ok_or_else(|| busy("the server's memory budget is spent"))?;
+    let mut reservation = service.budget.empty();
     let bytes = read_body(&parts.headers, body, limit, &mut reservation, retry_after).await?;
     service.store.admissible()?;
     let _permit = tokio::time::timeout(ADMISSION_WAIT, service.admissions.acquire())

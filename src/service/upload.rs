@@ -239,7 +239,7 @@ mod tests {
     fn admission(budget: &std::sync::Arc<Budget>) -> Admission<'_> {
         Admission {
             max_bytes: 1 << 20,
-            reservation: budget.reserve(0).unwrap(),
+            reservation: budget.empty(),
             threads: 1,
             retry_after: 1,
             budget,

@@ -26,6 +26,7 @@ pub enum Stage {
 }
 
 impl Stage {
+    /// Every stage, in the order of its discriminant (what [`Progress`] stores).
     const ALL: [Stage; 6] = [
         Stage::Waiting,
         Stage::Bsp,
@@ -63,8 +64,7 @@ impl Progress {
     }
 
     pub fn set_stage(&self, stage: Stage) {
-        let i = Stage::ALL.iter().position(|&s| s == stage).unwrap_or(0);
-        self.stage.store(i as u8, Ordering::Relaxed);
+        self.stage.store(stage as u8, Ordering::Relaxed);
     }
 
     pub fn snapshot(&self) -> ProgressSnapshot {

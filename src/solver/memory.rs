@@ -3,18 +3,19 @@
 //!
 //! Each term is a count times the bytes of what is held per item. The per-element figure of
 //! the solve is measured, not derived: `hemibake bake` prints the heap's high-water mark, and
-//! on the Cornell box at 3,696, 22,944 and 91,712 elements it is 1,050, 845 and 817 bytes per
+//! on the Cornell box at 3,696, 22,944 and 91,712 elements it is 1,078, 845 and 824 bytes per
 //! element (mesh, BSP polygons and fragments, solver arrays, per-thread accumulators, the
 //! baked glb); [`SOLVE_BYTES_PER_ELEMENT`] rounds that up with room for BSP splits.
 
 use serde::Serialize;
 
+use crate::hemicube::DeltaTable;
 use crate::mesh::{Element, MeshCount, Patch};
 use crate::params::{FfFormat, SolveParams};
 use crate::scene::Triangle;
-use crate::visibility::hemicube_bytes;
+use crate::visibility::{hemicube_bytes, hemicube_pixels};
 
-/// Heap bytes per element during a solve beyond the mesh itself: measured 0.8–1.0 KiB (see
+/// Heap bytes per element during a solve beyond the mesh itself: measured 0.8–1.05 KiB (see
 /// the module documentation), plus half again for scenes whose BSP splits polygons.
 const SOLVE_BYTES_PER_ELEMENT: u64 = 1536;
 /// A welded vertex: its position, plus the welding table's entry (24-byte key, 4-byte index,
@@ -77,13 +78,12 @@ pub fn estimate(
         + size(count.patches, std::mem::size_of::<Patch>())
         + count.vertices.saturating_mul(BYTES_PER_VERTEX);
     let solve = count.elements.saturating_mul(SOLVE_BYTES_PER_ELEMENT);
-    let n = params.resolution as u64;
-    let tables = n * (n + 1) * 8;
-    let hemicubes =
-        tables + (threads.max(1) as u64) * hemicube_bytes(params.method, n as usize) as u64;
+    let n = params.resolution as usize;
+    let tables = DeltaTable::bytes_at(n) as u64;
+    let hemicubes = tables + (threads.max(1) as u64) * hemicube_bytes(params.method, n) as u64;
     let form_factors = if params.form_factors {
         // Every row can hold at most one entry per element and per hemicube pixel.
-        let pixels = n * n + 4 * n * (n / 2);
+        let pixels = hemicube_pixels(n) as u64;
         let entries = count.elements.saturating_mul(count.elements.min(pixels));
         let encoded = match params.ff_format {
             FfFormat::Json => JSON_BYTES_PER_ENTRY,

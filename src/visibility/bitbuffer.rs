@@ -11,7 +11,7 @@
 use std::ops::ControlFlow;
 use std::sync::Arc;
 
-use super::coverage::{box_hidden, Coarse};
+use super::coverage::{box_hidden, row_full, Coarse};
 use super::scene::below;
 use super::{Accum, VisScene, Visibility, ABSORBED};
 use crate::bsp::{Group, Node, Order};
@@ -38,16 +38,9 @@ pub struct BitBuffer {
     stack: Vec<(u32, bool)>,
     /// Skip hidden subtrees and groups (on unless [`BitBuffer::without_culling`]).
     culling: bool,
-    /// Fragments projected and fragments skipped in culled subtrees, over all hemicubes.
-    pub counts: CullCounts,
-}
-
-/// What the subtree test saved.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
-pub struct CullCounts {
+    /// Fragments projected over all its hemicubes (what culling saves, against
+    /// [`BitBuffer::without_culling`]).
     pub projected: u64,
-    pub culled: u64,
-    pub tests: u64,
 }
 
 impl BitBuffer {
@@ -61,7 +54,7 @@ impl BitBuffer {
             table,
             stack: Vec::new(),
             culling: true,
-            counts: CullCounts::default(),
+            projected: 0,
         }
     }
 
@@ -81,7 +74,7 @@ const MIN_FRAGMENTS_TO_TEST: u32 = 4;
 
 /// `len` ones from bit `start` (`start + len ≤ 64`, `len ≥ 1`).
 #[inline]
-fn ones(start: u32, len: u32) -> u64 {
+pub(super) fn ones(start: u32, len: u32) -> u64 {
     if len >= 64 {
         !0
     } else {
@@ -148,7 +141,7 @@ impl Visibility for BitBuffer {
             coarse,
             stack,
             culling,
-            counts,
+            projected,
         } = self;
         projector.set_noise(scene.noise);
         let n = table.resolution();
@@ -158,38 +151,24 @@ impl Visibility for BitBuffer {
         let mut remaining = 3 * n * n;
         let faces = std::cell::RefCell::new(faces);
         let coarse = std::cell::RefCell::new(coarse);
-        let culled = std::cell::Cell::new(0u64);
-        let tests = std::cell::Cell::new(0u64);
-        // Whether everything a box can cover is occupied already.
-        let hidden = |bounds: &Aabb| {
-            tests.set(tests.get() + 1);
+        // Whether a subtree or group can be skipped: it holds whole polygons, enough of them
+        // to be worth a test, and everything its bounds can cover is occupied already.
+        let hidden = |contained: bool, fragments: u32, bounds: &Aabb| {
+            if !*culling || !contained || fragments < MIN_FRAGMENTS_TO_TEST {
+                return false;
+            }
             let (faces, coarse) = (faces.borrow(), coarse.borrow());
             box_hidden(frame, bounds, n, |face, r| {
                 let words = &faces[face.index()];
                 coarse.full(face, words, wpr, r.rect)
-                    || r.rows(|row, c0, c1| coarse.row_full(words, wpr, row, c0, c1))
+                    || r.rows(|row, c0, c1| row_full(&words[row * wpr..(row + 1) * wpr], c0, c1))
             })
         };
         let cull = |node: &Node| {
-            if below(&node.bounds, frame.apex, frame.n) {
-                return true;
-            }
-            let worth = node.contained && node.subtree_fragments >= MIN_FRAGMENTS_TO_TEST;
-            if !*culling || !worth || !hidden(&node.bounds) {
-                return false;
-            }
-            culled.set(culled.get() + node.subtree_fragments as u64);
-            true
+            below(&node.bounds, frame.apex, frame.n)
+                || hidden(node.contained, node.subtree_fragments, &node.bounds)
         };
-        let cull_group = |g: &Group| {
-            let worth = g.contained && g.count >= MIN_FRAGMENTS_TO_TEST;
-            if !*culling || !worth || !hidden(&g.bounds) {
-                return false;
-            }
-            culled.set(culled.get() + g.count as u64);
-            true
-        };
-        let mut projected = 0u64;
+        let cull_group = |g: &Group| hidden(g.contained, g.count, &g.bounds);
         scene.bsp.traverse_groups(
             frame.apex,
             Order::FrontToBack,
@@ -197,7 +176,7 @@ impl Visibility for BitBuffer {
             cull,
             cull_group,
             |f| {
-                projected += 1;
+                *projected += 1;
                 let mut faces = faces.borrow_mut();
                 let mut coarse = coarse.borrow_mut();
                 let poly = &scene.polygons[f.source as usize];
@@ -234,9 +213,6 @@ impl Visibility for BitBuffer {
                 }
             },
         );
-        counts.projected += projected;
-        counts.culled += culled.get();
-        counts.tests += tests.get();
     }
 
     fn hemicube_bytes(&self) -> usize {

@@ -6,6 +6,7 @@
 
 use glam::DVec3;
 
+use super::bitbuffer::ones;
 use crate::geometry::Aabb;
 use crate::hemicube::{Face, Frame, FACES};
 
@@ -95,25 +96,15 @@ impl Coarse {
 /// Bits `w0..=w1` set.
 #[inline]
 fn ones_between(w0: usize, w1: usize) -> u64 {
-    let len = w1 - w0 + 1;
-    if len >= 64 {
-        !0
-    } else {
-        ((1u64 << len) - 1) << w0
-    }
+    ones(w0 as u32, (w1 - w0 + 1) as u32)
 }
 
-impl Coarse {
-    /// Whether columns `c0..=c1` of `row` on a face (its fine mask `words`) are all occupied.
-    #[inline]
-    pub fn row_full(&self, words: &[u64], wpr: usize, row: usize, c0: usize, c1: usize) -> bool {
-        c0 > c1 || row_full(&words[row * wpr..(row + 1) * wpr], c0, c1)
-    }
-}
-
-/// Whether columns `c0..=c1` of one row are all occupied.
+/// Whether columns `c0..=c1` of one row are all occupied (none when `c0 > c1`).
 #[inline]
-fn row_full(row: &[u64], c0: usize, c1: usize) -> bool {
+pub fn row_full(row: &[u64], c0: usize, c1: usize) -> bool {
+    if c0 > c1 {
+        return true;
+    }
     let (w0, w1) = (c0 / 64, c1 / 64);
     (w0..=w1).all(|w| {
         let lo = if w == w0 { c0 % 64 } else { 0 };

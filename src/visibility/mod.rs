@@ -16,7 +16,7 @@ mod zbuffer;
 
 pub use accum::Accum;
 pub use aggregate::{aggregate_rows, Aggregated};
-pub use bitbuffer::{BitBuffer, CullCounts};
+pub use bitbuffer::BitBuffer;
 pub use pool::Workspaces;
 pub use rows::{element_frame, element_rows, FormFactorMatrix};
 pub use scene::{Polygon, VisScene, ABSORBED};
@@ -46,10 +46,15 @@ pub fn workspace(method: Method, table: Arc<DeltaTable>) -> Box<dyn Visibility> 
     }
 }
 
+/// Pixels of a hemicube at resolution `n`: the top face's N × N and four half faces.
+pub fn hemicube_pixels(n: usize) -> usize {
+    n * n + 4 * n * (n / 2)
+}
+
 /// Bytes of one hemicube's per-pixel buffers for `method` at resolution `n`, without
 /// allocating them.
 pub fn hemicube_bytes(method: Method, n: usize) -> usize {
-    let pixels = n * n + 4 * n * (n / 2);
+    let pixels = hemicube_pixels(n);
     match method {
         Method::Bitbuffer => bitbuffer::words(n) * 8,
         Method::BspFrontToBack | Method::BspBackToFront => pixels * 4,
