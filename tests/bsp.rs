@@ -15,7 +15,7 @@ fn cornell_polygons(element_size: f64) -> Vec<(Vec<DVec3>, DVec3)> {
     polygons(&scenes::cornell_box(), element_size)
 }
 
-/// A scene's elements as BSP input, centred near the origin.
+/// A scene's faces as BSP input, centred near the origin.
 fn polygons(spec: &scenes::SceneSpec, element_size: f64) -> Vec<(Vec<DVec3>, DVec3)> {
     let scene = common::load(&spec.to_glb()).unwrap();
     let mesh = subdivide(
@@ -25,11 +25,11 @@ fn polygons(spec: &scenes::SceneSpec, element_size: f64) -> Vec<(Vec<DVec3>, DVe
     .unwrap();
     let b = scene.bounds();
     let centre = (b.min + b.max) / 2.0;
-    (0..mesh.elements.len())
-        .map(|i| {
+    (0..mesh.faces.len())
+        .map(|f| {
             (
-                mesh.element_corners(i).map(|p| p - centre).to_vec(),
-                mesh.elements[i].normal,
+                mesh.face_corners(f).map(|p| p - centre).to_vec(),
+                mesh.faces[f].normal,
             )
         })
         .collect()

@@ -49,12 +49,12 @@ fn soup(tris: &[[DVec3; 3]]) -> Scene {
     }
 }
 
-/// How many elements use each undirected edge (by welded vertex index).
+/// How many faces use each undirected edge (by welded vertex index).
 fn edge_uses(mesh: &Mesh) -> HashMap<(u32, u32), usize> {
     let mut uses = HashMap::new();
-    for e in &mesh.elements {
+    for f in &mesh.faces {
         for k in 0..3 {
-            let (a, b) = (e.vertices[k], e.vertices[(k + 1) % 3]);
+            let (a, b) = (f.vertices[k], f.vertices[(k + 1) % 3]);
             *uses.entry((a.min(b), a.max(b))).or_insert(0) += 1;
         }
     }
@@ -68,7 +68,7 @@ fn assert_closed(mesh: &Mesh, what: &str) {
         .collect();
     assert!(
         open.is_empty(),
-        "{what}: {} edges not shared by exactly two elements",
+        "{what}: {} edges not shared by exactly two faces",
         open.len()
     );
 }
@@ -87,8 +87,14 @@ fn area_is_conserved_at_every_level() {
         let total = scene.area();
         assert!((mesh.area() - total).abs() <= AREA_REL * total, "es {es}");
         let mut per_triangle = vec![0.0; scene.triangles.len()];
+        for f in &mesh.faces {
+            per_triangle[f.triangle as usize] += f.area;
+        }
+        for e in &mesh.elements {
+            let sum: f64 = e.faces().map(|f| mesh.faces[f].area).sum();
+            assert!((sum - e.area).abs() <= AREA_REL * e.area, "es {es}: element area");
+        }
         for p in &mesh.patches {
-            per_triangle[p.triangle as usize] += p.area;
             let sum: f64 = p.elements().map(|i| mesh.elements[i].area).sum();
             assert!(
                 (sum - p.area).abs() <= AREA_REL * p.area,
@@ -116,9 +122,17 @@ fn patches_own_contiguous_elements_of_their_triangle() {
         next += p.element_count as usize;
         for i in p.elements() {
             let e = &mesh.elements[i];
-            assert_eq!((e.patch as usize, e.triangle), (pi, p.triangle));
+            assert_eq!(e.patch as usize, pi);
+            let Some([a, b, c]) = p.corners else {
+                // A cluster: its elements' faces are of the patch's surface.
+                let surface = |t: u32| scene.triangles[t as usize].surface;
+                assert!(e
+                    .faces()
+                    .all(|f| surface(mesh.faces[f].triangle) == surface(p.triangle)));
+                continue;
+            };
+            assert_eq!(e.triangle, p.triangle);
             // The element's centroid lies inside the patch (barycentric coordinates ≥ 0).
-            let [a, b, c] = p.corners;
             let n = (b - a).cross(c - a);
             let lam = [(b, c), (c, a), (a, b)]
                 .map(|(u, v)| (v - u).cross(e.centroid - u).dot(n) / n.length_squared());
@@ -134,15 +148,17 @@ fn sizes_bound_the_longest_edges() {
     let scene = cornell();
     let (es, ps) = (0.03, 0.1);
     let mesh = subdivide(&scene, &params(es, ps)).unwrap();
-    for i in 0..mesh.elements.len() {
-        assert!(longest_edge(&mesh.element_corners(i)) <= es * SLACK);
+    // The Cornell box's triangles are all larger than the patches: nothing is clustered.
+    assert_eq!(mesh.faces.len(), mesh.elements.len());
+    for f in 0..mesh.faces.len() {
+        assert!(longest_edge(&mesh.face_corners(f)) <= es * SLACK);
     }
     for p in &mesh.patches {
-        assert!(longest_edge(&p.corners) <= ps * SLACK);
+        assert!(longest_edge(&p.corners.unwrap()) <= ps * SLACK);
     }
     // Bisection halves: no element is needlessly small (its longest edge > size / 2).
-    let smallest = (0..mesh.elements.len())
-        .map(|i| longest_edge(&mesh.element_corners(i)))
+    let smallest = (0..mesh.faces.len())
+        .map(|f| longest_edge(&mesh.face_corners(f)))
         .fold(f64::INFINITY, f64::min);
     assert!(smallest > es / 2.0 / 2f64.sqrt(), "{smallest}");
 }
@@ -260,11 +276,13 @@ fn double_sided_surfaces_get_a_back_face_twin_for_every_element() {
                 assert_eq!(twin.twin, Some(i as u32));
                 assert_eq!(twin.normal, -e.normal);
                 assert_eq!(twin.area, e.area);
-                let mut a = e.vertices;
-                let mut b = twin.vertices;
-                a.sort();
-                b.sort();
-                assert_eq!(a, b, "same corners");
+                let corners = |e: &hemibake::mesh::Element| {
+                    let mut v: Vec<u32> =
+                        e.faces().flat_map(|f| mesh.faces[f].vertices).collect();
+                    v.sort();
+                    v
+                };
+                assert_eq!(corners(e), corners(twin), "same corners");
                 if e.normal.z < 0.0 {
                     fronts += 1
                 } else {

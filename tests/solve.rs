@@ -202,16 +202,17 @@ fn batches_change_the_order_not_the_answer() {
     assert_eq!(run("16").radiosity, many.radiosity);
 }
 
-/// Mean radiosity on the receiver of the perpendicular squares when the source is ONE patch
-/// (two triangles) shooting once.
+/// Mean radiosity on the receiver of the perpendicular squares when the source is four large
+/// triangle patches (each of the square's triangles halved: a patch size just under their
+/// √2 diagonal, so they are cut, not clustered) shooting once each.
 fn perpendicular_receiver(samples: &str, transfer: &str) -> f64 {
     let p = [
         ("element_size", "0.05"),
-        ("patch_size", "10"),
+        ("patch_size", "1.4"),
         ("resolution", "256"),
         ("samples", samples),
         ("transfer", transfer),
-        ("max_shots", "2"),
+        ("max_shots", "4"),
     ];
     let (scene, solved) = solve_spec(&scenes::perpendicular_squares(), &p);
     node_mean(&scene, &solved, "receiver")[0]
@@ -224,7 +225,7 @@ const PERPENDICULAR_FIRST: f64 = 0.5 * 0.200044;
 fn sample_points_cut_the_near_field_error_of_a_large_hemicube_shooter() {
     // With the classical hemicube transfer, one hemicube at each triangle's centroid
     // misjudges the receiver's elements along the common edge; 16 samples do far better.
-    // Measured relative errors: 3.2e-2 with one sample, 1.7e-3 with 16.
+    // Measured relative errors: 1.3e-2 with one sample, 8.0e-4 with 16.
     let (one, sixteen) = (
         perpendicular_receiver("1", "hemicube"),
         perpendicular_receiver("16", "hemicube"),
@@ -239,7 +240,7 @@ fn sample_points_cut_the_near_field_error_of_a_large_hemicube_shooter() {
 
 #[test]
 fn the_analytic_transfer_gets_the_near_field_right_with_one_sample() {
-    // Measured relative errors: hemicube transfer 3.2e-2, analytic 3.6e-4.
+    // Measured relative errors: hemicube transfer 1.3e-2, analytic 2.6e-5.
     let hemicube = (perpendicular_receiver("1", "hemicube") - PERPENDICULAR_FIRST).abs();
     let analytic = (perpendicular_receiver("1", "analytic") - PERPENDICULAR_FIRST).abs();
     assert!(

@@ -24,7 +24,12 @@ pub struct ElementRecord {
     pub area: f64,
     pub centroid: [f64; 3],
     pub normal: [f64; 3],
-    pub vertices: [[f64; 3]; 3],
+    /// The element's corners; for a cluster of faces, its outline (the first boundary
+    /// loop, which is the whole outline where the cluster has no hole).
+    pub vertices: Vec<[f64; 3]>,
+    /// Faces of a cluster (an extension of API.md; absent for a single triangle).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub faces: Option<u32>,
     pub reflectance: [f64; 3],
     pub emission: [f64; 3],
     /// The other face of a double-sided surface (an extension of API.md's fields).
@@ -50,7 +55,14 @@ pub fn element_records(scene: &Scene, mesh: &Mesh) -> Vec<ElementRecord> {
                 area: e.area,
                 centroid: e.centroid.to_array(),
                 normal: e.normal.to_array(),
-                vertices: mesh.element_corners(i).map(|p| p.to_array()),
+                vertices: mesh
+                    .outline(e.outline)
+                    .next()
+                    .unwrap_or_default()
+                    .iter()
+                    .map(|p| p.to_array())
+                    .collect(),
+                faces: (e.face_count > 1).then_some(e.face_count),
                 reflectance: m.reflectance,
                 emission: m.emission,
                 twin: e.twin,

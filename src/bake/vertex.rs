@@ -1,5 +1,7 @@
-//! Radiosity at vertices: the area-weighted mean of the elements around each vertex, within
-//! one surface and one face side, never across a crease.
+//! Radiosity at vertices: the area-weighted mean of the faces around each vertex (each
+//! carrying its element's radiosity), within one surface and one face side, never across a
+//! crease. The baked triangles are the mesh's faces: where the input was dense enough to be
+//! clustered, its own triangles and vertices.
 
 use std::collections::HashMap;
 
@@ -61,25 +63,26 @@ fn bake_group(
     let mut sums: Vec<([f64; 3], f64)> = Vec::new();
     let mut indices = Vec::with_capacity(elements.len() * 3);
     for &i in elements {
-        let e = &mesh.elements[i];
-        for &w in &e.vertices {
-            let slots = made.entry(w).or_default();
-            let local = match slots.iter().find(|(n, _)| n.dot(e.normal) >= CREASE_COS) {
-                Some(&(_, v)) => v,
-                None => {
-                    let v = positions.len() as u32;
-                    positions.push(mesh.positions[w as usize]);
-                    sums.push(([0.0; 3], 0.0));
-                    slots.push((e.normal, v));
-                    v
+        for face in mesh.faces_of(i) {
+            for &w in &face.vertices {
+                let slots = made.entry(w).or_default();
+                let local = match slots.iter().find(|(n, _)| n.dot(face.normal) >= CREASE_COS) {
+                    Some(&(_, v)) => v,
+                    None => {
+                        let v = positions.len() as u32;
+                        positions.push(mesh.positions[w as usize]);
+                        sums.push(([0.0; 3], 0.0));
+                        slots.push((face.normal, v));
+                        v
+                    }
+                };
+                let (sum, weight) = &mut sums[local as usize];
+                for c in 0..3 {
+                    sum[c] += face.area * radiosity[i][c];
                 }
-            };
-            let (sum, weight) = &mut sums[local as usize];
-            for c in 0..3 {
-                sum[c] += e.area * radiosity[i][c];
+                *weight += face.area;
+                indices.push(local);
             }
-            *weight += e.area;
-            indices.push(local);
         }
     }
     let radiosity = sums.iter().map(|(s, w)| s.map(|x| x / w)).collect();

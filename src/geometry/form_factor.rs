@@ -11,6 +11,27 @@ use super::clip;
 /// from `x` and `γ_k` the angle between consecutive ones. The part of the polygon behind the
 /// tangent plane of `x` is clipped away first. `scratch` is reused space.
 pub fn point_to_polygon(x: DVec3, n: DVec3, poly: &[DVec3], scratch: &mut Vec<DVec3>) -> f64 {
+    signed(x, n, poly, scratch).abs()
+}
+
+/// `F(dA → R)` to a region bounded by closed `loops` (a cluster's outline: an outer loop and
+/// its holes, wound the other way): the contour integral of [`point_to_polygon`] summed with
+/// signs over the loops, each clipped to the tangent plane of `x`. By Stokes' theorem this is
+/// the factor to any surface with that boundary that `x` sees whole and from one side, so a
+/// gently curved cluster is reached at the cost of its boundary edges. A loop need not be
+/// convex: clipping a non-convex loop leaves pieces joined by edges that run back and forth
+/// along the plane, whose terms cancel.
+pub fn point_to_outline<'a>(
+    x: DVec3,
+    n: DVec3,
+    loops: impl Iterator<Item = &'a [DVec3]>,
+    scratch: &mut Vec<DVec3>,
+) -> f64 {
+    loops.map(|l| signed(x, n, l, scratch)).sum::<f64>().abs()
+}
+
+/// The contour integral with the sign of the loop's winding as seen from `x`.
+fn signed(x: DVec3, n: DVec3, poly: &[DVec3], scratch: &mut Vec<DVec3>) -> f64 {
     clip(poly, |q| n.dot(q - x), scratch);
     let k = scratch.len();
     if k < 3 {
@@ -27,7 +48,7 @@ pub fn point_to_polygon(x: DVec3, n: DVec3, poly: &[DVec3], scratch: &mut Vec<DV
         }
     }
     // The sign follows the polygon's winding as seen from x.
-    (sum / (2.0 * std::f64::consts::PI)).abs()
+    sum / (2.0 * std::f64::consts::PI)
 }
 
 #[cfg(test)]
@@ -70,6 +91,64 @@ mod tests {
         assert!(
             (point_to_polygon(DVec3::ZERO, DVec3::Z, &rect, &mut Vec::new()) - exact).abs() < 1e-14
         );
+    }
+
+    #[test]
+    fn an_outline_with_a_hole_subtracts_it() {
+        // A square ring: the outer square counter-clockwise, the hole clockwise; the factor is
+        // the outer square's less the hole's, whichever way the ring is wound.
+        let square = |r: f64| {
+            vec![
+                DVec3::new(-r, -r, 1.0),
+                DVec3::new(r, -r, 1.0),
+                DVec3::new(r, r, 1.0),
+                DVec3::new(-r, r, 1.0),
+            ]
+        };
+        let (outer, inner) = (square(1.0), square(0.25));
+        let hole: Vec<DVec3> = inner.iter().rev().copied().collect();
+        let mut s = Vec::new();
+        let want = point_to_polygon(DVec3::ZERO, DVec3::Z, &outer, &mut s)
+            - point_to_polygon(DVec3::ZERO, DVec3::Z, &inner, &mut s);
+        let ring = [outer.as_slice(), hole.as_slice()];
+        let f = point_to_outline(DVec3::ZERO, DVec3::Z, ring.into_iter(), &mut s);
+        assert!((f - want).abs() < 1e-15, "{f} vs {want}");
+        let (o2, h2): (Vec<DVec3>, Vec<DVec3>) =
+            (outer.iter().rev().copied().collect(), inner.clone());
+        let back = [o2.as_slice(), h2.as_slice()];
+        let g = point_to_outline(DVec3::ZERO, DVec3::Z, back.into_iter(), &mut s);
+        assert!((g - want).abs() < 1e-15);
+    }
+
+    #[test]
+    fn a_non_convex_outline_clipped_by_the_horizon_is_exact() {
+        // An L-shaped wall standing on the tangent plane and reaching below it, against the
+        // sum of its two rectangles.
+        let l = [
+            DVec3::new(1.0, -1.0, -1.0),
+            DVec3::new(1.0, 1.0, -1.0),
+            DVec3::new(1.0, 1.0, 0.5),
+            DVec3::new(1.0, 0.0, 0.5),
+            DVec3::new(1.0, 0.0, 1.0),
+            DVec3::new(1.0, -1.0, 1.0),
+        ];
+        let a = [
+            DVec3::new(1.0, -1.0, -1.0),
+            DVec3::new(1.0, 0.0, -1.0),
+            DVec3::new(1.0, 0.0, 1.0),
+            DVec3::new(1.0, -1.0, 1.0),
+        ];
+        let b = [
+            DVec3::new(1.0, 0.0, -1.0),
+            DVec3::new(1.0, 1.0, -1.0),
+            DVec3::new(1.0, 1.0, 0.5),
+            DVec3::new(1.0, 0.0, 0.5),
+        ];
+        let mut s = Vec::new();
+        let want = point_to_polygon(DVec3::ZERO, DVec3::Z, &a, &mut s)
+            + point_to_polygon(DVec3::ZERO, DVec3::Z, &b, &mut s);
+        let f = point_to_outline(DVec3::ZERO, DVec3::Z, [l.as_slice()].into_iter(), &mut s);
+        assert!((f - want).abs() < 1e-14, "{f} vs {want}");
     }
 
     #[test]

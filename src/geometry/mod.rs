@@ -9,7 +9,7 @@ mod triangle;
 
 pub use bounds::Aabb;
 pub use clip::clip;
-pub use form_factor::point_to_polygon;
+pub use form_factor::{point_to_outline, point_to_polygon};
 pub use triangle::{
     longest_edge, triangle_area, triangle_centroid, triangle_normal, DEGENERATE_AREA_RATIO,
 };

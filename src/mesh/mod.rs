@@ -12,14 +12,24 @@
 //! longest-edge bisection never makes angles smaller than half the triangle's smallest), and
 //! conforms across primitives and nodes, not only within one indexed mesh.
 
+//!
+//! **Clusters.** Triangles smaller than a patch are not cut but grouped (`cluster`): into
+//! patches of about the patch size and, within each, elements of about the element size,
+//! connected, on one surface, their normals within a cone. A cluster is seen through its own
+//! faces (the visibility scene holds every face), and reached in closed form through its
+//! outline (`outline`), so patches and elements scale with area, not with triangles.
+
 mod bisect;
+mod cluster;
 mod count;
 mod model;
+mod outline;
 mod params;
 mod subdivide;
 mod weld;
 
+pub use cluster::CONE_COS;
 pub use count::{count, MeshCount};
-pub use model::{Element, Mesh, Patch};
+pub use model::{Element, Face, Mesh, Patch, Span};
 pub use params::{MeshError, MeshParams};
 pub use subdivide::subdivide;

@@ -1,4 +1,4 @@
-//! The meshed scene: patches that shoot, elements that receive.
+//! The meshed scene: patches that shoot, elements that receive, faces that are seen.
 
 use glam::DVec3;
 
@@ -6,6 +6,11 @@ use super::MeshParams;
 
 /// Patches and elements over welded vertices. A double-sided surface has both faces as
 /// patches and elements: each back face follows its front, wound the other way.
+///
+/// An element is one face (a triangle of the subdivision of a coarse input triangle) or a
+/// **cluster** of faces: input triangles smaller than the element size, grouped (see
+/// `mesh::cluster`). A patch is one triangle of the coarse subdivision, or a cluster of
+/// elements. Either way its elements are contiguous, and so are the faces of an element.
 #[derive(Clone, Debug)]
 pub struct Mesh {
     /// Welded vertex positions: equal positions share one index.
@@ -13,33 +18,87 @@ pub struct Mesh {
     pub patches: Vec<Patch>,
     /// Elements, grouped by patch: patch `p`'s elements are `p.elements()`.
     pub elements: Vec<Element>,
+    /// Faces, grouped by element: element `e`'s faces are `e.faces()`.
+    pub faces: Vec<Face>,
+    /// The closed loops that bound elements and patches (their outlines, for closed-form
+    /// factors), as ranges of `loop_points`.
+    pub loops: Vec<Span>,
+    pub loop_points: Vec<DVec3>,
     /// The sizes the mesh was made with.
     pub params: MeshParams,
 }
 
-/// A receiving element: a triangle of the subdivision.
+/// A range `first..first + count` of some list.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct Span {
+    pub first: u32,
+    pub count: u32,
+}
+
+impl Span {
+    pub fn range(self) -> std::ops::Range<usize> {
+        self.first as usize..(self.first + self.count) as usize
+    }
+}
+
+/// One triangle that is seen: a leaf of the subdivision, or a whole input triangle inside a
+/// cluster.
 #[derive(Clone, Copy, Debug, PartialEq)]
-pub struct Element {
-    /// Indices into [`Mesh::positions`], wound like the source triangle.
+pub struct Face {
+    /// Indices into [`Mesh::positions`], wound like the source triangle (reversed on a back
+    /// face).
     pub vertices: [u32; 3],
-    /// Index into [`Mesh::patches`].
-    pub patch: u32,
     /// Index into the scene's triangles.
     pub triangle: u32,
     pub area: f64,
     pub centroid: DVec3,
-    /// The unit normal of the face this element is: the source triangle's, or its negation
-    /// for the back face of a double-sided surface.
+    /// Unit normal of the face as its element sees it.
     pub normal: DVec3,
+}
+
+/// A receiving element: one face, or a cluster of faces of one surface.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Element {
+    /// Index into [`Mesh::faces`] of the first of its faces.
+    pub first_face: u32,
+    pub face_count: u32,
+    /// Index into [`Mesh::patches`].
+    pub patch: u32,
+    /// Index into the scene's triangles (of its first face: every face of an element belongs
+    /// to one surface, so one material).
+    pub triangle: u32,
+    pub area: f64,
+    /// The area-weighted centroid (off the surface where a cluster is curved).
+    pub centroid: DVec3,
+    /// The unit normal of the face this element is (the source triangle's, or its negation
+    /// for the back face of a double-sided surface); for a cluster the normalised
+    /// area-weighted mean of its faces' normals.
+    pub normal: DVec3,
+    /// A point on the element: its centroid for one face; for a cluster the centroid of
+    /// the face nearest the cluster's centroid (where a hemicube or a shadow ray starts).
+    pub anchor: DVec3,
+    /// The unit normal of the face the anchor lies on.
+    pub anchor_normal: DVec3,
+    /// The element's outline: a range of [`Mesh::loops`].
+    pub outline: Span,
     /// The other face of a double-sided element (front ↔ back), if any.
     pub twin: Option<u32>,
 }
 
-/// A shooting patch: a triangle of the coarse subdivision, the union of its elements.
+impl Element {
+    pub fn faces(&self) -> std::ops::Range<usize> {
+        self.first_face as usize..(self.first_face + self.face_count) as usize
+    }
+}
+
+/// A shooting patch: a triangle of the coarse subdivision, or a cluster; the union of its
+/// elements.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Patch {
-    pub corners: [DVec3; 3],
-    /// Index into the scene's triangles.
+    /// The patch's corners when it is one triangle (hemicube samples are spread over it);
+    /// `None` for a cluster, whose samples lie on its faces.
+    pub corners: Option<[DVec3; 3]>,
+    /// Index into the scene's triangles (of its first face).
     pub triangle: u32,
     /// First element of this patch in [`Mesh::elements`].
     pub first_element: u32,
@@ -47,6 +106,11 @@ pub struct Patch {
     pub area: f64,
     pub centroid: DVec3,
     pub normal: DVec3,
+    /// See [`Element::anchor`].
+    pub anchor: DVec3,
+    pub anchor_normal: DVec3,
+    /// The patch's outline: a range of [`Mesh::loops`].
+    pub outline: Span,
 }
 
 impl Patch {
@@ -57,15 +121,38 @@ impl Patch {
 }
 
 impl Mesh {
-    /// The corner positions of element `i`.
-    pub fn element_corners(&self, i: usize) -> [DVec3; 3] {
-        self.elements[i]
-            .vertices
-            .map(|v| self.positions[v as usize])
+    /// The corner positions of face `f`.
+    pub fn face_corners(&self, f: usize) -> [DVec3; 3] {
+        self.faces[f].vertices.map(|v| self.positions[v as usize])
+    }
+
+    /// The faces of element `i`.
+    pub fn faces_of(&self, i: usize) -> &[Face] {
+        &self.faces[self.elements[i].faces()]
+    }
+
+    /// The faces of patch `p` (those of its elements, which are contiguous).
+    pub fn patch_faces(&self, p: usize) -> std::ops::Range<usize> {
+        let pt = &self.patches[p];
+        let first = self.elements[pt.first_element as usize].first_face as usize;
+        let last = &self.elements[pt.first_element as usize + pt.element_count as usize - 1];
+        first..(last.first_face + last.face_count) as usize
+    }
+
+    /// The closed loops of an outline.
+    pub fn outline(&self, outline: Span) -> impl Iterator<Item = &[DVec3]> + '_ {
+        self.loops[outline.range()]
+            .iter()
+            .map(|l| &self.loop_points[l.range()])
     }
 
     /// Total receiving area: both faces of double-sided surfaces count.
     pub fn area(&self) -> f64 {
         self.elements.iter().map(|e| e.area).sum()
+    }
+
+    /// Whether element `i` is a single face.
+    pub fn is_single(&self, i: usize) -> bool {
+        self.elements[i].face_count == 1
     }
 }

@@ -56,6 +56,10 @@ pub struct MeshParams {
     /// too many patches names the size the caller chose.
     #[serde(skip)]
     pub patch_size_given: bool,
+    /// Whether input triangles smaller than the sizes are clustered (the default); off for
+    /// form-factor jobs, whose rows and element records are per triangle.
+    #[serde(skip)]
+    pub cluster: bool,
 }
 
 /// The default limit on elements: far beyond what a hemicube solve can afford, small enough
@@ -102,6 +106,7 @@ impl MeshParams {
             patch_size,
             max_elements: DEFAULT_MAX_ELEMENTS,
             patch_size_given: patch_size_given && patch_size > 0.0,
+            cluster: true,
         })
     }
 }

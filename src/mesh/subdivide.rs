@@ -1,96 +1,307 @@
-//! Scene triangles → patches → elements.
+//! Scene triangles → patches → elements → faces.
 
 use std::convert::Infallible;
 
 use glam::DVec3;
 
 use super::bisect::bisect;
+use super::cluster::{Adjacency, Grower, Unit};
 use super::count::{count, layout};
+use super::model::{Face, Span};
+use super::outline::boundary;
 use super::weld::Welder;
 use super::{Element, Mesh, MeshError, MeshParams, Patch};
-use crate::geometry::{triangle_area, triangle_centroid, triangle_normal};
+use crate::geometry::{longest_edge, triangle_area, triangle_centroid, triangle_normal};
 use crate::scene::Scene;
+
+/// An input triangle is clustered when its longest edge fits the patch size within this
+/// relative slack (the bisection's own: such a triangle would be one patch, uncut).
+const FITS: f64 = 1.0 + 1e-9;
 
 /// Meshes every triangle of `scene` at the sizes of `params`. The mesh is counted first
 /// ([`count`]): sizes that would pass `params.max_elements` are refused before anything is
-/// allocated, and the lists are allocated once at their final length.
+/// allocated. The count is of faces, an upper bound on patches and elements once small
+/// triangles are clustered.
+///
+/// A triangle longer than the patch size is cut by bisection into patches and elements, as
+/// it always was. With `params.cluster`, the others (smaller than a patch, each cut to the
+/// element size if it is larger) are grouped into patches and, within each patch, into
+/// elements (`mesh::cluster`): a dense input gets about as many patches and elements as
+/// a coarse one of the same area.
 pub fn subdivide(scene: &Scene, params: &MeshParams) -> Result<Mesh, MeshError> {
     let counted = count(scene, params)?;
-    let mut welder = Welder::with_capacity(counted.vertices as usize);
-    let mut patches = Vec::with_capacity(counted.patches as usize);
-    let mut elements: Vec<Element> = Vec::with_capacity(counted.elements as usize);
     let (patch_size, element_size) = layout(params);
+    let clustering = params.cluster && patch_size > 0.0;
+    let mut b = Builder {
+        welder: Welder::with_capacity(counted.vertices as usize),
+        mesh: Mesh {
+            positions: Vec::new(),
+            patches: Vec::with_capacity(counted.patches as usize),
+            elements: Vec::with_capacity(counted.elements as usize),
+            faces: Vec::with_capacity(counted.elements as usize),
+            loops: Vec::new(),
+            loop_points: Vec::new(),
+            params: *params,
+        },
+    };
+    let mut small: Vec<Unit> = Vec::new();
     for (ti, tri) in scene.triangles.iter().enumerate() {
         // The importer keeps only triangles that have a normal.
         let normal = triangle_normal(&tri.vertices).unwrap_or(DVec3::Z);
         let triangle = ti as u32;
-        let first_patch = patches.len();
+        if clustering && longest_edge(&tri.vertices) <= patch_size * FITS {
+            let Ok(()) = bisect(tri.vertices, element_size, &mut |v| -> Result<_, Infallible> {
+                small.push(Unit {
+                    corners: v,
+                    vertices: v.map(|p| b.welder.index_of(p)),
+                    triangle,
+                    normal,
+                    centroid: triangle_centroid(&v),
+                });
+                Ok(())
+            });
+            continue;
+        }
+        let first_patch = b.mesh.patches.len();
         // Infallible: the count above has refused what would pass the limit.
         let mut patch_leaf = |corners: [DVec3; 3]| -> Result<(), Infallible> {
-            let first = elements.len();
-            bisect(
-                corners,
-                element_size,
-                &mut |v: [DVec3; 3]| -> Result<(), Infallible> {
-                    elements.push(Element {
-                        vertices: v.map(|p| welder.index_of(p)),
-                        patch: patches.len() as u32,
-                        triangle,
-                        area: triangle_area(&v),
-                        centroid: triangle_centroid(&v),
-                        normal,
-                        twin: None,
-                    });
-                    Ok(())
-                },
-            )?;
-            patches.push(Patch {
-                corners,
-                triangle,
-                first_element: first as u32,
-                element_count: (elements.len() - first) as u32,
-                area: triangle_area(&corners),
-                centroid: triangle_centroid(&corners),
-                normal,
+            let first = b.mesh.elements.len();
+            let Ok(()) = bisect(corners, element_size, &mut |v| -> Result<_, Infallible> {
+                b.face(v, triangle, normal);
+                b.element(1);
+                Ok(())
             });
+            b.patch(first, Some(corners));
             Ok(())
         };
         let Ok(()) = bisect(tri.vertices, patch_size, &mut patch_leaf);
         if scene.material_of(tri).double_sided {
-            add_back_faces(&mut patches, &mut elements, first_patch);
+            b.back_faces(first_patch);
         }
     }
-    Ok(Mesh {
-        positions: welder.positions,
-        patches,
-        elements,
-        params: *params,
-    })
+    if !small.is_empty() {
+        b.clusters(scene, &small, patch_size, element_size);
+    }
+    let mut mesh = b.mesh;
+    mesh.positions = b.welder.positions;
+    Ok(mesh)
 }
 
-/// Gives the patches from `first_patch` on (one triangle's) a back face each: the same
-/// elements wound the other way, with the normal negated, linked to their front as twins.
-fn add_back_faces(patches: &mut Vec<Patch>, elements: &mut Vec<Element>, first_patch: usize) {
-    for p in first_patch..patches.len() {
-        let front = patches[p];
-        let first = elements.len();
-        for i in front.elements() {
-            let e = elements[i];
-            elements[i].twin = Some(elements.len() as u32);
-            elements.push(Element {
-                vertices: [e.vertices[0], e.vertices[2], e.vertices[1]],
-                patch: patches.len() as u32,
-                normal: -e.normal,
-                twin: Some(i as u32),
-                ..e
+struct Builder {
+    welder: Welder,
+    mesh: Mesh,
+}
+
+impl Builder {
+    fn face(&mut self, v: [DVec3; 3], triangle: u32, normal: DVec3) {
+        let vertices = v.map(|p| self.welder.index_of(p));
+        self.face_at(vertices, v, triangle, normal);
+    }
+
+    fn face_at(&mut self, vertices: [u32; 3], v: [DVec3; 3], triangle: u32, normal: DVec3) {
+        self.mesh.faces.push(Face {
+            vertices,
+            triangle,
+            area: triangle_area(&v),
+            centroid: triangle_centroid(&v),
+            normal,
+        });
+    }
+
+    /// Makes an element of the last `count` faces, for the patch being built (the next one).
+    fn element(&mut self, count: usize) {
+        let m = &mut self.mesh;
+        let first = m.faces.len() - count;
+        let faces = &m.faces[first..];
+        let s = Summary::of(faces);
+        let vertices: Vec<[u32; 3]> = faces.iter().map(|f| f.vertices).collect();
+        let outline = boundary(
+            &vertices,
+            &self.welder.positions,
+            &mut m.loops,
+            &mut m.loop_points,
+        );
+        m.elements.push(Element {
+            first_face: first as u32,
+            face_count: count as u32,
+            patch: m.patches.len() as u32,
+            triangle: faces[0].triangle,
+            area: s.area,
+            centroid: s.centroid,
+            normal: s.normal,
+            anchor: s.anchor,
+            anchor_normal: s.anchor_normal,
+            outline,
+            twin: None,
+        });
+    }
+
+    /// Makes a patch of the elements from `first` on; `corners` when it is one triangle.
+    fn patch(&mut self, first: usize, corners: Option<[DVec3; 3]>) {
+        let m = &mut self.mesh;
+        let first_face = m.elements[first].first_face as usize;
+        let faces = &m.faces[first_face..];
+        let s = Summary::of(faces);
+        let outline = match corners {
+            Some(c) => {
+                let start = m.loop_points.len() as u32;
+                m.loop_points.extend(c);
+                m.loops.push(Span {
+                    first: start,
+                    count: 3,
+                });
+                Span {
+                    first: m.loops.len() as u32 - 1,
+                    count: 1,
+                }
+            }
+            None => {
+                let vertices: Vec<[u32; 3]> = faces.iter().map(|f| f.vertices).collect();
+                boundary(
+                    &vertices,
+                    &self.welder.positions,
+                    &mut m.loops,
+                    &mut m.loop_points,
+                )
+            }
+        };
+        m.patches.push(Patch {
+            corners,
+            triangle: faces[0].triangle,
+            first_element: first as u32,
+            element_count: (m.elements.len() - first) as u32,
+            area: s.area,
+            centroid: s.centroid,
+            normal: s.normal,
+            anchor: s.anchor,
+            anchor_normal: s.anchor_normal,
+            outline,
+        });
+    }
+
+    /// Clusters the small triangles' units into patches and elements (see `mesh::cluster`).
+    fn clusters(&mut self, scene: &Scene, units: &[Unit], patch_size: f64, element_size: f64) {
+        let adjacency = Adjacency::new(units, self.welder.positions.len());
+        let surface: Vec<u32> = units
+            .iter()
+            .map(|u| scene.triangles[u.triangle as usize].surface)
+            .collect();
+        let all: Vec<u32> = (0..units.len() as u32).collect();
+        let patches = Grower::new(units, &adjacency).grow(&all, &surface, patch_size);
+        let mut in_patch = vec![0u32; units.len()];
+        for (k, p) in patches.iter().enumerate() {
+            for &u in p {
+                in_patch[u as usize] = k as u32;
+            }
+        }
+        let mut elements = Grower::new(units, &adjacency);
+        for members in &patches {
+            let first_patch = self.mesh.patches.len();
+            let first_element = self.mesh.elements.len();
+            let groups = if element_size > 0.0 {
+                elements.grow(members, &in_patch, element_size)
+            } else {
+                vec![members.clone()]
+            };
+            for group in groups {
+                for &u in &group {
+                    let u = units[u as usize];
+                    self.face_at(u.vertices, u.corners, u.triangle, u.normal);
+                }
+                self.element(group.len());
+            }
+            let single = self.mesh.elements.len() == first_element + 1
+                && self.mesh.elements[first_element].face_count == 1;
+            let corners = single.then(|| units[members[0] as usize].corners);
+            self.patch(first_element, corners);
+            let tri = &scene.triangles[units[members[0] as usize].triangle as usize];
+            if scene.material_of(tri).double_sided {
+                self.back_faces(first_patch);
+            }
+        }
+    }
+
+    /// Gives the patches from `first_patch` on a back face each: the same faces wound the
+    /// other way, with the normals negated, element by element linked to their front as
+    /// twins. An outline is shared: a contour integral only changes sign with the winding.
+    fn back_faces(&mut self, first_patch: usize) {
+        let m = &mut self.mesh;
+        for p in first_patch..m.patches.len() {
+            let front = m.patches[p];
+            let first = m.elements.len();
+            for i in front.elements() {
+                let e = m.elements[i];
+                let first_face = m.faces.len();
+                for f in e.faces() {
+                    let face = m.faces[f];
+                    let [a, b, c] = face.vertices;
+                    m.faces.push(Face {
+                        vertices: [a, c, b],
+                        normal: -face.normal,
+                        ..face
+                    });
+                }
+                m.elements[i].twin = Some(m.elements.len() as u32);
+                m.elements.push(Element {
+                    first_face: first_face as u32,
+                    patch: m.patches.len() as u32,
+                    normal: -e.normal,
+                    anchor_normal: -e.anchor_normal,
+                    twin: Some(i as u32),
+                    ..e
+                });
+            }
+            m.patches.push(Patch {
+                corners: front.corners.map(|[a, b, c]| [a, c, b]),
+                first_element: first as u32,
+                normal: -front.normal,
+                anchor_normal: -front.anchor_normal,
+                ..front
             });
         }
-        let [a, b, c] = front.corners;
-        patches.push(Patch {
-            corners: [a, c, b],
-            first_element: first as u32,
-            normal: -front.normal,
-            ..front
-        });
+    }
+}
+
+/// Area, centroid, mean normal and anchor of a run of faces.
+struct Summary {
+    area: f64,
+    centroid: DVec3,
+    normal: DVec3,
+    anchor: DVec3,
+    anchor_normal: DVec3,
+}
+
+impl Summary {
+    fn of(faces: &[Face]) -> Summary {
+        if let [f] = faces {
+            return Summary {
+                area: f.area,
+                centroid: f.centroid,
+                normal: f.normal,
+                anchor: f.centroid,
+                anchor_normal: f.normal,
+            };
+        }
+        let area: f64 = faces.iter().map(|f| f.area).sum();
+        let centroid = faces.iter().map(|f| f.centroid * f.area).sum::<DVec3>() / area;
+        let mean: DVec3 = faces.iter().map(|f| f.normal * f.area).sum();
+        // Within the clustering cone the mean cannot vanish; the first face's normal is the
+        // fallback all the same.
+        let normal = mean.try_normalize().unwrap_or(faces[0].normal);
+        let nearest = faces
+            .iter()
+            .min_by(|a, b| {
+                a.centroid
+                    .distance_squared(centroid)
+                    .total_cmp(&b.centroid.distance_squared(centroid))
+            })
+            .expect("a run of faces is not empty");
+        Summary {
+            area,
+            centroid,
+            normal,
+            anchor: nearest.centroid,
+            anchor_normal: nearest.normal,
+        }
     }
 }

@@ -322,6 +322,11 @@ impl RawParams {
         // Asking for a form-factor output asks for the form factors.
         let form_factors =
             form_factors || aggregate != Aggregate::None || ff_format != FfFormat::Json;
+        // Form-factor rows and their element records are per triangle (API.md).
+        let mesh = MeshParams {
+            cluster: !form_factors,
+            ..mesh
+        };
         Ok(SolveParams {
             method,
             resolution,

@@ -57,12 +57,17 @@ pub fn direct_irradiance(scene: &Scene, mesh: &Mesh, vis: &VisScene) -> Vec<[f64
     if scene.lights.is_empty() {
         return vec![[0.0; 3]; n];
     }
-    // Each element's polygon in the visibility scene (a double-sided pair shares one).
-    let mut polygon = vec![u32::MAX; n];
+    // Each element's polygons in the visibility scene (one per face, contiguous; a
+    // double-sided pair shares them).
+    let mut polygons = vec![(u32::MAX, 0u32); n];
     for (k, p) in vis.polygons.iter().enumerate() {
         for r in [p.front, p.back] {
             if (r as usize) < n {
-                polygon[r as usize] = k as u32;
+                let span = &mut polygons[r as usize];
+                if span.0 == u32::MAX {
+                    *span = (k as u32, 0);
+                }
+                span.1 += 1;
             }
         }
     }
@@ -73,23 +78,36 @@ pub fn direct_irradiance(scene: &Scene, mesh: &Mesh, vis: &VisScene) -> Vec<[f64
         .into_par_iter()
         .map_init(Vec::new, |stack, i| {
             let e = &mesh.elements[i];
-            let corners = mesh.element_corners(i);
-            let own = polygon[i];
+            let (lo, count) = polygons[i];
+            // The shadow segment ends on the element (its anchor), so its own faces never
+            // block it.
             let blocked = |from: DVec3, stack: &mut Vec<u32>| {
                 vis.bsp.segment_blocked(
                     from - vis.centre,
-                    e.centroid - vis.centre,
-                    |s| s == own,
+                    e.anchor - vis.centre,
+                    |s| s >= lo && s - lo < count,
                     stack,
                 )
             };
             let mut sum = [0.0; 3];
             for light in &scene.lights {
-                let (g, from) = match geometry(light, e.centroid, e.normal, corners, e.area, far) {
-                    Some(x) => x,
-                    None => continue,
-                };
-                if blocked(from, stack) {
+                // The factor averaged over the element's faces, by area.
+                let mut g = 0.0;
+                let mut from = None;
+                for (f, face) in e.faces().zip(mesh.faces_of(i)) {
+                    let corners = mesh.face_corners(f);
+                    if let Some((gf, x)) =
+                        geometry(light, face.centroid, face.normal, corners, face.area, far)
+                    {
+                        g += gf * face.area / e.area;
+                        from.get_or_insert(match light.kind {
+                            LightKind::Directional => e.anchor + (x - face.centroid),
+                            _ => x,
+                        });
+                    }
+                }
+                let Some(from) = from else { continue };
+                if g <= 0.0 || blocked(from, stack) {
                     continue;
                 }
                 for c in 0..3 {

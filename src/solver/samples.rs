@@ -2,6 +2,88 @@
 
 use glam::DVec3;
 
+use crate::mesh::Mesh;
+
+/// The hemicube positions of patch `p` for `n²` samples, each with the normal its hemicube
+/// faces along, in `out`: on a triangle patch the centroids of [`sample_points`] with the
+/// patch's normal; on a cluster its anchor for one sample, else up to `n²` of its faces, one
+/// per cell of an `n × n` stratification of equal area along its two longest extents (the
+/// face nearest each cell's centroid, with that face's own normal, so a curved cluster is
+/// sampled where it faces). Cells hold about equal areas, so samples average with equal
+/// weights.
+pub fn patch_samples(mesh: &Mesh, p: usize, n: usize, out: &mut Vec<(DVec3, DVec3)>) {
+    out.clear();
+    let patch = &mesh.patches[p];
+    match patch.corners {
+        Some(corners) => {
+            let mut points = Vec::with_capacity(n * n);
+            sample_points(&corners, n, &mut points);
+            out.extend(points.into_iter().map(|x| (x, patch.normal)));
+        }
+        None if n == 1 => out.push((patch.anchor, patch.anchor_normal)),
+        None => {
+            let faces = &mesh.faces[mesh.patch_faces(p)];
+            let bounds: crate::geometry::Aabb = faces.iter().map(|f| f.centroid).collect();
+            let extent = bounds.max - bounds.min;
+            // The two axes of the largest extent: n strips of equal area along the first,
+            // each cut into n runs of equal area along the second.
+            let mut axes = [DVec3::X, DVec3::Y, DVec3::Z];
+            axes.sort_by(|a, b| b.dot(extent).total_cmp(&a.dot(extent)));
+            let mut order: Vec<usize> = (0..faces.len()).collect();
+            let along = |axis: DVec3, order: &mut [usize]| {
+                order.sort_by(|&a, &b| {
+                    axis.dot(faces[a].centroid)
+                        .total_cmp(&axis.dot(faces[b].centroid))
+                })
+            };
+            along(axes[0], &mut order);
+            for strip in equal_area(faces, &order, n) {
+                let mut run: Vec<usize> = order[strip].to_vec();
+                along(axes[1], &mut run);
+                for r in equal_area(faces, &run, n) {
+                    out.push(nearest(faces, &run[r]));
+                }
+            }
+        }
+    }
+}
+
+/// Cuts `order` into at most `n` consecutive runs of about equal area (fewer when there
+/// are fewer faces than runs).
+fn equal_area(
+    faces: &[crate::mesh::Face],
+    order: &[usize],
+    n: usize,
+) -> Vec<std::ops::Range<usize>> {
+    let total: f64 = order.iter().map(|&f| faces[f].area).sum();
+    let mut runs = Vec::with_capacity(n);
+    let (mut start, mut area) = (0, 0.0);
+    for (k, &f) in order.iter().enumerate() {
+        area += faces[f].area;
+        if area >= total * (runs.len() + 1) as f64 / n as f64 || k + 1 == order.len() {
+            runs.push(start..k + 1);
+            start = k + 1;
+        }
+    }
+    runs
+}
+
+/// The centroid and normal of the face of `run` nearest the run's area-weighted centroid.
+fn nearest(faces: &[crate::mesh::Face], run: &[usize]) -> (DVec3, DVec3) {
+    let area: f64 = run.iter().map(|&f| faces[f].area).sum();
+    let c = run.iter().map(|&f| faces[f].centroid * faces[f].area).sum::<DVec3>() / area;
+    let f = run
+        .iter()
+        .map(|&f| &faces[f])
+        .min_by(|a, b| {
+            a.centroid
+                .distance_squared(c)
+                .total_cmp(&b.centroid.distance_squared(c))
+        })
+        .expect("runs are not empty");
+    (f.centroid, f.normal)
+}
+
 /// The centroids of the `n²` congruent sub-triangles of `t` (n per edge): equal-area samples
 /// of the patch, so their form factors average with equal weights.
 pub fn sample_points(t: &[DVec3; 3], n: usize, out: &mut Vec<DVec3>) {

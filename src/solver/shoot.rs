@@ -20,9 +20,9 @@ use std::time::Instant;
 use rayon::prelude::*;
 
 use super::problem::Problem;
-use super::samples::{rotation, sample_points};
+use super::samples::{patch_samples, rotation};
 use super::{Control, Solution};
-use crate::geometry::point_to_polygon;
+use crate::geometry::point_to_outline;
 use crate::hemicube::Frame;
 use crate::params::{SolveParams, Transfer};
 use crate::visibility::{Accum, Visibility, Workspaces};
@@ -155,7 +155,8 @@ fn select(unshot: &[[f64; 3]], mesh: &crate::mesh::Mesh, k: usize, out: &mut Vec
 /// Reused buffers for one shot.
 #[derive(Default)]
 struct Slot {
-    points: Vec<glam::DVec3>,
+    /// Hemicube positions and their normals.
+    points: Vec<(glam::DVec3, glam::DVec3)>,
     coverage: Vec<(u32, f64, f64)>,
     scratch: Vec<glam::DVec3>,
     /// The shot's result: `(receiver, F(receiver → patch))`.
@@ -179,8 +180,8 @@ fn shoot_row(
         return;
     }
     let side = (params.samples as f64).sqrt().round() as usize;
-    sample_points(&patch.corners, side, &mut slot.points);
-    for (si, &pt) in slot.points.iter().enumerate() {
+    patch_samples(p.mesh, pi, side, &mut slot.points);
+    for (si, &(pt, normal)) in slot.points.iter().enumerate() {
         let angle = if params.rotate {
             rotation(params.seed, shot, si)
         } else {
@@ -188,7 +189,7 @@ fn shoot_row(
         };
         ws.form_factors(
             p.vis,
-            &Frame::new(pt - p.vis.centre, patch.normal, angle),
+            &Frame::new(pt - p.vis.centre, normal, angle),
             acc,
         );
     }
@@ -217,14 +218,20 @@ fn shoot_row(
 /// receiver outside the patch gets the closed-form factor from its centre to the patch, which
 /// is what the analytic transfer gives with full visibility, with no hemicube drawn.
 fn closed_form_row(p: &Problem, pi: usize, slot: &mut Slot) {
-    let patch = &p.mesh.patches[pi];
-    let own = patch.first_element as usize..(patch.first_element + patch.element_count) as usize;
+    let mesh = p.mesh;
+    let patch = &mesh.patches[pi];
+    let own = patch.elements();
     slot.row.clear();
-    for (j, e) in p.mesh.elements.iter().enumerate() {
+    for (j, e) in mesh.elements.iter().enumerate() {
         if own.contains(&j) {
             continue;
         }
-        let f = point_to_polygon(e.centroid, e.normal, &patch.corners, &mut slot.scratch);
+        let f = point_to_outline(
+            e.centroid,
+            e.normal,
+            mesh.outline(patch.outline),
+            &mut slot.scratch,
+        );
         if f > 0.0 {
             slot.row.push((j as u32, f));
         }
@@ -253,7 +260,7 @@ fn transfer(
     p: &Problem,
     params: &SolveParams,
     patch: &crate::mesh::Patch,
-    points: &[glam::DVec3],
+    points: &[(glam::DVec3, glam::DVec3)],
     j: usize,
     seen: Seen,
     scratch: &mut Vec<glam::DVec3>,
@@ -264,10 +271,9 @@ fn transfer(
     if params.transfer == Transfer::Hemicube {
         return classical;
     }
-    let corners = p.mesh.element_corners(j);
     let closed_form: f64 = points
         .iter()
-        .map(|&x| point_to_polygon(x, patch.normal, &corners, scratch))
+        .map(|&(x, n)| point_to_outline(x, n, p.mesh.outline(e.outline), scratch))
         .sum::<f64>()
         / points.len() as f64;
     if closed_form <= 0.0 {
@@ -279,7 +285,7 @@ fn transfer(
     } else {
         seen.visible / closed_form
     };
-    visible * point_to_polygon(e.centroid, e.normal, &patch.corners, scratch)
+    visible * point_to_outline(e.centroid, e.normal, p.mesh.outline(patch.outline), scratch)
 }
 
 /// Shoots patch `pi`'s unshot radiosity to the receivers of its row `(j, F(j → pi))`.

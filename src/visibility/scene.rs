@@ -10,7 +10,7 @@ use crate::mesh::Mesh;
 /// what lies behind it, and what lands on it is absorbed.
 pub const ABSORBED: u32 = u32::MAX - 1;
 
-/// One opaque polygon: a mesh element, or both faces of a double-sided one.
+/// One opaque polygon: a face of a mesh element (both sides of a double-sided one).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Polygon {
     /// Corners, relative to [`VisScene::centre`].
@@ -75,12 +75,15 @@ impl VisScene {
                 Some(t) => t,
                 None => ABSORBED,
             };
-            polygons.push(Polygon {
-                corners: mesh.element_corners(i).map(|p| p - centre),
-                normal: e.normal,
-                front: i as u32,
-                back,
-            });
+            // Every face of a cluster is seen, and credits the cluster.
+            for f in e.faces() {
+                polygons.push(Polygon {
+                    corners: mesh.face_corners(f).map(|p| p - centre),
+                    normal: mesh.faces[f].normal,
+                    front: i as u32,
+                    back,
+                });
+            }
         }
         // World coordinates carry rounding of ~1.1e-16 of their magnitude, which centring
         // does not remove: far from the origin it can exceed any epsilon relative to the
