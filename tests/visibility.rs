@@ -111,7 +111,8 @@ fn the_bit_buffer_needs_a_64th_of_the_z_buffer() {
 }
 
 /// Hierarchical occlusion culling (issue 16) is exact: with it the bit buffer gives every
-/// receiver the same visible and covered form factors, bit for bit, as without it; and in a
+/// receiver the same visible form factors, bit for bit, as without it (and every
+/// single-triangle receiver the same covered ones); and in a
 /// building of rooms it skips most of the geometry.
 #[test]
 fn culling_changes_no_form_factor_and_skips_hidden_rooms() {
@@ -148,7 +149,15 @@ fn culling_changes_no_form_factor_and_skips_hidden_rooms() {
                     off.form_factors(&vis, &frame, &mut b);
                     a.drain_with_coverage(&mut ra);
                     b.drain_with_coverage(&mut rb);
-                    assert_eq!(ra, rb, "{name}, N = {n}, element {i}");
+                    // A cluster's hidden faces are skipped whole, pixels they cover and
+                    // all: its covered factor is what was projected, its visible one exact.
+                    let single = |r: &mut Vec<(u32, f64, f64)>| {
+                        for x in r.iter_mut().filter(|x| !mesh.is_single(x.0 as usize)) {
+                            x.2 = 0.0;
+                        }
+                        std::mem::take(r)
+                    };
+                    assert_eq!(single(&mut ra), single(&mut rb), "{name}, N = {n}, element {i}");
                 }
             }
             let skipped = 1.0 - on.projected as f64 / off.projected as f64;

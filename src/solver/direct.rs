@@ -1,6 +1,6 @@
 //! Direct light from `KHR_lights_punctual` lights: the illuminance each element's front
-//! receives, with exact point-to-point visibility through the BSP tree (a shadow segment from
-//! the light to the element's centre).
+//! receives, with exact point-to-point visibility through the BSP tree (shadow segments from
+//! the light to points on the element's faces).
 //!
 //! Conventions of the extension: point and spot intensity is luminous intensity (candela),
 //! so an unoccluded element at distance `d` receives `E = I cos θ / d²` lux; a directional
@@ -13,12 +13,15 @@
 //! A point or spot light's `cos θ / d²` is averaged over the element exactly: it is the
 //! solid angle the element subtends at the light over its area (Van Oosterom and Strackee's
 //! formula), so elements close to a light are right however large; the spot falloff and the
-//! range window are taken at the element's centre, and so is visibility (an element is lit
-//! or in shadow as a whole).
+//! range window are taken at each face's centre. Visibility is fractional: the lit share of
+//! each face, from shadow segments to up to 16 points spread over it (see
+//! [`SHADOW_SAMPLES_PER_EDGE`]).
 
 use glam::DVec3;
 use rayon::prelude::*;
 
+use super::samples::sample_points;
+use crate::geometry::longest_edge;
 use crate::mesh::Mesh;
 use crate::scene::{Light, LightKind, Scene};
 use crate::visibility::VisScene;
@@ -57,67 +60,81 @@ pub fn direct_irradiance(scene: &Scene, mesh: &Mesh, vis: &VisScene) -> Vec<[f64
     if scene.lights.is_empty() {
         return vec![[0.0; 3]; n];
     }
-    // Each element's polygons in the visibility scene (one per face, contiguous; a
-    // double-sided pair shares them).
-    let mut polygons = vec![(u32::MAX, 0u32); n];
-    for (k, p) in vis.polygons.iter().enumerate() {
+    // Each element's polygons in the visibility scene: one per face, contiguous and in face
+    // order (a double-sided pair shares them).
+    let mut first_polygon = vec![u32::MAX; n];
+    for (k, p) in vis.polygons.iter().enumerate().rev() {
         for r in [p.front, p.back] {
             if (r as usize) < n {
-                let span = &mut polygons[r as usize];
-                if span.0 == u32::MAX {
-                    *span = (k as u32, 0);
-                }
-                span.1 += 1;
+                first_polygon[r as usize] = k as u32;
             }
         }
     }
     // Far enough that a directional light's shadow segment leaves the scene.
     let bounds = scene.bounds();
     let far = 4.0 * bounds.diagonal().max(f64::MIN_POSITIVE);
+    let spacing = match mesh.params.element_size {
+        s if s > 0.0 => s / SHADOW_SAMPLES_PER_EDGE as f64,
+        _ => f64::INFINITY,
+    };
     (0..n)
         .into_par_iter()
-        .map_init(Vec::new, |stack, i| {
-            let e = &mesh.elements[i];
-            let (lo, count) = polygons[i];
-            // The shadow segment ends on the element (its anchor), so its own faces never
-            // block it.
-            let blocked = |from: DVec3, stack: &mut Vec<u32>| {
-                vis.bsp.segment_blocked(
-                    from - vis.centre,
-                    e.anchor - vis.centre,
-                    |s| s >= lo && s - lo < count,
-                    stack,
-                )
-            };
-            let mut sum = [0.0; 3];
-            for light in &scene.lights {
-                // The factor averaged over the element's faces, by area.
-                let mut g = 0.0;
-                let mut from = None;
-                for (f, face) in e.faces().zip(mesh.faces_of(i)) {
-                    let corners = mesh.face_corners(f);
-                    if let Some((gf, x)) =
-                        geometry(light, face.centroid, face.normal, corners, face.area, far)
-                    {
-                        g += gf * face.area / e.area;
-                        from.get_or_insert(match light.kind {
-                            LightKind::Directional => e.anchor + (x - face.centroid),
-                            _ => x,
-                        });
+        .map_init(
+            || (Vec::new(), Vec::new()),
+            |(stack, points), i| {
+                let e = &mesh.elements[i];
+                let mut sum = [0.0; 3];
+                for light in &scene.lights {
+                    let mut g = 0.0;
+                    for (k, f) in e.faces().enumerate() {
+                        let face = &mesh.faces[f];
+                        let corners = mesh.face_corners(f);
+                        let Some((gf, from)) =
+                            geometry(light, face.centroid, face.normal, corners, face.area, far)
+                        else {
+                            continue;
+                        };
+                        // The lit fraction of the face, from shadow segments to points spread
+                        // over it; a segment ends on the face, so the face itself never blocks
+                        // it, and is skipped only against rounding.
+                        let side = ((longest_edge(&corners) / spacing).ceil() as usize)
+                            .clamp(1, SHADOW_SAMPLES_PER_EDGE);
+                        sample_points(&corners, side, points);
+                        let own = first_polygon[i] + k as u32;
+                        let lit = points
+                            .iter()
+                            .filter(|&&x| {
+                                let from = match light.kind {
+                                    LightKind::Directional => x + (from - face.centroid),
+                                    _ => from,
+                                };
+                                !vis.bsp.segment_blocked(
+                                    from - vis.centre,
+                                    x - vis.centre,
+                                    |s| s == own,
+                                    stack,
+                                )
+                            })
+                            .count();
+                        g += gf * face.area / e.area * lit as f64 / points.len() as f64;
+                    }
+                    if g > 0.0 {
+                        for c in 0..3 {
+                            sum[c] += light.intensity[c] * g;
+                        }
                     }
                 }
-                let Some(from) = from else { continue };
-                if g <= 0.0 || blocked(from, stack) {
-                    continue;
-                }
-                for c in 0..3 {
-                    sum[c] += light.intensity[c] * g;
-                }
-            }
-            sum
-        })
+                sum
+            },
+        )
         .collect()
 }
+
+/// Shadow segments per face edge: up to 4 × 4 = 16 per element-sized face, spaced an
+/// element size / 4 apart (a face smaller than that gets one, at its centroid; clustered
+/// faces are that small). Tying the spacing to the element size, not to the face, makes a
+/// shadow's edge land the same way however finely the input is tessellated.
+const SHADOW_SAMPLES_PER_EDGE: usize = 4;
 
 /// The light's geometric factor at the element (`E = intensity × factor`) and the point its
 /// shadow segment starts from; `None` when the element's front cannot receive it.

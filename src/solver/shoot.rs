@@ -280,7 +280,10 @@ fn transfer(
         return classical;
     }
     let largest_pixel = 4.0 / (std::f64::consts::PI * (resolution * resolution) as f64);
-    let visible = if closed_form >= RESOLVED_PIXELS * largest_pixel && seen.covered > 0.0 {
+    // A cluster's covered pixels are not all counted: culling skips the hidden faces of a
+    // partly visible cluster whole, so only its closed form measures all of it.
+    let resolved = closed_form >= RESOLVED_PIXELS * largest_pixel && p.mesh.is_single(j);
+    let visible = if resolved && seen.covered > 0.0 {
         seen.visible / seen.covered
     } else {
         seen.visible / closed_form
