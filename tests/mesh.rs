@@ -92,7 +92,10 @@ fn area_is_conserved_at_every_level() {
         }
         for e in &mesh.elements {
             let sum: f64 = e.faces().map(|f| mesh.faces[f].area).sum();
-            assert!((sum - e.area).abs() <= AREA_REL * e.area, "es {es}: element area");
+            assert!(
+                (sum - e.area).abs() <= AREA_REL * e.area,
+                "es {es}: element area"
+            );
         }
         for p in &mesh.patches {
             let sum: f64 = p.elements().map(|i| mesh.elements[i].area).sum();
@@ -277,8 +280,7 @@ fn double_sided_surfaces_get_a_back_face_twin_for_every_element() {
                 assert_eq!(twin.normal, -e.normal);
                 assert_eq!(twin.area, e.area);
                 let corners = |e: &hemibake::mesh::Element| {
-                    let mut v: Vec<u32> =
-                        e.faces().flat_map(|f| mesh.faces[f].vertices).collect();
+                    let mut v: Vec<u32> = e.faces().flat_map(|f| mesh.faces[f].vertices).collect();
                     v.sort();
                     v
                 };

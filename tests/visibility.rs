@@ -157,7 +157,11 @@ fn culling_changes_no_form_factor_and_skips_hidden_rooms() {
                         }
                         std::mem::take(r)
                     };
-                    assert_eq!(single(&mut ra), single(&mut rb), "{name}, N = {n}, element {i}");
+                    assert_eq!(
+                        single(&mut ra),
+                        single(&mut rb),
+                        "{name}, N = {n}, element {i}"
+                    );
                 }
             }
             let skipped = 1.0 - on.projected as f64 / off.projected as f64;

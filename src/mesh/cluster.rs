@@ -178,9 +178,16 @@ mod tests {
                 }
             }
         }
-        assert!(seen.iter().all(|&n| n == 1), "every unit in exactly one cluster");
+        assert!(
+            seen.iter().all(|&n| n == 1),
+            "every unit in exactly one cluster"
+        );
         // 400 m² in clusters of at most π · 2² ≈ 12.6 m²: far fewer clusters than units.
-        assert!(clusters.len() > 400 / 13 && clusters.len() < units.len() / 4, "{}", clusters.len());
+        assert!(
+            clusters.len() > 400 / 13 && clusters.len() < units.len() / 4,
+            "{}",
+            clusters.len()
+        );
     }
 
     #[test]

@@ -48,7 +48,9 @@ pub(super) fn boundary(
     let mut outgoing: HashMap<u32, Vec<u32>> = HashMap::new();
     let mut starts = Vec::new();
     for &(a, b) in &order {
-        let n = open.get_mut(&(a, b)).expect("every ordered edge was counted");
+        let n = open
+            .get_mut(&(a, b))
+            .expect("every ordered edge was counted");
         if *n > 0 {
             *n -= 1;
             outgoing.entry(a).or_default().push(b);

@@ -50,7 +50,10 @@ pub fn subdivide(scene: &Scene, params: &MeshParams) -> Result<Mesh, MeshError> 
         let normal = triangle_normal(&tri.vertices).unwrap_or(DVec3::Z);
         let triangle = ti as u32;
         if clustering && longest_edge(&tri.vertices) <= patch_size * FITS {
-            let Ok(()) = bisect(tri.vertices, element_size, &mut |v| -> Result<_, Infallible> {
+            let Ok(()) = bisect(tri.vertices, element_size, &mut |v| -> Result<
+                _,
+                Infallible,
+            > {
                 small.push(Unit {
                     corners: v,
                     vertices: v.map(|p| b.welder.index_of(p)),

@@ -60,13 +60,17 @@ pub fn direct_irradiance(scene: &Scene, mesh: &Mesh, vis: &VisScene) -> Vec<[f64
     if scene.lights.is_empty() {
         return vec![[0.0; 3]; n];
     }
-    // Each element's polygons in the visibility scene: one per face, contiguous and in face
-    // order (a double-sided pair shares them).
-    let mut first_polygon = vec![u32::MAX; n];
-    for (k, p) in vis.polygons.iter().enumerate().rev() {
+    // Each element's polygons in the visibility scene: contiguous (a double-sided pair
+    // shares them).
+    let mut polygons = vec![(u32::MAX, 0u32); n];
+    for (k, p) in vis.polygons.iter().enumerate() {
         for r in [p.front, p.back] {
             if (r as usize) < n {
-                first_polygon[r as usize] = k as u32;
+                let span = &mut polygons[r as usize];
+                if span.0 == u32::MAX {
+                    span.0 = k as u32;
+                }
+                span.1 += 1;
             }
         }
     }
@@ -86,7 +90,7 @@ pub fn direct_irradiance(scene: &Scene, mesh: &Mesh, vis: &VisScene) -> Vec<[f64
                 let mut sum = [0.0; 3];
                 for light in &scene.lights {
                     let mut g = 0.0;
-                    for (k, f) in e.faces().enumerate() {
+                    for f in e.faces() {
                         let face = &mesh.faces[f];
                         let corners = mesh.face_corners(f);
                         let Some((gf, from)) =
@@ -96,11 +100,12 @@ pub fn direct_irradiance(scene: &Scene, mesh: &Mesh, vis: &VisScene) -> Vec<[f64
                         };
                         // The lit fraction of the face, from shadow segments to points spread
                         // over it; a segment ends on the face, so the face itself never blocks
-                        // it, and is skipped only against rounding.
+                        // it, and the element's own polygons are skipped against rounding
+                        // (an element lies within a 26° cone: it cannot shade itself).
                         let side = ((longest_edge(&corners) / spacing).ceil() as usize)
                             .clamp(1, SHADOW_SAMPLES_PER_EDGE);
                         sample_points(&corners, side, points);
-                        let own = first_polygon[i] + k as u32;
+                        let (lo, count) = polygons[i];
                         let lit = points
                             .iter()
                             .filter(|&&x| {
@@ -111,7 +116,7 @@ pub fn direct_irradiance(scene: &Scene, mesh: &Mesh, vis: &VisScene) -> Vec<[f64
                                 !vis.bsp.segment_blocked(
                                     from - vis.centre,
                                     x - vis.centre,
-                                    |s| s == own,
+                                    |s| s >= lo && s - lo < count,
                                     stack,
                                 )
                             })

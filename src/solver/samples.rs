@@ -71,7 +71,11 @@ fn equal_area(
 /// The centroid and normal of the face of `run` nearest the run's area-weighted centroid.
 fn nearest(faces: &[crate::mesh::Face], run: &[usize]) -> (DVec3, DVec3) {
     let area: f64 = run.iter().map(|&f| faces[f].area).sum();
-    let c = run.iter().map(|&f| faces[f].centroid * faces[f].area).sum::<DVec3>() / area;
+    let c = run
+        .iter()
+        .map(|&f| faces[f].centroid * faces[f].area)
+        .sum::<DVec3>()
+        / area;
     let f = run
         .iter()
         .map(|&f| &faces[f])

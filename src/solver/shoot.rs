@@ -187,11 +187,7 @@ fn shoot_row(
         } else {
             0.0
         };
-        ws.form_factors(
-            p.vis,
-            &Frame::new(pt - p.vis.centre, normal, angle),
-            acc,
-        );
+        ws.form_factors(p.vis, &Frame::new(pt - p.vis.centre, normal, angle), acc);
     }
     acc.drain_with_coverage(&mut slot.coverage);
     let weight = 1.0 / slot.points.len() as f64;

@@ -9,6 +9,7 @@ mod bsp_front_to_back;
 mod bsp_ids;
 mod coverage;
 mod idbuffer;
+mod merge;
 mod pool;
 mod rows;
 mod scene;

@@ -11,10 +11,10 @@ use crate::mesh::Mesh;
 pub const ABSORBED: u32 = u32::MAX - 1;
 
 /// One opaque polygon: a face of a mesh element (both sides of a double-sided one).
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(Clone, Debug, PartialEq)]
 pub struct Polygon {
-    /// Corners, relative to [`VisScene::centre`].
-    pub corners: [DVec3; 3],
+    /// Corners of a convex polygon, relative to [`VisScene::centre`].
+    pub corners: Vec<DVec3>,
     pub normal: DVec3,
     /// Receiver credited when the front is seen.
     pub front: u32,
@@ -53,7 +53,7 @@ impl VisScene {
         let input: Vec<(Vec<DVec3>, DVec3)> = v
             .polygons
             .iter()
-            .map(|p| (p.corners.to_vec(), p.normal))
+            .map(|p| (p.corners.clone(), p.normal))
             .collect();
         v.bsp = bsp::build_cancellable(&input, heuristic, v.noise, cancelled)?;
         Some(v)
@@ -75,11 +75,12 @@ impl VisScene {
                 Some(t) => t,
                 None => ABSORBED,
             };
-            // Every face of a cluster is seen, and credits the cluster.
-            for f in e.faces() {
+            // Every face of a cluster is seen, and credits the cluster; a flat cluster's
+            // faces are merged into a few convex polygons first.
+            for (corners, normal) in super::merge::element_polygons(mesh, i) {
                 polygons.push(Polygon {
-                    corners: mesh.face_corners(f).map(|p| p - centre),
-                    normal: mesh.faces[f].normal,
+                    corners: corners.into_iter().map(|p| p - centre).collect(),
+                    normal,
                     front: i as u32,
                     back,
                 });
@@ -91,7 +92,7 @@ impl VisScene {
         let magnitude = centre.abs().max_element()
             + polygons
                 .iter()
-                .flat_map(|p| p.corners)
+                .flat_map(|p| p.corners.iter())
                 .map(|c| c.abs().max_element())
                 .fold(0.0, f64::max);
         VisScene {
