@@ -1,11 +1,11 @@
 //! How a bake scales with a level's tessellation (issue 16): the hall of `hemibake::scenes`
 //! at densities 1, 4, 8 and 16 (about 1k, 16k, 65k and 260k triangles of the same shapes),
 //! meshed at `quality=medium`, side by side in one run: triangles, patches, elements, BSP
-//! build time / depth / fragments, the fraction of fragments culling skips (over 20 shooters),
-//! then `shots` shots of the solve (`--shots N`, default 200; a full bake of the dense levels
-//! is not affordable until patches are coarser than triangles) with the time per shot, wall
-//! and CPU time, the heap's peak, and per-node mean radiosity of the flat surfaces (floor,
-//! walls, roof) against the densest run.
+//! build time / depth / fragments (polygons after merging coplanar faces of an element), the
+//! fraction of fragments culling skips (over 20 shooters), then the whole bake at `medium`
+//! (to its tolerance, or `--shots N` shots) with the time per shot, wall and CPU time, the
+//! heap's peak, and per-node mean radiosity of the flat surfaces (floor, walls, roof) against
+//! the densest run, and the growth exponent of the bake time from ~16k to ~260k triangles.
 //!
 //! `cargo run --release --example scale [-- --shots N --max-density D]`
 
@@ -46,7 +46,7 @@ const FLAT: [&str; 3] = ["floor", "walls", "roof"];
 
 fn main() {
     ALLOC.install();
-    let shots = arg("--shots", 200);
+    let shots = arg("--shots", 0);
     let max_density = arg("--max-density", 16);
     println!(
         "{:>9} {:>9} {:>9} {:>7} {:>6} {:>9} {:>7} {:>6} {:>9} {:>8} {:>8} {:>9} {:>8}",
@@ -65,13 +65,16 @@ fn main() {
         "unshot"
     );
     let mut means: Vec<(usize, Vec<[f64; 3]>)> = Vec::new();
+    let mut walls: Vec<(f64, f64)> = Vec::new();
     for d in [1usize, 4, 8, 16].into_iter().filter(|&d| d <= max_density) {
         let spec = hemibake::scenes::hall(d);
         let scene = hemibake::scene::import(&spec.to_glb(), &Default::default()).unwrap();
         let shots_text = shots.to_string();
-        let raw =
-            RawParams::from_pairs([("quality", "medium"), ("max_shots", shots_text.as_str())])
-                .unwrap();
+        let mut pairs = vec![("quality", "medium")];
+        if shots > 0 {
+            pairs.push(("max_shots", shots_text.as_str()));
+        }
+        let raw = RawParams::from_pairs(pairs).unwrap();
         let params = raw.validate(scene.bounds().diagonal()).unwrap();
         let mesh = hemibake::mesh::subdivide(&scene, &params.mesh).unwrap();
         let t = Instant::now();
@@ -127,11 +130,26 @@ fn main() {
             })
             .collect();
         means.push((scene.triangles.len(), flat));
+        walls.push((scene.triangles.len() as f64, wall_s));
+    }
+    if let (Some(a), Some(b)) = (walls.iter().find(|w| w.0 > 10_000.0), walls.last()) {
+        if b.0 > a.0 {
+            println!(
+                "\nbake wall time from {:.0} to {:.0} triangles: {:.1}× ({:.2} s → {:.2} s), \
+                 exponent {:.2}",
+                a.0,
+                b.0,
+                b.1 / a.1,
+                a.1,
+                b.1,
+                (b.1 / a.1).ln() / (b.0 / a.0).ln()
+            );
+        }
     }
     if let Some((_, densest)) = means.last().cloned() {
         println!(
-            "\nper-node mean radiosity (green) of the flat surfaces after those shots (not converged \
-             where the unshot fraction is large), and its difference from the densest run"
+            "\nper-node mean radiosity (green) of the flat surfaces (not converged where the unshot \
+             fraction is large), and its difference from the densest run"
         );
         for (triangles, flat) in &means {
             let cells: Vec<String> = FLAT
