@@ -81,6 +81,10 @@ pub struct Element {
     pub anchor_normal: DVec3,
     /// The element's outline: a range of [`Mesh::loops`].
     pub outline: Span,
+    /// Whether its faces lie in one plane (see [`FLAT`]): then closed forms through its
+    /// outline are exact; a curved cluster seen partly from behind is not what its outline
+    /// says.
+    pub flat: bool,
     /// The other face of a double-sided element (front ↔ back), if any.
     pub twin: Option<u32>,
 }
@@ -111,7 +115,13 @@ pub struct Patch {
     pub anchor_normal: DVec3,
     /// The patch's outline: a range of [`Mesh::loops`].
     pub outline: Span,
+    /// Whether its faces lie in one plane (see [`Element::flat`]).
+    pub flat: bool,
 }
+
+/// Faces count as one plane when every unit normal is within 1e-9 of the mean (≈ 4.5e-5
+/// rad): a tessellated plane up to rounding; any curvature a cluster can have is far more.
+pub const FLAT: f64 = 1e-9;
 
 impl Patch {
     pub fn elements(&self) -> std::ops::Range<usize> {

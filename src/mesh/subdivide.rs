@@ -8,6 +8,7 @@ use super::bisect::bisect;
 use super::cluster::{Adjacency, Grower, Unit};
 use super::count::{count, layout};
 use super::model::{Face, Span};
+
 use super::outline::boundary;
 use super::weld::Welder;
 use super::{Element, Mesh, MeshError, MeshParams, Patch};
@@ -135,6 +136,7 @@ impl Builder {
             anchor: s.anchor,
             anchor_normal: s.anchor_normal,
             outline,
+            flat: s.flat,
             twin: None,
         });
     }
@@ -179,6 +181,7 @@ impl Builder {
             anchor: s.anchor,
             anchor_normal: s.anchor_normal,
             outline,
+            flat: s.flat,
         });
     }
 
@@ -272,6 +275,7 @@ struct Summary {
     normal: DVec3,
     anchor: DVec3,
     anchor_normal: DVec3,
+    flat: bool,
 }
 
 impl Summary {
@@ -283,6 +287,7 @@ impl Summary {
                 normal: f.normal,
                 anchor: f.centroid,
                 anchor_normal: f.normal,
+                flat: true,
             };
         }
         let area: f64 = faces.iter().map(|f| f.area).sum();
@@ -305,6 +310,9 @@ impl Summary {
             normal,
             anchor: nearest.centroid,
             anchor_normal: nearest.normal,
+            flat: faces
+                .iter()
+                .all(|f| f.normal.dot(normal) >= 1.0 - super::model::FLAT),
         }
     }
 }

@@ -264,7 +264,10 @@ fn transfer(
     let resolution = params.resolution;
     let e = &p.mesh.elements[j];
     let classical = seen.visible * patch.area / e.area;
-    if params.transfer == Transfer::Hemicube {
+    // A curved cluster, shooting or receiving, is not what its outline says where part of it
+    // faces away: its closed forms would understate (or, in the ratio, overstate) the
+    // transfer, so it takes the hemicube's own, which conserves the power shot.
+    if params.transfer == Transfer::Hemicube || !e.flat || !patch.flat {
         return classical;
     }
     let closed_form: f64 = points
