@@ -178,3 +178,73 @@ fn convex(p: &[u32], flat: &impl Fn(u32) -> DVec2) -> bool {
         .iter()
         .all(|t| t.abs() <= STRAIGHT || t.signum() == sign)
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::geometry::point_to_polygon;
+    use crate::mesh::{subdivide, MeshParams};
+
+    /// The perpendicular squares cut into 24 × 24 cells each, clustered at 0.25.
+    fn mesh() -> Mesh {
+        let spec = crate::scenes::perpendicular_squares().gridded(|_, _| (24, 24));
+        let scene = crate::scene::import(&spec.to_glb(), &Default::default()).unwrap();
+        subdivide(
+            &scene,
+            &MeshParams::resolve(Some(0.25), Some(0.5), 1.0).unwrap(),
+        )
+        .unwrap()
+    }
+
+    #[test]
+    fn merged_polygons_are_convex_fewer_and_cover_the_element_exactly() {
+        let mesh = mesh();
+        let (mut faces, mut polygons) = (0, 0);
+        let mut s = Vec::new();
+        let eye = DVec3::new(0.7, 0.6, 0.8);
+        for (i, e) in mesh.elements.iter().enumerate() {
+            let pieces = element_polygons(&mesh, i);
+            faces += e.face_count as usize;
+            polygons += pieces.len();
+            let area: f64 = pieces
+                .iter()
+                .map(|(p, n)| {
+                    (1..p.len() - 1)
+                        .map(|k| (p[k] - p[0]).cross(p[k + 1] - p[0]).dot(*n) / 2.0)
+                        .sum::<f64>()
+                })
+                .sum();
+            assert!(
+                (area - e.area).abs() < 1e-12 * e.area,
+                "{area} vs {}",
+                e.area
+            );
+            for (p, n) in &pieces {
+                let k = p.len();
+                for j in 0..k {
+                    let (a, b, c) = (p[j], p[(j + 1) % k], p[(j + 2) % k]);
+                    assert!(
+                        (b - a).cross(c - b).dot(*n) > 0.0,
+                        "convex, no straight corner"
+                    );
+                }
+            }
+            // The same region: the same closed-form factor from a point that sees it.
+            let n = (e.centroid - eye).normalize();
+            let of_faces: f64 = e
+                .faces()
+                .map(|f| point_to_polygon(eye, n, &mesh.face_corners(f), &mut s))
+                .sum();
+            let of_pieces: f64 = pieces
+                .iter()
+                .map(|(p, _)| point_to_polygon(eye, n, p, &mut s))
+                .sum();
+            assert!(
+                (of_faces - of_pieces).abs() < 1e-12,
+                "{of_faces} vs {of_pieces}"
+            );
+        }
+        // Measured: 2,304 faces in 585 convex polygons.
+        assert!(polygons * 3 < faces, "{faces} faces, {polygons} polygons");
+    }
+}
