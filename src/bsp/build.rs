@@ -203,6 +203,7 @@ pub fn build_cancellable(
             bounds: Aabb::EMPTY,
             contained: false,
             subtree_fragments: 0,
+            tested: false,
             first_group: 0,
             group_count: 0,
         });
@@ -227,7 +228,7 @@ pub fn build_cancellable(
     bsp.points = points;
     compute_bounds(&mut bsp);
     bsp.group_fragments();
-    bsp.mark_contained();
+    bsp.mark_contained(&|_| false);
     Some(bsp)
 }
 
@@ -415,5 +416,20 @@ fn compute_bounds(bsp: &mut Bsp) {
         }
         bsp.nodes[i].bounds = b;
         bsp.nodes[i].subtree_fragments = count;
+    }
+    // Children come after their parents: a forward pass sees each parent's anchor (the
+    // fragment count of its nearest tested ancestor, itself included) first.
+    let mut anchor = vec![u32::MAX; bsp.nodes.len()];
+    for i in 0..bsp.nodes.len() {
+        let count = bsp.nodes[i].subtree_fragments;
+        if anchor[i] == u32::MAX || 2 * count as u64 <= anchor[i] as u64 {
+            bsp.nodes[i].tested = true;
+            anchor[i] = count;
+        }
+        for child in [bsp.nodes[i].front, bsp.nodes[i].back] {
+            if child != NONE {
+                anchor[child as usize] = anchor[i];
+            }
+        }
     }
 }

@@ -2,12 +2,24 @@
 //! fragment in it has all its fragments in it. Skipping a contained subtree skips whole
 //! polygons, so what a hemicube sums per polygon (visible and covered pixels alike) is
 //! unchanged for every polygon it still visits; culling uses only such subtrees.
+//!
+//! A hidden subtree adds no visible pixel either way, so only polygons whose covered pixels
+//! are read need this. [`Bsp::set_loose`] names the others (the faces of clustered
+//! receivers, whose visible fraction is taken against a closed form): their splits do not
+//! stop a subtree from being skipped.
 
 use super::{Bsp, NONE};
 
 impl Bsp {
+    /// Recomputes the `contained` flags of nodes and groups with the polygons `loose` accepts
+    /// treated as whole wherever their fragments are (see the module documentation).
+    pub fn set_loose(&mut self, loose: &dyn Fn(u32) -> bool) {
+        self.mark_contained(loose);
+        self.mark_groups_contained(loose);
+    }
+
     /// Sets every node's `contained` flag.
-    pub(super) fn mark_contained(&mut self) {
+    pub(super) fn mark_contained(&mut self, loose: &dyn Fn(u32) -> bool) {
         let n = self.nodes.len();
         let mut parent = vec![NONE; n];
         let mut depth = vec![0u32; n];
@@ -35,6 +47,9 @@ impl Bsp {
                 node.first_fragment as usize..(node.first_fragment + node.fragment_count) as usize;
             for f in &self.fragments[range] {
                 let s = f.source as usize;
+                if loose(f.source) {
+                    continue;
+                }
                 if home[s] == NONE {
                     home[s] = i as u32;
                     lca[s] = i as u32;

@@ -50,11 +50,12 @@ impl Bsp {
             self.nodes[i].first_group = first_group;
             self.nodes[i].group_count = self.groups.len() as u32 - first_group;
         }
-        self.mark_groups_contained();
+        self.mark_groups_contained(&|_| false);
     }
 
-    /// A group is contained when each of its polygons has all its fragments in it.
-    fn mark_groups_contained(&mut self) {
+    /// A group is contained when each of its polygons (but the loose ones) has all its
+    /// fragments in it.
+    pub(super) fn mark_groups_contained(&mut self, loose: &dyn Fn(u32) -> bool) {
         let sources = self
             .fragments
             .iter()
@@ -73,7 +74,7 @@ impl Bsp {
             }
             g.contained = self.fragments[range.clone()]
                 .iter()
-                .all(|f| here[f.source as usize] == total[f.source as usize]);
+                .all(|f| loose(f.source) || here[f.source as usize] == total[f.source as usize]);
             for f in &self.fragments[range] {
                 here[f.source as usize] = 0;
             }

@@ -61,6 +61,12 @@ pub struct Node {
     pub contained: bool,
     /// Fragments in this subtree, its own included.
     pub subtree_fragments: u32,
+    /// Whether an occlusion test of this subtree is worth its cost: it holds at most half the
+    /// fragments of the nearest ancestor that is tested (the root is). Down a chain of nodes
+    /// that each peel off a fragment (a curved mesh's few-cuts leaves), a subtree whose test
+    /// failed would otherwise be tested again at every level, one box per fragment; halving
+    /// keeps the tests on any path to about log₂ of its fragments.
+    pub tested: bool,
     /// Its own fragments' groups: `Bsp::groups[first_group..][..group_count]`.
     pub first_group: u32,
     pub group_count: u32,

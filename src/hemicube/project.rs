@@ -121,7 +121,10 @@ impl Projector {
         // and the other four faces need no work (the common case for small polygons).
         let first = face_of(self.above[0]);
         if self.above[1..].iter().all(|&p| face_of(p) == first) {
-            self.face_spans(first, &mut emit);
+            // Inside one face's closed cone is inside its frustum: no clipping to do.
+            self.a.clear();
+            self.a.extend(self.above.iter().map(|&p| first.view(p)));
+            self.screen_spans(first, &mut emit);
             return;
         }
         for face in FACES {
@@ -140,14 +143,18 @@ impl Projector {
     }
 
     fn face_spans(&mut self, face: Face, emit: &mut impl FnMut(&Span)) {
-        let n = self.n;
         self.a.clear();
         self.a.extend(self.above.iter().map(|&p| face.view(p)));
         // Frustum: |a| ≤ d, and b ≤ d; the top also needs b ≥ −d (sides have b = z ≥ 0).
-        let planes: [fn(DVec3) -> f64; 4] =
-            [|v| v.z - v.x, |v| v.z + v.x, |v| v.z - v.y, |v| v.z + v.y];
         let used = if face.is_top() { 4 } else { 3 };
-        for plane in &planes[..used] {
+        for k in 0..used {
+            // Written out, not as function pointers, so that each inlines.
+            let plane = |v: DVec3| match k {
+                0 => v.z - v.x,
+                1 => v.z + v.x,
+                2 => v.z - v.y,
+                _ => v.z + v.y,
+            };
             if self.a.iter().all(|&v| plane(v) >= 0.0) {
                 continue;
             }
@@ -157,6 +164,13 @@ impl Projector {
             clip(&self.a, plane, &mut self.b);
             std::mem::swap(&mut self.a, &mut self.b);
         }
+        self.screen_spans(face, emit);
+    }
+
+    /// Projects the face-local polygon in `self.a` (inside the face's frustum) to pixels and
+    /// emits its spans.
+    fn screen_spans(&mut self, face: Face, emit: &mut impl FnMut(&Span)) {
+        let n = self.n;
         if self.a.len() < 3 {
             return;
         }
@@ -173,10 +187,28 @@ impl Projector {
             let row = ((v.y * inv + b_shift) * half).clamp(0.0, rows as f64);
             self.screen.push(DVec2::new(col, row));
         }
+        // A polygon whose box holds no pixel centre covers nothing (most small polygons,
+        // seen from afar): done before the scan conversion's edge set-up.
+        let (lo, hi) = self.screen.iter().fold(
+            (DVec2::splat(f64::INFINITY), DVec2::splat(f64::NEG_INFINITY)),
+            |(lo, hi), &p| (lo.min(p), hi.max(p)),
+        );
+        if !holds_centre(lo.x, hi.x) || !holds_centre(lo.y, hi.y) {
+            return;
+        }
         spans(&self.screen, n, rows, &mut self.edges, |row, c0, c1| {
             emit(&Span { face, row, c0, c1 })
         });
     }
+}
+
+/// Whether `[lo, hi]` (pixel coordinates ≥ 0) holds a pixel centre `c + ½`: whether the last
+/// centre at or before `hi` is at or after `lo`. `hi + ½ ≥ ½`, so truncating it is its floor
+/// (no library `floor` call in the hot path).
+#[inline]
+fn holds_centre(lo: f64, hi: f64) -> bool {
+    let last = (hi + 0.5) as i64 - 1;
+    last as f64 + 0.5 >= lo
 }
 
 /// The face whose (closed) cone holds a frame-local point with z ≥ 0.
@@ -217,6 +249,21 @@ mod tests {
             });
         }
         (side, sum)
+    }
+
+    #[test]
+    fn a_box_holds_a_centre_exactly_when_one_lies_in_it() {
+        for (lo, hi, want) in [
+            (0.0, 0.4, false),
+            (0.0, 0.5, true),
+            (0.5, 0.5, true),
+            (0.51, 1.49, false),
+            (1.2, 1.6, true),
+            (3.7, 4.4, false),
+            (3.7, 4.5, true),
+        ] {
+            assert_eq!(holds_centre(lo, hi), want, "[{lo}, {hi}]");
+        }
     }
 
     #[test]

@@ -166,7 +166,7 @@ impl Visibility for BitBuffer {
         };
         let cull = |node: &Node| {
             below(&node.bounds, frame.apex, frame.n)
-                || hidden(node.contained, node.subtree_fragments, &node.bounds)
+                || (node.tested && hidden(node.contained, node.subtree_fragments, &node.bounds))
         };
         let cull_group = |g: &Group| hidden(g.contained, g.count, &g.bounds);
         scene.bsp.traverse_groups(

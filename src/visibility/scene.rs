@@ -56,6 +56,12 @@ impl VisScene {
             .map(|p| (p.corners.clone(), p.normal))
             .collect();
         v.bsp = bsp::build_cancellable(&input, heuristic, v.noise, cancelled)?;
+        // A cluster's covered pixels are never read (its visible fraction is taken against
+        // its closed form), so its split faces need not stop a hidden subtree's skip.
+        if mesh.elements.iter().any(|e| e.face_count > 1) {
+            let loose = |s: u32| !mesh.is_single(v.polygons[s as usize].front as usize);
+            v.bsp.set_loose(&loose);
+        }
         Some(v)
     }
 
