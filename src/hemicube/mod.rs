@@ -15,4 +15,4 @@ mod raster;
 pub use delta::DeltaTable;
 pub use face::{Face, FACES};
 pub use frame::Frame;
-pub use project::{Projector, Side, Span};
+pub use project::{face_of, holds_centre, Projector, Side, Span};

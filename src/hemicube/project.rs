@@ -206,14 +206,14 @@ impl Projector {
 /// centre at or before `hi` is at or after `lo`. `hi + ½ ≥ ½`, so truncating it is its floor
 /// (no library `floor` call in the hot path).
 #[inline]
-fn holds_centre(lo: f64, hi: f64) -> bool {
+pub fn holds_centre(lo: f64, hi: f64) -> bool {
     let last = (hi + 0.5) as i64 - 1;
     last as f64 + 0.5 >= lo
 }
 
 /// The face whose (closed) cone holds a frame-local point with z ≥ 0.
 #[inline]
-fn face_of(p: DVec3) -> Face {
+pub fn face_of(p: DVec3) -> Face {
     let (ax, ay) = (p.x.abs(), p.y.abs());
     if p.z >= ax && p.z >= ay {
         Face::Top

@@ -11,7 +11,7 @@
 use std::ops::ControlFlow;
 use std::sync::Arc;
 
-use super::coverage::{box_hidden, row_full, Coarse};
+use super::coverage::{between_centres, box_hidden, row_full, Coarse};
 use super::scene::below;
 use super::{Accum, VisScene, Visibility, ABSORBED};
 use crate::bsp::{Group, Node, Order};
@@ -164,11 +164,21 @@ impl Visibility for BitBuffer {
                     || r.rows(|row, c0, c1| row_full(&words[row * wpr..(row + 1) * wpr], c0, c1))
             })
         };
+        // The widest box that can fall between pixel centres: two of the largest pixels
+        // (the top face's centre spans 2/N).
+        let max_angle = 4.0 / n as f64;
+        let tiny = |fragments: u32, bounds: &Aabb| {
+            *culling
+                && fragments >= MIN_FRAGMENTS_TO_TEST
+                && between_centres(frame, bounds, n, max_angle)
+        };
         let cull = |node: &Node| {
             below(&node.bounds, frame.apex, frame.n)
+                || tiny(node.subtree_fragments, &node.bounds)
                 || (node.tested && hidden(node.contained, node.subtree_fragments, &node.bounds))
         };
-        let cull_group = |g: &Group| hidden(g.contained, g.count, &g.bounds);
+        let cull_group =
+            |g: &Group| tiny(g.count, &g.bounds) || hidden(g.contained, g.count, &g.bounds);
         scene.bsp.traverse_groups(
             frame.apex,
             Order::FrontToBack,

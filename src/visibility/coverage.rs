@@ -8,7 +8,7 @@ use glam::DVec3;
 
 use super::bitbuffer::ones;
 use crate::geometry::Aabb;
-use crate::hemicube::{Face, Frame, FACES};
+use crate::hemicube::{face_of, holds_centre, Face, Frame, FACES};
 
 /// Rows per band of the coarse level.
 pub const BAND: usize = 8;
@@ -221,6 +221,50 @@ pub fn box_hidden(
             Ok(None) => true,
             Ok(Some(f)) => full(face, &f),
         })
+}
+
+/// Margin, in pixels, by which a box's projection must miss every pixel centre before
+/// [`between_centres`] says so: its corners and the polygons inside it are projected by the
+/// same arithmetic, so they differ by rounding (~1e-13 pixel at N = 4096), far below this.
+const CENTRE_MARGIN: f64 = 1e-6;
+
+/// Whether a box, seen from the frame, lies in one face's cone and projects between pixel
+/// centres (its projection's bounding rectangle holds none): then nothing in it covers a
+/// pixel, visible or hidden, and skipping it changes nothing at all. Most subtrees of a
+/// finely tessellated object seen from afar are like this. Boxes wider than `max_angle`
+/// (radians, over the distance) are not tried: they cannot miss.
+pub fn between_centres(frame: &Frame, bounds: &Aabb, n: usize, max_angle: f64) -> bool {
+    let size = (bounds.max - bounds.min).length();
+    let centre = (bounds.max + bounds.min) / 2.0;
+    let reach = centre.distance(frame.apex) - size / 2.0;
+    // `reach > 0` is false for NaN too.
+    if reach.partial_cmp(&0.0) != Some(std::cmp::Ordering::Greater) || size > max_angle * reach {
+        return false;
+    }
+    let corners = box_corners(frame, bounds);
+    if corners.iter().any(|p| p.z <= 0.0) {
+        return false;
+    }
+    let face = face_of(corners[0]);
+    if corners[1..].iter().any(|&p| face_of(p) != face) {
+        return false;
+    }
+    let half = n as f64 / 2.0;
+    let b_shift = if face.is_top() { 1.0 } else { 0.0 };
+    let (mut lo, mut hi) = (
+        (f64::INFINITY, f64::INFINITY),
+        (-f64::INFINITY, -f64::INFINITY),
+    );
+    for p in corners {
+        let v = face.view(p);
+        let (col, row) = ((v.x / v.z + 1.0) * half, (v.y / v.z + b_shift) * half);
+        lo = (lo.0.min(col), lo.1.min(row));
+        hi = (hi.0.max(col), hi.1.max(row));
+    }
+    let m = CENTRE_MARGIN;
+    lo.0 - m >= 0.0
+        && lo.1 - m >= 0.0
+        && (!holds_centre(lo.0 - m, hi.0 + m) || !holds_centre(lo.1 - m, hi.1 + m))
 }
 
 /// The box's corners in frame coordinates.
