@@ -303,21 +303,17 @@ fn face_footprint(face: Face, corners: &[DVec3; 8], n: usize) -> Result<Option<F
     {
         let v = corners.map(|p| face.view(p));
         // The face's frustum: d ≥ 0, |a| ≤ d, and |b| ≤ d (top) or 0 ≤ b ≤ d (sides).
-        let outside = |g: fn(DVec3) -> f64| v.iter().all(|&p| g(p) < 0.0);
-        let planes: [fn(DVec3) -> f64; 6] = [
-            |p| p.z,
-            |p| p.z - p.x,
-            |p| p.z + p.x,
-            |p| p.z - p.y,
-            |p| p.z + p.y,
-            |p| p.y,
-        ];
-        let used = if face.is_top() {
-            &planes[..5]
-        } else {
-            &planes[..]
+        // Written out, not as function pointers, so that each inlines.
+        let plane = |k: usize, p: DVec3| match k {
+            0 => p.z,
+            1 => p.z - p.x,
+            2 => p.z + p.x,
+            3 => p.z - p.y,
+            4 => p.z + p.y,
+            _ => p.y,
         };
-        if used.iter().any(|&g| outside(g)) {
+        let used = if face.is_top() { 5 } else { 6 };
+        if (0..used).any(|k| v.iter().all(|&p| plane(k, p) < 0.0)) {
             return Ok(None);
         }
         if v.iter().any(|p| p.z <= 0.0) {
