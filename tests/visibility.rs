@@ -123,6 +123,8 @@ fn culling_changes_no_form_factor_and_skips_hidden_rooms() {
         ("cornell", hemibake::scenes::cornell_box(), 0.05),
         ("building", hemibake::scenes::building(3, 1), 1.0),
         ("hall", hemibake::scenes::hall(1), 1.5),
+        // Dense enough that subtrees fall between pixel centres, and clustered.
+        ("dense hall", hemibake::scenes::hall(4), 1.5),
     ] {
         let scene = common::load(&spec.to_glb()).unwrap();
         let mesh = subdivide(

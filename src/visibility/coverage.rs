@@ -353,3 +353,52 @@ fn face_footprint(face: Face, corners: &[DVec3; 8], n: usize) -> Result<Option<F
         }))
     }
 }
+
+#[cfg(test)]
+mod between_tests {
+    use super::*;
+    use crate::hemicube::Projector;
+
+    /// A world point whose frame-local coordinates are `(x, y, z)`.
+    fn at(frame: &Frame, x: f64, y: f64, z: f64) -> DVec3 {
+        frame.apex + frame.u * x + frame.v * y + frame.n * z
+    }
+
+    #[test]
+    fn a_box_between_pixel_centres_is_skipped_and_holds_nothing_that_covers_one() {
+        let n = 64;
+        let frame = Frame::new(DVec3::new(0.3, -0.2, 0.1), DVec3::new(0.0, 0.6, 0.8), 0.4);
+        // Top face: col = (x/z + 1) · 32. At x/z = −0.6875 the column is 10.0, midway
+        // between the centres 9.5 and 10.5; a box a tenth of a pixel wide around it.
+        let (z, r) = (10.0, 0.1 / 32.0 * 10.0 / 2.0);
+        let box_at = |col: f64| {
+            let x = (col / 32.0 - 1.0) * z;
+            let mut b = Aabb::EMPTY;
+            for dx in [-r, r] {
+                for dy in [-r, r] {
+                    for dz in [-r, r] {
+                        b.add(at(&frame, x + dx, x + dy, z + dz));
+                    }
+                }
+            }
+            (b, x)
+        };
+        let (between, x) = box_at(10.0);
+        assert!(between_centres(&frame, &between, n, 4.0 / n as f64));
+        // A triangle inside it covers no pixel.
+        let tri = [
+            at(&frame, x - r / 2.0, x - r / 2.0, z),
+            at(&frame, x + r / 2.0, x - r / 2.0, z),
+            at(&frame, x, x + r / 2.0, z),
+        ];
+        let mut p = Projector::new(n);
+        let normal = (tri[1] - tri[0]).cross(tri[2] - tri[0]).normalize();
+        if p.prepare(&frame, &tri, normal).is_some() {
+            p.spans(|s| panic!("covers {s:?}"));
+        }
+        // Centred on a pixel centre, or too wide: not skipped.
+        assert!(!between_centres(&frame, &box_at(10.5).0, n, 4.0 / n as f64));
+        let (wide, _) = box_at(10.0);
+        assert!(!between_centres(&frame, &wide, n, 1e-6));
+    }
+}
