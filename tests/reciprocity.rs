@@ -52,8 +52,10 @@ fn assert_rows_are_sane(f: &NodeFactors, what: &str) {
 #[test]
 fn the_cube_is_reciprocal_to_within_the_pixel_size() {
     // In the cube every element pair is symmetric under the cube's symmetries, so centroid
-    // sampling errs alike both ways and what remains is pixel discretisation: the defect falls
-    // like 1/N. Measured: 3.5e-4 at N = 64, 1.1e-4 at 256, 3.1e-5 at 1024; bound 0.05 / N.
+    // sampling errs alike both ways and what remains is pixel discretisation, which falls
+    // like 1/N (bound 0.05 / N). With every hemicube turned by the same generic angle the
+    // pixels err alike both ways too: measured 1.2e-14 at N = 64, 2.6e-14 at 256, 4.4e-15 at
+    // 1024 (axis-aligned hemicubes gave 3.5e-4, 1.1e-4, 3.1e-5).
     let spec = scenes::closed_cube(0.5, 1.0);
     let mut last = f64::INFINITY;
     for n in [64, 256, 1024] {
@@ -61,8 +63,9 @@ fn the_cube_is_reciprocal_to_within_the_pixel_size() {
         assert_rows_are_sane(&f, "cube");
         let d = worst(&defects(&f));
         assert!(d <= 0.05 / n as f64, "N = {n}: defect {d:e}");
+        // Rounding is all that is left when the sampling errs alike both ways.
         assert!(
-            d < last,
+            d < last || d < 1e-12,
             "N = {n}: the defect does not fall with resolution"
         );
         last = d;

@@ -304,11 +304,12 @@ fn small_receivers_are_not_lost_at_low_resolution() {
 }
 
 #[test]
-fn rotating_the_hemicube_reduces_aliasing() {
-    // Facing squares half a unit apart, 0.1 patches: at N = 32 every patch's hemicube sees the
-    // receiver's elements through the same pixel grid, so their errors line up; a seeded
-    // rotation per shot decorrelates them. Measured RMS error per receiving element against
-    // N = 1024: 1.7e-2 fixed, 2.9e-3 rotated (at N = 16: 3.2e-2 and 8.9e-3).
+fn turned_hemicubes_avoid_the_aliasing_of_aligned_pixel_rows() {
+    // Facing squares half a unit apart, 0.1 patches, N = 32. A hemicube aligned with the
+    // squares' edges saw every receiver's elements through the same pixel rows, so their
+    // errors lined up: RMS 1.7e-2 per receiving element against N = 1024, before every
+    // hemicube was turned. Now a fixed hemicube is turned by the generic angle, a rotated one
+    // by a seeded angle per shot; measured 6.2e-4 and 2.9e-3.
     let spec = scenes::parallel_squares(0.5);
     let run = |n: &str, rotate: &str| {
         let p = [
@@ -334,7 +335,7 @@ fn rotating_the_hemicube_reduces_aliasing() {
     };
     let (fixed, rotated) = (rms(&run("32", "false")), rms(&run("32", "true")));
     assert!(
-        rotated < fixed / 2.0,
+        fixed < 2e-3 && rotated < 6e-3,
         "fixed {fixed:e}, rotated {rotated:e}"
     );
 }

@@ -558,3 +558,39 @@ proptest! {
         }
     }
 }
+
+/// The unit cube as the accuracy issue found it: axis-aligned, its vertex data (or its nodes'
+/// scale) multiplied by `k`, every triangle its own element, N = 256.
+fn scaled_cube(k: f64, in_nodes: bool) -> FormFactorMatrix {
+    let mut spec = scenes::closed_cube(0.5, 1.0);
+    if !in_nodes {
+        for s in &mut spec.surfaces {
+            for p in &mut s.positions {
+                *p = p.map(|c| c * k);
+            }
+        }
+    }
+    let mut b = spec.builder();
+    if in_nodes {
+        for n in b.json_mut()["nodes"].as_array_mut().unwrap() {
+            n["scale"] = serde_json::json!([k, k, k]);
+        }
+    }
+    rows(&load(&b.to_glb()).unwrap(), 0.0, Method::Bitbuffer, 256).1
+}
+
+#[test]
+fn the_unit_cube_gives_the_same_rows_at_any_scale() {
+    let one = scaled_cube(1.0, false);
+    let mut worst: f64 = 0.0;
+    for in_nodes in [false, true] {
+        for k in [1e-4, 1e-2, 3.7, 1e4] {
+            let f = scaled_cube(k, in_nodes);
+            assert_eq!(f.columns, one.columns, "× {k}: other receivers");
+            for (a, b) in f.values.iter().zip(&one.values) {
+                worst = worst.max((a - b).abs() / b.abs());
+            }
+        }
+    }
+    assert!(worst <= 1e-9, "worst relative change {worst:.2e}");
+}

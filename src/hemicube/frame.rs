@@ -2,6 +2,14 @@
 
 use glam::DVec3;
 
+/// The turn about the normal of every hemicube that is not turned at random (rows of
+/// form factors, bakes with `rotate=false`): no special angle (the golden section of a
+/// radian), so that axis-aligned geometry, which rooms and boxes are, does not project its
+/// edges exactly through rows, columns or diagonals of pixel centres. There the top-left rule
+/// decides a whole row of pixels by the last bit of a coordinate, and a scene in other units
+/// (rounded differently) got other factors: 1.6% on the unit cube scaled by 1e4.
+pub const GENERIC_TURN: f64 = 0.618_033_988_749_894_9;
+
 /// An orthonormal frame `(u, v, n)` at `apex`; the hemicube's top face looks along `n`.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Frame {

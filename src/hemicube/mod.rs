@@ -14,5 +14,5 @@ mod raster;
 
 pub use delta::DeltaTable;
 pub use face::{Face, FACES};
-pub use frame::Frame;
+pub use frame::{Frame, GENERIC_TURN};
 pub use project::{face_of, holds_centre, Projector, Side, Span};

@@ -185,7 +185,7 @@ fn shoot_row(
         let angle = if params.rotate {
             rotation(params.seed, shot, si)
         } else {
-            0.0
+            crate::hemicube::GENERIC_TURN
         };
         ws.form_factors(p.vis, &Frame::new(pt - p.vis.centre, normal, angle), acc);
     }

@@ -47,10 +47,15 @@ impl FormFactorMatrix {
     }
 }
 
-/// The hemicube frame at element `i`'s centroid, in the scene's centred coordinates.
+/// The hemicube frame at element `i`'s centroid, in the scene's centred coordinates, turned
+/// by [`GENERIC_TURN`](crate::hemicube::GENERIC_TURN).
 pub fn element_frame(mesh: &Mesh, vis: &VisScene, i: usize) -> Frame {
     let e = &mesh.elements[i];
-    Frame::new(e.centroid - vis.centre, e.normal, 0.0)
+    Frame::new(
+        e.centroid - vis.centre,
+        e.normal,
+        crate::hemicube::GENERIC_TURN,
+    )
 }
 
 /// What [`fold_rows`] calls with each row: the chunk's state, the element, its row
