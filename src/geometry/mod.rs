@@ -11,5 +11,6 @@ pub use bounds::Aabb;
 pub use clip::clip;
 pub use form_factor::{point_to_outline, point_to_polygon};
 pub use triangle::{
-    longest_edge, triangle_area, triangle_centroid, triangle_normal, DEGENERATE_AREA_RATIO,
+    closest_point, longest_edge, triangle_area, triangle_centroid, triangle_normal,
+    DEGENERATE_AREA_RATIO,
 };

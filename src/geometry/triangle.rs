@@ -37,6 +37,42 @@ pub fn triangle_centroid(v: &[DVec3; 3]) -> DVec3 {
     (v[0] + v[1] + v[2]) / 3.0
 }
 
+/// The point of triangle `v` nearest to `p`.
+pub fn closest_point(p: DVec3, v: &[DVec3; 3]) -> DVec3 {
+    // Ericson, "Real-Time Collision Detection" (2005), 5.1.5: by the Voronoi regions of the
+    // corners, then the edges, else the face.
+    let [a, b, c] = *v;
+    let (ab, ac, ap) = (b - a, c - a, p - a);
+    let (d1, d2) = (ab.dot(ap), ac.dot(ap));
+    if d1 <= 0.0 && d2 <= 0.0 {
+        return a;
+    }
+    let bp = p - b;
+    let (d3, d4) = (ab.dot(bp), ac.dot(bp));
+    if d3 >= 0.0 && d4 <= d3 {
+        return b;
+    }
+    let vc = d1 * d4 - d3 * d2;
+    if vc <= 0.0 && d1 >= 0.0 && d3 <= 0.0 {
+        return a + ab * (d1 / (d1 - d3));
+    }
+    let cp = p - c;
+    let (d5, d6) = (ab.dot(cp), ac.dot(cp));
+    if d6 >= 0.0 && d5 <= d6 {
+        return c;
+    }
+    let vb = d5 * d2 - d1 * d6;
+    if vb <= 0.0 && d2 >= 0.0 && d6 <= 0.0 {
+        return a + ac * (d2 / (d2 - d6));
+    }
+    let va = d3 * d6 - d5 * d4;
+    if va <= 0.0 && d4 - d3 >= 0.0 && d5 - d6 >= 0.0 {
+        return b + (c - b) * ((d4 - d3) / ((d4 - d3) + (d5 - d6)));
+    }
+    let denom = 1.0 / (va + vb + vc);
+    a + ab * (vb * denom) + ac * (vc * denom)
+}
+
 /// Length of the longest edge.
 pub fn longest_edge(v: &[DVec3; 3]) -> f64 {
     let a = v[0].distance(v[1]);
@@ -48,6 +84,20 @@ pub fn longest_edge(v: &[DVec3; 3]) -> f64 {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn the_closest_point_is_inside_or_on_the_nearest_feature() {
+        let t = [DVec3::ZERO, DVec3::X, DVec3::Y];
+        let inside = DVec3::new(0.2, 0.3, 5.0);
+        assert!((closest_point(inside, &t) - DVec3::new(0.2, 0.3, 0.0)).length() < 1e-15);
+        assert_eq!(closest_point(DVec3::new(-1.0, -1.0, 0.0), &t), DVec3::ZERO);
+        assert_eq!(
+            closest_point(DVec3::new(0.5, -2.0, 1.0), &t),
+            DVec3::new(0.5, 0.0, 0.0)
+        );
+        let h = closest_point(DVec3::new(1.0, 1.0, 0.0), &t);
+        assert!((h - DVec3::new(0.5, 0.5, 0.0)).length() < 1e-15);
+    }
 
     const T: [DVec3; 3] = [DVec3::ZERO, DVec3::X, DVec3::Y];
 

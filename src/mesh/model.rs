@@ -74,10 +74,11 @@ pub struct Element {
     /// for the back face of a double-sided surface); for a cluster the normalised
     /// area-weighted mean of its faces' normals.
     pub normal: DVec3,
-    /// A point on the element: its centroid for one face; for a cluster the centroid of
-    /// the face nearest the cluster's centroid (where a hemicube or a shadow ray starts).
+    /// A point on the element: its centroid for one face; for a cluster the point of its
+    /// faces nearest its centroid (the centroid itself on a flat convex cluster), where a
+    /// shooting hemicube is placed.
     pub anchor: DVec3,
-    /// The unit normal of the face the anchor lies on.
+    /// The unit normal of the face the anchor lies on (of the first such, on an edge).
     pub anchor_normal: DVec3,
     /// The element's outline: a range of [`Mesh::loops`].
     pub outline: Span,

@@ -12,7 +12,9 @@ use super::model::{Face, Span};
 use super::outline::boundary;
 use super::weld::Welder;
 use super::{Element, Mesh, MeshError, MeshParams, Patch};
-use crate::geometry::{longest_edge, triangle_area, triangle_centroid, triangle_normal};
+use crate::geometry::{
+    closest_point, longest_edge, triangle_area, triangle_centroid, triangle_normal,
+};
 use crate::scene::Scene;
 
 /// An input triangle is clustered when its longest edge fits the patch size within this
@@ -117,7 +119,7 @@ impl Builder {
         let m = &mut self.mesh;
         let first = m.faces.len() - count;
         let faces = &m.faces[first..];
-        let s = Summary::of(faces);
+        let s = Summary::of(faces, &self.welder.positions);
         let vertices: Vec<[u32; 3]> = faces.iter().map(|f| f.vertices).collect();
         let outline = boundary(
             &vertices,
@@ -146,7 +148,7 @@ impl Builder {
         let m = &mut self.mesh;
         let first_face = m.elements[first].first_face as usize;
         let faces = &m.faces[first_face..];
-        let s = Summary::of(faces);
+        let s = Summary::of(faces, &self.welder.positions);
         let outline = match corners {
             Some(c) => {
                 let start = m.loop_points.len() as u32;
@@ -279,7 +281,7 @@ struct Summary {
 }
 
 impl Summary {
-    fn of(faces: &[Face]) -> Summary {
+    fn of(faces: &[Face], positions: &[DVec3]) -> Summary {
         if let [f] = faces {
             return Summary {
                 area: f.area,
@@ -296,20 +298,25 @@ impl Summary {
         // Within the clustering cone the mean cannot vanish; the first face's normal is the
         // fallback all the same.
         let normal = mean.try_normalize().unwrap_or(faces[0].normal);
-        let nearest = faces
+        // The point of the cluster nearest its centroid (the centroid itself where a flat,
+        // convex cluster holds it), on the face it lies on.
+        let (anchor, anchor_normal) = faces
             .iter()
+            .map(|f| {
+                let corners = f.vertices.map(|w| positions[w as usize]);
+                (closest_point(centroid, &corners), f.normal)
+            })
             .min_by(|a, b| {
-                a.centroid
-                    .distance_squared(centroid)
-                    .total_cmp(&b.centroid.distance_squared(centroid))
+                a.0.distance_squared(centroid)
+                    .total_cmp(&b.0.distance_squared(centroid))
             })
             .expect("a run of faces is not empty");
         Summary {
             area,
             centroid,
             normal,
-            anchor: nearest.centroid,
-            anchor_normal: nearest.normal,
+            anchor,
+            anchor_normal,
             flat: faces
                 .iter()
                 .all(|f| f.normal.dot(normal) >= 1.0 - super::model::FLAT),
