@@ -68,6 +68,12 @@ impl BitBuffer {
     }
 }
 
+/// Whether `p` lies in the closed box `b`.
+#[inline]
+fn contains(b: &Aabb, p: glam::DVec3) -> bool {
+    p.cmpge(b.min).all() && p.cmple(b.max).all()
+}
+
 /// Nodes with fewer fragments below them are not worth a box test: projecting them costs
 /// about as much.
 const MIN_FRAGMENTS_TO_TEST: u32 = 4;
@@ -186,13 +192,21 @@ impl Visibility for BitBuffer {
             cull,
             cull_group,
             |f| {
+                let poly = &scene.polygons[f.source as usize];
+                let points = scene.bsp.fragment_points(f);
+                // A closed shell's back face, seen from outside the shell's bounds, lies behind
+                // the shell's own front faces (`closed.rs`).
+                if *culling
+                    && poly.shell != u32::MAX
+                    && poly.normal.dot(frame.apex - points[0]) < 0.0
+                    && !contains(&scene.shells[poly.shell as usize], frame.apex)
+                {
+                    return ControlFlow::Continue(());
+                }
                 *projected += 1;
                 let mut faces = faces.borrow_mut();
                 let mut coarse = coarse.borrow_mut();
-                let poly = &scene.polygons[f.source as usize];
-                let Some(side) =
-                    projector.prepare(frame, scene.bsp.fragment_points(f), poly.normal)
-                else {
+                let Some(side) = projector.prepare(frame, points, poly.normal) else {
                     return ControlFlow::Continue(());
                 };
                 let (mut sum, mut covered) = (0.0, 0.0);

@@ -7,6 +7,7 @@ mod bitbuffer;
 mod bsp_back_to_front;
 mod bsp_front_to_back;
 mod bsp_ids;
+mod closed;
 mod coverage;
 mod idbuffer;
 mod merge;

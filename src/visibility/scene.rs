@@ -20,6 +20,8 @@ pub struct Polygon {
     pub front: u32,
     /// Receiver credited when the back is seen ([`ABSORBED`] for single-sided elements).
     pub back: u32,
+    /// The closed shell it is on (`closed.rs`), or `u32::MAX`.
+    pub shell: u32,
 }
 
 /// The occluders and receivers of one scene.
@@ -35,6 +37,8 @@ pub struct VisScene {
     /// Absolute rounding of the world coordinates (their magnitude × f64 epsilon): what
     /// "in a plane" must allow for beyond any tolerance relative to the scene's size.
     pub noise: f64,
+    /// Bounds of each closed shell, centred like the polygons.
+    pub shells: Vec<Aabb>,
 }
 
 impl VisScene {
@@ -74,6 +78,7 @@ impl VisScene {
         } else {
             (bounds.min + bounds.max) / 2.0
         };
+        let (shell, shells) = super::closed::closed_shells(mesh, centre);
         let mut polygons = Vec::new();
         for (i, e) in mesh.elements.iter().enumerate() {
             let back = match e.twin {
@@ -89,6 +94,7 @@ impl VisScene {
                     normal,
                     front: i as u32,
                     back,
+                    shell: shell[i],
                 });
             }
         }
@@ -107,6 +113,7 @@ impl VisScene {
             bsp: Bsp::default(),
             receivers: mesh.elements.len(),
             noise: magnitude * f64::EPSILON,
+            shells,
         }
     }
 
