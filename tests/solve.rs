@@ -180,20 +180,21 @@ fn batches_change_the_order_not_the_answer() {
     let base = [
         ("element_size", "0.1"),
         ("resolution", "64"),
-        ("tolerance", "1e-5"),
+        ("tolerance", "1e-6"),
     ];
     let run = |batch: &str| {
         let mut p = base.to_vec();
         p.push(("batch", batch));
         solve_spec(&spec, &p).1.solution
     };
-    // Measured worst relative difference 1.05e-4, on a dim element (both converged to 1e-5).
+    // Measured worst relative difference 4.0e-5 with both converged to 1e-6 (1.05e-4, on a
+    // dim element, at 1e-5).
     let (one, many) = (run("1"), run("16"));
     assert!(many.shots >= one.shots);
     for (a, b) in one.radiosity.iter().zip(&many.radiosity) {
         for c in 0..3 {
             assert!(
-                (a[c] - b[c]).abs() <= 2e-4 * b[c].max(1e-3),
+                (a[c] - b[c]).abs() <= 1e-4 * b[c].max(1e-3),
                 "{a:?} vs {b:?}"
             );
         }

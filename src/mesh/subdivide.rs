@@ -114,49 +114,19 @@ impl Builder {
         });
     }
 
-    /// Makes an element of the last `count` faces, for the patch being built (the next one).
-    fn element(&mut self, count: usize) {
+    /// The summary and outline of the faces from `first_face` on: the loop of `corners` when
+    /// they are one triangle, else the faces' boundary loops.
+    fn region(&mut self, first_face: usize, corners: Option<[DVec3; 3]>) -> (Summary, Span) {
         let m = &mut self.mesh;
-        let first = m.faces.len() - count;
-        let faces = &m.faces[first..];
-        let s = Summary::of(faces, &self.welder.positions);
-        let vertices: Vec<[u32; 3]> = faces.iter().map(|f| f.vertices).collect();
-        let outline = boundary(
-            &vertices,
-            &self.welder.positions,
-            &mut m.loops,
-            &mut m.loop_points,
-        );
-        m.elements.push(Element {
-            first_face: first as u32,
-            face_count: count as u32,
-            patch: m.patches.len() as u32,
-            triangle: faces[0].triangle,
-            area: s.area,
-            centroid: s.centroid,
-            normal: s.normal,
-            anchor: s.anchor,
-            anchor_normal: s.anchor_normal,
-            outline,
-            flat: s.flat,
-            twin: None,
-        });
-    }
-
-    /// Makes a patch of the elements from `first` on; `corners` when it is one triangle.
-    fn patch(&mut self, first: usize, corners: Option<[DVec3; 3]>) {
-        let m = &mut self.mesh;
-        let first_face = m.elements[first].first_face as usize;
         let faces = &m.faces[first_face..];
-        let s = Summary::of(faces, &self.welder.positions);
+        let summary = Summary::of(faces, &self.welder.positions);
         let outline = match corners {
             Some(c) => {
-                let start = m.loop_points.len() as u32;
-                m.loop_points.extend(c);
                 m.loops.push(Span {
-                    first: start,
+                    first: m.loop_points.len() as u32,
                     count: 3,
                 });
+                m.loop_points.extend(c);
                 Span {
                     first: m.loops.len() as u32 - 1,
                     count: 1,
@@ -172,9 +142,38 @@ impl Builder {
                 )
             }
         };
+        (summary, outline)
+    }
+
+    /// Makes an element of the last `count` faces, for the patch being built (the next one).
+    fn element(&mut self, count: usize) {
+        let first = self.mesh.faces.len() - count;
+        let (s, outline) = self.region(first, None);
+        let m = &mut self.mesh;
+        m.elements.push(Element {
+            first_face: first as u32,
+            face_count: count as u32,
+            patch: m.patches.len() as u32,
+            triangle: m.faces[first].triangle,
+            area: s.area,
+            centroid: s.centroid,
+            normal: s.normal,
+            anchor: s.anchor,
+            anchor_normal: s.anchor_normal,
+            outline,
+            flat: s.flat,
+            twin: None,
+        });
+    }
+
+    /// Makes a patch of the elements from `first` on; `corners` when it is one triangle.
+    fn patch(&mut self, first: usize, corners: Option<[DVec3; 3]>) {
+        let first_face = self.mesh.elements[first].first_face as usize;
+        let (s, outline) = self.region(first_face, corners);
+        let m = &mut self.mesh;
         m.patches.push(Patch {
             corners,
-            triangle: faces[0].triangle,
+            triangle: m.faces[first_face].triangle,
             first_element: first as u32,
             element_count: (m.elements.len() - first) as u32,
             area: s.area,

@@ -15,11 +15,7 @@ pub fn patch_samples(mesh: &Mesh, p: usize, n: usize, out: &mut Vec<(DVec3, DVec
     out.clear();
     let patch = &mesh.patches[p];
     match patch.corners {
-        Some(corners) => {
-            let mut points = Vec::with_capacity(n * n);
-            sample_points(&corners, n, &mut points);
-            out.extend(points.into_iter().map(|x| (x, patch.normal)));
-        }
+        Some(corners) => each_sample_point(&corners, n, |x| out.push((x, patch.normal))),
         None if n == 1 => out.push((patch.anchor, patch.anchor_normal)),
         None => {
             let faces = &mesh.faces[mesh.patch_faces(p)];
@@ -92,13 +88,18 @@ fn nearest(faces: &[crate::mesh::Face], run: &[usize]) -> (DVec3, DVec3) {
 /// of the patch, so their form factors average with equal weights.
 pub fn sample_points(t: &[DVec3; 3], n: usize, out: &mut Vec<DVec3>) {
     out.clear();
+    each_sample_point(t, n, |x| out.push(x));
+}
+
+/// Calls `each` with the points of [`sample_points`], in the same order, allocating nothing.
+fn each_sample_point(t: &[DVec3; 3], n: usize, mut each: impl FnMut(DVec3)) {
     let (a, u, v) = (t[0], t[1] - t[0], t[2] - t[0]);
     let at = |i: f64, j: f64| a + u * (i / n as f64) + v * (j / n as f64);
     for i in 0..n {
         for j in 0..n - i {
-            out.push(at(i as f64 + 1.0 / 3.0, j as f64 + 1.0 / 3.0));
+            each(at(i as f64 + 1.0 / 3.0, j as f64 + 1.0 / 3.0));
             if i + j + 2 <= n {
-                out.push(at(i as f64 + 2.0 / 3.0, j as f64 + 2.0 / 3.0));
+                each(at(i as f64 + 2.0 / 3.0, j as f64 + 2.0 / 3.0));
             }
         }
     }

@@ -68,12 +68,6 @@ impl BitBuffer {
     }
 }
 
-/// Whether `p` lies in the closed box `b`.
-#[inline]
-fn contains(b: &Aabb, p: glam::DVec3) -> bool {
-    p.cmpge(b.min).all() && p.cmple(b.max).all()
-}
-
 /// Nodes with fewer fragments below them are not worth a box test: projecting them costs
 /// about as much.
 const MIN_FRAGMENTS_TO_TEST: u32 = 4;
@@ -199,7 +193,7 @@ impl Visibility for BitBuffer {
                 if *culling
                     && poly.shell != u32::MAX
                     && poly.normal.dot(frame.apex - points[0]) < 0.0
-                    && !contains(&scene.shells[poly.shell as usize], frame.apex)
+                    && !scene.shells[poly.shell as usize].contains(frame.apex)
                 {
                     return ControlFlow::Continue(());
                 }
