@@ -1,0 +1,96 @@
+//! hemibake against the independent path-traced reference (`tests/reference`), per surface.
+//!
+//! `cargo run --release --example against_reference -- [cornell|hall] [samples] [k=v ...]`
+//! bakes the scene with the given parameters (e.g. `quality=medium`) and prints, for every
+//! surface (a flat part of a node, or a curved node), the reference's mean exitant radiance,
+//! its standard error, hemibake's area-weighted mean over the elements on it, and the relative
+//! difference per channel; then the RMS and max over surfaces × channels whose value exceeds
+//! 1e-4 of the brightest, per surface and per node. The hall is lit by its sky panel alone.
+
+#[path = "../tests/reference/mod.rs"]
+mod reference;
+
+use std::time::Instant;
+
+use hemibake::params::RawParams;
+use hemibake::scene::{import, ImportLimits};
+use hemibake::solver::solve;
+
+fn main() {
+    let args: Vec<String> = std::env::args().skip(1).collect();
+    let name = args.first().map(String::as_str).unwrap_or("cornell");
+    let samples: usize = args.get(1).and_then(|s| s.parse().ok()).unwrap_or(200_000);
+    let pairs: Vec<(String, String)> = args
+        .iter()
+        .skip(2)
+        .filter_map(|a| {
+            a.split_once('=')
+                .map(|(k, v)| (k.to_string(), v.to_string()))
+        })
+        .collect();
+    let spec = match name {
+        "cornell" => hemibake::scenes::cornell_box(),
+        "hall" => {
+            let mut s = hemibake::scenes::hall(1);
+            s.lights.clear();
+            s
+        }
+        other => panic!("unknown scene {other}: cornell or hall"),
+    };
+    let glb = spec.to_glb();
+    let t = Instant::now();
+    let reference = reference::trace(&glb, samples, 1);
+    let traced = t.elapsed().as_secs_f64();
+
+    let scene = import(&glb, &ImportLimits::default()).expect("the scene imports");
+    let params = RawParams::from_pairs(pairs.iter().map(|(k, v)| (k.as_str(), v.as_str())))
+        .and_then(|r| r.validate(scene.bounds().diagonal()))
+        .expect("valid parameters");
+    let t = Instant::now();
+    let solved = solve(&scene, &params, &Default::default()).expect("the bake");
+    let baked = t.elapsed().as_secs_f64();
+    let report = reference.compare(&scene, &solved);
+    println!(
+        "{name}: reference {samples} paths per surface in {traced:.1} s; hemibake {} patches, {} elements, \
+         {} shots in {baked:.2} s ({pairs:?})",
+        solved.mesh.patches.len(),
+        solved.mesh.elements.len(),
+        solved.solution.shots
+    );
+    let en = &solved.solution.energy;
+    println!(
+        "energy: emitted {:.4e}, absorbed {:.1}%, escaped {:.1}%, excess {:.1}%, unshot {:.1}%",
+        en.emitted,
+        100.0 * en.absorbed / en.emitted,
+        100.0 * en.escaped / en.emitted,
+        100.0 * en.excess / en.emitted,
+        100.0 * en.unshot / en.emitted
+    );
+    println!(
+        "{:<14} {:>4} {:>30} {:>24} {:>26}",
+        "surface", "", "reference (R G B)", "± stderr (%)", "hemibake − ref (%)"
+    );
+    for r in &report.rows {
+        println!(
+            "{:<14} {:>4} {:>9.4} {:>9.4} {:>9.4}   {:>6.2} {:>6.2} {:>6.2}   {:>7.2} {:>7.2} {:>7.2}",
+            r.name,
+            r.label,
+            r.reference[0],
+            r.reference[1],
+            r.reference[2],
+            r.stderr_pct[0],
+            r.stderr_pct[1],
+            r.stderr_pct[2],
+            r.error_pct[0],
+            r.error_pct[1],
+            r.error_pct[2]
+        );
+    }
+    println!(
+        "per surface: RMS {:.2}%, max {:.2}%;  per node: RMS {:.2}%, max {:.2}%",
+        report.surface_rms * 100.0,
+        report.surface_max * 100.0,
+        report.node_rms * 100.0,
+        report.node_max * 100.0
+    );
+}

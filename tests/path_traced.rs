@@ -1,0 +1,151 @@
+//! hemibake against an independent reference: the path tracer of `tests/reference`, which
+//! shares no code with the solver. First the reference itself against closed forms, then the
+//! solver against the reference on the Cornell box, and the energy a bake books on the hall.
+
+mod reference;
+
+use hemibake::params::RawParams;
+use hemibake::scene::{import, ImportLimits, Scene};
+use hemibake::scenes::{self, Facing, SceneSpec};
+use hemibake::solver::{solve, Solved};
+
+/// Directly opposed parallel rectangles a × b at distance c (Howell's catalogue, C-11).
+fn parallel_rectangles(a: f64, b: f64, c: f64) -> f64 {
+    let (x, y) = (a / c, b / c);
+    let (x2, y2) = (x * x, y * y);
+    2.0 / (std::f64::consts::PI * x * y)
+        * ((((1.0 + x2) * (1.0 + y2)) / (1.0 + x2 + y2)).sqrt().ln()
+            + x * (1.0 + y2).sqrt() * (x / (1.0 + y2).sqrt()).atan()
+            + y * (1.0 + x2).sqrt() * (y / (1.0 + x2).sqrt()).atan()
+            - x * x.atan()
+            - y * y.atan())
+}
+
+fn bake(spec: &SceneSpec, pairs: &[(&str, &str)]) -> (Scene, Solved) {
+    let scene = import(&spec.to_glb(), &ImportLimits::default()).expect("the scene imports");
+    let params = RawParams::from_pairs(pairs.iter().copied())
+        .and_then(|r| r.validate(scene.bounds().diagonal()))
+        .expect("valid parameters");
+    let solved = solve(&scene, &params, &Default::default()).expect("the bake");
+    (scene, solved)
+}
+
+/// Asserts `value` within `k` standard errors of `exact`, and the standard error below 1%.
+fn assert_agrees(what: &str, value: f64, stderr: f64, exact: f64, k: f64) {
+    assert!(
+        stderr < 0.01 * exact,
+        "{what}: standard error {stderr} too large"
+    );
+    assert!(
+        (value - exact).abs() <= k * stderr,
+        "{what}: {value} ± {stderr}, exact {exact}"
+    );
+}
+
+#[test]
+fn the_reference_gives_the_closed_cube_its_closed_form() {
+    // Every face emits 1 and reflects ρ: every bounce is counted, so L = 1 / (1 − ρ).
+    for rho in [0.3, 0.8] {
+        let r = reference::trace(&scenes::closed_cube(rho, 1.0).to_glb(), 20_000, 7);
+        assert_eq!(r.surfaces.len(), 6);
+        for s in &r.surfaces {
+            assert_agrees(
+                &format!("{} at ρ = {rho}", s.node_name),
+                s.mean[0],
+                s.stderr[0],
+                1.0 / (1.0 - rho),
+                4.0,
+            );
+        }
+    }
+}
+
+#[test]
+fn the_reference_gives_opposed_squares_their_form_factor() {
+    // A black unit square emitting 1 over a receiver reflecting 0.5: the receiver's mean
+    // exitant radiance is 0.5 · F(receiver → source), and nothing else bounces.
+    for d in [0.5, 1.0, 2.0] {
+        let mut s = SceneSpec::default();
+        let lamp = s.material("lamp", [0.0; 3], [1.0; 3]);
+        let grey = s.material("grey", [0.5; 3], [0.0; 3]);
+        let square = |z: f64| [[0.0, 0.0, z], [1.0, 0.0, z], [1.0, 1.0, z], [0.0, 1.0, z]];
+        s.quads("lamp", &[square(d)], lamp, Facing::Toward([0.5, 0.5, 0.0]));
+        s.quads(
+            "receiver",
+            &[square(0.0)],
+            grey,
+            Facing::Toward([0.5, 0.5, d]),
+        );
+        let r = reference::trace(&s.to_glb(), 20_000, 3);
+        let receiver = r
+            .surfaces
+            .iter()
+            .find(|s| s.node_name == "receiver")
+            .unwrap();
+        assert_agrees(
+            &format!("receiver at d = {d}"),
+            receiver.mean[1],
+            receiver.stderr[1],
+            0.5 * parallel_rectangles(1.0, 1.0, d),
+            4.0,
+        );
+    }
+}
+
+#[test]
+fn the_reference_is_the_same_at_any_thread_count_and_seeded() {
+    let glb = scenes::cornell_box().to_glb();
+    let a = reference::trace(&glb, 500, 11);
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(1)
+        .build()
+        .unwrap();
+    let b = pool.install(|| reference::trace(&glb, 500, 11));
+    let c = reference::trace(&glb, 500, 12);
+    let means = |r: &reference::Reference| r.surfaces.iter().map(|s| s.mean).collect::<Vec<_>>();
+    assert_eq!(means(&a), means(&b));
+    assert_ne!(means(&a), means(&c));
+}
+
+#[test]
+fn medium_on_the_cornell_box_is_within_2_percent_of_the_path_traced_reference() {
+    // Reference noise: about 0.4% per surface at 100k paths, in the RMS below.
+    let spec = scenes::cornell_box();
+    let r = reference::trace(&spec.to_glb(), 100_000, 1);
+    let (scene, solved) = bake(&spec, &[("quality", "medium")]);
+    let report = r.compare(&scene, &solved);
+    let table: Vec<String> = report
+        .rows
+        .iter()
+        .map(|row| format!("{} {} {:.2?}", row.name, row.label, row.error_pct))
+        .collect();
+    // Before the receivers whose plane cuts a shooting patch were taken element by element
+    // and heavy shots sampled at 16 points: 4.3% RMS, 12% max (the blocks' sides too dark).
+    assert!(
+        report.surface_rms <= 0.02 && report.surface_max <= 0.06,
+        "RMS {:.2}%, max {:.2}%:\n{}",
+        report.surface_rms * 100.0,
+        report.surface_max * 100.0,
+        table.join("\n")
+    );
+    assert!(report.node_rms <= 0.015, "per node RMS {}", report.node_rms);
+}
+
+#[test]
+fn the_sky_lit_hall_books_little_excess_energy() {
+    // A closed hall lit through a roof opening: what receivers get beyond what was shot is
+    // the transfer's quadrature error; it was 15% of the emitted power when every shot
+    // sampled its patch at one point (the sky panel's centre sees more of the hall than its
+    // edges do), and the path-traced reference put the hall's walls 11–28% too bright.
+    let mut spec = scenes::hall(1);
+    spec.lights.clear();
+    // At `draft` it is 9% whatever the samples: elements of 3 m beside the shooters, where
+    // the centroid rule itself is off (left for the accuracy issue's adaptive elements).
+    let (_, solved) = bake(&spec, &[("quality", "medium")]);
+    let e = solved.solution.energy;
+    assert!(
+        e.excess <= 0.06 * e.emitted,
+        "excess {:.1}% of the emitted power",
+        100.0 * e.excess / e.emitted
+    );
+}
