@@ -430,7 +430,17 @@ fn huge_and_tiny_emission_scale_the_answer_exactly() {
     let run = |e: f64| {
         let mut s = scenes::blocked_parallel_squares(1.0, 0.5);
         s.materials[0].emission = [e; 3];
-        let (_, solved) = solve_spec(&s, &[("element_size", "0.25"), ("resolution", "32")]);
+        // Converged far past the default tolerance: which of two patches of equal power
+        // shoots first is decided by rounding, which the scale changes, and the answer is
+        // only free of the shot order once converged.
+        let (_, solved) = solve_spec(
+            &s,
+            &[
+                ("element_size", "0.25"),
+                ("resolution", "32"),
+                ("tolerance", "1e-9"),
+            ],
+        );
         solved.solution.radiosity
     };
     let one = run(1.0);

@@ -46,8 +46,11 @@ fn inside(corners: &[DVec3], n: DVec3, p: DVec3) -> bool {
         let s = (v - u).cross(p - u).dot(n);
         pos |= s > 0.0;
         neg |= s < 0.0;
+        if pos && neg {
+            return false;
+        }
     }
-    !(pos && neg)
+    true
 }
 
 impl Bsp {

@@ -60,20 +60,7 @@ pub fn direct_irradiance(scene: &Scene, mesh: &Mesh, vis: &VisScene) -> Vec<[f64
     if scene.lights.is_empty() {
         return vec![[0.0; 3]; n];
     }
-    // Each element's polygons in the visibility scene: contiguous (a double-sided pair
-    // shares them).
-    let mut polygons = vec![(u32::MAX, 0u32); n];
-    for (k, p) in vis.polygons.iter().enumerate() {
-        for r in [p.front, p.back] {
-            if (r as usize) < n {
-                let span = &mut polygons[r as usize];
-                if span.0 == u32::MAX {
-                    span.0 = k as u32;
-                }
-                span.1 += 1;
-            }
-        }
-    }
+    let polygons = vis.element_spans();
     // Far enough that a directional light's shadow segment leaves the scene.
     let bounds = scene.bounds();
     let far = 4.0 * bounds.diagonal().max(f64::MIN_POSITIVE);

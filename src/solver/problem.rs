@@ -21,6 +21,8 @@ pub struct Problem<'a> {
     pub direct_only: bool,
     /// Nothing can hide anything: shots are closed forms, no hemicube is drawn.
     pub closed_form: bool,
+    /// Each element's polygons in `vis` ([`VisScene::element_spans`]).
+    pub spans: Vec<(u32, u32)>,
 }
 
 impl<'a> Problem<'a> {
@@ -52,6 +54,7 @@ impl<'a> Problem<'a> {
             channels: 3,
             direct_only: false,
             closed_form: false,
+            spans: vis.element_spans(),
         }
     }
 

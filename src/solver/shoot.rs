@@ -54,21 +54,22 @@ pub fn shoot(
     let max_shots = params.max_shots.or(Some(
         DEFAULT_SHOTS_PER_PATCH * mesh.patches.len().max(1) as u64,
     ));
-    // Unshot radiance per patch: the area-weighted mean of its elements' sources (which
-    // differ within a patch only where punctual lights light it unevenly).
-    let mut unshot: Vec<[f64; 3]> = mesh
+    // Unshot radiance per element (its own share: what it received and reflected since its
+    // patch last shot), and each patch's unshot power `Σ A_k · ΔB_k` over its elements.
+    let mut unshot: Vec<[f64; 3]> = p.emission.clone();
+    let mut power: Vec<f64> = mesh
         .patches
         .iter()
-        .map(|pt| {
-            let first = pt.first_element as usize;
-            let mut sum = [0.0; 3];
-            for j in first..first + pt.element_count as usize {
-                let a = mesh.elements[j].area / pt.area;
-                for c in 0..3 {
-                    sum[c] += a * p.emission[j][c];
-                }
-            }
-            sum
+        .map(|pt| patch_power(mesh, pt, &unshot))
+        .collect();
+    // Patches that emit (or reflect of the punctual lights) a large share of the light:
+    // decided once, from the sources, so that the answer does not depend on the shot order.
+    let heavy: Vec<bool> = power
+        .iter()
+        .map(|&w| {
+            // The margin keeps a patch at exactly the threshold (a hundred equal emitters) on
+            // one side of it whatever the rounding of the emission's scale.
+            params.transfer == Transfer::Analytic && w > HEAVY_SOURCE * (1.0 + 1e-9) * emitted
         })
         .collect();
     // One slot of reused buffers per patch of a batch: nothing is allocated per shot once
@@ -76,12 +77,7 @@ pub fn shoot(
     let mut slots: Vec<Slot> = (0..params.batch).map(|_| Slot::default()).collect();
     let mut chosen = Vec::with_capacity(params.batch as usize);
     loop {
-        let unshot_power: f64 = mesh
-            .patches
-            .iter()
-            .zip(&unshot)
-            .map(|(pt, u)| pt.area * sum3(*u))
-            .sum();
+        let unshot_power: f64 = power.iter().sum();
         s.energy.unshot = unshot_power;
         s.history.push(unshot_power / emitted);
         s.unshot_fraction = unshot_power / emitted;
@@ -106,46 +102,64 @@ pub fn shoot(
         }
         let room = max_shots.map_or(u64::MAX, |m| m - s.shots);
         select(
-            &unshot,
-            mesh,
+            &power,
             (params.batch as u64).min(room) as usize,
             &mut chosen,
         );
         let first_shot = s.shots;
+        let shared = &unshot;
+
         chosen
             .par_iter()
             .zip(slots.par_iter_mut())
             .enumerate()
             .for_each(|(k, (&pi, slot))| {
-                workspaces
-                    .with(|ws, acc| shoot_row(p, params, pi, first_shot + k as u64, ws, acc, slot))
+                workspaces.with(|ws, acc| {
+                    shoot_row(
+                        p,
+                        params,
+                        pi,
+                        shared,
+                        first_shot + k as u64,
+                        ws,
+                        acc,
+                        slot,
+                        heavy[pi],
+                    )
+                })
             });
         for (&pi, slot) in chosen.iter().zip(&slots) {
-            distribute(p, pi, &slot.row, &mut unshot, &mut s);
+            distribute(p, pi, slot, &mut unshot, &mut power, &mut s);
         }
         s.shots += chosen.len() as u64;
     }
 }
 
+/// `Σ A_k (ΔB_k summed over channels)` over the elements of `patch`.
+fn patch_power(mesh: &crate::mesh::Mesh, patch: &crate::mesh::Patch, unshot: &[[f64; 3]]) -> f64 {
+    patch
+        .elements()
+        .map(|k| mesh.elements[k].area * sum3(unshot[k]))
+        .sum()
+}
+
 /// The `k` patches with the most unshot power (> 0), most first.
-fn select(unshot: &[[f64; 3]], mesh: &crate::mesh::Mesh, k: usize, out: &mut Vec<usize>) {
+fn select(power: &[f64], k: usize, out: &mut Vec<usize>) {
     out.clear();
-    let power = |i: usize| mesh.patches[i].area * sum3(unshot[i]);
-    for i in 0..unshot.len() {
-        let w = power(i);
+    for (i, &w) in power.iter().enumerate() {
         if w <= 0.0 {
             continue;
         }
         if out.len() < k {
             out.push(i);
-        } else if w > power(out[k - 1]) {
+        } else if w > power[out[k - 1]] {
             out[k - 1] = i;
         } else {
             continue;
         }
         // Keep `out` sorted by power, most first (k is small).
         let mut j = out.len() - 1;
-        while j > 0 && power(out[j]) > power(out[j - 1]) {
+        while j > 0 && power[out[j]] > power[out[j - 1]] {
             out.swap(j, j - 1);
             j -= 1;
         }
@@ -155,32 +169,85 @@ fn select(unshot: &[[f64; 3]], mesh: &crate::mesh::Mesh, k: usize, out: &mut Vec
 /// Reused buffers for one shot.
 #[derive(Default)]
 struct Slot {
+    /// The shooting patch's elements' unshot radiance when the shot was taken (what
+    /// [`distribute`] takes from them), and its area-weighted mean over the patch.
+    dl: Vec<[f64; 3]>,
+    mean: [f64; 3],
+    /// The farthest outline point from the patch's centroid.
+    radius: f64,
     /// Hemicube positions and their normals.
     points: Vec<(glam::DVec3, glam::DVec3)>,
     coverage: Vec<(u32, f64, f64)>,
     scratch: Vec<glam::DVec3>,
-    /// The shot's result: `(receiver, F(receiver → patch))`.
-    row: Vec<(u32, f64)>,
+    stack: Vec<u32>,
+    /// Receivers taken element by element ([`fine_receivers`]).
+    fine: Vec<u32>,
+    /// The shot's result: `(receiver, Σ_k F(receiver → k) ΔB_k)` per channel, the radiance
+    /// the receiver's irradiance grows by over π.
+    row: Vec<(u32, [f64; 3])>,
 }
 
-/// Patch `pi`'s hemicubes (one per sample point) as shot number `shot`, turned into the row
-/// of transfers in `slot.row`.
+impl Slot {
+    /// Takes patch `pi`'s elements' unshot radiance as this shot's.
+    fn take(&mut self, mesh: &crate::mesh::Mesh, pi: usize, unshot: &[[f64; 3]]) {
+        let patch = &mesh.patches[pi];
+        self.dl.clear();
+        self.dl.extend(patch.elements().map(|k| unshot[k]));
+        self.mean = [0.0; 3];
+        for (k, d) in patch.elements().zip(&self.dl) {
+            let a = mesh.elements[k].area / patch.area;
+            for c in 0..3 {
+                self.mean[c] += a * d[c];
+            }
+        }
+        self.radius = mesh
+            .outline(patch.outline)
+            .flatten()
+            .map(|q| q.distance(patch.centroid))
+            .fold(0.0, f64::max);
+    }
+}
+
+/// A patch whose sources (emission, and what it reflects of the punctual lights) are at
+/// least this share of all the sources samples every shot at no fewer than [`HEAVY_SIDE`]²
+/// points, with the analytic transfer. One point stands for the whole patch, and the
+/// analytic transfer takes from it only which receivers it sees, trusting the closed form
+/// for the rest: where the patch is large and partly hidden from what it lights (a sky panel
+/// over a roof opening, whose centre sees more of the hall than its edges do), that one point
+/// overstates the light, and the emitters' first shots carry most of it. Measured on the
+/// hall at `medium` (`examples/against_reference.rs hall`): received power 15.6% above the
+/// power shot with one point per shot, 4.5% with 16 points on the shots carrying 1% of the
+/// light, 4.1% with 16 points on every shot at 6.5× the time. Fixed per patch (not by a
+/// shot's power), so the order of the shots does not change the answer.
+const HEAVY_SOURCE: f64 = 0.01;
+const HEAVY_SIDE: usize = 4;
+
+/// Patch `pi`'s hemicubes (one per sample point) as shot number `shot` (of a patch that
+/// samples densely when `heavy`), turned into the row of transfers in `slot.row`.
+#[allow(clippy::too_many_arguments)]
 fn shoot_row(
     p: &Problem,
     params: &SolveParams,
     pi: usize,
+    unshot: &[[f64; 3]],
     shot: u64,
     ws: &mut dyn Visibility,
     acc: &mut Accum,
     slot: &mut Slot,
+    heavy: bool,
 ) {
+    slot.take(p.mesh, pi, unshot);
     let patch = &p.mesh.patches[pi];
     if p.closed_form {
         closed_form_row(p, pi, slot);
         return;
     }
-    let side = (params.samples as f64).sqrt().round() as usize;
+    let mut side = (params.samples as f64).sqrt().round() as usize;
+    if heavy {
+        side = side.max(HEAVY_SIDE);
+    }
     patch_samples(p.mesh, pi, side, &mut slot.points);
+    move_off_dark_elements(p.mesh, patch, &slot.dl, &slot.mean, &mut slot.points);
     for (si, &(pt, normal)) in slot.points.iter().enumerate() {
         let angle = if params.rotate {
             rotation(params.seed, shot, si)
@@ -192,21 +259,190 @@ fn shoot_row(
     acc.drain_with_coverage(&mut slot.coverage);
     let weight = 1.0 / slot.points.len() as f64;
     slot.row.clear();
-    for &(j, f, covered) in &slot.coverage {
+    slot.fine.clear();
+    if params.transfer == Transfer::Analytic && patch.flat && patch.element_count > 1 {
+        fine_receivers(p, pi, slot);
+    }
+    for k in 0..slot.coverage.len() {
+        let (j, f, covered) = slot.coverage[k];
+        if slot.fine.binary_search(&j).is_ok() {
+            continue;
+        }
         let seen = Seen {
             visible: f * weight,
             covered: covered * weight,
         };
-        let t = transfer(
-            p,
-            params,
-            patch,
-            &slot.points,
-            j as usize,
-            seen,
-            &mut slot.scratch,
-        );
+        let t = transfer(p, params, patch, slot, j as usize, seen);
         slot.row.push((j, t));
+    }
+    for k in 0..slot.fine.len() {
+        let j = slot.fine[k];
+        let t = element_transfer(p, patch, slot, j as usize);
+        if t.iter().any(|&v| v > 0.0) {
+            slot.row.push((j, t));
+        }
+    }
+}
+
+/// The receivers of patch `pi` whose plane cuts through it, in `slot.fine` (ascending). The
+/// hemicube sees such a receiver from one side of its plane only, while part of the patch
+/// lies on the other: from behind, it sees nothing of a receiver that part of the patch
+/// lights (a floor patch whose centre lies beside a block, or under it, behind the plane of
+/// the block's side, which the floor around the block's foot lights); from the front, it
+/// sees all of the receiver and credits it with the whole patch. Measured on the Cornell box
+/// at `medium` against the path-traced reference: the block sides were 5–11% too dark, and
+/// are within 2.5% with these receivers taken element by element ([`element_transfer`]).
+fn fine_receivers(p: &Problem, pi: usize, slot: &mut Slot) {
+    let mesh = p.mesh;
+    let patch = &mesh.patches[pi];
+    let own = patch.elements();
+    // "In a plane" within 1e-9 of the patch's radius: relative, so unit-free, and far above
+    // the rounding of the plane distances (~1e-16 of the coordinates, which the scene's
+    // centring keeps within a few radii' worth of the scene).
+    let tol = 1e-9 * slot.radius;
+    for (j, e) in mesh.elements.iter().enumerate() {
+        if own.contains(&j) || !e.flat {
+            continue;
+        }
+        // Behind the patch's plane, nothing of the patch reaches it; a plane farther from the
+        // centroid than the radius cannot cut the patch.
+        if (e.centroid - patch.centroid).dot(patch.normal) <= tol
+            || (patch.centroid - e.centroid).dot(e.normal).abs() >= slot.radius
+        {
+            continue;
+        }
+        let (mut front, mut back) = (false, false);
+        for q in mesh.outline(patch.outline).flatten() {
+            let d = (*q - e.centroid).dot(e.normal);
+            front |= d > tol;
+            back |= d < -tol;
+        }
+        if front && back {
+            slot.fine.push(j as u32);
+        }
+    }
+}
+
+/// Beyond this many times the square root of its area, an element's form factor is the
+/// differential one, `cos θ_j cos θ_k A_k / (π r²)`: within 1% of the closed form there (the
+/// element subtends under 15°), at a tenth of its cost.
+const FAR_ELEMENT: f64 = 4.0;
+
+/// `v · Σ_k F(j → k) ΔB_k` over the shooting patch's elements `k` in front of receiver `j`
+/// and facing it. `v` is the exact visibility, through the BSP tree, of the segment to `j`'s
+/// centroid from the anchor of the element nearest the form-factor-weighted centre of those
+/// elements (the two elements' own polygons skipped against rounding at the ends): one point
+/// of the part of the patch that faces `j`, as the hemicube is one point of the whole.
+fn element_transfer(
+    p: &Problem,
+    patch: &crate::mesh::Patch,
+    slot: &mut Slot,
+    j: usize,
+) -> [f64; 3] {
+    let mesh = p.mesh;
+    let e = &mesh.elements[j];
+    let first = patch.first_element as usize;
+    let mut t = [0.0; 3];
+    // The elements that light `j`, weighted by their form factors: geometry only, so that the
+    // transfer stays linear in the unshot radiance (and the answer free of the shot order).
+    let (mut weight, mut centre) = (0.0, glam::DVec3::ZERO);
+    // (distance² to the centre, element): the last contributing one until the search below.
+    let mut nearest = (f64::INFINITY, 0);
+    for (k, d) in slot.dl.iter().enumerate() {
+        let ek = &mesh.elements[first + k];
+        let r = ek.anchor - e.centroid;
+        if r.dot(ek.normal) >= 0.0 {
+            continue;
+        }
+        let r2 = r.length_squared();
+        let f = if r2 > FAR_ELEMENT * FAR_ELEMENT * ek.area {
+            let (cj, ck) = (e.normal.dot(r), -ek.normal.dot(r));
+            if cj <= 0.0 {
+                continue;
+            }
+            cj * ck * ek.area / (std::f64::consts::PI * r2 * r2)
+        } else {
+            point_to_outline(
+                e.centroid,
+                e.normal,
+                mesh.outline(ek.outline),
+                &mut slot.scratch,
+            )
+        };
+        if f <= 0.0 {
+            continue;
+        }
+        for c in 0..3 {
+            t[c] += f * d[c];
+        }
+        weight += f;
+        centre += ek.anchor * f;
+        nearest.1 = k;
+    }
+    if weight <= 0.0 || t.iter().all(|&v| v <= 0.0) {
+        return [0.0; 3];
+    }
+    let centre = centre / weight;
+    for k in 0..slot.dl.len() {
+        let ek = &mesh.elements[first + k];
+        if (ek.anchor - e.centroid).dot(ek.normal) >= 0.0 {
+            continue;
+        }
+        let dist = ek.anchor.distance_squared(centre);
+        if dist < nearest.0 {
+            nearest = (dist, k);
+        }
+    }
+    let k = first + nearest.1;
+    let ((kl, kc), (jl, jc)) = (p.spans[k], p.spans[j]);
+    let own = |s: u32| (s >= kl && s - kl < kc) || (s >= jl && s - jl < jc);
+    let from = mesh.elements[k].anchor - p.vis.centre;
+    if p.vis
+        .bsp
+        .segment_blocked(from, e.centroid - p.vis.centre, own, &mut slot.stack)
+    {
+        return [0.0; 3];
+    }
+    t
+}
+
+/// A sample point whose nearest element has (next to) no unshot radiance is moved to the
+/// centroid (anchor) of the nearest element that has some: a patch part of which lies under
+/// a block standing on it, or in a shadow, shoots from where its power is, never from inside
+/// the solid, whose hemicube would see only the solid's back faces and lose the shot.
+/// "Next to none" is below 1e-6 of the patch's mean: relative, so unit-free, and far below
+/// any radiance a lit element holds.
+fn move_off_dark_elements(
+    mesh: &crate::mesh::Mesh,
+    patch: &crate::mesh::Patch,
+    dl: &[[f64; 3]],
+    mean: &[f64; 3],
+    points: &mut [(glam::DVec3, glam::DVec3)],
+) {
+    if patch.element_count < 2 {
+        return;
+    }
+    let dark = 1e-6 * sum3(*mean);
+    let first = patch.first_element as usize;
+    let nearest = |x: glam::DVec3, lit_only: bool| {
+        (0..dl.len())
+            .filter(|&k| !lit_only || sum3(dl[k]) > dark)
+            .min_by(|&a, &b| {
+                let d = |k: usize| mesh.elements[first + k].centroid.distance_squared(x);
+                d(a).total_cmp(&d(b))
+            })
+    };
+    for pt in points.iter_mut() {
+        let Some(k) = nearest(pt.0, false) else {
+            continue;
+        };
+        if sum3(dl[k]) > dark {
+            continue;
+        }
+        if let Some(k) = nearest(pt.0, true) {
+            let e = &mesh.elements[first + k];
+            *pt = (e.anchor, e.anchor_normal);
+        }
     }
 }
 
@@ -218,20 +454,34 @@ fn closed_form_row(p: &Problem, pi: usize, slot: &mut Slot) {
     let patch = &mesh.patches[pi];
     let own = patch.elements();
     slot.row.clear();
-    for (j, e) in mesh.elements.iter().enumerate() {
+    for j in 0..mesh.elements.len() {
         if own.contains(&j) {
             continue;
         }
-        let f = point_to_outline(
-            e.centroid,
-            e.normal,
-            mesh.outline(patch.outline),
-            &mut slot.scratch,
-        );
-        if f > 0.0 {
-            slot.row.push((j as u32, f));
+        let t = incident(mesh, patch, slot, j, 1.0);
+        if t.iter().any(|&v| v > 0.0) {
+            slot.row.push((j as u32, t));
         }
     }
+}
+
+/// `F(j → patch) ΔB̄` per channel, times `visible` (the fraction of the patch receiver `j`
+/// sees): the closed form to the whole patch times its mean unshot radiance.
+fn incident(
+    mesh: &crate::mesh::Mesh,
+    patch: &crate::mesh::Patch,
+    slot: &mut Slot,
+    j: usize,
+    visible: f64,
+) -> [f64; 3] {
+    let e = &mesh.elements[j];
+    let f = point_to_outline(
+        e.centroid,
+        e.normal,
+        mesh.outline(patch.outline),
+        &mut slot.scratch,
+    );
+    slot.mean.map(|m| visible * f * m)
 }
 
 /// What a shot's hemicube says of one receiver (averaged over its sample points): the form
@@ -251,16 +501,16 @@ struct Seen {
 /// caught, so neither branch is biased by it.
 const RESOLVED_PIXELS: f64 = 16.0;
 
-/// `F(j → patch)` for receiver `j`, which the patch's hemicube at `points` sees as `seen`.
+/// `Σ F(j → k) ΔB_k` for receiver `j`, which the patch's hemicube at `slot.points` sees as
+/// `seen`.
 fn transfer(
     p: &Problem,
     params: &SolveParams,
     patch: &crate::mesh::Patch,
-    points: &[(glam::DVec3, glam::DVec3)],
+    slot: &mut Slot,
     j: usize,
     seen: Seen,
-    scratch: &mut Vec<glam::DVec3>,
-) -> f64 {
+) -> [f64; 3] {
     let resolution = params.resolution;
     let e = &p.mesh.elements[j];
     let classical = seen.visible * patch.area / e.area;
@@ -268,15 +518,16 @@ fn transfer(
     // faces away: its closed forms would understate (or, in the ratio, overstate) the
     // transfer, so it takes the hemicube's own, which conserves the power shot.
     if params.transfer == Transfer::Hemicube || !e.flat || !patch.flat {
-        return classical;
+        return slot.mean.map(|m| classical * m);
     }
-    let closed_form: f64 = points
+    let closed_form: f64 = slot
+        .points
         .iter()
-        .map(|&(x, n)| point_to_outline(x, n, p.mesh.outline(e.outline), scratch))
+        .map(|&(x, n)| point_to_outline(x, n, p.mesh.outline(e.outline), &mut slot.scratch))
         .sum::<f64>()
-        / points.len() as f64;
+        / slot.points.len() as f64;
     if closed_form <= 0.0 {
-        return classical;
+        return slot.mean.map(|m| classical * m);
     }
     let largest_pixel = 4.0 / (std::f64::consts::PI * (resolution * resolution) as f64);
     // A cluster's covered pixels are not all counted: culling skips the hidden faces of a
@@ -287,10 +538,11 @@ fn transfer(
     } else {
         seen.visible / closed_form
     };
-    visible * point_to_outline(e.centroid, e.normal, p.mesh.outline(patch.outline), scratch)
+    incident(p.mesh, patch, slot, j, visible)
 }
 
-/// Shoots patch `pi`'s unshot radiosity to the receivers of its row `(j, F(j → pi))`.
+/// Shoots patch `pi`'s unshot radiosity as the shot in `slot` took it to the receivers of its
+/// row `(j, Σ F(j → k) ΔB_k)`.
 ///
 /// With the analytic transfer each receiver gets what the closed form says at its centroid,
 /// so the power received can differ from the power shot by the centroid rule's quadrature
@@ -299,33 +551,38 @@ fn transfer(
 fn distribute(
     p: &Problem,
     pi: usize,
-    row: &[(u32, f64)],
+    slot: &Slot,
     unshot: &mut [[f64; 3]],
+    power: &mut [f64],
     s: &mut Solution,
 ) {
     let mesh = p.mesh;
-    let dl = std::mem::take(&mut unshot[pi]);
-    let shot = mesh.patches[pi].area * sum3(dl);
+    let patch = &mesh.patches[pi];
+    // What the shot took; what the patch received from shots of the same batch stays.
+    let mut shot = 0.0;
+    for (k, d) in patch.elements().zip(&slot.dl) {
+        shot += mesh.elements[k].area * sum3(*d);
+        for c in 0..3 {
+            unshot[k][c] = (unshot[k][c] - d[c]).max(0.0);
+        }
+    }
+    power[pi] = patch_power(mesh, patch, unshot);
     let mut received = 0.0;
-    for &(j, g) in row {
+    for &(j, dg) in &slot.row {
         let j = j as usize;
         let e = &mesh.elements[j];
-        let parent = e.patch as usize;
-        let share = e.area / mesh.patches[parent].area;
         let rho = p.reflectance[j];
-        // Grey scenes (one channel): channel 0's update is the others' too.
-        for c in 0..p.channels {
-            let dg = g * dl[c];
-            let r = rho[c] * dg;
-            let copies = if p.channels == 1 { 0..3 } else { c..c + 1 };
-            for k in copies {
-                s.irradiance[j][k] += std::f64::consts::PI * dg;
-                s.radiosity[j][k] += r;
-                unshot[parent][k] += r * share;
-                received += dg * e.area;
-                s.energy.absorbed += (dg - r) * e.area;
-            }
+        let mut reflected = 0.0;
+        for c in 0..3 {
+            let r = rho[c] * dg[c];
+            s.irradiance[j][c] += std::f64::consts::PI * dg[c];
+            s.radiosity[j][c] += r;
+            unshot[j][c] += r;
+            reflected += r;
+            received += dg[c] * e.area;
+            s.energy.absorbed += (dg[c] - r) * e.area;
         }
+        power[e.patch as usize] += reflected * e.area;
     }
     s.energy.escaped += (shot - received).max(0.0);
     s.energy.excess += (received - shot).max(0.0);

@@ -42,6 +42,26 @@ pub struct VisScene {
 }
 
 impl VisScene {
+    /// Each element's polygons in [`polygons`](Self::polygons) as `(first, count)`: they are
+    /// contiguous (a double-sided pair shares them); `(u32::MAX, 0)` for an element without
+    /// any.
+    pub fn element_spans(&self) -> Vec<(u32, u32)> {
+        let n = self.receivers;
+        let mut spans = vec![(u32::MAX, 0u32); n];
+        for (k, p) in self.polygons.iter().enumerate() {
+            for r in [p.front, p.back] {
+                if (r as usize) < n {
+                    let span = &mut spans[r as usize];
+                    if span.0 == u32::MAX {
+                        span.0 = k as u32;
+                    }
+                    span.1 += 1;
+                }
+            }
+        }
+        spans
+    }
+
     pub fn new(mesh: &Mesh, heuristic: SplitHeuristic) -> VisScene {
         VisScene::cancellable(mesh, heuristic, &|| false)
             .unwrap_or_else(|| VisScene::without_tree(mesh))
