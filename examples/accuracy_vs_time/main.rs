@@ -12,11 +12,14 @@
 //! and per element against the closed-form point factor where nothing blocks. Radiosity: the
 //! closed cube, B = E / (1 − ρ), through the hemicube (`force_full`) by resolution × samples ×
 //! rotation, and as planned (closed forms). Cornell box: each quality preset against the
-//! `reference` preset (no closed form exists; the reference is the finest run, stated as such).
+//! path-traced reference of `tests/reference` (independent of the solver: its own ray
+//! tracing and sampling), per surface, and against the `reference` preset.
 //! CPU time and peak memory come from Linux's /proc.
 
 mod measure;
 mod plot;
+#[path = "../../tests/reference/mod.rs"]
+mod reference;
 
 use std::fmt::Write as _;
 use std::path::PathBuf;
@@ -144,6 +147,21 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let cornell: Vec<measure::CornellRun> = presets.iter().map(|&q| measure::cornell(q)).collect();
     eprintln!("Cornell box [{:.0} s]", started.elapsed().as_secs_f64());
     let reference = cornell.last().expect("a preset ran");
+    let traced_paths = if quick { 20_000 } else { 200_000 };
+    let traced_start = Instant::now();
+    let cornell_glb = hemibake::scenes::cornell_box().to_glb();
+    let traced = reference::trace(&cornell_glb, traced_paths, 1);
+    let traced_seconds = traced_start.elapsed().as_secs_f64();
+    let cornell_scene =
+        hemibake::scene::import(&cornell_glb, &Default::default()).expect("the Cornell box");
+    let reports: Vec<reference::Report> = cornell
+        .iter()
+        .map(|r| traced.compare(&cornell_scene, &r.solved))
+        .collect();
+    eprintln!(
+        "path-traced reference [{:.0} s]",
+        started.elapsed().as_secs_f64()
+    );
 
     // 4. The paper's figure: time per hemicube against resolution.
     let fig_n: &[usize] = if quick {
@@ -258,16 +276,28 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     writeln!(md)?;
     writeln!(md, "## The Cornell box at each quality preset")?;
     writeln!(md)?;
+    let worst_stderr = traced
+        .surfaces
+        .iter()
+        .flat_map(|s| (0..3).map(|c| s.stderr[c] / s.mean[c].max(1e-300)))
+        .fold(0.0, f64::max);
     writeln!(
         md,
-        "No closed form exists: the reference is the `{}` run (the finest here), and the error \
-         is the largest relative difference of a node's mean radiosity (any channel) from it.",
+        "No closed form exists. The independent reference is a path tracer (`tests/reference`: \
+         the glTF read with the `gltf` crate, rays through the `obvhs` BVH, next-event \
+         estimation with multiple importance sampling; it shares no code with the solver), \
+         {traced_paths} paths per surface in {traced_seconds:.1} s, standard error at most \
+         {:.2}% per surface and channel. Errors are relative differences of hemibake's mean \
+         radiosity over each surface (a flat side of a node: the blocks' five faces apart) and \
+         over each node, RMS and max over surfaces × channels. The last column compares node \
+         means with the `{}` preset's run instead, which shares the solver's biases.",
+        100.0 * worst_stderr,
         reference.quality.name()
     )?;
     writeln!(md)?;
-    writeln!(md, "| quality | N | element size | samples | tolerance | elements | shots | seconds | peak MiB | max error of node means |")?;
-    writeln!(md, "|---|---|---|---|---|---|---|---|---|---|")?;
-    for r in &cornell {
+    writeln!(md, "| quality | N | element size | samples | tolerance | elements | shots | seconds | peak MiB | RMS per surface | max per surface | RMS per node | max vs `{}` run |", reference.quality.name())?;
+    writeln!(md, "|---|---|---|---|---|---|---|---|---|---|---|---|---|")?;
+    for (r, report) in cornell.iter().zip(&reports) {
         let p = r.quality.preset();
         let mut err: f64 = 0.0;
         for (a, b) in r.means.iter().zip(&reference.means) {
@@ -277,7 +307,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         }
         writeln!(
             md,
-            "| {} | {} | {:.4} | {} | {:e} | {} | {} | {:.1} | {} | {:.2}% |",
+            "| {} | {} | {:.4} | {} | {:e} | {} | {} | {:.1} | {} | {:.2}% | {:.2}% | {:.2}% | {:.2}% |",
             r.quality.name(),
             p.resolution,
             r.solved.mesh.params.element_size,
@@ -287,8 +317,38 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             r.solved.solution.shots,
             r.seconds,
             opt(r.peak_mib, |v| format!("{v:.0}")),
+            100.0 * report.surface_rms,
+            100.0 * report.surface_max,
+            100.0 * report.node_rms,
             100.0 * err
         )?;
+    }
+    writeln!(md)?;
+    let medium = cornell
+        .iter()
+        .position(|r| r.quality == Quality::Medium)
+        .map(|k| &reports[k]);
+    if let Some(report) = medium {
+        writeln!(
+            md,
+            "Per surface at `medium` (hemibake − reference, %, R G B):"
+        )?;
+        writeln!(md)?;
+        writeln!(md, "| surface | side | reference R | ± % | R | G | B |")?;
+        writeln!(md, "|---|---|---|---|---|---|---|")?;
+        for row in &report.rows {
+            writeln!(
+                md,
+                "| {} | {} | {:.4} | {:.2} | {:+.2} | {:+.2} | {:+.2} |",
+                row.name,
+                row.label,
+                row.reference[0],
+                row.stderr_pct[0],
+                row.error_pct[0],
+                row.error_pct[1],
+                row.error_pct[2]
+            )?;
+        }
     }
     writeln!(md)?;
     writeln!(

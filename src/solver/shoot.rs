@@ -1,7 +1,8 @@
 //! Progressive refinement (Cohen, Chen, Wallace and Greenberg 1988): the patch with the most
 //! unshot power shoots through a hemicube at its centre (or several sample points); every
-//! element it reaches receives `ΔB_j = ρ_j ΔB_i F_ji`, and its parent patch's unshot
-//! radiosity grows by the area-weighted share. Patches shoot, elements receive.
+//! element it reaches receives `ΔB_j = ρ_j ΔB_i F_ji` and keeps what it reflects as its own
+//! unshot radiosity, which its patch shoots next time (the patch's power is the sum over its
+//! elements). Patches shoot, elements receive.
 //!
 //! `F_ji` comes from the shooter's hemicube `F_ij` (which knows visibility) and reciprocity.
 //! [`Transfer::Hemicube`] is the classical `F_ji = F_ij · A_i / A_j`. It assumes the hemicube's
@@ -14,6 +15,11 @@
 //! then sum to 1 exactly, so uniform emission gives uniform radiosity. For receivers too small
 //! for the pixels, `v_ij` is the visible form factor over the closed-form one seen from the
 //! shooter, which is right on average (what one pixel catches stands for all).
+//!
+//! Two cases the one point of a hemicube cannot stand for, found against the path-traced
+//! reference of `tests/reference`: receivers whose plane cuts the shooting patch
+//! ([`fine_receivers`]: element by element, with an exact segment for visibility), and
+//! patches holding much of the light ([`HEAVY_SOURCE`]: 16 points).
 
 use std::time::Instant;
 
@@ -330,7 +336,7 @@ const FAR_ELEMENT: f64 = 4.0;
 
 /// `v · Σ_k F(j → k) ΔB_k` over the shooting patch's elements `k` in front of receiver `j`
 /// and facing it. `v` is the exact visibility, through the BSP tree, of the segment to `j`'s
-/// centroid from the anchor of the element nearest the form-factor-weighted centre of those
+/// centroid from the anchor of the element nearest the area-weighted centre of those
 /// elements (the two elements' own polygons skipped against rounding at the ends): one point
 /// of the part of the patch that faces `j`, as the hemicube is one point of the whole.
 fn element_transfer(
@@ -343,24 +349,26 @@ fn element_transfer(
     let e = &mesh.elements[j];
     let first = patch.first_element as usize;
     let mut t = [0.0; 3];
-    // The elements that light `j`, weighted by their form factors: geometry only, so that the
-    // transfer stays linear in the unshot radiance (and the answer free of the shot order).
+    // The centre of the elements facing `j` (in front of it and facing it), by area:
+    // geometry only, so that the transfer stays linear in the unshot radiance (and the
+    // answer free of the shot order).
     let (mut weight, mut centre) = (0.0, glam::DVec3::ZERO);
-    // (distance² to the centre, element): the last contributing one until the search below.
     let mut nearest = (f64::INFINITY, 0);
     for (k, d) in slot.dl.iter().enumerate() {
         let ek = &mesh.elements[first + k];
         let r = ek.anchor - e.centroid;
-        if r.dot(ek.normal) >= 0.0 {
+        if r.dot(ek.normal) >= 0.0 || r.dot(e.normal) <= 0.0 {
+            continue;
+        }
+        weight += ek.area;
+        centre += ek.anchor * ek.area;
+        nearest.1 = k;
+        if sum3(*d) <= 0.0 {
             continue;
         }
         let r2 = r.length_squared();
         let f = if r2 > FAR_ELEMENT * FAR_ELEMENT * ek.area {
-            let (cj, ck) = (e.normal.dot(r), -ek.normal.dot(r));
-            if cj <= 0.0 {
-                continue;
-            }
-            cj * ck * ek.area / (std::f64::consts::PI * r2 * r2)
+            e.normal.dot(r) * -ek.normal.dot(r) * ek.area / (std::f64::consts::PI * r2 * r2)
         } else {
             point_to_outline(
                 e.centroid,
@@ -369,15 +377,9 @@ fn element_transfer(
                 &mut slot.scratch,
             )
         };
-        if f <= 0.0 {
-            continue;
-        }
         for c in 0..3 {
             t[c] += f * d[c];
         }
-        weight += f;
-        centre += ek.anchor * f;
-        nearest.1 = k;
     }
     if weight <= 0.0 || t.iter().all(|&v| v <= 0.0) {
         return [0.0; 3];
@@ -385,7 +387,8 @@ fn element_transfer(
     let centre = centre / weight;
     for k in 0..slot.dl.len() {
         let ek = &mesh.elements[first + k];
-        if (ek.anchor - e.centroid).dot(ek.normal) >= 0.0 {
+        let r = ek.anchor - e.centroid;
+        if r.dot(ek.normal) >= 0.0 || r.dot(e.normal) <= 0.0 {
             continue;
         }
         let dist = ek.anchor.distance_squared(centre);
