@@ -101,11 +101,18 @@ impl Bsp {
                 continue;
             }
             let p = a + (b - a) * t;
-            let range =
-                node.first_fragment as usize..(node.first_fragment + node.fragment_count) as usize;
-            for f in &self.fragments[range] {
-                if !skip(f.source) && inside(self.fragment_points(f), node.plane.normal, p) {
-                    return true;
+            // Only the groups whose bounds (widened by the plane's epsilon) hold the crossing.
+            let groups = node.first_group as usize..(node.first_group + node.group_count) as usize;
+            for g in &self.groups[groups] {
+                let (lo, hi) = (g.bounds.min - eps, g.bounds.max + eps);
+                if p.cmplt(lo).any() || p.cmpgt(hi).any() {
+                    continue;
+                }
+                let range = g.first as usize..(g.first + g.count) as usize;
+                for f in &self.fragments[range] {
+                    if !skip(f.source) && inside(self.fragment_points(f), node.plane.normal, p) {
+                        return true;
+                    }
                 }
             }
         }

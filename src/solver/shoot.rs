@@ -222,9 +222,9 @@ impl Slot {
 /// over a roof opening, whose centre sees more of the hall than its edges do), that one point
 /// overstates the light, and the emitters' first shots carry most of it. Measured on the
 /// hall at `medium` (`examples/against_reference.rs hall`): received power 15.6% above the
-/// power shot with one point per shot, 4.5% with 16 points on the shots carrying 1% of the
-/// light, 4.1% with 16 points on every shot at 6.5× the time. Fixed per patch (not by a
-/// shot's power), so the order of the shots does not change the answer.
+/// power shot with one point per shot, 4.7% with this rule, 4.1% with 16 points on every
+/// shot at 6.5× the time. Fixed per patch (not by a shot's power), so the order of the shots
+/// does not change the answer.
 const HEAVY_SOURCE: f64 = 0.01;
 const HEAVY_SIDE: usize = 4;
 
@@ -297,7 +297,8 @@ fn shoot_row(
 /// the block's side, which the floor around the block's foot lights); from the front, it
 /// sees all of the receiver and credits it with the whole patch. Measured on the Cornell box
 /// at `medium` against the path-traced reference: the block sides were 5–11% too dark, and
-/// are within 2.5% with these receivers taken element by element ([`element_transfer`]).
+/// are within 5% (most within 2.5%) with these receivers taken element by element
+/// ([`element_transfer`]).
 fn fine_receivers(p: &Problem, pi: usize, slot: &mut Slot) {
     let mesh = p.mesh;
     let patch = &mesh.patches[pi];
@@ -353,7 +354,6 @@ fn element_transfer(
     // geometry only, so that the transfer stays linear in the unshot radiance (and the
     // answer free of the shot order).
     let (mut weight, mut centre) = (0.0, glam::DVec3::ZERO);
-    let mut nearest = (f64::INFINITY, 0);
     for (k, d) in slot.dl.iter().enumerate() {
         let ek = &mesh.elements[first + k];
         let r = ek.anchor - e.centroid;
@@ -362,7 +362,6 @@ fn element_transfer(
         }
         weight += ek.area;
         centre += ek.anchor * ek.area;
-        nearest.1 = k;
         if sum3(*d) <= 0.0 {
             continue;
         }
@@ -385,6 +384,8 @@ fn element_transfer(
         return [0.0; 3];
     }
     let centre = centre / weight;
+    // (distance² to the centre, element); some element faces `j`, since `weight` > 0.
+    let mut nearest = (f64::INFINITY, 0);
     for k in 0..slot.dl.len() {
         let ek = &mesh.elements[first + k];
         let r = ek.anchor - e.centroid;
