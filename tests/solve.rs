@@ -340,3 +340,67 @@ fn turned_hemicubes_avoid_the_aliasing_of_aligned_pixel_rows() {
         "fixed {fixed:e}, rotated {rotated:e}"
     );
 }
+
+#[test]
+fn a_wall_standing_across_a_shooting_patch_gets_the_floor_in_front_of_it() {
+    // A unit floor emitting 1 (black) shot as one patch, and a wall reflecting 0.5 standing
+    // on it at x = 0.4, facing −x: the patch's centre lies behind the wall's plane, so its
+    // hemicube cannot see the wall, which only the floor in front (x < 0.4) lights. The
+    // wall's mean is 0.5 · F(wall → that strip), Howell's C-14. Before receivers whose plane
+    // cuts the shooting patch were taken element by element, the wall got nothing from the
+    // hemicube's centre.
+    let mut s = scenes::SceneSpec::default();
+    let lamp = s.material("lamp", [0.0; 3], [1.0; 3]);
+    let grey = s.material("grey", [0.5; 3], [0.0; 3]);
+    let floor = [
+        [0.0, 0.0, 0.0],
+        [1.0, 0.0, 0.0],
+        [1.0, 0.0, 1.0],
+        [0.0, 0.0, 1.0],
+    ];
+    s.quads(
+        "floor",
+        &[floor],
+        lamp,
+        scenes::Facing::Toward([0.5, 1.0, 0.5]),
+    );
+    let wall = [
+        [0.4, 0.0, 0.0],
+        [0.4, 0.5, 0.0],
+        [0.4, 0.5, 1.0],
+        [0.4, 0.0, 1.0],
+    ];
+    s.quads(
+        "wall",
+        &[wall],
+        grey,
+        scenes::Facing::Toward([0.0, 0.25, 0.5]),
+    );
+    let exact = 0.5 * hemibake::geometry::configuration::perpendicular_rectangles(1.0, 0.5, 0.4);
+    for samples in ["1", "16"] {
+        let (scene, solved) = solve_spec(
+            &s,
+            &[
+                ("element_size", "0.05"),
+                ("patch_size", "2"),
+                ("resolution", "256"),
+                ("samples", samples),
+            ],
+        );
+        // The premise: the floor is (almost all) one patch, centred behind the wall's plane.
+        let main = solved
+            .mesh
+            .patches
+            .iter()
+            .filter(|p| p.normal.y > 0.5)
+            .max_by(|a, b| a.area.total_cmp(&b.area))
+            .unwrap();
+        assert!(main.area > 0.99 && main.centroid.x > 0.4, "{main:?}");
+        let wall = node_mean(&scene, &solved, "wall")[0];
+        assert!(
+            // Measured: 0.03% at 1 and 16 samples.
+            (wall - exact).abs() < 0.005 * exact,
+            "{samples} samples: wall {wall}, exact {exact}"
+        );
+    }
+}

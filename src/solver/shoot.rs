@@ -591,3 +591,43 @@ fn distribute(
     s.energy.escaped += (shot - received).max(0.0);
     s.energy.excess += (received - shot).max(0.0);
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::mesh::{subdivide, MeshParams};
+    use crate::scene::{import, ImportLimits};
+
+    #[test]
+    fn a_sample_on_a_dark_element_moves_to_the_nearest_lit_one() {
+        let glb = crate::scenes::parallel_squares(1.0).to_glb();
+        let scene = import(&glb, &ImportLimits::default()).unwrap();
+        let params = MeshParams::resolve(Some(0.25), Some(1.5), 1.0).unwrap();
+        let mesh = subdivide(&scene, &params).unwrap();
+        let patch = mesh
+            .patches
+            .iter()
+            .find(|p| p.element_count >= 4)
+            .expect("a patch of several elements");
+        let (first, n) = (patch.first_element as usize, patch.element_count as usize);
+        // Only the last element holds unshot light.
+        let mut dl = vec![[0.0; 3]; n];
+        dl[n - 1] = [2.0, 1.0, 0.5];
+        let mean = dl[n - 1].map(|v| v * mesh.elements[first + n - 1].area / patch.area);
+        let on = |k: usize| (mesh.elements[first + k].centroid, patch.normal);
+        let mut points = vec![on(0), on(n - 1)];
+        move_off_dark_elements(&mesh, patch, &dl, &mean, &mut points);
+        let lit = &mesh.elements[first + n - 1];
+        assert_eq!(
+            points[0],
+            (lit.anchor, lit.anchor_normal),
+            "moved off the dark one"
+        );
+        assert_eq!(points[1], on(n - 1), "a point on the lit element stays");
+        // Light everywhere: nothing moves.
+        let dl = vec![[1.0; 3]; n];
+        let mut points = vec![on(0)];
+        move_off_dark_elements(&mesh, patch, &dl, &[1.0; 3], &mut points);
+        assert_eq!(points, vec![on(0)]);
+    }
+}
