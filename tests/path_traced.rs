@@ -2,33 +2,12 @@
 //! shares no code with the solver. First the reference itself against closed forms, then the
 //! solver against the reference on the Cornell box, and the energy a bake books on the hall.
 
+mod common;
 mod reference;
 
-use hemibake::params::RawParams;
-use hemibake::scene::{import, ImportLimits, Scene};
+use common::solve_spec;
+use hemibake::geometry::configuration::parallel_offset_rectangles;
 use hemibake::scenes::{self, Facing, SceneSpec};
-use hemibake::solver::{solve, Solved};
-
-/// Directly opposed parallel rectangles a × b at distance c (Howell's catalogue, C-11).
-fn parallel_rectangles(a: f64, b: f64, c: f64) -> f64 {
-    let (x, y) = (a / c, b / c);
-    let (x2, y2) = (x * x, y * y);
-    2.0 / (std::f64::consts::PI * x * y)
-        * ((((1.0 + x2) * (1.0 + y2)) / (1.0 + x2 + y2)).sqrt().ln()
-            + x * (1.0 + y2).sqrt() * (x / (1.0 + y2).sqrt()).atan()
-            + y * (1.0 + x2).sqrt() * (y / (1.0 + x2).sqrt()).atan()
-            - x * x.atan()
-            - y * y.atan())
-}
-
-fn bake(spec: &SceneSpec, pairs: &[(&str, &str)]) -> (Scene, Solved) {
-    let scene = import(&spec.to_glb(), &ImportLimits::default()).expect("the scene imports");
-    let params = RawParams::from_pairs(pairs.iter().copied())
-        .and_then(|r| r.validate(scene.bounds().diagonal()))
-        .expect("valid parameters");
-    let solved = solve(&scene, &params, &Default::default()).expect("the bake");
-    (scene, solved)
-}
 
 /// Asserts `value` within `k` standard errors of `exact`, and the standard error below 1%.
 fn assert_agrees(what: &str, value: f64, stderr: f64, exact: f64, k: f64) {
@@ -63,7 +42,8 @@ fn the_reference_gives_the_closed_cube_its_closed_form() {
 #[test]
 fn the_reference_gives_opposed_squares_their_form_factor() {
     // A black unit square emitting 1 over a receiver reflecting 0.5: the receiver's mean
-    // exitant radiance is 0.5 · F(receiver → source), and nothing else bounces.
+    // exitant radiance is 0.5 · F(receiver → source) (Howell's C-11, as
+    // `geometry::configuration` has it), and nothing else bounces.
     for d in [0.5, 1.0, 2.0] {
         let mut s = SceneSpec::default();
         let lamp = s.material("lamp", [0.0; 3], [1.0; 3]);
@@ -86,7 +66,7 @@ fn the_reference_gives_opposed_squares_their_form_factor() {
             &format!("receiver at d = {d}"),
             receiver.mean[1],
             receiver.stderr[1],
-            0.5 * parallel_rectangles(1.0, 1.0, d),
+            0.5 * parallel_offset_rectangles([0.0, 1.0, 0.0, 1.0], [0.0, 1.0, 0.0, 1.0], d),
             4.0,
         );
     }
@@ -112,7 +92,7 @@ fn medium_on_the_cornell_box_is_within_2_percent_of_the_path_traced_reference() 
     // Reference noise: about 0.4% per surface at 100k paths, in the RMS below.
     let spec = scenes::cornell_box();
     let r = reference::trace(&spec.to_glb(), 100_000, 1);
-    let (scene, solved) = bake(&spec, &[("quality", "medium")]);
+    let (scene, solved) = solve_spec(&spec, &[("quality", "medium")]);
     let report = r.compare(&scene, &solved);
     let table: Vec<String> = report
         .rows
@@ -141,7 +121,7 @@ fn the_sky_lit_hall_books_little_excess_energy() {
     spec.lights.clear();
     // At `draft` it is 9% whatever the samples: elements of 3 m beside the shooters, where
     // the centroid rule itself is off (left for the accuracy issue's adaptive elements).
-    let (_, solved) = bake(&spec, &[("quality", "medium")]);
+    let (_, solved) = solve_spec(&spec, &[("quality", "medium")]);
     let e = solved.solution.energy;
     assert!(
         e.excess <= 0.06 * e.emitted,

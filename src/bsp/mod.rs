@@ -13,6 +13,7 @@ mod traverse;
 mod validate;
 
 pub use build::{build, build_cancellable, build_with_noise, SplitHeuristic};
+pub use split::{classify, Class};
 pub use traverse::Order;
 
 use glam::DVec3;

@@ -15,7 +15,8 @@ pub enum Class {
     Spanning,
 }
 
-pub fn classify(points: &[DVec3], plane: &Plane, eps: f64) -> Class {
+/// Classifies `points` (a polygon's corners, or an outline's) against `plane`.
+pub fn classify<'a>(points: impl IntoIterator<Item = &'a DVec3>, plane: &Plane, eps: f64) -> Class {
     let (mut front, mut back) = (false, false);
     for &p in points {
         let d = plane.distance(p);

@@ -54,13 +54,17 @@ pub fn range_window(d: f64, range: Option<f64>) -> f64 {
 }
 
 /// The illuminance on each element's front from every light (lux per channel; all zero
-/// without lights). Runs on the current rayon pool.
-pub fn direct_irradiance(scene: &Scene, mesh: &Mesh, vis: &VisScene) -> Vec<[f64; 3]> {
+/// without lights). Runs on the current rayon pool. `polygons` is each element's span of polygons in `vis` ([`VisScene::element_spans`]).
+pub fn direct_irradiance(
+    scene: &Scene,
+    mesh: &Mesh,
+    vis: &VisScene,
+    polygons: &[(u32, u32)],
+) -> Vec<[f64; 3]> {
     let n = mesh.elements.len();
     if scene.lights.is_empty() {
         return vec![[0.0; 3]; n];
     }
-    let polygons = vis.element_spans();
     // Far enough that a directional light's shadow segment leaves the scene.
     let bounds = scene.bounds();
     let far = 4.0 * bounds.diagonal().max(f64::MIN_POSITIVE);

@@ -34,7 +34,8 @@ impl<'a> Problem<'a> {
             .iter()
             .map(|e| material(e).reflectance)
             .collect();
-        let direct = super::direct::direct_irradiance(scene, mesh, vis);
+        let spans = vis.element_spans();
+        let direct = super::direct::direct_irradiance(scene, mesh, vis, &spans);
         let emission = mesh
             .elements
             .iter()
@@ -54,7 +55,7 @@ impl<'a> Problem<'a> {
             channels: 3,
             direct_only: false,
             closed_form: false,
-            spans: vis.element_spans(),
+            spans,
         }
     }
 

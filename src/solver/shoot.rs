@@ -28,6 +28,7 @@ use rayon::prelude::*;
 use super::problem::Problem;
 use super::samples::{patch_samples, rotation};
 use super::{Control, Solution};
+use crate::bsp::{classify, Class, Plane};
 use crate::geometry::point_to_outline;
 use crate::hemicube::Frame;
 use crate::params::{SolveParams, Transfer};
@@ -318,13 +319,11 @@ fn fine_receivers(p: &Problem, pi: usize, slot: &mut Slot) {
         {
             continue;
         }
-        let (mut front, mut back) = (false, false);
-        for q in mesh.outline(patch.outline).flatten() {
-            let d = (*q - e.centroid).dot(e.normal);
-            front |= d > tol;
-            back |= d < -tol;
-        }
-        if front && back {
+        let plane = Plane {
+            normal: e.normal,
+            offset: e.normal.dot(e.centroid),
+        };
+        if classify(mesh.outline(patch.outline).flatten(), &plane, tol) == Class::Spanning {
             slot.fine.push(j as u32);
         }
     }
