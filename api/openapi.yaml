@@ -61,6 +61,7 @@ paths:
         - {$ref: "#/components/parameters/resolution"}
         - {$ref: "#/components/parameters/element_size"}
         - {$ref: "#/components/parameters/patch_size"}
+        - {$ref: "#/components/parameters/object_elements"}
         - {$ref: "#/components/parameters/tolerance"}
         - {$ref: "#/components/parameters/max_shots"}
         - {$ref: "#/components/parameters/time_limit"}
@@ -241,6 +242,12 @@ components:
       in: query
       description: longest edge of a shooting patch, 0 or ≥ element_size (a smaller one is a 400); 0 = patches are the elements; default 4 × element_size
       schema: {type: number, minimum: 0}
+    object_elements:
+      name: object_elements
+      in: query
+      description: elements at least per glTF node's bounding-box diagonal; a node smaller than this many element sizes is meshed at its own diagonal / object_elements (never finer than element_size / 8, patches in proportion); 0 = off; default the preset's (0 in every preset), else 0
+      schema: {type: number, minimum: 0, default: 0}
+      example: 6
     tolerance:
       name: tolerance
       in: query

@@ -1,11 +1,12 @@
 //! hemibake against the independent path-traced reference (`tests/reference`), per surface.
 //!
-//! `cargo run --release --example against_reference -- [cornell|hall] [samples] [k=v ...]`
+//! `cargo run --release --example against_reference -- [cornell|hall[:D]|sunhall[:D]] [samples] [k=v ...]`
 //! bakes the scene with the given parameters (e.g. `quality=medium`) and prints, for every
 //! surface (a flat part of a node, or a curved node), the reference's mean exitant radiance,
 //! its standard error, hemibake's area-weighted mean over the elements on it, and the relative
 //! difference per channel; then the RMS and max over surfaces × channels whose value exceeds
-//! 1e-4 of the brightest, per surface and per node. The hall is lit by its sky panel alone.
+//! 1e-4 of the brightest, per surface and per node. `hall:D` is the level at density D lit by its
+//! sky panel alone, `sunhall:D` the same with its sun.
 
 #[path = "../tests/reference/mod.rs"]
 mod reference;
@@ -30,12 +31,18 @@ fn main() {
         .collect();
     let spec = match name {
         "cornell" => hemibake::scenes::cornell_box(),
-        "hall" => {
-            let mut s = hemibake::scenes::hall(1);
-            s.lights.clear();
+        hall if hall.starts_with("hall") || hall.starts_with("sunhall") => {
+            // `hall` / `hall:D`: the level at density D (1 by default) lit by its sky panel
+            // alone; `sunhall:D`: the same with its sun.
+            let (kind, density) = hall.split_once(':').unwrap_or((hall, "1"));
+            let density = density.parse().expect("a density after ':'");
+            let mut s = hemibake::scenes::hall(density);
+            if kind == "hall" {
+                s.lights.clear();
+            }
             s
         }
-        other => panic!("unknown scene {other}: cornell or hall"),
+        other => panic!("unknown scene {other}: cornell, hall[:D] or sunhall[:D]"),
     };
     let glb = spec.to_glb();
     let t = Instant::now();
@@ -85,6 +92,15 @@ fn main() {
             r.error_pct[1],
             r.error_pct[2]
         );
+    }
+    let mut nodes: Vec<_> = report.nodes.iter().collect();
+    nodes.sort_by(|a, b| {
+        let worst = |e: &[f64; 3]| e.iter().fold(0.0f64, |m, x| m.max(x.abs()));
+        worst(&b.1).total_cmp(&worst(&a.1))
+    });
+    println!("worst nodes, hemibake − ref (%):");
+    for (name, e) in nodes.iter().take(12) {
+        println!("  {name:<14} {:>7.2} {:>7.2} {:>7.2}", e[0], e[1], e[2]);
     }
     println!(
         "per surface: RMS {:.2}%, max {:.2}%;  per node: RMS {:.2}%, max {:.2}%",

@@ -305,3 +305,61 @@ fn double_sided_surfaces_get_a_back_face_twin_for_every_element() {
         "the blocker's back adds its area"
     );
 }
+
+#[test]
+fn a_small_node_is_meshed_at_its_own_diagonal_over_object_elements() {
+    let scene = common::load(&scenes::hall(1).to_glb()).unwrap();
+    let element = scene.bounds().diagonal() / 20.0;
+    let at = |k: f64| MeshParams {
+        object_elements: k,
+        ..MeshParams::resolve(Some(element), None, 1.0).unwrap()
+    };
+    let node_of = |mesh: &Mesh, f: usize| {
+        let t = &scene.triangles[mesh.faces[f].triangle as usize];
+        scene.surfaces[t.surface as usize].node_name.clone()
+    };
+    // Each node's bounding-box diagonal.
+    let mut diagonals: HashMap<String, (DVec3, DVec3)> = HashMap::new();
+    for t in &scene.triangles {
+        let name = scene.surfaces[t.surface as usize].node_name.clone();
+        let b = diagonals
+            .entry(name)
+            .or_insert((DVec3::INFINITY, DVec3::NEG_INFINITY));
+        for v in t.vertices {
+            (b.0, b.1) = (b.0.min(v), b.1.max(v));
+        }
+    }
+    let coarse = subdivide(&scene, &at(0.0)).unwrap();
+    let fine = subdivide(&scene, &at(6.0)).unwrap();
+    let counted = hemibake::mesh::count(&scene, &at(6.0)).unwrap();
+    assert!(counted.elements >= fine.elements.len() as u64);
+    assert!(fine.elements.len() > coarse.elements.len());
+    let mut crates = 0;
+    for f in 0..fine.faces.len() {
+        let name = node_of(&fine, f);
+        let (lo, hi) = diagonals[&name];
+        let wanted = (lo.distance(hi) / 6.0).max(element / hemibake::mesh::MAX_REFINEMENT);
+        let edge = longest_edge(&fine.face_corners(f));
+        // Every face is within its node's size (or the scene's, whichever is smaller).
+        assert!(
+            edge <= wanted.min(element) * SLACK,
+            "{name}: {edge} > {wanted}"
+        );
+        if name.starts_with("crate_") {
+            crates += 1;
+        }
+    }
+    // A crate (0.6–1.2 m in a 36 m-diagonal hall) had one element per side; now each side
+    // has several.
+    let coarse_crates = (0..coarse.faces.len())
+        .filter(|&f| node_of(&coarse, f).starts_with("crate_"))
+        .count();
+    assert!(crates >= 4 * coarse_crates, "{crates} vs {coarse_crates}");
+    // Nodes as large as the scene's element size × 6 keep their mesh.
+    let walls = |m: &Mesh| {
+        (0..m.faces.len())
+            .filter(|&f| node_of(m, f) == "walls")
+            .count()
+    };
+    assert_eq!(walls(&fine), walls(&coarse));
+}

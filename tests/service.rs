@@ -180,6 +180,7 @@ fn every_parameter_out_of_range_is_a_400_naming_it() {
         ("resolution", "abc"),
         ("element_size", "-1"),
         ("patch_size", "nan"),
+        ("object_elements", "-1"),
         ("tolerance", "0"),
         ("tolerance", "1"),
         ("max_shots", "0"),

@@ -27,6 +27,7 @@ pub fn run(args: &InspectArgs) -> Result<(), CliError> {
     let raw = RawParams {
         element_size: args.mesh.element_size.clone(),
         patch_size: args.mesh.patch_size.clone(),
+        object_elements: args.mesh.object_elements.clone(),
         ..Default::default()
     };
     let params = raw

@@ -46,6 +46,11 @@ pub struct MeshArgs {
     /// Longest edge of a shooting patch; 0 = patches are the elements [default: 4 × element size]
     #[arg(long, allow_hyphen_values = true)]
     pub patch_size: Option<String>,
+    /// Elements at least per glTF node's bounding-box diagonal: a small node is meshed at its
+    /// own diagonal / this (never finer than the scene's sizes / 8); 0 = off
+    /// [default: the preset's, else 0]
+    #[arg(long, allow_hyphen_values = true)]
+    pub object_elements: Option<String>,
 }
 
 /// Solve parameters, named as in API.md (kebab-cased). Values are checked by the library,
@@ -116,6 +121,7 @@ impl SolveArgs {
             resolution: self.resolution.clone(),
             element_size: self.mesh.element_size.clone(),
             patch_size: self.mesh.patch_size.clone(),
+            object_elements: self.mesh.object_elements.clone(),
             tolerance: self.tolerance.clone(),
             max_shots: self.max_shots.clone(),
             time_limit: self.time_limit.clone(),

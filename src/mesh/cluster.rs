@@ -87,15 +87,21 @@ impl<'a> Grower<'a> {
         }
     }
 
-    /// Partitions `members` (in seed order) into clusters of extent ≤ `size` whose units
-    /// share `region[u]`; each cluster is listed seed first.
-    pub fn grow(&mut self, members: &[u32], region: &[u32], size: f64) -> Vec<Vec<u32>> {
-        let radius2 = (size / 2.0) * (size / 2.0);
+    /// Partitions `members` (in seed order) into clusters of extent ≤ `size(seed)` whose
+    /// units share `region[u]` (so a region's units should share a size); each cluster is
+    /// listed seed first.
+    pub fn grow(
+        &mut self,
+        members: &[u32],
+        region: &[u32],
+        size: impl Fn(u32) -> f64,
+    ) -> Vec<Vec<u32>> {
         let mut clusters = Vec::new();
         for &seed in members {
             if self.taken[seed as usize] {
                 continue;
             }
+            let radius2 = (size(seed) / 2.0).powi(2);
             let s = self.units[seed as usize];
             let key = region[seed as usize];
             self.taken[seed as usize] = true;
@@ -168,7 +174,7 @@ mod tests {
         let adjacency = Adjacency::new(&units, vertices);
         let members: Vec<u32> = (0..units.len() as u32).collect();
         let region = vec![0; units.len()];
-        let clusters = Grower::new(&units, &adjacency).grow(&members, &region, 4.0);
+        let clusters = Grower::new(&units, &adjacency).grow(&members, &region, |_| 4.0);
         let mut seen = vec![0; units.len()];
         for c in &clusters {
             for &u in c {
@@ -201,7 +207,7 @@ mod tests {
         let members: Vec<u32> = (0..units.len() as u32).collect();
         // Two regions: the lower and the upper rows.
         let region: Vec<u32> = units.iter().map(|u| (u.centroid.y > 3.0) as u32).collect();
-        for c in Grower::new(&units, &adjacency).grow(&members, &region, 100.0) {
+        for c in Grower::new(&units, &adjacency).grow(&members, &region, |_| 100.0) {
             let s = units[c[0] as usize];
             for &u in &c {
                 assert_eq!(region[u as usize], region[c[0] as usize]);

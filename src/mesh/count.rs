@@ -4,7 +4,7 @@
 //! than `max_elements` steps and no memory at all.
 
 use super::bisect::{bisect, count_leaves};
-use super::{MeshError, MeshParams};
+use super::{surface_scales, MeshError, MeshParams};
 use crate::geometry::triangle_area;
 use crate::scene::Scene;
 
@@ -51,11 +51,14 @@ impl Over {
 /// Counts the mesh of `scene` at `params`, or says which size makes it too large, with an
 /// estimate of the full count (extrapolated from the area counted so far).
 pub fn count(scene: &Scene, params: &MeshParams) -> Result<MeshCount, MeshError> {
-    let (patch_size, element_size) = layout(params);
+    let (scene_patch, scene_element) = layout(params);
+    let scales = surface_scales(scene, params);
     let limit = params.max_elements as u64;
     let mut c = MeshCount::default();
     let mut area = 0.0;
     for tri in &scene.triangles {
+        let scale = scales[tri.surface as usize];
+        let (patch_size, element_size) = (scene_patch * scale, scene_element * scale);
         let sides: u64 = if scene.material_of(tri).double_sided {
             2
         } else {

@@ -25,6 +25,7 @@ mod count;
 mod model;
 mod outline;
 mod params;
+mod sizes;
 mod subdivide;
 mod weld;
 
@@ -32,4 +33,5 @@ pub use cluster::CONE_COS;
 pub use count::{count, MeshCount};
 pub use model::{Element, Face, Mesh, Patch, Span};
 pub use params::{MeshError, MeshParams};
+pub use sizes::{surface_scales, MAX_REFINEMENT};
 pub use subdivide::subdivide;

@@ -50,6 +50,10 @@ pub struct MeshParams {
     pub element_size: f64,
     /// Longest edge of a shooting patch; 0 = patches are the elements.
     pub patch_size: f64,
+    /// Elements at least per glTF node's bounding-box diagonal (`object_elements`): a node
+    /// smaller than this many scene element sizes is meshed at its own diagonal / this
+    /// (`mesh::surface_scales`); 0 = off.
+    pub object_elements: f64,
     /// Most elements meshing may create before it fails.
     pub max_elements: usize,
     /// Whether `patch_size` was given rather than derived from `element_size`: an error about
@@ -104,6 +108,7 @@ impl MeshParams {
         Ok(MeshParams {
             element_size,
             patch_size,
+            object_elements: 0.0,
             max_elements: DEFAULT_MAX_ELEMENTS,
             patch_size_given: patch_size_given && patch_size > 0.0,
             cluster: true,

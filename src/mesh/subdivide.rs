@@ -11,7 +11,7 @@ use super::model::{Face, Span};
 
 use super::outline::boundary;
 use super::weld::Welder;
-use super::{Element, Mesh, MeshError, MeshParams, Patch};
+use super::{surface_scales, Element, Mesh, MeshError, MeshParams, Patch};
 use crate::geometry::{
     closest_point, longest_edge, triangle_area, triangle_centroid, triangle_normal,
 };
@@ -33,8 +33,9 @@ const FITS: f64 = 1.0 + 1e-9;
 /// a coarse one of the same area.
 pub fn subdivide(scene: &Scene, params: &MeshParams) -> Result<Mesh, MeshError> {
     let counted = count(scene, params)?;
-    let (patch_size, element_size) = layout(params);
-    let clustering = params.cluster && patch_size > 0.0;
+    let (scene_patch, scene_element) = layout(params);
+    let scales = surface_scales(scene, params);
+    let clustering = params.cluster && scene_patch > 0.0;
     let mut b = Builder {
         welder: Welder::with_capacity(counted.vertices as usize),
         mesh: Mesh {
@@ -52,6 +53,8 @@ pub fn subdivide(scene: &Scene, params: &MeshParams) -> Result<Mesh, MeshError> 
         // The importer keeps only triangles that have a normal.
         let normal = triangle_normal(&tri.vertices).unwrap_or(DVec3::Z);
         let triangle = ti as u32;
+        let scale = scales[tri.surface as usize];
+        let (patch_size, element_size) = (scene_patch * scale, scene_element * scale);
         if clustering && longest_edge(&tri.vertices) <= patch_size * FITS {
             let Ok(()) = bisect(tri.vertices, element_size, &mut |v| -> Result<
                 _,
@@ -86,7 +89,7 @@ pub fn subdivide(scene: &Scene, params: &MeshParams) -> Result<Mesh, MeshError> 
         }
     }
     if !small.is_empty() {
-        b.clusters(scene, &small, patch_size, element_size);
+        b.clusters(scene, &small, scene_patch, scene_element, &scales);
     }
     let mut mesh = b.mesh;
     mesh.positions = b.welder.positions;
@@ -186,15 +189,25 @@ impl Builder {
         });
     }
 
-    /// Clusters the small triangles' units into patches and elements (see `mesh::cluster`).
-    fn clusters(&mut self, scene: &Scene, units: &[Unit], patch_size: f64, element_size: f64) {
+    /// Clusters the small triangles' units into patches and elements (see `mesh::cluster`),
+    /// at the scene's sizes times each unit's surface's scale.
+    fn clusters(
+        &mut self,
+        scene: &Scene,
+        units: &[Unit],
+        patch_size: f64,
+        element_size: f64,
+        scales: &[f64],
+    ) {
         let adjacency = Adjacency::new(units, self.welder.positions.len());
         let surface: Vec<u32> = units
             .iter()
             .map(|u| scene.triangles[u.triangle as usize].surface)
             .collect();
+        let scale: Vec<f64> = surface.iter().map(|&s| scales[s as usize]).collect();
         let all: Vec<u32> = (0..units.len() as u32).collect();
-        let patches = Grower::new(units, &adjacency).grow(&all, &surface, patch_size);
+        let patches =
+            Grower::new(units, &adjacency).grow(&all, &surface, |u| patch_size * scale[u as usize]);
         let mut in_patch = vec![0u32; units.len()];
         for (k, p) in patches.iter().enumerate() {
             for &u in p {
@@ -206,7 +219,7 @@ impl Builder {
             let first_patch = self.mesh.patches.len();
             let first_element = self.mesh.elements.len();
             let groups = if element_size > 0.0 {
-                elements.grow(members, &in_patch, element_size)
+                elements.grow(members, &in_patch, |u| element_size * scale[u as usize])
             } else {
                 vec![members.clone()]
             };

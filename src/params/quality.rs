@@ -30,6 +30,12 @@ pub struct Preset {
     pub rotate: bool,
     /// `element_size` = bounding-box diagonal / this.
     pub elements_per_diagonal: f64,
+    /// `object_elements`: a node is meshed at most at its own diagonal / this. Off (0) in
+    /// every preset for now: on the hall at `medium`, 6 doubled the elements and the time
+    /// and left the crates as dark against the path-traced reference (per-node RMS 4.6% →
+    /// 5.5%), since what darkens them is the near field of the 7 m floor and wall patches
+    /// that shoot to them, not their own elements.
+    pub object_elements: f64,
     pub samples: u32,
     pub tolerance: f64,
 }
@@ -43,16 +49,17 @@ impl Quality {
     ];
 
     pub fn preset(self) -> Preset {
-        let (resolution, elements_per_diagonal, samples, tolerance) = match self {
-            Quality::Draft => (64, 12.0, 1, 1e-2),
-            Quality::Medium => (128, 20.0, 1, 3e-3),
-            Quality::High => (256, 40.0, 1, 1e-3),
-            Quality::Reference => (512, 48.0, 1, 1e-4),
+        let (resolution, elements_per_diagonal, object_elements, samples, tolerance) = match self {
+            Quality::Draft => (64, 12.0, 0.0, 1, 1e-2),
+            Quality::Medium => (128, 20.0, 0.0, 1, 3e-3),
+            Quality::High => (256, 40.0, 0.0, 1, 1e-3),
+            Quality::Reference => (512, 48.0, 0.0, 1, 1e-4),
         };
         Preset {
             resolution,
             rotate: true,
             elements_per_diagonal,
+            object_elements,
             samples,
             tolerance,
         }

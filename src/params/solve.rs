@@ -21,6 +21,7 @@ pub const NAMES: &[&str] = &[
     "resolution",
     "element_size",
     "patch_size",
+    "object_elements",
     "tolerance",
     "max_shots",
     "time_limit",
@@ -45,6 +46,7 @@ pub struct RawParams {
     pub resolution: Option<String>,
     pub element_size: Option<String>,
     pub patch_size: Option<String>,
+    pub object_elements: Option<String>,
     pub tolerance: Option<String>,
     pub max_shots: Option<String>,
     pub time_limit: Option<String>,
@@ -176,6 +178,7 @@ impl RawParams {
             "resolution" => &mut self.resolution,
             "element_size" => &mut self.element_size,
             "patch_size" => &mut self.patch_size,
+            "object_elements" => &mut self.object_elements,
             "tolerance" => &mut self.tolerance,
             "max_shots" => &mut self.max_shots,
             "time_limit" => &mut self.time_limit,
@@ -220,6 +223,21 @@ impl RawParams {
             size("patch_size", &self.patch_size)?,
             bounds_diagonal,
         )?;
+        let object_elements = match &self.object_elements {
+            Some(k) => {
+                let want = "a number ≥ 0 of elements per node's diagonal (0 = off)";
+                let v = number("object_elements", k, want)?;
+                if v < 0.0 {
+                    return Err(ParamError::new("object_elements", k, want));
+                }
+                v
+            }
+            None => preset.map_or(0.0, |p| p.object_elements),
+        };
+        let mesh = MeshParams {
+            object_elements,
+            ..mesh
+        };
         let tolerance = match &self.tolerance {
             Some(t) => {
                 let want = "a number in (0, 1)";
@@ -507,6 +525,16 @@ mod tests {
             ),
             ("element_size", "NaN", "element_size = NaN is out of range"),
             ("patch_size", "-1", "patch_size = -1 is out of range"),
+            (
+                "object_elements",
+                "-2",
+                "object_elements = -2 is out of range: expected a number ≥ 0",
+            ),
+            (
+                "object_elements",
+                "inf",
+                "object_elements = inf is out of range",
+            ),
         ];
         for (k, v, want) in cases {
             let e = raw(&[(k, v)]).unwrap_err();

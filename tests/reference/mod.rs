@@ -614,6 +614,8 @@ pub struct Row {
 
 pub struct Report {
     pub rows: Vec<Row>,
+    /// Per node: its name and hemibake's relative difference per channel (%).
+    pub nodes: Vec<(String, [f64; 3])>,
     pub surface_rms: f64,
     pub surface_max: f64,
     pub node_rms: f64,
@@ -682,21 +684,26 @@ impl Reference {
             });
         }
         let (mut nsq, mut ncount, mut nmax) = (0.0, 0, 0.0f64);
+        let mut nodes = Vec::new();
         for n in reference.node_means() {
             let (node, mean) = (n.node, n.mean);
             let (_, sum, area) = per_node.iter().find(|n| n.0 == node).unwrap();
             let ours = *sum / *area;
+            let mut error_pct = [0.0; 3];
             for c in 0..3 {
                 if mean[c] > 1e-4 * brightest {
                     let e = ours[c] / mean[c] - 1.0;
+                    error_pct[c] = 100.0 * e;
                     nsq += e * e;
                     ncount += 1;
                     nmax = nmax.max(e.abs());
                 }
             }
+            nodes.push((n.node_name, error_pct));
         }
         Report {
             rows,
+            nodes,
             surface_rms: (sq / count.max(1) as f64).sqrt(),
             surface_max: max,
             node_rms: (nsq / ncount.max(1) as f64).sqrt(),
