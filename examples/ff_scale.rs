@@ -1,5 +1,6 @@
 //! Form factors at heat-transfer scale: the closed Cornell box with every face cut into
-//! 16 × 16 quads (4,352 quads, 8,704 triangle elements), `aggregate=node` at N = 128, 256,
+//! 16 × 16 quads (4,112 quads; with `aggregate=node` each convex quad is one element, 4,368 in
+//! all with the ceiling's leftover triangles), `aggregate=node` at N = 128, 256,
 //! 512, against the same at N = 1024 as the reference. Prints wall time, CPU time and peak
 //! memory of each run, the worst error of the aggregated factors, and the closure (rows of the
 //! closed box sum to 1; the floor's to 1 less the part under the blocks).
@@ -7,6 +8,7 @@
 //! ```sh
 //! cargo run --release --example ff_scale            # the table (about a minute on 2 cores)
 //! cargo run --release --example ff_scale -- --quick # 8 × 8 quads, N = 64 and 128
+//! cargo run --release --example ff_scale -- --only 256 # one run, for a profiler
 //! ```
 //!
 //! CPU time and peak memory come from Linux's /proc (utime + stime; VmHWM, reset before each
@@ -95,11 +97,26 @@ fn main() {
             ff,
         }
     };
+    // `--only N`: one run at N, its time alone (for a profiler).
+    if let Some(n) = std::env::args()
+        .skip_while(|a| a != "--only")
+        .nth(1)
+        .and_then(|n| n.parse().ok())
+    {
+        let r = run(n);
+        println!(
+            "N = {n}: {} elements, {:.2} s wall, {} s CPU",
+            r.ff.mesh.elements.len(),
+            r.wall,
+            fmt(r.cpu, 2)
+        );
+        return;
+    }
     eprintln!("reference run at N = {reference} ...");
     let reference = run(reference);
     let hidden = floor_fraction_under_blocks(&scene, &reference.ff.mesh);
     println!(
-        "closed Cornell box, {quads} quads ({} triangle elements, each its own patch) in {} nodes; \
+        "closed Cornell box, {quads} quads ({} elements: quads and leftover triangles, each its own patch) in {} nodes; \
          {} threads",
         reference.ff.mesh.elements.len(),
         reference.ff.aggregated.groups,

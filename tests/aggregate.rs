@@ -218,3 +218,72 @@ fn surface_safetensors_round_trip() {
     assert_eq!(surfaces[0]["node"], "x0");
     assert_eq!(surfaces[0]["elements"], ff.aggregated.elements[0]);
 }
+
+/// The closed unit cube, each face cut into `grid × grid` quads, node factors at N = 256 with
+/// `aggregate=node` (quad elements) and, aggregated from element rows, per triangle: the
+/// worst error of each against the closed forms (adjacent faces C-14, opposite faces C-11),
+/// with the element counts.
+fn cube_node_errors(grid: usize) -> ((f64, usize), (f64, usize)) {
+    use hemibake::geometry::configuration::{parallel_rectangles, perpendicular_rectangles};
+    let spec = scenes::closed_cube(0.5, 1.0).gridded(|_, _| (grid, grid));
+    let scene = load(&spec.to_glb()).unwrap();
+    let pairs = [
+        ("resolution", "256"),
+        ("element_size", "0"),
+        ("aggregate", "node"),
+    ];
+    let quads = surface_form_factors(&scene, &params(&scene, &pairs), &|_, _| {}).unwrap();
+    // Element rows (aggregate=none) stay one per triangle, as API.md has them.
+    let per_triangle = params(&scene, &pairs[..2]);
+    assert!(!per_triangle.mesh.polygons);
+    let triangles = form_factors(&scene, &per_triangle, &|_, _| {}).unwrap();
+    assert_eq!(triangles.mesh.elements.len(), scene.triangles.len());
+    let nodes = NodeGroups::new(&scene, &triangles.mesh);
+    assert_eq!(nodes.nodes, quads.nodes.nodes);
+    let by_triangle = Aggregated::from_matrix(
+        &triangles.mesh,
+        &nodes.group,
+        nodes.nodes.len(),
+        &triangles.matrix,
+    );
+    let (adjacent, opposite) = (
+        perpendicular_rectangles(1.0, 1.0, 1.0),
+        parallel_rectangles(1.0, 1.0, 1.0),
+    );
+    let worst = |agg: &Aggregated| {
+        let mut worst: f64 = 0.0;
+        for a in 0..agg.groups {
+            for b in 0..agg.groups {
+                let (na, nb) = (&nodes.nodes[a].1, &nodes.nodes[b].1);
+                let exact = if a == b {
+                    0.0
+                } else if na[..1] == nb[..1] {
+                    opposite
+                } else {
+                    adjacent
+                };
+                worst = worst.max((agg.get(a, b) - exact).abs());
+            }
+        }
+        worst
+    };
+    (
+        (worst(&quads.aggregated), quads.mesh.elements.len()),
+        (worst(&by_triangle), triangles.mesh.elements.len()),
+    )
+}
+
+#[test]
+fn quads_are_one_element_each_for_node_form_factors_and_as_right_as_triangles() {
+    for grid in [4, 8] {
+        let ((quads, nq), (triangles, nt)) = cube_node_errors(grid);
+        println!(
+            "{grid} × {grid} quads per face: {nq} quad elements within {quads:.1e} of the \
+             closed forms, {nt} triangle elements within {triangles:.1e}"
+        );
+        // Every cell is one element of two faces.
+        assert_eq!(nq * 2, nt);
+        assert!(quads < 3e-3, "{quads}");
+        assert!(quads <= 1.5 * triangles + 2e-4, "{quads} vs {triangles}");
+    }
+}

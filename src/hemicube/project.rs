@@ -5,7 +5,7 @@ use glam::{DVec2, DVec3};
 
 use super::face::{Face, FACES};
 use super::frame::Frame;
-use super::raster::{spans, Edge};
+use super::raster::spans;
 use crate::geometry::clip;
 
 /// A polygon whose plane passes within `EDGE_ON × R` of the apex (R: its farthest vertex) is
@@ -48,7 +48,8 @@ pub struct Projector {
     a: Vec<DVec3>,
     b: Vec<DVec3>,
     screen: Vec<DVec2>,
-    edges: Vec<Edge>,
+    /// Scan-conversion scratch: each row's crossings.
+    rows: Vec<[f64; 2]>,
 }
 
 impl Projector {
@@ -63,7 +64,7 @@ impl Projector {
             a: Vec::with_capacity(16),
             b: Vec::with_capacity(16),
             screen: Vec::with_capacity(16),
-            edges: Vec::with_capacity(16),
+            rows: Vec::with_capacity(64),
         }
     }
 
@@ -196,7 +197,7 @@ impl Projector {
         if !holds_centre(lo.x, hi.x) || !holds_centre(lo.y, hi.y) {
             return;
         }
-        spans(&self.screen, n, rows, &mut self.edges, |row, c0, c1| {
+        spans(&self.screen, n, rows, &mut self.rows, |row, c0, c1| {
             emit(&Span { face, row, c0, c1 })
         });
     }

@@ -5,65 +5,60 @@
 
 use glam::DVec2;
 
-/// An edge that crosses at least one row centre: `x = x0 + (y − y0) · slope` on `y0 ≤ y < y1`.
-#[derive(Clone, Copy, Debug)]
-pub struct Edge {
-    y0: f64,
-    y1: f64,
-    x0: f64,
-    slope: f64,
-}
-
 /// Calls `emit(row, c0, c1)` for each row of pixels whose centres `c0..c1` the polygon covers,
-/// clipped to a `width × height` face. `edges` is scratch space.
+/// clipped to a `width × height` face. `rows` is scratch space: the crossings `[xl, xr]` of
+/// each row centre the polygon spans. Each edge walks only the rows it crosses
+/// (`y0 ≤ yc < y1`, ends sorted by y, so both polygons sharing an edge compute the same
+/// crossings): a convex polygon's rows cost two crossings each, whatever its corner count.
 pub fn spans(
     poly: &[DVec2],
     width: usize,
     height: usize,
-    edges: &mut Vec<Edge>,
+    rows: &mut Vec<[f64; 2]>,
     mut emit: impl FnMut(usize, usize, usize),
 ) {
     if poly.len() < 3 {
         return;
     }
-    edges.clear();
-    let (mut ymin, mut ymax) = (f64::INFINITY, f64::NEG_INFINITY);
+    let (ymin, ymax) = poly
+        .iter()
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), p| {
+            (lo.min(p.y), hi.max(p.y))
+        });
+    let r0 = first_centre_at_or_after(ymin, height);
+    let r1 = first_centre_at_or_after(ymax, height);
+    if r0 >= r1 {
+        return;
+    }
+    rows.clear();
+    rows.resize(r1 - r0, [f64::INFINITY, f64::NEG_INFINITY]);
     let mut prev = poly[poly.len() - 1];
     for &cur in poly {
-        // Sort the ends by y, so both polygons sharing the edge compute the same crossings.
         let (lo, hi) = if prev.y < cur.y {
             (prev, cur)
         } else {
             (cur, prev)
         };
-        if lo.y < hi.y {
-            edges.push(Edge {
-                y0: lo.y,
-                y1: hi.y,
-                x0: lo.x,
-                slope: (hi.x - lo.x) / (hi.y - lo.y),
-            });
-        }
-        ymin = ymin.min(cur.y);
-        ymax = ymax.max(cur.y);
         prev = cur;
-    }
-    let r0 = first_centre_at_or_after(ymin, height);
-    let r1 = first_centre_at_or_after(ymax, height);
-    for row in r0..r1 {
-        let yc = row as f64 + 0.5;
-        let (mut xl, mut xr) = (f64::INFINITY, f64::NEG_INFINITY);
-        for e in edges.iter() {
-            if e.y0 <= yc && yc < e.y1 {
-                let x = e.x0 + (yc - e.y0) * e.slope;
-                xl = xl.min(x);
-                xr = xr.max(x);
-            }
+        // Horizontal edges (and NaN) cross no row centre.
+        if lo.y.partial_cmp(&hi.y) != Some(std::cmp::Ordering::Less) {
+            continue;
         }
+        let slope = (hi.x - lo.x) / (hi.y - lo.y);
+        let a = first_centre_at_or_after(lo.y, height).max(r0);
+        let b = first_centre_at_or_after(hi.y, height).min(r1);
+        for (row, x) in (a..b).zip(&mut rows[a - r0..b.max(a) - r0]) {
+            let yc = row as f64 + 0.5;
+            let at = lo.x + (yc - lo.y) * slope;
+            x[0] = x[0].min(at);
+            x[1] = x[1].max(at);
+        }
+    }
+    for (i, &[xl, xr]) in rows.iter().enumerate() {
         let c0 = first_centre_at_or_after(xl, width);
         let c1 = first_centre_at_or_after(xr, width);
         if c0 < c1 {
-            emit(row, c0, c1);
+            emit(r0 + i, c0, c1);
         }
     }
 }

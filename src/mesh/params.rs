@@ -64,6 +64,11 @@ pub struct MeshParams {
     /// form-factor jobs, whose rows and element records are per triangle.
     #[serde(skip)]
     pub cluster: bool,
+    /// Whether, with `element_size = 0`, coplanar triangle pairs forming a convex quad are
+    /// one element and one patch (`mesh::pairs`): for node-aggregated form factors, whose
+    /// output is per node; off elsewhere, where API.md makes each triangle one element.
+    #[serde(skip)]
+    pub polygons: bool,
 }
 
 /// The default limit on elements: far beyond what a hemicube solve can afford, small enough
@@ -112,6 +117,7 @@ impl MeshParams {
             max_elements: DEFAULT_MAX_ELEMENTS,
             patch_size_given: patch_size_given && patch_size > 0.0,
             cluster: true,
+            polygons: false,
         })
     }
 }

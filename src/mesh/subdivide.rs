@@ -10,6 +10,7 @@ use super::count::{count, layout};
 use super::model::{Face, Span};
 
 use super::outline::boundary;
+use super::pairs::{quad_partners, NONE};
 use super::weld::Welder;
 use super::{surface_scales, Element, Mesh, MeshError, MeshParams, Patch};
 use crate::geometry::{
@@ -48,8 +49,37 @@ pub fn subdivide(scene: &Scene, params: &MeshParams) -> Result<Mesh, MeshError> 
             params: *params,
         },
     };
+    let partners = if params.polygons && scene_element == 0.0 {
+        let vertices: Vec<[u32; 3]> = scene
+            .triangles
+            .iter()
+            .map(|t| t.vertices.map(|p| b.welder.index_of(p)))
+            .collect();
+        quad_partners(scene, &vertices)
+    } else {
+        Vec::new()
+    };
     let mut small: Vec<Unit> = Vec::new();
     for (ti, tri) in scene.triangles.iter().enumerate() {
+        if let Some(&u) = partners.get(ti).filter(|&&u| u != NONE) {
+            // A convex quad of two coplanar triangles: one element, one patch, emitted at
+            // its first triangle.
+            if (u as usize) < ti {
+                continue;
+            }
+            let first_patch = b.mesh.patches.len();
+            let first = b.mesh.elements.len();
+            for t in [ti, u as usize] {
+                let v = scene.triangles[t].vertices;
+                b.face(v, t as u32, triangle_normal(&v).unwrap_or(DVec3::Z));
+            }
+            b.element(2);
+            b.patch(first, None);
+            if scene.material_of(tri).double_sided {
+                b.back_faces(first_patch);
+            }
+            continue;
+        }
         // The importer keeps only triangles that have a normal.
         let normal = triangle_normal(&tri.vertices).unwrap_or(DVec3::Z);
         let triangle = ti as u32;

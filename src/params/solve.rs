@@ -343,6 +343,7 @@ impl RawParams {
         // Form-factor rows and their element records are per triangle (API.md).
         let mesh = MeshParams {
             cluster: !form_factors,
+            polygons: aggregate == Aggregate::Node,
             ..mesh
         };
         Ok(SolveParams {

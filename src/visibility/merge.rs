@@ -14,16 +14,9 @@ use std::collections::{BinaryHeap, HashMap};
 
 use glam::{DVec2, DVec3};
 
-use crate::mesh::Mesh;
-
-/// Faces share a plane when their unit normals agree to 1e-9 (≈ 4.5e-5 rad) and every
-/// corner lies within 1e-9 of the element's extent of the plane: exact coplanarity up to the
-/// rounding of a tessellated plane, far below any pixel.
-const COPLANAR: f64 = 1e-9;
-
-/// A corner whose turn is below this relative to its edges' lengths (a sine of 1e-12) is
-/// straight: dropped at the end, and allowed within a convex union.
-const STRAIGHT: f64 = 1e-12;
+// Faces share a plane by `COPLANAR` (relative to the element's extent); a corner turning by
+// less than `STRAIGHT` is straight: dropped at the end, and allowed within a convex union.
+use crate::mesh::{Mesh, COPLANAR, STRAIGHT};
 
 /// Element `i`'s polygons with their unit normals: its faces, grouped by plane, each group
 /// merged into convex unions (a flat cluster becomes a few polygons, a cylinder's cluster one
