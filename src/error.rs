@@ -13,4 +13,7 @@ pub enum Error {
     /// A meshing parameter is out of range or would make too many elements.
     #[error(transparent)]
     Mesh(#[from] MeshError),
+    /// A kept transport does not fit the scene it is to relight.
+    #[error("the transport does not fit this scene: {0}")]
+    Transport(String),
 }

@@ -293,3 +293,93 @@ fn inspect_into_a_closed_pipe_is_no_error() {
     assert!(!stderr.contains("panicked"), "{stderr}");
     assert_eq!(out.status.code(), Some(0), "{stderr}");
 }
+
+#[test]
+fn relight_of_a_kept_bake_equals_a_fresh_bake_of_the_changed_scene() {
+    let dir = scratch("relight");
+    let input = dir.join("cornell_box.glb");
+    std::fs::write(&input, scenes::cornell_box().to_glb()).unwrap();
+    let (kept, relit, json) = (
+        dir.join("kept.bin"),
+        dir.join("relit.glb"),
+        dir.join("relit.json"),
+    );
+    let path = |p: &PathBuf| p.to_str().unwrap().to_string();
+    let run = |args: &[String]| {
+        let args: Vec<&str> = args.iter().map(String::as_str).collect();
+        let o = hemibake(&args);
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    };
+    let parent = dir.join("parent.glb");
+    run(&[
+        "bake".into(),
+        path(&input),
+        "-o".into(),
+        path(&parent),
+        "--quality".into(),
+        "draft".into(),
+        "--keep-transport".into(),
+        path(&kept),
+    ]);
+    run(&[
+        "relight".into(),
+        path(&kept),
+        "-o".into(),
+        path(&relit),
+        "--json".into(),
+        path(&json),
+        "--set".into(),
+        "materials.light.emission=8,12,17".into(),
+        "--set".into(),
+        "materials.red.emission=0.5,0,0".into(),
+    ]);
+    // The same scene with those emissions, baked afresh with the same parameters.
+    let mut spec = scenes::cornell_box();
+    for m in &mut spec.materials {
+        match m.name.as_str() {
+            "light" => m.emission = [8.0, 12.0, 17.0],
+            "red" => m.emission = [0.5, 0.0, 0.0],
+            _ => {}
+        }
+    }
+    let changed = dir.join("changed.glb");
+    std::fs::write(&changed, spec.to_glb()).unwrap();
+    let fresh = dir.join("fresh.json");
+    run(&[
+        "bake".into(),
+        path(&changed),
+        "-o".into(),
+        path(&dir.join("fresh.glb")),
+        "--json".into(),
+        path(&fresh),
+        "--quality".into(),
+        "draft".into(),
+        "--keep-transport".into(),
+        path(&dir.join("fresh.bin")),
+    ]);
+    let read = |p: &PathBuf| -> serde_json::Value {
+        serde_json::from_slice(&std::fs::read(p).unwrap()).unwrap()
+    };
+    let (a, b) = (read(&json), read(&fresh));
+    // Within the f32 rounding of the changed file's emissive factors.
+    let worst = common::worst_radiosity_difference(&a, &b);
+    assert!(worst <= 1e-4, "{worst}");
+    assert!(std::fs::read(&relit).unwrap() != std::fs::read(&parent).unwrap());
+    // Errors name what is wrong: a name that matches nothing, a negative value, a file that
+    // is not a kept bake.
+    for (set, want) in [
+        ("materials.nothing.emission=1,1,1", "materials.nothing"),
+        (
+            "materials.light.emission=1,-1,1",
+            "materials.light.emission[1]",
+        ),
+        ("lights.sun.intensity=5", "lights.sun"),
+    ] {
+        let o = hemibake(&["relight", &path(&kept), "-o", &path(&relit), "--set", set]);
+        assert_eq!(o.status.code(), Some(2), "{set}");
+        assert!(String::from_utf8_lossy(&o.stderr).contains(want), "{set}");
+    }
+    let o = hemibake(&["relight", &path(&input), "-o", &path(&relit)]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("--keep-transport"));
+}

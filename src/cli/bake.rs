@@ -20,11 +20,15 @@ pub struct BakeArgs {
     /// Also write the solution JSON (radiosity and irradiance per element, surface means)
     #[arg(long)]
     pub json: Option<PathBuf>,
+    /// Keep the transport for `hemibake relight`: write it, with the scene and the
+    /// parameters, to this file
+    #[arg(long)]
+    pub keep_transport: Option<PathBuf>,
     #[command(flatten)]
     pub solve: SolveArgs,
 }
 
-fn write_file(
+pub(super) fn write_file(
     path: &Path,
     f: impl FnOnce(&mut BufWriter<std::fs::File>) -> std::io::Result<()>,
 ) -> Result<(), CliError> {
@@ -39,7 +43,32 @@ fn write_file(
 pub fn run(args: &BakeArgs) -> Result<(), CliError> {
     let scene = load_scene(&args.input)?;
     print_warnings(&scene);
-    let params = args.solve.validate(scene.bounds().diagonal())?;
+    let mut raw = args.solve.raw();
+    if args.keep_transport.is_some() {
+        raw.keep_transport = Some("true".into());
+    }
+    let params = raw
+        .validate(scene.bounds().diagonal())
+        .map_err(|e| CliError::BadArguments(e.to_string()))?;
+    let (solved, peak) = solve_with_progress(|control| solve(&scene, &params, control))?;
+    if let (Some(path), Some(transport)) = (&args.keep_transport, &solved.transport) {
+        let kept = super::relight::Kept::new(&args.input, &raw, transport)?;
+        write_file(path, |out| out.write_all(&kept.to_bytes()))?;
+    }
+    finish(
+        &scene,
+        &params,
+        &solved,
+        &args.output,
+        args.json.as_deref(),
+        peak,
+    )
+}
+
+/// Runs `solve` on a thread with a spinner on stderr showing its progress.
+pub(super) fn solve_with_progress(
+    solve: impl FnOnce(&Control) -> Result<hemibake::solver::Solved, hemibake::Error> + Send,
+) -> Result<(hemibake::solver::Solved, Option<f64>), CliError> {
     let control = Control::default();
     let bar =
         indicatif::ProgressBar::with_draw_target(None, indicatif::ProgressDrawTarget::stderr());
@@ -49,7 +78,7 @@ pub fn run(args: &BakeArgs) -> Result<(), CliError> {
     );
     let interval = hemibake::meter::Interval::begin();
     let solved = std::thread::scope(|s| {
-        let job = s.spawn(|| solve(&scene, &params, &control));
+        let job = s.spawn(|| solve(&control));
         while !job.is_finished() {
             let p = control.progress.snapshot();
             bar.set_message(format!(
@@ -65,20 +94,32 @@ pub fn run(args: &BakeArgs) -> Result<(), CliError> {
     let solved = solved
         .map_err(|_| CliError::Other("the solver panicked".into()))?
         .map_err(|e| CliError::BadArguments(e.to_string()))?;
+    // Peak heap of the solve, in MiB.
+    let peak = interval.map(|i| i.end() as f64 / (1 << 20) as f64);
+    Ok((solved, peak))
+}
+
+/// Writes the baked .glb (and the solution JSON) of `solved` and says what was done.
+pub(super) fn finish(
+    scene: &hemibake::scene::Scene,
+    params: &hemibake::params::SolveParams,
+    solved: &hemibake::solver::Solved,
+    output: &Path,
+    json: Option<&Path>,
+    peak: Option<f64>,
+) -> Result<(), CliError> {
     if let Some(why) = solved.solution.shortfall(params.tolerance) {
         eprintln!("hemibake: warning: {why}");
     }
-    let glb = bake_glb(&scene, &params, &solved);
-    write_file(&args.output, |out| out.write_all(&glb))?;
-    if let Some(path) = &args.json {
+    let glb = bake_glb(scene, params, solved);
+    write_file(output, |out| out.write_all(&glb))?;
+    if let Some(path) = json {
         write_file(path, |out| {
-            write_solution_json(&scene, &params, &solved, out).map_err(std::io::Error::other)
+            write_solution_json(scene, params, solved, out).map_err(std::io::Error::other)
         })?;
     }
     let s = &solved.solution;
-    let peak = interval.map_or(String::new(), |i| {
-        format!(", peak heap {:.1} MiB", i.end() as f64 / (1 << 20) as f64)
-    });
+    let peak = peak.map_or(String::new(), |mib| format!(", peak heap {mib:.1} MiB"));
     eprintln!(
         "{} elements in {} patches: {} shots{}, unshot {:.1e} ({:?}), {:.0} ms{peak} → {}",
         solved.stats.elements,
@@ -92,7 +133,7 @@ pub fn run(args: &BakeArgs) -> Result<(), CliError> {
         s.unshot_fraction,
         s.stop.unwrap_or(hemibake::solver::StopReason::Converged),
         solved.stats.form_factor_ms + solved.stats.solve_ms,
-        args.output.display()
+        output.display()
     );
     Ok(())
 }

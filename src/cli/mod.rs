@@ -3,6 +3,7 @@
 mod bake;
 mod form_factors;
 mod inspect;
+mod relight;
 #[cfg(feature = "server")]
 mod serve;
 
@@ -31,6 +32,8 @@ pub enum Command {
     FormFactors(Box<form_factors::FormFactorArgs>),
     /// Solve for radiosity and write the baked .glb (vertex colours) and optionally JSON.
     Bake(Box<bake::BakeArgs>),
+    /// Solve a bake kept with `bake --keep-transport` again with new emission and lights.
+    Relight(Box<relight::RelightArgs>),
     /// Run the HTTP solving service (API.md): POST a scene, poll the job, download the bake.
     #[cfg(feature = "server")]
     Serve(serve::ServeArgs),
@@ -137,6 +140,7 @@ impl SolveArgs {
             ff_format: self.ff_format.clone(),
             force_full: flag(self.force_full),
             quality: self.quality.clone(),
+            keep_transport: None,
         }
     }
 
@@ -191,6 +195,7 @@ pub fn run(cli: Cli) -> Result<(), CliError> {
         Command::Inspect(args) => inspect::run(&args),
         Command::FormFactors(args) => form_factors::run(&args),
         Command::Bake(args) => bake::run(&args),
+        Command::Relight(args) => relight::run(&args),
         #[cfg(feature = "server")]
         Command::Serve(args) => serve::run(&args),
     }

@@ -37,6 +37,7 @@ pub const NAMES: &[&str] = &[
     "ff_format",
     "force_full",
     "quality",
+    "keep_transport",
 ];
 
 /// Parameters as they arrive: text, unvalidated; `None` means "the default".
@@ -62,6 +63,7 @@ pub struct RawParams {
     pub ff_format: Option<String>,
     pub force_full: Option<String>,
     pub quality: Option<String>,
+    pub keep_transport: Option<String>,
 }
 
 /// How radiosity maps to the clamped `COLOR_0` of the baked file.
@@ -151,6 +153,9 @@ pub struct SolveParams {
     pub ff_format: FfFormat,
     /// Simulate every effect even where the plan would skip it (for checking).
     pub force_full: bool,
+    /// Keep the transport (every patch's row, each light's factors) for relighting
+    /// (`solver::Transport`); the solve then uses the kept rows.
+    pub keep_transport: bool,
     /// The preset the unset parameters came from, if any.
     pub quality: Option<super::Quality>,
 }
@@ -170,6 +175,16 @@ impl RawParams {
             }
         }
         Ok(raw)
+    }
+
+    /// The parameters given, as `(name, value)` pairs in [`NAMES`] order: what
+    /// [`from_pairs`](Self::from_pairs) reads back.
+    pub fn pairs(&self) -> Vec<(&'static str, String)> {
+        let mut copy = self.clone();
+        NAMES
+            .iter()
+            .filter_map(|&n| copy.slot(n).and_then(Option::take).map(|v| (n, v)))
+            .collect()
     }
 
     fn slot(&mut self, name: &str) -> Option<&mut Option<String>> {
@@ -194,6 +209,7 @@ impl RawParams {
             "ff_format" => &mut self.ff_format,
             "force_full" => &mut self.force_full,
             "quality" => &mut self.quality,
+            "keep_transport" => &mut self.keep_transport,
             _ => return None,
         })
     }
@@ -337,9 +353,18 @@ impl RawParams {
             Some(f) => return Err(ParamError::new("ff_format", f, "json or safetensors")),
         };
         let force_full = boolean("force_full", &self.force_full)?.unwrap_or(false);
+        let keep_transport = boolean("keep_transport", &self.keep_transport)?.unwrap_or(false);
         // Asking for a form-factor output asks for the form factors.
         let form_factors =
             form_factors || aggregate != Aggregate::None || ff_format != FfFormat::Json;
+        if keep_transport && form_factors {
+            return Err(ParamError::new(
+                "keep_transport",
+                "true",
+                "false with form_factors, aggregate or ff_format (a form-factor job's result is \
+                 its matrix; a transport is kept by bakes)",
+            ));
+        }
         // Form-factor rows and their element records are per triangle (API.md).
         let mesh = MeshParams {
             cluster: !form_factors,
@@ -364,6 +389,7 @@ impl RawParams {
             aggregate,
             ff_format,
             force_full,
+            keep_transport,
             quality,
         })
     }

@@ -35,6 +35,10 @@ pub struct Light {
     pub kind: LightKind,
     /// Linear RGB colour × intensity: candela (point, spot) or lux (directional) per channel.
     pub intensity: [f64; 3],
+    /// The glTF `color` and `intensity` whose product `intensity` is (kept apart so that
+    /// a relight can change one and keep the other).
+    pub color: [f64; 3],
+    pub strength: f64,
     /// Distance beyond which the light is treated as reaching nothing; `None` = unlimited.
     pub range: Option<f64>,
     /// The node's origin in world space (unused by directional lights).
@@ -94,9 +98,10 @@ fn convert(
     use gltf::khr_lights_punctual::Kind;
     let i = light.index();
     let intensity = finite_non_negative(i, "intensity", light.intensity() as f64)?;
-    let mut rgb = [0.0; 3];
+    let (mut rgb, mut color) = ([0.0; 3], [0.0; 3]);
     for (c, &v) in light.color().iter().enumerate() {
-        rgb[c] = finite_non_negative(i, &format!("color[{c}]"), v as f64)? * intensity;
+        color[c] = finite_non_negative(i, &format!("color[{c}]"), v as f64)?;
+        rgb[c] = color[c] * intensity;
     }
     let range = match light.range() {
         None => None,
@@ -146,6 +151,8 @@ fn convert(
         node,
         kind,
         intensity: rgb,
+        color,
+        strength: intensity,
         range,
         position,
         direction: direction.normalize(),

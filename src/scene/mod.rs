@@ -12,9 +12,11 @@ mod material;
 mod model;
 mod nodes;
 mod primitive;
+mod relight;
 
 pub use error::ImportError;
 pub use files::Files;
 pub use import::{import, import_with, ImportLimits};
 pub use lights::{Light, LightKind};
 pub use model::{Dropped, LocalTransform, Material, NodeInfo, Scene, Surface, Triangle};
+pub use relight::{apply_changes, ChangeError};

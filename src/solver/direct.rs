@@ -61,9 +61,43 @@ pub fn direct_irradiance(
     vis: &VisScene,
     polygons: &[(u32, u32)],
 ) -> Vec<[f64; 3]> {
+    let factors = light_factors(scene, mesh, vis, polygons);
+    irradiance_from(&scene.lights, &factors, mesh.elements.len())
+}
+
+/// `Σ_l intensity_l × factor_l` per element, from [`light_factors`] (element-major, one per
+/// light): the direct illuminance, for these lights' intensities.
+pub fn irradiance_from(lights: &[Light], factors: &[f64], elements: usize) -> Vec<[f64; 3]> {
+    if lights.is_empty() {
+        return vec![[0.0; 3]; elements];
+    }
+    factors
+        .chunks(lights.len())
+        .map(|g| {
+            let mut sum = [0.0; 3];
+            for (light, &g) in lights.iter().zip(g) {
+                if g > 0.0 {
+                    for c in 0..3 {
+                        sum[c] += light.intensity[c] * g;
+                    }
+                }
+            }
+            sum
+        })
+        .collect()
+}
+
+/// Each light's geometric factor at each element, shadows included (`E = intensity ×
+/// factor`), element-major: `factors[i × lights + l]`. Empty without lights.
+pub fn light_factors(
+    scene: &Scene,
+    mesh: &Mesh,
+    vis: &VisScene,
+    polygons: &[(u32, u32)],
+) -> Vec<f64> {
     let n = mesh.elements.len();
     if scene.lights.is_empty() {
-        return vec![[0.0; 3]; n];
+        return Vec::new();
     }
     // Far enough that a directional light's shadow segment leaves the scene.
     let bounds = scene.bounds();
@@ -72,13 +106,13 @@ pub fn direct_irradiance(
         s if s > 0.0 => s / SHADOW_SAMPLES_PER_EDGE as f64,
         _ => f64::INFINITY,
     };
-    (0..n)
+    let per_element: Vec<Vec<f64>> = (0..n)
         .into_par_iter()
         .map_init(
             || (Vec::new(), Vec::new()),
             |(stack, points), i| {
                 let e = &mesh.elements[i];
-                let mut sum = [0.0; 3];
+                let mut out = Vec::with_capacity(scene.lights.len());
                 for light in &scene.lights {
                     let mut g = 0.0;
                     for f in e.faces() {
@@ -114,16 +148,13 @@ pub fn direct_irradiance(
                             .count();
                         g += gf * face.area / e.area * lit as f64 / points.len() as f64;
                     }
-                    if g > 0.0 {
-                        for c in 0..3 {
-                            sum[c] += light.intensity[c] * g;
-                        }
-                    }
+                    out.push(g);
                 }
-                sum
+                out
             },
         )
-        .collect()
+        .collect();
+    per_element.concat()
 }
 
 /// Shadow segments per face edge: up to 4 × 4 = 16 per element-sized face, spaced an

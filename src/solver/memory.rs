@@ -41,11 +41,13 @@ pub struct MemoryEstimate {
     pub hemicubes: u64,
     /// The element form-factor matrix and its encoding, when `form_factors` is on.
     pub form_factors: u64,
+    /// The kept transport, with `keep_transport` (`solver::Transport`): every patch's row.
+    pub transport: u64,
 }
 
 impl MemoryEstimate {
     pub fn total(&self) -> u64 {
-        self.input + self.solve + self.hemicubes + self.form_factors
+        self.input + self.solve + self.hemicubes + self.form_factors + self.transport
     }
 
     /// The parameter that most changes the total: what an error should tell a client to
@@ -55,6 +57,7 @@ impl MemoryEstimate {
             (self.input + self.solve, "element_size"),
             (self.hemicubes, "resolution"),
             (self.form_factors, "form_factors"),
+            (self.transport, "keep_transport"),
         ];
         terms
             .iter()
@@ -63,10 +66,11 @@ impl MemoryEstimate {
     }
 }
 
-/// Estimates the heap of solving a scene of `triangles` triangles meshed to `count` with
-/// `params` on `threads` threads.
+/// Estimates the heap of solving a scene of `triangles` triangles and `lights` punctual
+/// lights meshed to `count` with `params` on `threads` threads.
 pub fn estimate(
     triangles: usize,
+    lights: usize,
     count: &MeshCount,
     params: &SolveParams,
     threads: usize,
@@ -93,11 +97,23 @@ pub fn estimate(
     } else {
         0
     };
+    let transport = if params.keep_transport {
+        // A row holds one entry per receiver its hemicubes show (at most one per pixel of each
+        // sample point's hemicube, and per element) and, for the receivers whose plane cuts
+        // the patch, one per element of the patch facing them: twice the first bound.
+        let pixels = (hemicube_pixels(n) as u64).saturating_mul(params.samples as u64);
+        let per_row = count.elements.min(pixels).saturating_mul(2);
+        super::Transport::estimate_bytes(count.patches, per_row, 0)
+            .saturating_add(count.elements.saturating_mul(lights as u64 * 8))
+    } else {
+        0
+    };
     MemoryEstimate {
         input,
         solve,
         hemicubes,
         form_factors,
+        transport,
     }
 }
 
@@ -120,19 +136,24 @@ mod tests {
             elements: 10_000,
             vertices: 12_000,
         };
-        let base = estimate(100, &count, &params(&[]), 2);
+        let base = estimate(100, 0, &count, &params(&[]), 2);
         assert_eq!(base.form_factors, 0);
         assert_eq!(base.dominant_parameter(), "element_size");
         let big = estimate(
             100,
+            0,
             &count,
             &params(&[("method", "zbuffer"), ("resolution", "4096")]),
             2,
         );
         assert!(big.hemicubes > 256 << 20);
         assert_eq!(big.dominant_parameter(), "resolution");
-        let ff = estimate(100, &count, &params(&[("form_factors", "true")]), 2);
+        let ff = estimate(100, 0, &count, &params(&[("form_factors", "true")]), 2);
         assert_eq!(ff.dominant_parameter(), "form_factors");
         assert!(ff.total() > 10_000 * 10_000 * 12);
+        let kept = estimate(100, 3, &count, &params(&[("keep_transport", "true")]), 2);
+        assert_eq!(base.transport, 0);
+        assert!(kept.transport >= 1_000 * 10_000 * 12 + 10_000 * 3 * 8);
+        assert_eq!(kept.dominant_parameter(), "keep_transport");
     }
 }

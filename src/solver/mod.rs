@@ -12,12 +12,16 @@ mod samples;
 mod shoot;
 mod solution;
 mod solve;
+mod transport;
 
 pub use control::{Control, Progress, ProgressSnapshot, Stage, StopReason};
-pub use direct::{direct_irradiance, range_window, solid_angle, spot_falloff};
+pub use direct::{
+    direct_irradiance, irradiance_from, light_factors, range_window, solid_angle, spot_falloff,
+};
 pub use form_factors::{
     form_factors, surface_form_factors, FormFactors, NodeGroups, SurfaceFormFactors,
 };
 pub use memory::{estimate as estimate_memory, MemoryEstimate};
 pub use solution::{Energy, Solution};
-pub use solve::{solve, solve_meshed, Solved};
+pub use solve::{relight, solve, solve_meshed, Solved};
+pub use transport::{Entry, Transport, ENTRY_BYTES};

@@ -26,7 +26,16 @@ pub struct Problem<'a> {
 }
 
 impl<'a> Problem<'a> {
-    pub fn new(scene: &Scene, mesh: &'a Mesh, vis: &'a VisScene) -> Problem<'a> {
+    /// The problem of `scene`'s materials with `direct` as the punctual lights' illuminance
+    /// on each element (and `spans`, each element's polygons in `vis`, or empty where no
+    /// hemicube or segment will be drawn).
+    pub fn with_direct(
+        scene: &Scene,
+        mesh: &'a Mesh,
+        vis: &'a VisScene,
+        direct: Vec<[f64; 3]>,
+        spans: Vec<(u32, u32)>,
+    ) -> Problem<'a> {
         let material =
             |e: &crate::mesh::Element| scene.material_of(&scene.triangles[e.triangle as usize]);
         let reflectance: Vec<[f64; 3]> = mesh
@@ -34,8 +43,6 @@ impl<'a> Problem<'a> {
             .iter()
             .map(|e| material(e).reflectance)
             .collect();
-        let spans = vis.element_spans();
-        let direct = super::direct::direct_irradiance(scene, mesh, vis, &spans);
         let emission = mesh
             .elements
             .iter()

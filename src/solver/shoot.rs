@@ -50,6 +50,39 @@ pub fn shoot(
     start: Instant,
 ) -> Solution {
     let mesh = p.mesh;
+    let emitted = p.emitted_power();
+    // Patches that emit (or reflect of the punctual lights) a large share of the light:
+    // decided once, from the sources, so that the answer does not depend on the shot order.
+    let heavy: Vec<bool> = mesh
+        .patches
+        .iter()
+        .map(|pt| {
+            let w = patch_power(mesh, pt, &p.emission);
+            // The margin keeps a patch at exactly the threshold (a hundred equal emitters) on
+            // one side of it whatever the rounding of the emission's scale.
+            params.transfer == Transfer::Analytic && w > HEAVY_SOURCE * (1.0 + 1e-9) * emitted
+        })
+        .collect();
+    shoot_with(p, params, control, start, true, &|pi, shot, slot| {
+        workspaces.with(|ws, acc| {
+            row_coefficients(p, params, pi, shot, ws, acc, slot, heavy[pi], false);
+        });
+        slot.apply();
+    })
+}
+
+/// Progressive refinement with the rows `row(patch, shot number, slot)` makes in
+/// `slot.row` (the patch's unshot radiance taken into `slot` already), a batch's rows in
+/// `parallel` or one after the other (the same rows either way).
+pub(super) fn shoot_with(
+    p: &Problem,
+    params: &SolveParams,
+    control: &Control,
+    start: Instant,
+    parallel: bool,
+    row: &(dyn Fn(usize, u64, &mut Slot) + Sync),
+) -> Solution {
+    let mesh = p.mesh;
     let mut s = p.initial_solution();
     if s.stop.is_some() {
         return s;
@@ -68,16 +101,6 @@ pub fn shoot(
         .patches
         .iter()
         .map(|pt| patch_power(mesh, pt, &unshot))
-        .collect();
-    // Patches that emit (or reflect of the punctual lights) a large share of the light:
-    // decided once, from the sources, so that the answer does not depend on the shot order.
-    let heavy: Vec<bool> = power
-        .iter()
-        .map(|&w| {
-            // The margin keeps a patch at exactly the threshold (a hundred equal emitters) on
-            // one side of it whatever the rounding of the emission's scale.
-            params.transfer == Transfer::Analytic && w > HEAVY_SOURCE * (1.0 + 1e-9) * emitted
-        })
         .collect();
     // One slot of reused buffers per patch of a batch: nothing is allocated per shot once
     // the first batch has sized them.
@@ -116,25 +139,23 @@ pub fn shoot(
         let first_shot = s.shots;
         let shared = &unshot;
 
-        chosen
-            .par_iter()
-            .zip(slots.par_iter_mut())
-            .enumerate()
-            .for_each(|(k, (&pi, slot))| {
-                workspaces.with(|ws, acc| {
-                    shoot_row(
-                        p,
-                        params,
-                        pi,
-                        shared,
-                        first_shot + k as u64,
-                        ws,
-                        acc,
-                        slot,
-                        heavy[pi],
-                    )
-                })
-            });
+        let one = |(k, (&pi, slot)): (usize, (&usize, &mut Slot))| {
+            slot.take(mesh, pi, shared);
+            row(pi, first_shot + k as u64, slot);
+        };
+        if parallel {
+            chosen
+                .par_iter()
+                .zip(slots.par_iter_mut())
+                .enumerate()
+                .for_each(one);
+        } else {
+            chosen
+                .iter()
+                .zip(slots.iter_mut())
+                .enumerate()
+                .for_each(one);
+        }
         for (&pi, slot) in chosen.iter().zip(&slots) {
             distribute(p, pi, slot, &mut unshot, &mut power, &mut s);
         }
@@ -175,7 +196,7 @@ fn select(power: &[f64], k: usize, out: &mut Vec<usize>) {
 
 /// Reused buffers for one shot.
 #[derive(Default)]
-struct Slot {
+pub(super) struct Slot {
     /// The shooting patch's elements' unshot radiance when the shot was taken (what
     /// [`distribute`] takes from them), and its area-weighted mean over the patch.
     dl: Vec<[f64; 3]>,
@@ -189,6 +210,11 @@ struct Slot {
     stack: Vec<u32>,
     /// Receivers taken element by element ([`fine_receivers`]).
     fine: Vec<u32>,
+    /// The shot's transfers, linear in the patch's unshot radiance: `(receiver, source,
+    /// coefficient)`, the receiver's `Σ F ΔB` growing by `coefficient × ΔB̄` (the patch's
+    /// mean) when `source` is [`MEAN`], else by `coefficient × ΔB` of the patch's element
+    /// `source` (its index within the patch). A receiver's entries are consecutive.
+    pub(super) coefs: Vec<(u32, u32, f64)>,
     /// The shot's result: `(receiver, Σ_k F(receiver → k) ΔB_k)` per channel, the radiance
     /// the receiver's irradiance grows by over π.
     row: Vec<(u32, [f64; 3])>,
@@ -196,7 +222,7 @@ struct Slot {
 
 impl Slot {
     /// Takes patch `pi`'s elements' unshot radiance as this shot's.
-    fn take(&mut self, mesh: &crate::mesh::Mesh, pi: usize, unshot: &[[f64; 3]]) {
+    pub(super) fn take(&mut self, mesh: &crate::mesh::Mesh, pi: usize, unshot: &[[f64; 3]]) {
         let patch = &mesh.patches[pi];
         self.dl.clear();
         self.dl.extend(patch.elements().map(|k| unshot[k]));
@@ -229,22 +255,29 @@ impl Slot {
 const HEAVY_SOURCE: f64 = 0.01;
 const HEAVY_SIDE: usize = 4;
 
-/// Patch `pi`'s hemicubes (one per sample point) as shot number `shot` (of a patch that
-/// samples densely when `heavy`), turned into the row of transfers in `slot.row`.
+/// The source index of a transfer from the patch's mean unshot radiance (see [`Slot`]).
+pub(super) const MEAN: u32 = u32::MAX;
+
+/// The transfers of patch `pi`'s shot number `shot` as coefficients, in `slot.coefs` (the
+/// patch taken into `slot` already). `geometric`: from the geometry alone, whatever the
+/// unshot radiance, for a transport that is kept and reused with other sources: no sample
+/// point moves off a dark element, and every element of the patch facing a cut receiver
+/// takes its closed form, lit or not.
 #[allow(clippy::too_many_arguments)]
-fn shoot_row(
+pub(super) fn row_coefficients(
     p: &Problem,
     params: &SolveParams,
     pi: usize,
-    unshot: &[[f64; 3]],
     shot: u64,
     ws: &mut dyn Visibility,
     acc: &mut Accum,
     slot: &mut Slot,
     heavy: bool,
+    geometric: bool,
 ) {
-    slot.take(p.mesh, pi, unshot);
     let patch = &p.mesh.patches[pi];
+    slot.coefs.clear();
+    slot.fine.clear();
     if p.closed_form {
         closed_form_row(p, pi, slot);
         return;
@@ -254,7 +287,9 @@ fn shoot_row(
         side = side.max(HEAVY_SIDE);
     }
     patch_samples(p.mesh, pi, side, &mut slot.points);
-    move_off_dark_elements(p.mesh, patch, &slot.dl, &slot.mean, &mut slot.points);
+    if !geometric {
+        move_off_dark_elements(p.mesh, patch, &slot.dl, &slot.mean, &mut slot.points);
+    }
     for (si, &(pt, normal)) in slot.points.iter().enumerate() {
         let angle = if params.rotate {
             rotation(params.seed, shot, si)
@@ -265,8 +300,6 @@ fn shoot_row(
     }
     acc.drain_with_coverage(&mut slot.coverage);
     let weight = 1.0 / slot.points.len() as f64;
-    slot.row.clear();
-    slot.fine.clear();
     if params.transfer == Transfer::Analytic && patch.flat && patch.element_count > 1 {
         fine_receivers(p, pi, slot);
     }
@@ -279,14 +312,55 @@ fn shoot_row(
             visible: f * weight,
             covered: covered * weight,
         };
-        let t = transfer(p, params, patch, slot, j as usize, seen);
-        slot.row.push((j, t));
+        let c = transfer(p, params, patch, slot, j as usize, seen);
+        slot.coefs.push((j, MEAN, c));
     }
     for k in 0..slot.fine.len() {
         let j = slot.fine[k];
-        let t = element_transfer(p, patch, slot, j as usize);
-        if t.iter().any(|&v| v > 0.0) {
-            slot.row.push((j, t));
+        element_transfer(p, patch, slot, j as usize, geometric);
+    }
+}
+
+impl Slot {
+    /// `slot.row` from `slot.coefs` and the unshot radiance taken (receivers with nothing to
+    /// receive left out).
+    pub(super) fn apply(&mut self) {
+        let coefs = std::mem::take(&mut self.coefs);
+        self.apply_from(coefs.iter().copied());
+        self.coefs = coefs;
+    }
+
+    /// `slot.row` from `coefs` (`(receiver, source, coefficient)`, a receiver's consecutive)
+    /// and the unshot radiance taken.
+    pub(super) fn apply_from(&mut self, coefs: impl Iterator<Item = (u32, u32, f64)>) {
+        self.row.clear();
+        let mut current: Option<(u32, [f64; 3])> = None;
+        for (j, source, c) in coefs {
+            let d = if source == MEAN {
+                self.mean
+            } else {
+                self.dl[source as usize]
+            };
+            match &mut current {
+                Some((k, t)) if *k == j => {
+                    for ch in 0..3 {
+                        t[ch] += c * d[ch];
+                    }
+                }
+                _ => {
+                    if let Some((k, t)) = current.take() {
+                        if t.iter().any(|&v| v > 0.0) {
+                            self.row.push((k, t));
+                        }
+                    }
+                    current = Some((j, d.map(|v| c * v)));
+                }
+            }
+        }
+        if let Some((k, t)) = current {
+            if t.iter().any(|&v| v > 0.0) {
+                self.row.push((k, t));
+            }
         }
     }
 }
@@ -344,11 +418,12 @@ fn element_transfer(
     patch: &crate::mesh::Patch,
     slot: &mut Slot,
     j: usize,
-) -> [f64; 3] {
+    geometric: bool,
+) {
     let mesh = p.mesh;
     let e = &mesh.elements[j];
     let first = patch.first_element as usize;
-    let mut t = [0.0; 3];
+    let start = slot.coefs.len();
     // The centre of the elements facing `j` (in front of it and facing it), by area:
     // geometry only, so that the transfer stays linear in the unshot radiance (and the
     // answer free of the shot order).
@@ -361,7 +436,7 @@ fn element_transfer(
         }
         weight += ek.area;
         centre += ek.anchor * ek.area;
-        if sum3(*d) <= 0.0 {
+        if !geometric && sum3(*d) <= 0.0 {
             continue;
         }
         let r2 = r.length_squared();
@@ -375,12 +450,12 @@ fn element_transfer(
                 &mut slot.scratch,
             )
         };
-        for c in 0..3 {
-            t[c] += f * d[c];
+        if f > 0.0 {
+            slot.coefs.push((j as u32, k as u32, f));
         }
     }
-    if weight <= 0.0 || t.iter().all(|&v| v <= 0.0) {
-        return [0.0; 3];
+    if weight <= 0.0 || slot.coefs.len() == start {
+        return;
     }
     let centre = centre / weight;
     // (distance² to the centre, element); some element faces `j`, since `weight` > 0.
@@ -404,9 +479,8 @@ fn element_transfer(
         .bsp
         .segment_blocked(from, e.centroid - p.vis.centre, own, &mut slot.stack)
     {
-        return [0.0; 3];
+        slot.coefs.truncate(start);
     }
-    t
 }
 
 /// A sample point whose nearest element has (next to) no unshot radiance is moved to the
@@ -456,27 +530,26 @@ fn closed_form_row(p: &Problem, pi: usize, slot: &mut Slot) {
     let mesh = p.mesh;
     let patch = &mesh.patches[pi];
     let own = patch.elements();
-    slot.row.clear();
     for j in 0..mesh.elements.len() {
         if own.contains(&j) {
             continue;
         }
-        let t = incident(mesh, patch, slot, j, 1.0);
-        if t.iter().any(|&v| v > 0.0) {
-            slot.row.push((j as u32, t));
+        let c = incident(mesh, patch, slot, j, 1.0);
+        if c > 0.0 {
+            slot.coefs.push((j as u32, MEAN, c));
         }
     }
 }
 
-/// `F(j → patch) ΔB̄` per channel, times `visible` (the fraction of the patch receiver `j`
-/// sees): the closed form to the whole patch times its mean unshot radiance.
+/// `F(j → patch)` times `visible` (the fraction of the patch receiver `j` sees): the closed
+/// form to the whole patch, the coefficient of its mean unshot radiance.
 fn incident(
     mesh: &crate::mesh::Mesh,
     patch: &crate::mesh::Patch,
     slot: &mut Slot,
     j: usize,
     visible: f64,
-) -> [f64; 3] {
+) -> f64 {
     let e = &mesh.elements[j];
     let f = point_to_outline(
         e.centroid,
@@ -484,7 +557,7 @@ fn incident(
         mesh.outline(patch.outline),
         &mut slot.scratch,
     );
-    slot.mean.map(|m| visible * f * m)
+    visible * f
 }
 
 /// What a shot's hemicube says of one receiver (averaged over its sample points): the form
@@ -504,8 +577,8 @@ struct Seen {
 /// caught, so neither branch is biased by it.
 const RESOLVED_PIXELS: f64 = 16.0;
 
-/// `Σ F(j → k) ΔB_k` for receiver `j`, which the patch's hemicube at `slot.points` sees as
-/// `seen`.
+/// The coefficient of the patch's mean unshot radiance in receiver `j`'s `Σ F(j → k) ΔB_k`,
+/// which the patch's hemicube at `slot.points` sees as `seen`.
 fn transfer(
     p: &Problem,
     params: &SolveParams,
@@ -513,7 +586,7 @@ fn transfer(
     slot: &mut Slot,
     j: usize,
     seen: Seen,
-) -> [f64; 3] {
+) -> f64 {
     let resolution = params.resolution;
     let e = &p.mesh.elements[j];
     let classical = seen.visible * patch.area / e.area;
@@ -521,7 +594,7 @@ fn transfer(
     // faces away: its closed forms would understate (or, in the ratio, overstate) the
     // transfer, so it takes the hemicube's own, which conserves the power shot.
     if params.transfer == Transfer::Hemicube || !e.flat || !patch.flat {
-        return slot.mean.map(|m| classical * m);
+        return classical;
     }
     let closed_form: f64 = slot
         .points
@@ -530,7 +603,7 @@ fn transfer(
         .sum::<f64>()
         / slot.points.len() as f64;
     if closed_form <= 0.0 {
-        return slot.mean.map(|m| classical * m);
+        return classical;
     }
     let largest_pixel = 4.0 / (std::f64::consts::PI * (resolution * resolution) as f64);
     // A cluster's covered pixels are not all counted: culling skips the hidden faces of a

@@ -6,6 +6,7 @@ use super::form_factors::Prepared;
 use super::gather::gauss_seidel;
 use super::problem::Problem;
 use super::shoot::shoot;
+use super::transport::Transport;
 use super::{Control, Solution, Stage};
 use crate::bake::Stats;
 use crate::mesh::{subdivide, Mesh};
@@ -23,6 +24,8 @@ pub struct Solved {
     pub stats: Stats,
     /// What was simulated and why.
     pub plan: crate::plan::Plan,
+    /// The transport the solve kept, with `keep_transport`.
+    pub transport: Option<Transport>,
 }
 
 /// Meshes `scene` and solves for radiosity with `params`, steered by `control`. Runs on the
@@ -52,16 +55,38 @@ pub fn solve_meshed(
         !plan.effects.occlusion && params.transfer == Transfer::Analytic && !params.form_factors;
     let prepared = Prepared::with_mesh(mesh, params, !closed_form, control);
     let (mesh, vis, workspaces) = (&prepared.mesh, &prepared.vis, &prepared.workspaces);
-    let mut problem = Problem::new(scene, mesh, vis);
+    let keep = params.keep_transport && !params.form_factors;
+    let spans = vis.element_spans();
+    let factors = super::direct::light_factors(scene, mesh, vis, &spans);
+    let direct = super::direct::irradiance_from(&scene.lights, &factors, mesh.elements.len());
+    let mut problem = Problem::with_direct(scene, mesh, vis, direct, spans);
     problem.channels = if plan.effects.colour { 3 } else { 1 };
     problem.direct_only = !plan.effects.interreflection;
     problem.closed_form = closed_form;
-    control.progress.set_stage(if params.form_factors {
+    control.progress.set_stage(if params.form_factors || keep {
         Stage::FormFactors
     } else {
         Stage::Shooting
     });
-    let (solution, matrix, ff_ms) = if params.form_factors {
+    let mut transport = None;
+    let (solution, matrix, ff_ms) = if keep {
+        let lights = scene.lights.len();
+        let kept = super::transport::build(
+            &problem, params, workspaces, factors, lights, control, start,
+        );
+        let ff_ms = start.elapsed().as_secs_f64() * 1e3;
+        control.progress.set_stage(Stage::Shooting);
+        let solution = match &kept {
+            Some(t) => super::transport::solve(&problem, params, t, control, start),
+            None => {
+                let mut s = problem.initial_solution();
+                s.stop = Some(super::StopReason::Cancelled);
+                s
+            }
+        };
+        transport = kept;
+        (solution, None, ff_ms)
+    } else if params.form_factors {
         let keep_going = |_: usize| !control.cancelled();
         let matrix = element_rows(mesh, vis, workspaces, &keep_going, &|_| {});
         let ff_ms = start.elapsed().as_secs_f64() * 1e3;
@@ -89,5 +114,48 @@ pub fn solve_meshed(
         matrix,
         stats,
         plan,
+        transport,
     }
+}
+
+/// Solves `scene` (the scene a transport was kept of, its emission and lights changed, its
+/// geometry and reflectance not) with `transport`: no BSP tree, no hemicube. `params` are the
+/// parent's (the mesh must come out the same: [`Transport::check`] says what differs).
+pub fn relight(
+    scene: &Scene,
+    params: &SolveParams,
+    transport: &Transport,
+    control: &Control,
+) -> Result<Solved, Error> {
+    let start = Instant::now();
+    let mesh = subdivide(scene, &params.mesh)?;
+    transport
+        .check(&mesh, scene.lights.len())
+        .map_err(Error::Transport)?;
+    let plan = crate::plan::analyse(scene, params.force_full);
+    let prepared = Prepared::with_mesh(mesh, params, false, control);
+    let (mesh, vis) = (&prepared.mesh, &prepared.vis);
+    let direct = super::direct::irradiance_from(
+        &scene.lights,
+        &transport.light_factors,
+        mesh.elements.len(),
+    );
+    let mut problem = Problem::with_direct(scene, mesh, vis, direct, Vec::new());
+    problem.channels = if plan.effects.colour { 3 } else { 1 };
+    problem.direct_only = !plan.effects.interreflection;
+    control.progress.set_stage(Stage::Shooting);
+    let solution = super::transport::solve(&problem, params, transport, control, start);
+    let stats = Stats {
+        shots: solution.shots,
+        solve_ms: start.elapsed().as_secs_f64() * 1e3,
+        ..prepared.stats(params)
+    };
+    Ok(Solved {
+        mesh: prepared.mesh,
+        solution,
+        matrix: None,
+        stats,
+        plan,
+        transport: None,
+    })
 }

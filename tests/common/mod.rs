@@ -251,3 +251,25 @@ pub fn node_mean(scene: &Scene, solved: &hemibake::solver::Solved, name: &str) -
 #[cfg(feature = "server")]
 pub mod binary;
 pub mod server;
+
+/// The worst relative difference between two solution JSONs' `radiosity` where the second
+/// exceeds 1e-3 of its brightest (panics unless both hold the same number of elements).
+pub fn worst_radiosity_difference(a: &serde_json::Value, b: &serde_json::Value) -> f64 {
+    let flat = |v: &serde_json::Value| -> Vec<f64> {
+        v["radiosity"]
+            .as_array()
+            .expect("radiosity")
+            .iter()
+            .flat_map(|e| e.as_array().unwrap().iter().map(|x| x.as_f64().unwrap()))
+            .collect()
+    };
+    let (a, b) = (flat(a), flat(b));
+    assert!(!b.is_empty());
+    assert_eq!(a.len(), b.len());
+    let brightest = b.iter().fold(0.0f64, |m, &v| m.max(v));
+    a.iter()
+        .zip(&b)
+        .filter(|(_, &y)| y > 1e-3 * brightest)
+        .map(|(x, y)| (x - y).abs() / y)
+        .fold(0.0, f64::max)
+}
