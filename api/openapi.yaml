@@ -76,6 +76,7 @@ paths:
         - {$ref: "#/components/parameters/aggregate"}
         - {$ref: "#/components/parameters/ff_format"}
         - {$ref: "#/components/parameters/force_full"}
+        - {$ref: "#/components/parameters/keep_transport"}
         - {$ref: "#/components/parameters/quality"}
       requestBody:
         required: true
@@ -211,6 +212,82 @@ paths:
         "404": {$ref: "#/components/responses/NotFound"}
         "409": {$ref: "#/components/responses/NotFinished"}
         "410": {$ref: "#/components/responses/Expired"}
+  /v1/jobs/{id}/relight:
+    parameters:
+      - {$ref: "#/components/parameters/id"}
+    post:
+      tags: [jobs]
+      operationId: relightJob
+      summary: A new job that solves a job's scene with new emission and lights on its kept transport.
+      description: |
+        The job must have succeeded with keep_transport=true. The body names what changes;
+        keys are glTF material / light names, or indices written as strings; anything not
+        named keeps its value; a material that did not emit may start to. The new job keeps
+        the parent's parameters (output format, exposure, tolerance), draws no hemicube and
+        builds no BSP tree; its status has `parent`, and its result is a baked glb / JSON
+        like any other. A relight of a relight starts from the relit scene.
+      requestBody:
+        required: true
+        content:
+          application/json:
+            schema:
+              type: object
+              additionalProperties: false
+              properties:
+                materials:
+                  type: object
+                  additionalProperties:
+                    type: object
+                    additionalProperties: false
+                    properties:
+                      emission:
+                        description: emitted radiance in nits (emissiveFactor × KHR_materials_emissive_strength)
+                        type: array
+                        items: {type: number, minimum: 0}
+                        minItems: 3
+                        maxItems: 3
+                lights:
+                  type: object
+                  additionalProperties:
+                    type: object
+                    additionalProperties: false
+                    properties:
+                      intensity: {type: number, minimum: 0, description: "candela (point, spot) or lux (directional)"}
+                      color:
+                        type: array
+                        items: {type: number, minimum: 0}
+                        minItems: 3
+                        maxItems: 3
+            example: {"materials": {"light": {"emission": [17, 12, 4]}}, "lights": {"sun": {"intensity": 5000, "color": [1, 0.9, 0.8]}}}
+      responses:
+        "202":
+          description: Accepted and queued; `links.parent` is the job relit.
+          headers:
+            Location:
+              description: the new job's status URL
+              schema: {type: string}
+          content:
+            application/json:
+              schema:
+                type: object
+                required: [id, status, links]
+                properties:
+                  id: {type: string}
+                  status: {const: queued}
+                  links: {type: object}
+        "400":
+          description: The body is not JSON, or names a field, material or light the scene does not have, or a value that is negative or not finite; `field` names it (e.g. materials.light.emission[1]).
+          content:
+            application/problem+json:
+              schema: {$ref: "#/components/schemas/Problem"}
+        "404": {$ref: "#/components/responses/NotFound"}
+        "409":
+          description: The job has not succeeded, or it kept no transport (submit it with keep_transport=true).
+          content:
+            application/problem+json:
+              schema: {$ref: "#/components/schemas/Problem"}
+        "410": {$ref: "#/components/responses/Expired"}
+        "413": {$ref: "#/components/responses/PayloadTooLarge"}
 components:
   parameters:
     id:
@@ -321,6 +398,11 @@ components:
       name: force_full
       in: query
       description: simulate every effect even where the solve plan would skip it (for checking)
+      schema: {type: boolean, default: false}
+    keep_transport:
+      name: keep_transport
+      in: query
+      description: "keep the transport (every patch's row once, from the geometry alone, and each punctual light's factor per element) for relighting; the bake then solves with those rows (README: relighting); its size is estimated before the solve (memory.estimated_bytes); not with form_factors, aggregate or ff_format"
       schema: {type: boolean, default: false}
     quality:
       name: quality

@@ -662,3 +662,91 @@ fn a_dense_level_is_accepted_and_cancel_during_the_bsp_frees_the_worker() {
         cancelled_at.elapsed()
     );
 }
+
+#[test]
+fn a_kept_job_relights_to_what_a_fresh_bake_of_the_changed_scene_gives() {
+    let server = Server::start(config(2, 8));
+    let query = "quality=draft&tolerance=0.000001&keep_transport=true&output=json";
+    let parent = server.submit(scenes::cornell_box().to_glb(), query);
+    let status = server.wait_for(&parent, "succeeded", LONG);
+    assert_eq!(status["params"]["keep_transport"], true);
+    assert_eq!(
+        status["links"]["relight"],
+        format!("/v1/jobs/{parent}/relight")
+    );
+    let relight = |id: &str, body: &str| {
+        server
+            .client
+            .post(server.url(&format!("/v1/jobs/{id}/relight")))
+            .header("content-type", "application/json")
+            .body(body.to_string())
+            .send()
+            .unwrap()
+    };
+    let r = relight(
+        &parent,
+        r#"{"materials": {"light": {"emission": [8, 12, 17]}}}"#,
+    );
+    assert_eq!(r.status(), 202);
+    let location = r.headers()["location"].to_str().unwrap().to_string();
+    let body: Value = r.json().unwrap();
+    let child = body["id"].as_str().unwrap().to_string();
+    assert_eq!(location, format!("/v1/jobs/{child}"));
+    assert_eq!(body["links"]["parent"], format!("/v1/jobs/{parent}"));
+    let status = server.wait_for(&child, "succeeded", LONG);
+    assert_valid(&schema_validator("job"), &status);
+    assert_eq!(status["parent"], parent.as_str());
+    // The parent's parameters, output format included.
+    assert_eq!(status["params"], server.status(&parent)["params"]);
+    let relit: Value = server
+        .get(&format!("/v1/jobs/{child}/result"))
+        .json()
+        .unwrap();
+    // The changed scene baked afresh with the same parameters.
+    let mut spec = scenes::cornell_box();
+    for m in &mut spec.materials {
+        if m.name == "light" {
+            m.emission = [8.0, 12.0, 17.0];
+        }
+    }
+    let fresh = server.submit(spec.to_glb(), query);
+    server.wait_for(&fresh, "succeeded", LONG);
+    let fresh: Value = server
+        .get(&format!("/v1/jobs/{fresh}/result"))
+        .json()
+        .unwrap();
+    // Within the f32 rounding of the changed file's emissive factors.
+    let worst = common::worst_radiosity_difference(&relit, &fresh);
+    assert!(worst <= 1e-4, "{worst}");
+    let before: Value = server
+        .get(&format!("/v1/jobs/{parent}/result"))
+        .json()
+        .unwrap();
+    assert_ne!(relit["radiosity"], before["radiosity"]);
+    // A relight of a relight starts from the relit scene, on the same transport.
+    let r = relight(&child, r#"{"materials": {"red": {"emission": [1, 0, 0]}}}"#);
+    assert_eq!(r.status(), 202);
+    // What cannot be relit, and why.
+    let r = relight(
+        &parent,
+        r#"{"materials": {"nothing": {"emission": [1, 1, 1]}}}"#,
+    );
+    assert_eq!(problem(r, 400)["field"], "materials.nothing");
+    let r = relight(
+        &parent,
+        r#"{"materials": {"light": {"emission": [1, -1, 1]}}}"#,
+    );
+    assert_eq!(problem(r, 400)["field"], "materials.light.emission[1]");
+    let r = relight(&parent, r#"{"lights": {"sun": {"intensity": "NaN"}}}"#);
+    assert_eq!(problem(r, 400)["field"], "lights.sun");
+    let r = relight(&parent, "not json");
+    assert_eq!(problem(r, 400)["field"], "(body)");
+    let plain = server.submit(squares(1.0), QUICK);
+    server.wait_for(&plain, "succeeded", LONG);
+    let p = problem(relight(&plain, "{}"), 409);
+    assert!(p["detail"]
+        .as_str()
+        .unwrap()
+        .contains("keep_transport=true"));
+    problem(relight("nosuchjob", "{}"), 404);
+}

@@ -16,7 +16,8 @@ use crate::mesh::Mesh;
 use crate::params::SolveParams;
 use crate::plan::Plan;
 use crate::scene::Scene;
-use crate::solver::{Control, MemoryEstimate, ProgressSnapshot, StopReason};
+use crate::solver::{Control, MemoryEstimate, ProgressSnapshot, StopReason, Transport};
+use std::sync::Arc;
 
 /// A job's state (API.md's `status`).
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, serde::Deserialize)]
@@ -67,6 +68,9 @@ pub struct JobInput {
     /// The job's hold on the memory budget: released when the input is dropped (cancelled
     /// while queued) or when its worker is done with it.
     pub reservation: Option<Reservation>,
+    /// A relight: the parent job's id and transport, which the solve uses instead of drawing
+    /// hemicubes.
+    pub relight: Option<(String, Arc<Transport>)>,
 }
 
 impl JobInput {
@@ -105,11 +109,26 @@ pub struct JobResult {
     pub content_type: &'static str,
     /// The form-factor download and its media type.
     pub form_factors: Option<(Bytes, &'static str)>,
+    /// What a relight of the job starts from, when it kept its transport.
+    pub kept: Option<Kept>,
+}
+
+/// A succeeded job's scene and transport, for `POST /v1/jobs/{id}/relight`.
+#[derive(Clone, Debug)]
+pub struct Kept {
+    pub scene: Arc<Scene>,
+    pub transport: Arc<Transport>,
 }
 
 impl JobResult {
+    /// What the result holds against the result budget: the downloads and a kept transport.
     fn bytes(&self) -> usize {
-        self.body.len() + self.form_factors.as_ref().map_or(0, |f| f.0.len())
+        self.body.len()
+            + self.form_factors.as_ref().map_or(0, |f| f.0.len())
+            + self
+                .kept
+                .as_ref()
+                .map_or(0, |k| k.transport.bytes() as usize)
     }
 }
 
@@ -153,6 +172,8 @@ struct Job {
     /// The last progress, kept when the solve is over.
     progress: ProgressSnapshot,
     memory: MemoryView,
+    /// The job this one relights.
+    parent: Option<String>,
 }
 
 /// Limits of the store.
@@ -258,6 +279,7 @@ impl JobStore {
                 input_bytes: input.heap_bytes(),
                 peak_bytes: None,
             },
+            parent: input.relight.as_ref().map(|r| r.0.clone()),
             input: Some(input),
             result: None,
             stop: None,
@@ -424,6 +446,27 @@ impl JobStore {
             .ok_or_else(|| ApiError::Internal(format!("job {id} lost its form factors")))
     }
 
+    /// What a relight of job `id` starts from, with its parameters: 404 for no such job,
+    /// 409 before it succeeds or when it kept no transport, 410 once its result expired.
+    pub fn kept(&self, id: &str) -> Result<(Kept, SolveParams), ApiError> {
+        let params = {
+            let inner = self.lock();
+            let job = inner
+                .jobs
+                .get(id)
+                .ok_or_else(|| ApiError::JobNotFound(id.to_string()))?;
+            if !job.params.keep_transport {
+                return Err(ApiError::NoTransport(id.to_string()));
+            }
+            job.params
+        };
+        let kept = self
+            .result(id)?
+            .kept
+            .ok_or_else(|| ApiError::NoTransport(id.to_string()))?;
+        Ok((kept, params))
+    }
+
     /// (queued, running) counts.
     pub fn load(&self) -> (usize, usize) {
         let inner = self.lock();
@@ -508,21 +551,33 @@ struct Links {
     result: String,
     #[serde(skip_serializing_if = "Option::is_none")]
     form_factors: Option<String>,
+    /// Where to relight it (a job that keeps its transport).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    relight: Option<String>,
+    /// The job it relights.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    parent: Option<String>,
 }
 
 impl Links {
-    pub fn of(id: &str, form_factors: bool) -> Self {
+    pub fn of(id: &str, params: &SolveParams, parent: Option<&str>) -> Self {
         Links {
             this: format!("/v1/jobs/{id}"),
             result: format!("/v1/jobs/{id}/result"),
-            form_factors: form_factors.then(|| format!("/v1/jobs/{id}/form-factors")),
+            form_factors: params
+                .form_factors
+                .then(|| format!("/v1/jobs/{id}/form-factors")),
+            relight: params
+                .keep_transport
+                .then(|| format!("/v1/jobs/{id}/relight")),
+            parent: parent.map(|p| format!("/v1/jobs/{p}")),
         }
     }
 }
 
 /// The `links` object of a job.
-pub fn links(id: &str, form_factors: bool) -> serde_json::Value {
-    serde_json::to_value(Links::of(id, form_factors)).unwrap_or_default()
+pub fn links(id: &str, params: &SolveParams, parent: Option<&str>) -> serde_json::Value {
+    serde_json::to_value(Links::of(id, params, parent)).unwrap_or_default()
 }
 
 #[derive(Serialize)]
@@ -543,6 +598,9 @@ struct StatusView<'a> {
     warnings: &'a [String],
     error: Option<&'a JobError>,
     memory: MemoryView,
+    /// The job this one relights (an extension).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    parent: Option<&'a str>,
     links: Links,
 }
 
@@ -565,7 +623,8 @@ fn status_view(id: &str, job: &Job) -> serde_json::Value {
         warnings: &job.warnings,
         error: job.error.as_ref(),
         memory: job.memory,
-        links: Links::of(id, job.params.form_factors),
+        parent: job.parent.as_deref(),
+        links: Links::of(id, &job.params, job.parent.as_deref()),
     };
     serde_json::to_value(view).unwrap_or_default()
 }

@@ -56,6 +56,12 @@ pub enum ApiError {
     /// The job was not submitted with `form_factors=true`.
     #[error("job {0} was not submitted with form_factors=true: it has no form factors")]
     NoFormFactors(String),
+    /// A relight of a job that kept no transport.
+    #[error("job {0} kept no transport to relight: submit it with keep_transport=true")]
+    NoTransport(String),
+    /// A relight body that does not parse, or names what the scene does not have.
+    #[error("{0}")]
+    BadChange(crate::scene::ChangeError),
     /// The memory budget (or the admission slots) cannot take this request now; what is
     /// held is released as jobs finish.
     #[error("{what}; retry in {retry_after} s")]
@@ -111,6 +117,8 @@ impl ApiError {
             NotFinished(_) => (StatusCode::CONFLICT, "not-finished", "Job has no result"),
             Expired(_) => (StatusCode::GONE, "expired", "Result expired"),
             NoFormFactors(_) => (StatusCode::NOT_FOUND, "no-form-factors", "No form factors"),
+            NoTransport(_) => (StatusCode::CONFLICT, "no-transport", "No transport kept"),
+            BadChange(_) => (StatusCode::BAD_REQUEST, "bad-relight", "Bad relight"),
             // 429, like a full queue: the client is to come back later, and nothing is wrong
             // with the server (a 5xx would say there is).
             Busy { .. } => (StatusCode::TOO_MANY_REQUESTS, "busy", "Server busy"),
@@ -133,6 +141,9 @@ impl ApiError {
         match self {
             ApiError::BadParameter(e) => {
                 m.insert("parameter".into(), json!(e.name()));
+            }
+            ApiError::BadChange(e) => {
+                m.insert("field".into(), json!(e.field));
             }
             ApiError::InvalidScene(e) => {
                 if let Some(at) = element_of(e) {

@@ -8,7 +8,7 @@ use axum::body::{Body, Bytes};
 use axum::extract::{OriginalUri, Path, Query, Request, State};
 use axum::http::{header, HeaderValue, Method, StatusCode};
 use axum::response::{IntoResponse, Response};
-use axum::routing::{get, MethodRouter};
+use axum::routing::{get, post, MethodRouter};
 use axum::{Json, Router};
 use serde_json::json;
 use tracing::Level;
@@ -36,6 +36,7 @@ fn table() -> Vec<(
         ),
         ("/v1/jobs/{id}/result", &["GET"], get(result)),
         ("/v1/jobs/{id}/form-factors", &["GET"], get(form_factors)),
+        ("/v1/jobs/{id}/relight", &["POST"], post(relight)),
     ]
 }
 
@@ -158,17 +159,97 @@ async fn submit(State(service): State<AppState>, req: Request) -> Result<Respons
     })
     .await
     .map_err(|e| ApiError::Internal(format!("upload validation task: {e}")))??;
-    let form_factors = input.params.form_factors;
+    accepted(&service, input)
+}
+
+/// Queues `input` and answers 202 with its URL in `Location`.
+fn accepted(service: &Service, input: super::jobs::JobInput) -> Result<Response, ApiError> {
+    let params = input.params;
+    let parent = input.relight.as_ref().map(|r| r.0.clone());
     let (elements, patches) = (input.mesh.elements.len(), input.mesh.patches.len());
     let id = service.store.submit(input)?;
-    tracing::info!(job = %id, elements, patches, "job accepted");
+    tracing::info!(job = %id, elements, patches, parent, "job accepted");
     let location = format!("/v1/jobs/{id}");
-    let body = json!({"id": id, "status": "queued", "links": links(&id, form_factors)});
+    let body = json!({"id": id, "status": "queued",
+                      "links": links(&id, &params, parent.as_deref())});
     let mut response = (StatusCode::ACCEPTED, Json(body)).into_response();
     if let Ok(v) = HeaderValue::from_str(&location) {
         response.headers_mut().insert(header::LOCATION, v);
     }
     Ok(response)
+}
+
+/// The most a relight body may hold: a few names and numbers per material and light.
+const MAX_RELIGHT_BYTES: usize = 1 << 20;
+
+/// `POST /v1/jobs/{id}/relight`: a new job that solves the parent's scene, with the body's
+/// changes to emission and lights, on the parent's kept transport (no hemicube, no BSP).
+async fn relight(
+    State(service): State<AppState>,
+    Path(id): Path<String>,
+    body: Body,
+) -> Result<Response, ApiError> {
+    let bytes = axum::body::to_bytes(body, MAX_RELIGHT_BYTES)
+        .await
+        .map_err(|_| ApiError::PayloadTooLarge {
+            limit: MAX_RELIGHT_BYTES,
+        })?;
+    let changes: serde_json::Value = serde_json::from_slice(&bytes).map_err(|e| {
+        ApiError::BadChange(crate::scene::ChangeError {
+            field: "(body)".into(),
+            message: format!("not JSON: {e}"),
+        })
+    })?;
+    service.store.admissible()?;
+    let (kept, params) = service.store.kept(&id)?;
+    let svc = service.clone();
+    let input = tokio::task::spawn_blocking(move || -> Result<_, ApiError> {
+        let mut scene = (*kept.scene).clone();
+        crate::scene::apply_changes(&mut scene, &changes).map_err(ApiError::BadChange)?;
+        let mesh = crate::mesh::subdivide(&scene, &params.mesh)
+            .map_err(|e| ApiError::Internal(format!("the parent's mesh: {e}")))?;
+        let count = crate::mesh::MeshCount {
+            patches: mesh.patches.len() as u64,
+            elements: mesh.elements.len() as u64,
+            vertices: mesh.positions.len() as u64,
+        };
+        // No hemicube and no new transport: the scene, the mesh and the solver's arrays.
+        let estimate = crate::solver::MemoryEstimate {
+            hemicubes: 0,
+            transport: 0,
+            ..crate::solver::estimate_memory(
+                scene.triangles.len(),
+                scene.lights.len(),
+                &count,
+                &params,
+                svc.workers,
+            )
+        };
+        let mut reservation = svc.budget.empty();
+        if !reservation.resize(estimate.total()) {
+            return Err(ApiError::Busy {
+                what: format!(
+                    "the server's memory budget cannot hold this relight now ({} bytes \
+                     estimated)",
+                    estimate.total()
+                ),
+                retry_after: svc.store.retry_after(),
+            });
+        }
+        let plan = crate::plan::analyse(&scene, params.force_full);
+        Ok(super::jobs::JobInput {
+            scene,
+            mesh,
+            params,
+            plan,
+            estimate,
+            reservation: Some(reservation),
+            relight: Some((id, kept.transport)),
+        })
+    })
+    .await
+    .map_err(|e| ApiError::Internal(format!("relight task: {e}")))??;
+    accepted(&service, input)
 }
 
 async fn status(

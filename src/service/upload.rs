@@ -172,7 +172,13 @@ pub fn prepare(
     let scene = import(&bytes, &limits).map_err(ApiError::InvalidScene)?;
     let params = raw.validate(scene.bounds().diagonal())?;
     let count = mesh::count(&scene, &params.mesh).map_err(ParamError::from)?;
-    let estimate = estimate_memory(scene.triangles.len(), &count, &params, threads);
+    let estimate = estimate_memory(
+        scene.triangles.len(),
+        scene.lights.len(),
+        &count,
+        &params,
+        threads,
+    );
     if estimate.total() > budget.limit() {
         let name = estimate.dominant_parameter();
         return Err(ApiError::BadParameter(ParamError::Refused {
@@ -203,6 +209,7 @@ pub fn prepare(
         plan,
         estimate,
         reservation: Some(reservation),
+        relight: None,
     })
 }
 

@@ -10,12 +10,12 @@ use std::time::Instant;
 use axum::body::Bytes;
 use tracing::{error, info, info_span};
 
-use super::jobs::{JobInput, JobResult, JobStore, Outcome};
+use super::jobs::{JobInput, JobResult, JobStore, Kept, Outcome};
 use crate::bake::{
     bake_glb, form_factor_bytes, form_factor_media_type, write_solution_json, FfData,
 };
 use crate::params::{Aggregate, Output, SolveParams};
-use crate::solver::{solve_meshed, Control, NodeGroups, Stage};
+use crate::solver::{relight, solve_meshed, Control, NodeGroups, Stage};
 use crate::visibility::Aggregated;
 
 /// Called on the worker before each solve, with the job's parameters: a hook for embedding
@@ -123,9 +123,22 @@ fn execute(
         mesh,
         params,
         plan,
+        relight: parent,
         ..
     } = input;
-    let solved = solve_meshed(&scene, mesh, plan, &params, control, Instant::now());
+    let mut solved = match &parent {
+        // A relight meshes again (the same mesh as its parent's, which the transport checks).
+        Some((_, transport)) => match relight(&scene, &params, transport, control) {
+            Ok(solved) => solved,
+            Err(e) => {
+                return Outcome::Failed {
+                    title: "Relight failed".into(),
+                    detail: e.to_string(),
+                }
+            }
+        },
+        None => solve_meshed(&scene, mesh, plan, &params, control, Instant::now()),
+    };
     if control.cancelled() {
         return Outcome::Cancelled;
     }
@@ -163,19 +176,32 @@ fn execute(
             body: Bytes::from(body),
             content_type,
             form_factors,
+            kept: None,
         })
     };
-    match encode() {
-        Ok(result) => Outcome::Succeeded {
-            result,
-            stats: solved.stats,
-            stop: solved.solution.stop,
-            warnings: solved
-                .solution
-                .shortfall(params.tolerance)
-                .into_iter()
-                .collect(),
-        },
+    let encoded = encode();
+    // What a relight of this job starts from: its scene and its transport (a relight's is
+    // its parent's).
+    let transport = parent
+        .map(|(_, t)| t)
+        .or_else(|| solved.transport.take().map(Arc::new));
+    match encoded {
+        Ok(mut result) => {
+            result.kept = transport.map(|transport| Kept {
+                scene: Arc::new(scene),
+                transport,
+            });
+            Outcome::Succeeded {
+                result,
+                stats: solved.stats,
+                stop: solved.solution.stop,
+                warnings: solved
+                    .solution
+                    .shortfall(params.tolerance)
+                    .into_iter()
+                    .collect(),
+            }
+        }
         Err(e) => Outcome::Failed {
             title: "Internal error".into(),
             detail: format!("the result could not be encoded: {e}"),
