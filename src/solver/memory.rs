@@ -35,7 +35,8 @@ const FIXED_BYTES: u64 = 1 << 20;
 pub struct MemoryEstimate {
     /// The scene and its mesh: what a queued job holds.
     pub input: u64,
-    /// The solve's per-element structures (BSP, solver arrays, accumulators, output).
+    /// The solve's per-element structures (BSP, solver arrays, accumulators, output), and
+    /// the rows a shooting solve keeps for later shots ([`rows_bytes`]).
     pub solve: u64,
     /// Hemicube buffers (one per thread) and the delta form factor tables.
     pub hemicubes: u64,
@@ -64,6 +65,24 @@ impl MemoryEstimate {
             .max_by_key(|t| t.0)
             .map_or("element_size", |t| t.1)
     }
+}
+
+/// An upper bound on the bytes of every patch's row: a row holds one entry per receiver its
+/// hemicubes show (at most one per pixel of each sample point's hemicube, heavy sources' 16
+/// included, and per element) and, for the receivers whose plane cuts the patch, one per
+/// element of the patch facing them: twice the first bound.
+fn rows_bound(patches: u64, elements: u64, params: &SolveParams) -> u64 {
+    let samples = (params.samples as u64).max(16);
+    let pixels = (hemicube_pixels(params.resolution as usize) as u64).saturating_mul(samples);
+    let per_row = elements.min(pixels).saturating_mul(2);
+    super::Transport::estimate_bytes(patches, per_row, 0)
+}
+
+/// What a shooting solve may keep of its rows for later shots (`solver::shoot`): the bound
+/// of [`rows_bound`], and never more than [`super::shoot::ROW_CACHE_BYTES`]. The solve keeps
+/// rows only while they fit it, so the estimate covers them.
+pub fn rows_bytes(patches: u64, elements: u64, params: &SolveParams) -> u64 {
+    rows_bound(patches, elements, params).min(super::shoot::ROW_CACHE_BYTES)
 }
 
 /// Estimates the heap of solving a scene of `triangles` triangles and `lights` punctual
@@ -97,16 +116,17 @@ pub fn estimate(
     } else {
         0
     };
-    let transport = if params.keep_transport {
-        // A row holds one entry per receiver its hemicubes show (at most one per pixel of each
-        // sample point's hemicube, and per element) and, for the receivers whose plane cuts
-        // the patch, one per element of the patch facing them: twice the first bound.
-        let pixels = (hemicube_pixels(n) as u64).saturating_mul(params.samples as u64);
-        let per_row = count.elements.min(pixels).saturating_mul(2);
-        super::Transport::estimate_bytes(count.patches, per_row, 0)
+    let transport = if params.keep_transport && !params.form_factors {
+        rows_bound(count.patches, count.elements, params)
             .saturating_add(count.elements.saturating_mul(lights as u64 * 8))
     } else {
         0
+    };
+    // A shooting solve keeps its rows for later shots, within a cap: set by the element size.
+    let solve = if params.form_factors || params.keep_transport {
+        solve
+    } else {
+        solve.saturating_add(rows_bytes(count.patches, count.elements, params))
     };
     MemoryEstimate {
         input,
@@ -152,7 +172,10 @@ mod tests {
         assert_eq!(ff.dominant_parameter(), "form_factors");
         assert!(ff.total() > 10_000 * 10_000 * 12);
         let kept = estimate(100, 3, &count, &params(&[("keep_transport", "true")]), 2);
+        // A shooting solve keeps its rows too, within the cap.
         assert_eq!(base.transport, 0);
+        assert!(base.solve > kept.solve);
+        assert!(base.solve - kept.solve <= super::super::shoot::ROW_CACHE_BYTES);
         assert!(kept.transport >= 1_000 * 10_000 * 12 + 10_000 * 3 * 8);
         assert_eq!(kept.dominant_parameter(), "keep_transport");
     }

@@ -27,6 +27,7 @@ use rayon::prelude::*;
 
 use super::problem::Problem;
 use super::samples::{patch_samples, rotation};
+use super::transport::{Entry, ENTRY_BYTES};
 use super::{Control, Solution};
 use crate::bsp::{classify, Class, Plane};
 use crate::geometry::point_to_outline;
@@ -63,24 +64,40 @@ pub fn shoot(
             params.transfer == Transfer::Analytic && w > HEAVY_SOURCE * (1.0 + 1e-9) * emitted
         })
         .collect();
-    shoot_with(p, params, control, start, true, &|pi, shot, slot| {
+    let keep = super::memory::rows_bytes(
+        mesh.patches.len() as u64,
+        mesh.elements.len() as u64,
+        params,
+    );
+    shoot_with(p, params, control, start, true, keep, &|pi, shot, slot| {
         workspaces.with(|ws, acc| {
-            row_coefficients(p, params, pi, shot, ws, acc, slot, heavy[pi], false);
+            row_coefficients(p, params, pi, shot, ws, acc, slot, heavy[pi], Rows::Kept);
         });
-        slot.apply();
+        true
     })
 }
 
-/// Progressive refinement with the rows `row(patch, shot number, slot)` makes in
-/// `slot.row` (the patch's unshot radiance taken into `slot` already), a batch's rows in
-/// `parallel` or one after the other (the same rows either way).
+/// The most bytes of rows a shooting solve keeps ([`shoot_with`], and the memory estimate's
+/// bound below it): each patch's row is drawn at its first shot and applied again at its
+/// later ones (the geometry does not change between shots; only the unshot radiance does),
+/// while they fit. 3–5 shots per patch is typical, so this saves most hemicubes; on the
+/// Cornell box at `high` the rows of all 1,440 patches take 194 MiB.
+pub const ROW_CACHE_BYTES: u64 = 512 << 20;
+
+/// Progressive refinement with the rows `row(patch, shot number, slot)` makes (the patch's
+/// unshot radiance taken into `slot` already): in `slot.row`, answering `false`, or as
+/// coefficients in `slot.coefs`, answering `true`, which are then applied and kept, in
+/// shot order, while the kept rows' bytes stay within `keep` (a patch with a kept row is not
+/// asked again). A batch's rows are made in `parallel` or one after the other (the same rows
+/// either way).
 pub(super) fn shoot_with(
     p: &Problem,
     params: &SolveParams,
     control: &Control,
     start: Instant,
     parallel: bool,
-    row: &(dyn Fn(usize, u64, &mut Slot) + Sync),
+    keep: u64,
+    row: &(dyn Fn(usize, u64, &mut Slot) -> bool + Sync),
 ) -> Solution {
     let mesh = p.mesh;
     let mut s = p.initial_solution();
@@ -106,6 +123,8 @@ pub(super) fn shoot_with(
     // the first batch has sized them.
     let mut slots: Vec<Slot> = (0..params.batch).map(|_| Slot::default()).collect();
     let mut chosen = Vec::with_capacity(params.batch as usize);
+    let mut kept: Vec<Option<Box<[Entry]>>> = vec![None; mesh.patches.len()];
+    let mut kept_bytes = 0u64;
     loop {
         let unshot_power: f64 = power.iter().sum();
         s.energy.unshot = unshot_power;
@@ -139,9 +158,20 @@ pub(super) fn shoot_with(
         let first_shot = s.shots;
         let shared = &unshot;
 
+        let kept_rows = &kept;
         let one = |(k, (&pi, slot)): (usize, (&usize, &mut Slot))| {
             slot.take(mesh, pi, shared);
-            row(pi, first_shot + k as u64, slot);
+            slot.fresh = false;
+            if let Some(entries) = &kept_rows[pi] {
+                slot.apply_from(entries.iter().map(Entry::unpack));
+            } else if row(pi, first_shot + k as u64, slot) {
+                // Applied as they will be kept, so every shot of the patch uses one row.
+                for c in &mut slot.coefs {
+                    c.2 = c.2 as f32 as f64;
+                }
+                slot.apply();
+                slot.fresh = true;
+            }
         };
         if parallel {
             chosen
@@ -158,6 +188,11 @@ pub(super) fn shoot_with(
         }
         for (&pi, slot) in chosen.iter().zip(&slots) {
             distribute(p, pi, slot, &mut unshot, &mut power, &mut s);
+            let bytes = (slot.coefs.len() * ENTRY_BYTES) as u64;
+            if slot.fresh && kept[pi].is_none() && kept_bytes + bytes <= keep {
+                kept[pi] = Some(slot.coefs.iter().map(|&c| Entry::pack(c)).collect());
+                kept_bytes += bytes;
+            }
         }
         s.shots += chosen.len() as u64;
     }
@@ -215,6 +250,8 @@ pub(super) struct Slot {
     /// mean) when `source` is [`MEAN`], else by `coefficient × ΔB` of the patch's element
     /// `source` (its index within the patch). A receiver's entries are consecutive.
     pub(super) coefs: Vec<(u32, u32, f64)>,
+    /// Whether `coefs` were made for this shot (and may be kept).
+    fresh: bool,
     /// The shot's result: `(receiver, Σ_k F(receiver → k) ΔB_k)` per channel, the radiance
     /// the receiver's irradiance grows by over π.
     row: Vec<(u32, [f64; 3])>,
@@ -258,11 +295,20 @@ const HEAVY_SIDE: usize = 4;
 /// The source index of a transfer from the patch's mean unshot radiance (see [`Slot`]).
 pub(super) const MEAN: u32 = u32::MAX;
 
+/// What a row of coefficients is for.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub(super) enum Rows {
+    /// Kept for the patch's later shots: sample points move off the elements dark at its
+    /// first shot, and every element of the patch facing a cut receiver takes its closed
+    /// form, lit or not (what is dark now may be lit later).
+    Kept,
+    /// From the geometry alone, whatever the unshot radiance, for a transport that is reused
+    /// with other sources: no sample point moves off a dark element either.
+    Geometric,
+}
+
 /// The transfers of patch `pi`'s shot number `shot` as coefficients, in `slot.coefs` (the
-/// patch taken into `slot` already). `geometric`: from the geometry alone, whatever the
-/// unshot radiance, for a transport that is kept and reused with other sources: no sample
-/// point moves off a dark element, and every element of the patch facing a cut receiver
-/// takes its closed form, lit or not.
+/// patch taken into `slot` already), for `rows`.
 #[allow(clippy::too_many_arguments)]
 pub(super) fn row_coefficients(
     p: &Problem,
@@ -273,7 +319,7 @@ pub(super) fn row_coefficients(
     acc: &mut Accum,
     slot: &mut Slot,
     heavy: bool,
-    geometric: bool,
+    rows: Rows,
 ) {
     let patch = &p.mesh.patches[pi];
     slot.coefs.clear();
@@ -287,7 +333,7 @@ pub(super) fn row_coefficients(
         side = side.max(HEAVY_SIDE);
     }
     patch_samples(p.mesh, pi, side, &mut slot.points);
-    if !geometric {
+    if rows == Rows::Kept {
         move_off_dark_elements(p.mesh, patch, &slot.dl, &slot.mean, &mut slot.points);
     }
     for (si, &(pt, normal)) in slot.points.iter().enumerate() {
@@ -317,7 +363,7 @@ pub(super) fn row_coefficients(
     }
     for k in 0..slot.fine.len() {
         let j = slot.fine[k];
-        element_transfer(p, patch, slot, j as usize, geometric);
+        element_transfer(p, patch, slot, j as usize);
     }
 }
 
@@ -413,13 +459,7 @@ const FAR_ELEMENT: f64 = 4.0;
 /// centroid from the anchor of the element nearest the area-weighted centre of those
 /// elements (the two elements' own polygons skipped against rounding at the ends): one point
 /// of the part of the patch that faces `j`, as the hemicube is one point of the whole.
-fn element_transfer(
-    p: &Problem,
-    patch: &crate::mesh::Patch,
-    slot: &mut Slot,
-    j: usize,
-    geometric: bool,
-) {
+fn element_transfer(p: &Problem, patch: &crate::mesh::Patch, slot: &mut Slot, j: usize) {
     let mesh = p.mesh;
     let e = &mesh.elements[j];
     let first = patch.first_element as usize;
@@ -428,7 +468,7 @@ fn element_transfer(
     // geometry only, so that the transfer stays linear in the unshot radiance (and the
     // answer free of the shot order).
     let (mut weight, mut centre) = (0.0, glam::DVec3::ZERO);
-    for (k, d) in slot.dl.iter().enumerate() {
+    for k in 0..slot.dl.len() {
         let ek = &mesh.elements[first + k];
         let r = ek.anchor - e.centroid;
         if r.dot(ek.normal) >= 0.0 || r.dot(e.normal) <= 0.0 {
@@ -436,9 +476,6 @@ fn element_transfer(
         }
         weight += ek.area;
         centre += ek.anchor * ek.area;
-        if !geometric && sum3(*d) <= 0.0 {
-            continue;
-        }
         let r2 = r.length_squared();
         let f = if r2 > FAR_ELEMENT * FAR_ELEMENT * ek.area {
             e.normal.dot(r) * -ek.normal.dot(r) * ek.area / (std::f64::consts::PI * r2 * r2)

@@ -15,7 +15,7 @@ use std::time::Instant;
 use rayon::prelude::*;
 
 use super::problem::Problem;
-use super::shoot::{row_coefficients, Slot, MEAN};
+use super::shoot::{row_coefficients, Rows, Slot, MEAN};
 use super::{Control, Solution};
 use crate::params::SolveParams;
 use crate::visibility::Workspaces;
@@ -31,6 +31,20 @@ pub struct Entry {
 
 /// Bytes of one entry, in memory and on disk.
 pub const ENTRY_BYTES: usize = 12;
+
+impl Entry {
+    pub(super) fn pack((receiver, source, c): (u32, u32, f64)) -> Entry {
+        Entry {
+            receiver,
+            source,
+            coefficient: c as f32,
+        }
+    }
+
+    pub(super) fn unpack(&self) -> (u32, u32, f64) {
+        (self.receiver, self.source, self.coefficient as f64)
+    }
+}
 
 #[derive(Clone, Debug, PartialEq)]
 pub struct Transport {
@@ -221,15 +235,9 @@ pub(super) fn build(
             .map_init(Slot::default, |slot, pi| {
                 workspaces.with(|ws, acc| {
                     slot.take(mesh, pi, &p.emission);
-                    row_coefficients(p, params, pi, pi as u64, ws, acc, slot, false, true);
-                    slot.coefs
-                        .iter()
-                        .map(|&(receiver, source, c)| Entry {
-                            receiver,
-                            source,
-                            coefficient: c as f32,
-                        })
-                        .collect()
+                    let rows = Rows::Geometric;
+                    row_coefficients(p, params, pi, pi as u64, ws, acc, slot, false, rows);
+                    slot.coefs.iter().map(|&c| Entry::pack(c)).collect()
                 })
             })
             .collect();
@@ -262,15 +270,12 @@ pub(super) fn solve(
     start: Instant,
 ) -> Solution {
     // A kept row costs a few microseconds to apply: a batch's run one after the other.
-    super::shoot::shoot_with(p, params, control, start, false, &|pi, _shot, slot| {
+    super::shoot::shoot_with(p, params, control, start, false, 0, &|pi, _shot, slot| {
         let (a, b) = (
             transport.offsets[pi] as usize,
             transport.offsets[pi + 1] as usize,
         );
-        slot.apply_from(
-            transport.entries[a..b]
-                .iter()
-                .map(|e| (e.receiver, e.source, e.coefficient as f64)),
-        );
+        slot.apply_from(transport.entries[a..b].iter().map(Entry::unpack));
+        false
     })
 }
