@@ -58,9 +58,15 @@ fn relit_equals_fresh(glb: &[u8], pairs: &[(&str, &str)], changes: &[(&str, Valu
         let (worst, counted) = worst_difference(&relit, &fresh);
         println!("{what}: worst {worst:.1e} over {counted} element channels");
         assert!(worst <= 1e-4, "{what}: {worst}");
-        // The change changed something (but a light turned off with nothing else lit).
-        let (moved, _) = worst_difference(&relit, &parent);
-        assert!(moved > 1e-3 || counted == 0, "{what}: changed nothing");
+        if counted == 0 {
+            // Every source turned off: nothing is lit, in either solve.
+            let lit = |s: &Solved| s.solution.radiosity.iter().flatten().any(|&v| v != 0.0);
+            assert!(!lit(&relit) && !lit(&fresh), "{what}: still lit");
+        } else {
+            // The change changed something.
+            let (moved, _) = worst_difference(&relit, &parent);
+            assert!(moved > 1e-3, "{what}: changed nothing");
+        }
     }
 }
 

@@ -42,11 +42,7 @@ pub fn apply_changes(scene: &mut Scene, changes: &Value) -> Result<(), ChangeErr
             "expected a JSON object with materials and/or lights",
         )
     })?;
-    for key in top.keys() {
-        if key != "materials" && key != "lights" {
-            return Err(error(key, "unknown field: expected materials or lights"));
-        }
-    }
+    only(top, "", &["materials", "lights"])?;
     if let Some(m) = top.get("materials") {
         for (name, change) in entries(m, "materials")? {
             let at = format!("materials.{name}");
@@ -64,14 +60,7 @@ pub fn apply_changes(scene: &mut Scene, changes: &Value) -> Result<(), ChangeErr
                 return Err(error(at, "no material has this name or index"));
             }
             let fields = object(change, &at)?;
-            for key in fields.keys() {
-                if key != "emission" {
-                    return Err(error(
-                        format!("{at}.{key}"),
-                        "unknown field: expected emission",
-                    ));
-                }
-            }
+            only(fields, &at, &["emission"])?;
             if let Some(e) = fields.get("emission") {
                 let emission = rgb(e, &format!("{at}.emission"))?;
                 for k in found {
@@ -96,14 +85,7 @@ pub fn apply_changes(scene: &mut Scene, changes: &Value) -> Result<(), ChangeErr
                 return Err(error(at, "no punctual light has this name or index"));
             }
             let fields = object(change, &at)?;
-            for key in fields.keys() {
-                if key != "intensity" && key != "color" {
-                    return Err(error(
-                        format!("{at}.{key}"),
-                        "unknown field: expected intensity or color",
-                    ));
-                }
-            }
+            only(fields, &at, &["intensity", "color"])?;
             let strength = fields
                 .get("intensity")
                 .map(|v| number(v, &format!("{at}.intensity")))
@@ -122,6 +104,21 @@ pub fn apply_changes(scene: &mut Scene, changes: &Value) -> Result<(), ChangeErr
     }
     *scene = next;
     Ok(())
+}
+
+/// Refuses a key of `fields` (at `at`) that is not one of `allowed`.
+fn only(fields: &Map<String, Value>, at: &str, allowed: &[&str]) -> Result<(), ChangeError> {
+    match fields.keys().find(|k| !allowed.contains(&k.as_str())) {
+        None => Ok(()),
+        Some(key) => Err(error(
+            if at.is_empty() {
+                key.clone()
+            } else {
+                format!("{at}.{key}")
+            },
+            format!("unknown field: expected {}", allowed.join(" or ")),
+        )),
+    }
 }
 
 fn entries<'a>(v: &'a Value, at: &str) -> Result<&'a Map<String, Value>, ChangeError> {

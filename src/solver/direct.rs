@@ -53,18 +53,6 @@ pub fn range_window(d: f64, range: Option<f64>) -> f64 {
     }
 }
 
-/// The illuminance on each element's front from every light (lux per channel; all zero
-/// without lights). Runs on the current rayon pool. `polygons` is each element's span of polygons in `vis` ([`VisScene::element_spans`]).
-pub fn direct_irradiance(
-    scene: &Scene,
-    mesh: &Mesh,
-    vis: &VisScene,
-    polygons: &[(u32, u32)],
-) -> Vec<[f64; 3]> {
-    let factors = light_factors(scene, mesh, vis, polygons);
-    irradiance_from(&scene.lights, &factors, mesh.elements.len())
-}
-
 /// `Σ_l intensity_l × factor_l` per element, from [`light_factors`] (element-major, one per
 /// light): the direct illuminance, for these lights' intensities.
 pub fn irradiance_from(lights: &[Light], factors: &[f64], elements: usize) -> Vec<[f64; 3]> {
@@ -88,7 +76,9 @@ pub fn irradiance_from(lights: &[Light], factors: &[f64], elements: usize) -> Ve
 }
 
 /// Each light's geometric factor at each element, shadows included (`E = intensity ×
-/// factor`), element-major: `factors[i × lights + l]`. Empty without lights.
+/// factor`), element-major: `factors[i × lights + l]`; empty without lights. Runs on the
+/// current rayon pool. `polygons` is each element's span of polygons in `vis`
+/// ([`VisScene::element_spans`]).
 pub fn light_factors(
     scene: &Scene,
     mesh: &Mesh,
@@ -106,14 +96,15 @@ pub fn light_factors(
         s if s > 0.0 => s / SHADOW_SAMPLES_PER_EDGE as f64,
         _ => f64::INFINITY,
     };
-    let per_element: Vec<Vec<f64>> = (0..n)
-        .into_par_iter()
-        .map_init(
+    let mut factors = vec![0.0; n * scene.lights.len()];
+    factors
+        .par_chunks_mut(scene.lights.len())
+        .enumerate()
+        .for_each_init(
             || (Vec::new(), Vec::new()),
-            |(stack, points), i| {
+            |(stack, points), (i, out)| {
                 let e = &mesh.elements[i];
-                let mut out = Vec::with_capacity(scene.lights.len());
-                for light in &scene.lights {
+                for (light, slot) in scene.lights.iter().zip(out) {
                     let mut g = 0.0;
                     for f in e.faces() {
                         let face = &mesh.faces[f];
@@ -148,13 +139,11 @@ pub fn light_factors(
                             .count();
                         g += gf * face.area / e.area * lit as f64 / points.len() as f64;
                     }
-                    out.push(g);
+                    *slot = g;
                 }
-                out
             },
-        )
-        .collect();
-    per_element.concat()
+        );
+    factors
 }
 
 /// Shadow segments per face edge: up to 4 × 4 = 16 per element-sized face, spaced an

@@ -72,10 +72,15 @@ impl MemoryEstimate {
 /// included, and per element) and, for the receivers whose plane cuts the patch, one per
 /// element of the patch facing them: twice the first bound.
 fn rows_bound(patches: u64, elements: u64, params: &SolveParams) -> u64 {
+    transport_bound(patches, elements, 0, params)
+}
+
+/// [`rows_bound`], and the factors of `lights` punctual lights per element: a transport.
+fn transport_bound(patches: u64, elements: u64, lights: u64, params: &SolveParams) -> u64 {
     let samples = (params.samples as u64).max(16);
     let pixels = (hemicube_pixels(params.resolution as usize) as u64).saturating_mul(samples);
     let per_row = elements.min(pixels).saturating_mul(2);
-    super::Transport::estimate_bytes(patches, per_row, 0)
+    super::Transport::estimate_bytes(patches, per_row, elements, lights)
 }
 
 /// What a shooting solve may keep of its rows for later shots (`solver::shoot`): the bound
@@ -117,8 +122,7 @@ pub fn estimate(
         0
     };
     let transport = if params.keep_transport && !params.form_factors {
-        rows_bound(count.patches, count.elements, params)
-            .saturating_add(count.elements.saturating_mul(lights as u64 * 8))
+        transport_bound(count.patches, count.elements, lights as u64, params)
     } else {
         0
     };

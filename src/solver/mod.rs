@@ -15,9 +15,7 @@ mod solve;
 mod transport;
 
 pub use control::{Control, Progress, ProgressSnapshot, Stage, StopReason};
-pub use direct::{
-    direct_irradiance, irradiance_from, light_factors, range_window, solid_angle, spot_falloff,
-};
+pub use direct::{irradiance_from, light_factors, range_window, solid_angle, spot_falloff};
 pub use form_factors::{
     form_factors, surface_form_factors, FormFactors, NodeGroups, SurfaceFormFactors,
 };

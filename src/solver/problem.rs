@@ -66,6 +66,13 @@ impl<'a> Problem<'a> {
         }
     }
 
+    /// Takes from the solve plan what it lets the solver skip: two of three channels where
+    /// everything is grey, every bounce after the first where nothing reflects.
+    pub fn follow(&mut self, plan: &crate::plan::Plan) {
+        self.channels = if plan.effects.colour { 3 } else { 1 };
+        self.direct_only = !plan.effects.interreflection;
+    }
+
     /// Σ A · L_emit over the three channels.
     pub fn emitted_power(&self) -> f64 {
         self.mesh

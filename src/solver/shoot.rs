@@ -27,7 +27,7 @@ use rayon::prelude::*;
 
 use super::problem::Problem;
 use super::samples::{patch_samples, rotation};
-use super::transport::{Entry, ENTRY_BYTES};
+use super::transport::{Entry, Transport, ENTRY_BYTES};
 use super::{Control, Solution};
 use crate::bsp::{classify, Class, Plane};
 use crate::geometry::point_to_outline;
@@ -69,12 +69,31 @@ pub fn shoot(
         mesh.elements.len() as u64,
         params,
     );
-    shoot_with(p, params, control, start, true, keep, &|pi, shot, slot| {
+    let draw = |pi: usize, shot: u64, slot: &mut Slot| {
         workspaces.with(|ws, acc| {
             row_coefficients(p, params, pi, shot, ws, acc, slot, heavy[pi], Rows::Kept);
         });
-        true
-    })
+    };
+    shoot_with(
+        p,
+        params,
+        control,
+        start,
+        RowSource::Draw { draw: &draw, keep },
+    )
+}
+
+/// Where a shooting solve's rows come from.
+pub(super) enum RowSource<'a> {
+    /// Drawn by `draw(patch, shot number, slot)` into `slot.coefs` at a patch's first shot
+    /// (the patch's unshot radiance taken into `slot` already), in parallel over a batch, and
+    /// kept for its later shots while the kept rows' bytes stay within `keep`.
+    Draw {
+        draw: &'a (dyn Fn(usize, u64, &mut Slot) + Sync),
+        keep: u64,
+    },
+    /// A kept transport's rows: applied one after the other (a few microseconds each).
+    Transport(&'a Transport),
 }
 
 /// The most bytes of rows a shooting solve keeps ([`shoot_with`], and the memory estimate's
@@ -84,20 +103,13 @@ pub fn shoot(
 /// Cornell box at `high` the rows of all 1,440 patches take 194 MiB.
 pub const ROW_CACHE_BYTES: u64 = 512 << 20;
 
-/// Progressive refinement with the rows `row(patch, shot number, slot)` makes (the patch's
-/// unshot radiance taken into `slot` already): in `slot.row`, answering `false`, or as
-/// coefficients in `slot.coefs`, answering `true`, which are then applied and kept, in
-/// shot order, while the kept rows' bytes stay within `keep` (a patch with a kept row is not
-/// asked again). A batch's rows are made in `parallel` or one after the other (the same rows
-/// either way).
+/// Progressive refinement with the rows of `source`.
 pub(super) fn shoot_with(
     p: &Problem,
     params: &SolveParams,
     control: &Control,
     start: Instant,
-    parallel: bool,
-    keep: u64,
-    row: &(dyn Fn(usize, u64, &mut Slot) -> bool + Sync),
+    source: RowSource,
 ) -> Solution {
     let mesh = p.mesh;
     let mut s = p.initial_solution();
@@ -123,6 +135,11 @@ pub(super) fn shoot_with(
     // the first batch has sized them.
     let mut slots: Vec<Slot> = (0..params.batch).map(|_| Slot::default()).collect();
     let mut chosen = Vec::with_capacity(params.batch as usize);
+    // The rows drawn and kept so far (with a transport, its own are used instead).
+    let keep = match source {
+        RowSource::Draw { keep, .. } => keep,
+        RowSource::Transport(_) => 0,
+    };
     let mut kept: Vec<Option<Box<[Entry]>>> = vec![None; mesh.patches.len()];
     let mut kept_bytes = 0u64;
     loop {
@@ -162,18 +179,25 @@ pub(super) fn shoot_with(
         let one = |(k, (&pi, slot)): (usize, (&usize, &mut Slot))| {
             slot.take(mesh, pi, shared);
             slot.fresh = false;
-            if let Some(entries) = &kept_rows[pi] {
-                slot.apply_from(entries.iter().map(Entry::unpack));
-            } else if row(pi, first_shot + k as u64, slot) {
-                // Applied as they will be kept, so every shot of the patch uses one row.
-                for c in &mut slot.coefs {
-                    c.2 = c.2 as f32 as f64;
+            let row = match &source {
+                RowSource::Transport(t) => Some(t.row(pi)),
+                RowSource::Draw { .. } => kept_rows[pi].as_deref(),
+            };
+            match (row, &source) {
+                (Some(entries), _) => slot.apply_from(entries.iter().map(Entry::unpack)),
+                (None, RowSource::Draw { draw, .. }) => {
+                    draw(pi, first_shot + k as u64, slot);
+                    // Applied as they will be kept, so every shot of the patch uses one row.
+                    for c in &mut slot.coefs {
+                        c.2 = c.2 as f32 as f64;
+                    }
+                    slot.apply();
+                    slot.fresh = true;
                 }
-                slot.apply();
-                slot.fresh = true;
+                (None, RowSource::Transport(_)) => unreachable!("a transport has every row"),
             }
         };
-        if parallel {
+        if let RowSource::Draw { .. } = source {
             chosen
                 .par_iter()
                 .zip(slots.par_iter_mut())
@@ -189,7 +213,7 @@ pub(super) fn shoot_with(
         for (&pi, slot) in chosen.iter().zip(&slots) {
             distribute(p, pi, slot, &mut unshot, &mut power, &mut s);
             let bytes = (slot.coefs.len() * ENTRY_BYTES) as u64;
-            if slot.fresh && kept[pi].is_none() && kept_bytes + bytes <= keep {
+            if slot.fresh && kept_bytes + bytes <= keep {
                 kept[pi] = Some(slot.coefs.iter().map(|&c| Entry::pack(c)).collect());
                 kept_bytes += bytes;
             }
@@ -236,7 +260,7 @@ pub(super) struct Slot {
     /// [`distribute`] takes from them), and its area-weighted mean over the patch.
     dl: Vec<[f64; 3]>,
     mean: [f64; 3],
-    /// The farthest outline point from the patch's centroid.
+    /// The farthest outline point from the patch's centroid (set when a row is drawn).
     radius: f64,
     /// Hemicube positions and their normals.
     points: Vec<(glam::DVec3, glam::DVec3)>,
@@ -270,11 +294,6 @@ impl Slot {
                 self.mean[c] += a * d[c];
             }
         }
-        self.radius = mesh
-            .outline(patch.outline)
-            .flatten()
-            .map(|q| q.distance(patch.centroid))
-            .fold(0.0, f64::max);
     }
 }
 
@@ -299,11 +318,11 @@ pub(super) const MEAN: u32 = u32::MAX;
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub(super) enum Rows {
     /// Kept for the patch's later shots: sample points move off the elements dark at its
-    /// first shot, and every element of the patch facing a cut receiver takes its closed
-    /// form, lit or not (what is dark now may be lit later).
+    /// first shot (every element of the patch facing a cut receiver takes its closed form,
+    /// lit or not, in both kinds: what is dark now may be lit later).
     Kept,
     /// From the geometry alone, whatever the unshot radiance, for a transport that is reused
-    /// with other sources: no sample point moves off a dark element either.
+    /// with other sources: no sample point moves off a dark element.
     Geometric,
 }
 
@@ -324,6 +343,12 @@ pub(super) fn row_coefficients(
     let patch = &p.mesh.patches[pi];
     slot.coefs.clear();
     slot.fine.clear();
+    slot.radius = p
+        .mesh
+        .outline(patch.outline)
+        .flatten()
+        .map(|q| q.distance(patch.centroid))
+        .fold(0.0, f64::max);
     if p.closed_form {
         closed_form_row(p, pi, slot);
         return;
@@ -686,14 +711,18 @@ fn distribute(
         let e = &mesh.elements[j];
         let rho = p.reflectance[j];
         let mut reflected = 0.0;
-        for c in 0..3 {
+        // Grey scenes (the plan's one channel): channel 0's update is the others' too.
+        for c in 0..p.channels {
             let r = rho[c] * dg[c];
-            s.irradiance[j][c] += std::f64::consts::PI * dg[c];
-            s.radiosity[j][c] += r;
-            unshot[j][c] += r;
-            reflected += r;
-            received += dg[c] * e.area;
-            s.energy.absorbed += (dg[c] - r) * e.area;
+            let copies = if p.channels == 1 { 0..3 } else { c..c + 1 };
+            for k in copies {
+                s.irradiance[j][k] += std::f64::consts::PI * dg[c];
+                s.radiosity[j][k] += r;
+                unshot[j][k] += r;
+                reflected += r;
+                received += dg[c] * e.area;
+                s.energy.absorbed += (dg[c] - r) * e.area;
+            }
         }
         power[e.patch as usize] += reflected * e.area;
     }

@@ -60,8 +60,7 @@ pub fn solve_meshed(
     let factors = super::direct::light_factors(scene, mesh, vis, &spans);
     let direct = super::direct::irradiance_from(&scene.lights, &factors, mesh.elements.len());
     let mut problem = Problem::with_direct(scene, mesh, vis, direct, spans);
-    problem.channels = if plan.effects.colour { 3 } else { 1 };
-    problem.direct_only = !plan.effects.interreflection;
+    problem.follow(&plan);
     problem.closed_form = closed_form;
     control.progress.set_stage(if params.form_factors || keep {
         Stage::FormFactors
@@ -133,25 +132,27 @@ pub fn relight(
         .check(&mesh, scene.lights.len())
         .map_err(Error::Transport)?;
     let plan = crate::plan::analyse(scene, params.force_full);
-    let prepared = Prepared::with_mesh(mesh, params, false, control);
-    let (mesh, vis) = (&prepared.mesh, &prepared.vis);
+    // No hemicube: neither a tree nor the delta form factor tables, only the polygons the
+    // problem refers to.
+    let vis = crate::visibility::VisScene::without_tree(&mesh);
     let direct = super::direct::irradiance_from(
         &scene.lights,
         &transport.light_factors,
         mesh.elements.len(),
     );
-    let mut problem = Problem::with_direct(scene, mesh, vis, direct, Vec::new());
-    problem.channels = if plan.effects.colour { 3 } else { 1 };
-    problem.direct_only = !plan.effects.interreflection;
+    let mut problem = Problem::with_direct(scene, &mesh, &vis, direct, Vec::new());
+    problem.follow(&plan);
     control.progress.set_stage(Stage::Shooting);
     let solution = super::transport::solve(&problem, params, transport, control, start);
     let stats = Stats {
+        patches: mesh.patches.len(),
+        elements: mesh.elements.len(),
         shots: solution.shots,
         solve_ms: start.elapsed().as_secs_f64() * 1e3,
-        ..prepared.stats(params)
+        ..Default::default()
     };
     Ok(Solved {
-        mesh: prepared.mesh,
+        mesh,
         solution,
         matrix: None,
         stats,

@@ -7,15 +7,15 @@
 //! same sources gives the same answer): each patch's hemicube is drawn once, at the patch's
 //! sample points, turned by a seeded angle per patch, and every emission-dependent refinement
 //! of the plain shooting is left out (a heavy source's 16 points, sample points moved off
-//! dark elements, only lit elements reaching a cut receiver), since a relight may light the
-//! scene otherwise.
+//! the elements dark at a patch's first shot), since a relight may light the scene
+//! otherwise.
 
 use std::time::Instant;
 
 use rayon::prelude::*;
 
 use super::problem::Problem;
-use super::shoot::{row_coefficients, Rows, Slot, MEAN};
+use super::shoot::{row_coefficients, RowSource, Rows, Slot, MEAN};
 use super::{Control, Solution};
 use crate::params::SolveParams;
 use crate::visibility::Workspaces;
@@ -65,11 +65,20 @@ impl Transport {
             as u64
     }
 
-    /// An upper bound on [`bytes`](Self::bytes) before anything is drawn: every patch's row
-    /// reaching every element, an entry per element of a patch for the receivers that cut it
-    /// aside (at most all of them, each with the patch's elements), and the light factors.
-    pub fn estimate_bytes(patches: u64, elements: u64, lights: u64) -> u64 {
-        (patches + 1) * 8 + patches * elements * ENTRY_BYTES as u64 + elements * lights * 8
+    /// [`bytes`](Self::bytes) of a transport of `patches` rows of at most `per_row` entries
+    /// each, and of `elements × lights` light factors: what the memory estimate charges.
+    pub fn estimate_bytes(patches: u64, per_row: u64, elements: u64, lights: u64) -> u64 {
+        let rows = patches
+            .saturating_mul(per_row)
+            .saturating_mul(ENTRY_BYTES as u64);
+        ((patches + 1) * 8)
+            .saturating_add(rows)
+            .saturating_add(elements.saturating_mul(lights).saturating_mul(8))
+    }
+
+    /// Patch `pi`'s row.
+    pub(super) fn row(&self, pi: usize) -> &[Entry] {
+        &self.entries[self.offsets[pi] as usize..self.offsets[pi + 1] as usize]
     }
 
     /// Checks that this transport fits a mesh: the counts, every receiver an element, every
@@ -269,13 +278,5 @@ pub(super) fn solve(
     control: &Control,
     start: Instant,
 ) -> Solution {
-    // A kept row costs a few microseconds to apply: a batch's run one after the other.
-    super::shoot::shoot_with(p, params, control, start, false, 0, &|pi, _shot, slot| {
-        let (a, b) = (
-            transport.offsets[pi] as usize,
-            transport.offsets[pi + 1] as usize,
-        );
-        slot.apply_from(transport.entries[a..b].iter().map(Entry::unpack));
-        false
-    })
+    super::shoot::shoot_with(p, params, control, start, RowSource::Transport(transport))
 }
