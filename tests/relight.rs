@@ -45,10 +45,14 @@ fn relit_equals_fresh(glb: &[u8], pairs: &[(&str, &str)], changes: &[(&str, Valu
     assert!(p.keep_transport);
     let parent = solve(&scene, &p, &Control::default()).unwrap();
     let transport = parent.transport.as_ref().expect("a kept transport");
-    assert_eq!(transport.patches as usize, parent.mesh.patches.len());
+    assert_eq!(transport.patches(), parent.mesh.patches.len());
     // The file form round-trips.
     let bytes = transport.to_bytes();
-    assert_eq!(bytes.len() as u64, transport.bytes() + 28);
+    assert_eq!(
+        bytes.len() as u64,
+        transport.bytes() + 36,
+        "the header and what is held"
+    );
     assert_eq!(&Transport::from_bytes(&bytes).unwrap(), transport);
     for (what, change) in changes {
         let mut changed = scene.clone();
@@ -158,6 +162,27 @@ fn a_transport_is_checked_against_the_scene_and_its_file_form() {
     let mut huge = bytes.clone();
     huge[20..28].copy_from_slice(&u64::MAX.to_le_bytes());
     assert!(Transport::from_bytes(&huge).is_err());
+    // An entry that names no element, or a source beyond its patch's elements: refused when
+    // decoded (so a relight can trust every entry).
+    let patches = transport.patches();
+    let count = |at: usize| u64::from_le_bytes(bytes[at..at + 8].try_into().unwrap()) as usize;
+    let (wholes, fines) = (count(20), count(28));
+    assert!(
+        wholes > 0 && fines > 0,
+        "both kinds of transfer ({wholes}, {fines})"
+    );
+    let first_whole = 36 + 4 * patches + 16 * (patches + 1);
+    let first_fine = first_whole + 8 * wholes;
+    for (at, what) in [
+        (first_whole, "receiver of a transfer from a patch's mean"),
+        (first_fine, "receiver of a transfer from an element"),
+        (first_fine + 4, "source"),
+    ] {
+        let mut bad = bytes.clone();
+        bad[at..at + 4].copy_from_slice(&(u32::MAX - 1).to_le_bytes());
+        let e = Transport::from_bytes(&bad).unwrap_err();
+        assert!(e.contains("entry out of range"), "{what}: {e}");
+    }
     // keep_transport is for bakes.
     let e = RawParams::from_pairs([("keep_transport", "true"), ("aggregate", "node")])
         .unwrap()

@@ -74,6 +74,11 @@ pub(super) struct Grower<'a> {
     units: &'a [Unit],
     adjacency: &'a Adjacency,
     taken: Vec<bool>,
+    /// The cluster each unit was last queued for: a unit next to several of a cluster's is
+    /// queued once (whether it joins depends on the seed alone, not on which neighbour
+    /// reached it).
+    queued: Vec<u32>,
+    clusters: u32,
     heap: BinaryHeap<Reverse<(u64, u32)>>,
 }
 
@@ -83,6 +88,8 @@ impl<'a> Grower<'a> {
             units,
             adjacency,
             taken: vec![false; units.len()],
+            queued: vec![u32::MAX; units.len()],
+            clusters: 0,
             heap: BinaryHeap::new(),
         }
     }
@@ -105,6 +112,7 @@ impl<'a> Grower<'a> {
             let s = self.units[seed as usize];
             let key = region[seed as usize];
             self.taken[seed as usize] = true;
+            self.clusters += 1;
             let mut cluster = vec![seed];
             self.push_around(seed, s.centroid);
             while let Some(Reverse((_, u))) = self.heap.pop() {
@@ -131,7 +139,8 @@ impl<'a> Grower<'a> {
     fn push_around(&mut self, u: u32, centre: DVec3) {
         for &v in &self.units[u as usize].vertices {
             for &n in self.adjacency.around(v) {
-                if !self.taken[n as usize] {
+                if !self.taken[n as usize] && self.queued[n as usize] != self.clusters {
+                    self.queued[n as usize] = self.clusters;
                     // Non-negative f64s order like their bits.
                     let d = self.units[n as usize].centroid.distance_squared(centre);
                     self.heap.push(Reverse((d.to_bits(), n)));

@@ -7,7 +7,8 @@ use crate::visibility::VisScene;
 
 pub struct Problem<'a> {
     pub mesh: &'a Mesh,
-    pub vis: &'a VisScene,
+    /// The polygons rows are drawn against; none for a solve on a kept transport's rows.
+    pub vis: Option<&'a VisScene>,
     pub reflectance: Vec<[f64; 3]>,
     /// Each element's source radiance: its own emission plus what it reflects of the
     /// punctual lights' direct light, `L_emit + ρ E_direct / π`. Both solvers solve
@@ -32,7 +33,7 @@ impl<'a> Problem<'a> {
     pub fn with_direct(
         scene: &Scene,
         mesh: &'a Mesh,
-        vis: &'a VisScene,
+        vis: Option<&'a VisScene>,
         direct: Vec<[f64; 3]>,
         spans: Vec<(u32, u32)>,
     ) -> Problem<'a> {
@@ -112,5 +113,13 @@ impl<'a> Problem<'a> {
             s.history = vec![0.0];
         }
         s
+    }
+}
+
+impl Problem<'_> {
+    /// The polygons to draw rows against.
+    pub fn vis(&self) -> &VisScene {
+        self.vis
+            .expect("rows are drawn only in a solve that has the scene's polygons")
     }
 }

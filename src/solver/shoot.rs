@@ -58,7 +58,7 @@ pub fn shoot(
         .patches
         .iter()
         .map(|pt| {
-            let w = patch_power(mesh, pt, &p.emission);
+            let w = patch_power(mesh, pt, |k| p.emission[k]);
             // The margin keeps a patch at exactly the threshold (a hundred equal emitters) on
             // one side of it whatever the rounding of the emission's scale.
             params.transfer == Transfer::Analytic && w > HEAVY_SOURCE * (1.0 + 1e-9) * emitted
@@ -123,14 +123,7 @@ pub(super) fn shoot_with(
     let max_shots = params.max_shots.or(Some(
         DEFAULT_SHOTS_PER_PATCH * mesh.patches.len().max(1) as u64,
     ));
-    // Unshot radiance per element (its own share: what it received and reflected since its
-    // patch last shot), and each patch's unshot power `Σ A_k · ΔB_k` over its elements.
-    let mut unshot: Vec<[f64; 3]> = p.emission.clone();
-    let mut power: Vec<f64> = mesh
-        .patches
-        .iter()
-        .map(|pt| patch_power(mesh, pt, &unshot))
-        .collect();
+    let mut left = Unshot::new(p, &s);
     // One slot of reused buffers per patch of a batch: nothing is allocated per shot once
     // the first batch has sized them.
     let mut slots: Vec<Slot> = (0..params.batch).map(|_| Slot::default()).collect();
@@ -143,7 +136,7 @@ pub(super) fn shoot_with(
     let mut kept: Vec<Option<Box<[Entry]>>> = vec![None; mesh.patches.len()];
     let mut kept_bytes = 0u64;
     loop {
-        let unshot_power: f64 = power.iter().sum();
+        let unshot_power: f64 = left.power.iter().sum();
         s.energy.unshot = unshot_power;
         s.history.push(unshot_power / emitted);
         s.unshot_fraction = unshot_power / emitted;
@@ -164,37 +157,30 @@ pub(super) fn shoot_with(
         );
         if stop.is_some() {
             s.stop = stop;
+            left.finish(&mut s);
             return s;
         }
         let room = max_shots.map_or(u64::MAX, |m| m - s.shots);
         select(
-            &power,
+            &left.power,
             (params.batch as u64).min(room) as usize,
             &mut chosen,
         );
         let first_shot = s.shots;
-        let shared = &unshot;
+        let shared = &left;
 
-        let kept_rows = &kept;
         let one = |(k, (&pi, slot)): (usize, (&usize, &mut Slot))| {
-            slot.take(mesh, pi, shared);
+            slot.take(mesh, pi, |k| shared.elements[k].unshot);
             slot.fresh = false;
-            let row = match &source {
-                RowSource::Transport(t) => Some(t.row(pi)),
-                RowSource::Draw { .. } => kept_rows[pi].as_deref(),
-            };
-            match (row, &source) {
-                (Some(entries), _) => slot.apply_from(entries.iter().map(Entry::unpack)),
-                (None, RowSource::Draw { draw, .. }) => {
+            if let RowSource::Draw { draw, .. } = &source {
+                if kept[pi].is_none() {
                     draw(pi, first_shot + k as u64, slot);
                     // Applied as they will be kept, so every shot of the patch uses one row.
                     for c in &mut slot.coefs {
                         c.2 = c.2 as f32 as f64;
                     }
-                    slot.apply();
                     slot.fresh = true;
                 }
-                (None, RowSource::Transport(_)) => unreachable!("a transport has every row"),
             }
         };
         if let RowSource::Draw { .. } = source {
@@ -211,7 +197,28 @@ pub(super) fn shoot_with(
                 .for_each(one);
         }
         for (&pi, slot) in chosen.iter().zip(&slots) {
-            distribute(p, pi, slot, &mut unshot, &mut power, &mut s);
+            match (&source, &kept[pi]) {
+                (RowSource::Transport(t), _) => {
+                    let (whole, fine) = t.row(pi);
+                    // One transfer per receiver from the mean: nothing to gather.
+                    let mean = slot.mean;
+                    let whole = whole
+                        .map(|(j, c)| (j, mean.map(|v| c * v)))
+                        .filter(|(_, t)| t.iter().any(|&v| v > 0.0));
+                    let transfers = whole.chain(slot.transfers(fine.iter().map(Entry::unpack)));
+                    distribute(p, pi, slot, transfers, &mut left, &mut s);
+                }
+                (RowSource::Draw { .. }, Some(row)) => {
+                    let transfers = slot.transfers(row.iter().map(Entry::unpack));
+                    distribute(p, pi, slot, transfers, &mut left, &mut s);
+                }
+                (RowSource::Draw { .. }, None) => {
+                    let transfers = slot.transfers(slot.coefs.iter().copied());
+                    distribute(p, pi, slot, transfers, &mut left, &mut s);
+                }
+            }
+        }
+        for (&pi, slot) in chosen.iter().zip(&slots) {
             let bytes = (slot.coefs.len() * ENTRY_BYTES) as u64;
             if slot.fresh && kept_bytes + bytes <= keep {
                 kept[pi] = Some(slot.coefs.iter().map(|&c| Entry::pack(c)).collect());
@@ -222,11 +229,74 @@ pub(super) fn shoot_with(
     }
 }
 
+/// One element's part of a shooting solve, side by side: a receiver's update reads and
+/// writes all of it. Held apart (the solution's arrays, the reflectances, the elements),
+/// these were six cache lines per receiver, and most of a relight's time where the elements
+/// do not fit in a core's cache (the hall at `high`).
+#[derive(Clone, Copy)]
+#[repr(align(64))]
+struct Receiver {
+    /// Its own share of what is unshot: what it received and reflected since its patch last
+    /// shot.
+    unshot: [f64; 3],
+    radiosity: [f64; 3],
+    irradiance: [f64; 3],
+    reflectance: [f64; 3],
+    area: f64,
+    patch: u32,
+}
+
+/// What a shooting solve holds while it runs.
+struct Unshot {
+    elements: Vec<Receiver>,
+    /// Per patch: `Σ A_k · ΔB_k` over its elements.
+    power: Vec<f64>,
+}
+
+impl Unshot {
+    /// All emission unshot, from the solution `s` starts with.
+    fn new(p: &Problem, s: &Solution) -> Unshot {
+        let elements: Vec<Receiver> = p
+            .mesh
+            .elements
+            .iter()
+            .enumerate()
+            .map(|(k, e)| Receiver {
+                unshot: p.emission[k],
+                radiosity: s.radiosity[k],
+                irradiance: s.irradiance[k],
+                reflectance: p.reflectance[k],
+                area: e.area,
+                patch: e.patch,
+            })
+            .collect();
+        let power = p
+            .mesh
+            .patches
+            .iter()
+            .map(|pt| patch_power(p.mesh, pt, |k| elements[k].unshot))
+            .collect();
+        Unshot { elements, power }
+    }
+
+    /// The radiosity and irradiance reached, into `s`.
+    fn finish(&self, s: &mut Solution) {
+        for (k, e) in self.elements.iter().enumerate() {
+            s.radiosity[k] = e.radiosity;
+            s.irradiance[k] = e.irradiance;
+        }
+    }
+}
+
 /// `Σ A_k (ΔB_k summed over channels)` over the elements of `patch`.
-fn patch_power(mesh: &crate::mesh::Mesh, patch: &crate::mesh::Patch, unshot: &[[f64; 3]]) -> f64 {
+fn patch_power(
+    mesh: &crate::mesh::Mesh,
+    patch: &crate::mesh::Patch,
+    unshot: impl Fn(usize) -> [f64; 3],
+) -> f64 {
     patch
         .elements()
-        .map(|k| mesh.elements[k].area * sum3(unshot[k]))
+        .map(|k| mesh.elements[k].area * sum3(unshot(k)))
         .sum()
 }
 
@@ -276,17 +346,19 @@ pub(super) struct Slot {
     pub(super) coefs: Vec<(u32, u32, f64)>,
     /// Whether `coefs` were made for this shot (and may be kept).
     fresh: bool,
-    /// The shot's result: `(receiver, Σ_k F(receiver → k) ΔB_k)` per channel, the radiance
-    /// the receiver's irradiance grows by over π.
-    row: Vec<(u32, [f64; 3])>,
 }
 
 impl Slot {
-    /// Takes patch `pi`'s elements' unshot radiance as this shot's.
-    pub(super) fn take(&mut self, mesh: &crate::mesh::Mesh, pi: usize, unshot: &[[f64; 3]]) {
+    /// Takes patch `pi`'s elements' unshot radiance (`unshot(element)`) as this shot's.
+    pub(super) fn take(
+        &mut self,
+        mesh: &crate::mesh::Mesh,
+        pi: usize,
+        unshot: impl Fn(usize) -> [f64; 3],
+    ) {
         let patch = &mesh.patches[pi];
         self.dl.clear();
-        self.dl.extend(patch.elements().map(|k| unshot[k]));
+        self.dl.extend(patch.elements().map(unshot));
         self.mean = [0.0; 3];
         for (k, d) in patch.elements().zip(&self.dl) {
             let a = mesh.elements[k].area / patch.area;
@@ -367,7 +439,8 @@ pub(super) fn row_coefficients(
         } else {
             crate::hemicube::GENERIC_TURN
         };
-        ws.form_factors(p.vis, &Frame::new(pt - p.vis.centre, normal, angle), acc);
+        let vis = p.vis();
+        ws.form_factors(vis, &Frame::new(pt - vis.centre, normal, angle), acc);
     }
     acc.drain_with_coverage(&mut slot.coverage);
     let weight = 1.0 / slot.points.len() as f64;
@@ -393,44 +466,52 @@ pub(super) fn row_coefficients(
 }
 
 impl Slot {
-    /// `slot.row` from `slot.coefs` and the unshot radiance taken (receivers with nothing to
-    /// receive left out).
-    pub(super) fn apply(&mut self) {
-        let coefs = std::mem::take(&mut self.coefs);
-        self.apply_from(coefs.iter().copied());
-        self.coefs = coefs;
-    }
-
-    /// `slot.row` from `coefs` (`(receiver, source, coefficient)`, a receiver's consecutive)
-    /// and the unshot radiance taken.
-    pub(super) fn apply_from(&mut self, coefs: impl Iterator<Item = (u32, u32, f64)>) {
-        self.row.clear();
-        let mut current: Option<(u32, [f64; 3])> = None;
-        for (j, source, c) in coefs {
-            let d = if source == MEAN {
-                self.mean
-            } else {
-                self.dl[source as usize]
-            };
-            match &mut current {
-                Some((k, t)) if *k == j => {
-                    for ch in 0..3 {
-                        t[ch] += c * d[ch];
-                    }
-                }
-                _ => {
-                    if let Some((k, t)) = current.take() {
-                        if t.iter().any(|&v| v > 0.0) {
-                            self.row.push((k, t));
-                        }
-                    }
-                    current = Some((j, d.map(|v| c * v)));
-                }
-            }
+    /// The shot's transfers from the row `coefs` (`(receiver, source, coefficient)`, a
+    /// receiver's consecutive) and the unshot radiance taken: `(receiver, Σ_k F(receiver → k)
+    /// ΔB_k)` per channel, the radiance the receiver's irradiance grows by over π; receivers
+    /// with nothing to receive left out.
+    fn transfers<I: Iterator<Item = (u32, u32, f64)>>(&self, coefs: I) -> Transfers<'_, I> {
+        Transfers {
+            dl: &self.dl,
+            mean: self.mean,
+            coefs: coefs.peekable(),
         }
-        if let Some((k, t)) = current {
+    }
+}
+
+/// See [`Slot::transfers`].
+struct Transfers<'a, I: Iterator> {
+    dl: &'a [[f64; 3]],
+    mean: [f64; 3],
+    coefs: std::iter::Peekable<I>,
+}
+
+impl<I: Iterator<Item = (u32, u32, f64)>> Iterator for Transfers<'_, I> {
+    type Item = (u32, [f64; 3]);
+
+    fn next(&mut self) -> Option<(u32, [f64; 3])> {
+        loop {
+            let (j, source, c) = self.coefs.next()?;
+            let radiance = |source: u32| {
+                if source == MEAN {
+                    self.mean
+                } else {
+                    self.dl[source as usize]
+                }
+            };
+            let mut t = radiance(source).map(|v| c * v);
+            while let Some(&(k, source, c)) = self.coefs.peek() {
+                if k != j {
+                    break;
+                }
+                let d = radiance(source);
+                for ch in 0..3 {
+                    t[ch] += c * d[ch];
+                }
+                self.coefs.next();
+            }
             if t.iter().any(|&v| v > 0.0) {
-                self.row.push((k, t));
+                return Some((j, t));
             }
         }
     }
@@ -536,10 +617,11 @@ fn element_transfer(p: &Problem, patch: &crate::mesh::Patch, slot: &mut Slot, j:
     let k = first + nearest.1;
     let ((kl, kc), (jl, jc)) = (p.spans[k], p.spans[j]);
     let own = |s: u32| (s >= kl && s - kl < kc) || (s >= jl && s - jl < jc);
-    let from = mesh.elements[k].anchor - p.vis.centre;
-    if p.vis
+    let vis = p.vis();
+    let from = mesh.elements[k].anchor - vis.centre;
+    if vis
         .bsp
-        .segment_blocked(from, e.centroid - p.vis.centre, own, &mut slot.stack)
+        .segment_blocked(from, e.centroid - vis.centre, own, &mut slot.stack)
     {
         slot.coefs.truncate(start);
     }
@@ -680,7 +762,7 @@ fn transfer(
 }
 
 /// Shoots patch `pi`'s unshot radiosity as the shot in `slot` took it to the receivers of its
-/// row `(j, Σ F(j → k) ΔB_k)`.
+/// `transfers` ([`Slot::transfers`]).
 ///
 /// With the analytic transfer each receiver gets what the closed form says at its centroid,
 /// so the power received can differ from the power shot by the centroid rule's quadrature
@@ -690,8 +772,8 @@ fn distribute(
     p: &Problem,
     pi: usize,
     slot: &Slot,
-    unshot: &mut [[f64; 3]],
-    power: &mut [f64],
+    transfers: impl Iterator<Item = (u32, [f64; 3])>,
+    left: &mut Unshot,
     s: &mut Solution,
 ) {
     let mesh = p.mesh;
@@ -701,30 +783,36 @@ fn distribute(
     for (k, d) in patch.elements().zip(&slot.dl) {
         shot += mesh.elements[k].area * sum3(*d);
         for c in 0..3 {
-            unshot[k][c] = (unshot[k][c] - d[c]).max(0.0);
+            let u = &mut left.elements[k].unshot[c];
+            *u = (*u - d[c]).max(0.0);
         }
     }
-    power[pi] = patch_power(mesh, patch, unshot);
+    left.power[pi] = patch_power(mesh, patch, |k| left.elements[k].unshot);
     let mut received = 0.0;
-    for &(j, dg) in &slot.row {
+    let grey = p.channels == 1;
+    for (j, dg) in transfers {
         let j = j as usize;
-        let e = &mesh.elements[j];
-        let rho = p.reflectance[j];
-        let mut reflected = 0.0;
+        let e = &mut left.elements[j];
+        let mut rho = e.reflectance;
         // Grey scenes (the plan's one channel): channel 0's update is the others' too.
-        for c in 0..p.channels {
-            let r = rho[c] * dg[c];
-            let copies = if p.channels == 1 { 0..3 } else { c..c + 1 };
-            for k in copies {
-                s.irradiance[j][k] += std::f64::consts::PI * dg[c];
-                s.radiosity[j][k] += r;
-                unshot[j][k] += r;
-                reflected += r;
-                received += dg[c] * e.area;
-                s.energy.absorbed += (dg[c] - r) * e.area;
-            }
+        let dg = if grey {
+            rho = [rho[0]; 3];
+            [dg[0]; 3]
+        } else {
+            dg
+        };
+        let r: [f64; 3] = std::array::from_fn(|c| rho[c] * dg[c]);
+        for c in 0..3 {
+            e.irradiance[c] += std::f64::consts::PI * dg[c];
+            e.radiosity[c] += r[c];
+            e.unshot[c] += r[c];
         }
-        power[e.patch as usize] += reflected * e.area;
+        let reflected = r[0] + r[1] + r[2];
+        let incident = dg[0] + dg[1] + dg[2];
+        received += incident * e.area;
+        s.energy.absorbed += (incident - reflected) * e.area;
+        let (area, owner) = (e.area, e.patch as usize);
+        left.power[owner] += reflected * area;
     }
     s.energy.escaped += (shot - received).max(0.0);
     s.energy.excess += (received - shot).max(0.0);

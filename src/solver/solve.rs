@@ -59,7 +59,7 @@ pub fn solve_meshed(
     let spans = vis.element_spans();
     let factors = super::direct::light_factors(scene, mesh, vis, &spans);
     let direct = super::direct::irradiance_from(&scene.lights, &factors, mesh.elements.len());
-    let mut problem = Problem::with_direct(scene, mesh, vis, direct, spans);
+    let mut problem = Problem::with_direct(scene, mesh, Some(vis), direct, spans);
     problem.follow(&plan);
     problem.closed_form = closed_form;
     control.progress.set_stage(if params.form_factors || keep {
@@ -132,15 +132,13 @@ pub fn relight(
         .check(&mesh, scene.lights.len())
         .map_err(Error::Transport)?;
     let plan = crate::plan::analyse(scene, params.force_full);
-    // No hemicube: neither a tree nor the delta form factor tables, only the polygons the
-    // problem refers to.
-    let vis = crate::visibility::VisScene::without_tree(&mesh);
+    // No hemicube: neither a tree nor the delta form factor tables nor the polygons.
     let direct = super::direct::irradiance_from(
         &scene.lights,
         &transport.light_factors,
         mesh.elements.len(),
     );
-    let mut problem = Problem::with_direct(scene, &mesh, &vis, direct, Vec::new());
+    let mut problem = Problem::with_direct(scene, &mesh, None, direct, Vec::new());
     problem.follow(&plan);
     control.progress.set_stage(Stage::Shooting);
     let solution = super::transport::solve(&problem, params, transport, control, start);
