@@ -212,6 +212,40 @@ paths:
         "404": {$ref: "#/components/responses/NotFound"}
         "409": {$ref: "#/components/responses/NotFinished"}
         "410": {$ref: "#/components/responses/Expired"}
+  /v1/jobs/{id}/events:
+    parameters:
+      - {$ref: "#/components/parameters/id"}
+    get:
+      tags: [jobs]
+      operationId: jobEvents
+      summary: A job's states and progress as Server-Sent Events, ending with its final status.
+      description: |
+        `text/event-stream`. A `state` event (id `N`, the state's number from 1) for every
+        state the job enters, data `{"status", "at"}`, none missed; while it runs, a
+        `progress` event (id `N.k`) whenever its progress moved (looked at every 100 ms),
+        data `{"shots", "unshot_fraction", "elapsed_ms", "stage"}`; once it is finished, a
+        `status` event (id `N.end`) whose data is the whole status, as `GET /v1/jobs/{id}`
+        answers it, and the stream ends. A client that reconnects with `Last-Event-ID`
+        gets the states after the one that id names (and the progress and final status);
+        comments keep an idle stream open.
+      parameters:
+        - name: Last-Event-ID
+          in: header
+          required: false
+          description: the id of the last event received (N, N.k or N.end)
+          schema: {type: string, pattern: "^[0-9]+(\\.([0-9]+|end))?$"}
+      responses:
+        "200":
+          description: The event stream.
+          content:
+            text/event-stream:
+              schema: {type: string}
+        "400":
+          description: Last-Event-ID is not an id this stream sends.
+          content:
+            application/problem+json:
+              schema: {$ref: "#/components/schemas/Problem"}
+        "404": {$ref: "#/components/responses/NotFound"}
   /v1/jobs/{id}/relight:
     parameters:
       - {$ref: "#/components/parameters/id"}

@@ -750,3 +750,125 @@ fn a_kept_job_relights_to_what_a_fresh_bake_of_the_changed_scene_gives() {
         .contains("keep_transport=true"));
     problem(relight("nosuchjob", "{}"), 404);
 }
+
+/// One Server-Sent Event: (event, id, data).
+type Sse = (String, String, String);
+
+/// Reads job `id`'s event stream to its end (`last` as `Last-Event-ID`, when given).
+fn events(server: &Server, id: &str, last: Option<&str>) -> Vec<Sse> {
+    let mut request = server
+        .client
+        .get(server.url(&format!("/v1/jobs/{id}/events")));
+    if let Some(last) = last {
+        request = request.header("last-event-id", last);
+    }
+    let r = request.send().unwrap();
+    assert_eq!(r.status(), 200);
+    assert_eq!(r.headers()["content-type"], "text/event-stream");
+    let text = r.text().unwrap();
+    text.split("\n\n")
+        .filter_map(|block| {
+            let field = |name: &str| {
+                block
+                    .lines()
+                    .find_map(|l| l.strip_prefix(&format!("{name}: ")))
+                    .map(str::to_string)
+            };
+            // Comments (keep-alives) carry no event.
+            Some((field("event")?, field("id")?, field("data")?))
+        })
+        .collect()
+}
+
+/// The `state` events' states, in order.
+fn states(events: &[Sse]) -> Vec<String> {
+    events
+        .iter()
+        .filter(|e| e.0 == "state")
+        .map(|e| {
+            let data: Value = serde_json::from_str(&e.2).unwrap();
+            data["status"].as_str().unwrap().to_string()
+        })
+        .collect()
+}
+
+#[test]
+fn the_event_stream_sends_every_state_in_order_and_resumes() {
+    let server = Server::start(config(1, 8));
+    let id = server.submit(scenes::cornell_box().to_glb(), "quality=medium");
+    let all = events(&server, &id, None);
+    assert_eq!(states(&all), ["queued", "running", "succeeded"], "{all:?}");
+    let ids: Vec<&str> = all.iter().map(|e| e.1.as_str()).collect();
+    assert_eq!(ids.first(), Some(&"1"));
+    // Progress comes while the job runs (after state 2, before state 3), numbered in order,
+    // its shots never going back.
+    let progress: Vec<&Sse> = all.iter().filter(|e| e.0 == "progress").collect();
+    let mut shots = 0;
+    for (k, e) in progress.iter().enumerate() {
+        assert_eq!(e.1, format!("2.{}", k + 1));
+        let p: Value = serde_json::from_str(&e.2).unwrap();
+        let now = p["shots"].as_u64().unwrap();
+        assert!(now >= shots && p["unshot_fraction"].is_number() && p["stage"].is_string());
+        shots = now;
+    }
+    // The stream ends with the whole final status.
+    let last = all.last().unwrap();
+    assert_eq!((last.0.as_str(), last.1.as_str()), ("status", "3.end"));
+    let status: Value = serde_json::from_str(&last.2).unwrap();
+    assert_valid(&schema_validator("job"), &status);
+    assert_eq!(status, server.status(&id));
+    let history: Vec<&str> = status["history"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|h| h["status"].as_str().unwrap())
+        .collect();
+    assert_eq!(history, ["queued", "running", "succeeded"]);
+    assert_eq!(status["links"]["events"], format!("/v1/jobs/{id}/events"));
+    // Reconnecting after state 1, or after a progress event of state 2: the states after it.
+    let resumed = events(&server, &id, Some("1"));
+    assert_eq!(states(&resumed), ["running", "succeeded"]);
+    assert_eq!(states(&events(&server, &id, Some("2.1"))), ["succeeded"]);
+    // After the end: the final status alone.
+    let again = events(&server, &id, Some("3.end"));
+    assert_eq!(again.len(), 1, "{again:?}");
+    assert_eq!(again[0].0, "status");
+    // A cancelled job's stream ends with `cancelled`.
+    let long = long_job(&server);
+    server.wait_for(&long, "running", LONG);
+    let reader = {
+        let (base, long) = (server.base.clone(), long.clone());
+        std::thread::spawn(move || {
+            let r = reqwest::blocking::Client::builder()
+                .timeout(LONG)
+                .build()
+                .unwrap()
+                .get(format!("{base}/v1/jobs/{long}/events"))
+                .send()
+                .unwrap();
+            r.text().unwrap()
+        })
+    };
+    std::thread::sleep(Duration::from_millis(300));
+    assert_eq!(server.delete(&long).status(), 204);
+    let text = reader.join().unwrap();
+    assert!(
+        text.contains("event: progress"),
+        "a running job's progress: {text}"
+    );
+    let streamed = events(&server, &long, None);
+    assert_eq!(states(&streamed), ["queued", "running", "cancelled"]);
+    // Errors: an id the stream never sends, an unknown job.
+    let r = server
+        .client
+        .get(server.url(&format!("/v1/jobs/{id}/events")))
+        .header("last-event-id", "x.1")
+        .send()
+        .unwrap();
+    let p = problem(r, 400);
+    assert!(
+        p["detail"].as_str().unwrap().contains("Last-Event-ID"),
+        "{p}"
+    );
+    problem(server.get("/v1/jobs/nope/events"), 404);
+}

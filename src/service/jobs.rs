@@ -157,6 +157,9 @@ pub struct JobError {
 
 struct Job {
     state: JobState,
+    /// Every state it has been in, with when it entered it (an extension of API.md's
+    /// status, and what `GET /v1/jobs/{id}/events` replays).
+    history: Vec<(JobState, SystemTime)>,
     created_at: SystemTime,
     started_at: Option<SystemTime>,
     finished_at: Option<SystemTime>,
@@ -262,6 +265,7 @@ impl JobStore {
         let id = uuid::Uuid::new_v4().simple().to_string();
         let job = Job {
             state: JobState::Queued,
+            history: vec![(JobState::Queued, SystemTime::now())],
             created_at: SystemTime::now(),
             started_at: None,
             finished_at: None,
@@ -310,7 +314,7 @@ impl JobStore {
                 let Some(input) = job.input.take() else {
                     continue;
                 };
-                job.state = JobState::Running;
+                job.set(JobState::Running);
                 job.started_at = Some(SystemTime::now());
                 return Some((id, input, job.control.clone()));
             }
@@ -340,7 +344,7 @@ impl JobStore {
                 stop,
                 warnings,
             } => {
-                job.state = JobState::Succeeded;
+                job.set(JobState::Succeeded);
                 job.stats = stats;
                 job.stop = stop;
                 job.warnings.extend(warnings);
@@ -349,10 +353,10 @@ impl JobStore {
                 evict_results(inner, id, self.limits.result_budget);
             }
             Outcome::Failed { title, detail } => {
-                job.state = JobState::Failed;
+                job.set(JobState::Failed);
                 job.error = Some(JobError { title, detail });
             }
-            Outcome::Cancelled => job.state = JobState::Cancelled,
+            Outcome::Cancelled => job.set(JobState::Cancelled),
         }
     }
 
@@ -399,6 +403,27 @@ impl JobStore {
             .get(id)
             .ok_or_else(|| ApiError::JobNotFound(id.to_string()))?;
         Ok(status_view(id, job))
+    }
+
+    /// What job `id` has done since its state number `after` (0: from the start).
+    pub fn events(&self, id: &str, after: usize) -> Result<EventsView, ApiError> {
+        let inner = self.lock();
+        let job = inner
+            .jobs
+            .get(id)
+            .ok_or_else(|| ApiError::JobNotFound(id.to_string()))?;
+        let states = job
+            .history
+            .iter()
+            .enumerate()
+            .skip(after)
+            .map(|(k, &(state, at))| (k + 1, state, stamp(at)))
+            .collect();
+        Ok(EventsView {
+            states,
+            progress: (job.state == JobState::Running).then(|| job.control.progress.snapshot()),
+            last: job.state.finished().then(|| status_view(id, job)),
+        })
     }
 
     /// Every job's status, oldest first; only those in `state` when given.
@@ -479,6 +504,23 @@ impl JobStore {
     }
 }
 
+impl Job {
+    fn set(&mut self, state: JobState) {
+        self.state = state;
+        self.history.push((state, SystemTime::now()));
+    }
+}
+
+/// What `GET /v1/jobs/{id}/events` sends next ([`JobStore::events`]).
+pub struct EventsView {
+    /// The states entered since the one asked after: `(number, state, when)`, numbered from 1.
+    pub states: Vec<(usize, JobState, String)>,
+    /// The progress now, while the job runs.
+    pub progress: Option<ProgressSnapshot>,
+    /// The status, once the job is finished.
+    pub last: Option<serde_json::Value>,
+}
+
 fn retry_after(inner: &Inner) -> u64 {
     inner.mean_job_secs.ceil().clamp(1.0, 3600.0) as u64
 }
@@ -487,7 +529,7 @@ fn cancel(job: &mut Job, why: &str) {
     job.control
         .cancel
         .store(true, std::sync::atomic::Ordering::Relaxed);
-    job.state = JobState::Cancelled;
+    job.set(JobState::Cancelled);
     job.finished_at = Some(SystemTime::now());
     job.input = None;
     job.warnings.push(why.to_string());
@@ -518,7 +560,7 @@ fn evict_results(inner: &mut Inner, keep: &str, budget: usize) {
         if let Some(job) = inner.jobs.get_mut(id) {
             if let Some(r) = job.result.take() {
                 inner.result_bytes -= r.bytes();
-                job.state = JobState::Expired;
+                job.set(JobState::Expired);
                 tracing::info!(job = %id, bytes = r.bytes(), "result expired (result budget)");
             }
         }
@@ -549,6 +591,8 @@ struct Links {
     #[serde(rename = "self")]
     this: String,
     result: String,
+    /// Its progress as Server-Sent Events (an extension).
+    events: String,
     #[serde(skip_serializing_if = "Option::is_none")]
     form_factors: Option<String>,
     /// Where to relight it (a job that keeps its transport).
@@ -564,6 +608,7 @@ impl Links {
         Links {
             this: format!("/v1/jobs/{id}"),
             result: format!("/v1/jobs/{id}/result"),
+            events: format!("/v1/jobs/{id}/events"),
             form_factors: params
                 .form_factors
                 .then(|| format!("/v1/jobs/{id}/form-factors")),
@@ -601,7 +646,15 @@ struct StatusView<'a> {
     /// The job this one relights (an extension).
     #[serde(skip_serializing_if = "Option::is_none")]
     parent: Option<&'a str>,
+    /// Every state it has been in, oldest first (an extension).
+    history: Vec<HistoryView>,
     links: Links,
+}
+
+#[derive(Serialize)]
+struct HistoryView {
+    status: JobState,
+    at: String,
 }
 
 fn status_view(id: &str, job: &Job) -> serde_json::Value {
@@ -624,6 +677,14 @@ fn status_view(id: &str, job: &Job) -> serde_json::Value {
         error: job.error.as_ref(),
         memory: job.memory,
         parent: job.parent.as_deref(),
+        history: job
+            .history
+            .iter()
+            .map(|&(status, at)| HistoryView {
+                status,
+                at: stamp(at),
+            })
+            .collect(),
         links: Links::of(id, &job.params, job.parent.as_deref()),
     };
     serde_json::to_value(view).unwrap_or_default()

@@ -37,6 +37,7 @@ fn table() -> Vec<(
         ("/v1/jobs/{id}/result", &["GET"], get(result)),
         ("/v1/jobs/{id}/form-factors", &["GET"], get(form_factors)),
         ("/v1/jobs/{id}/relight", &["POST"], post(relight)),
+        ("/v1/jobs/{id}/events", &["GET"], get(events)),
     ]
 }
 
@@ -307,4 +308,105 @@ async fn form_factors(
         media_type,
         format!("{id}.form-factors.{ext}"),
     ))
+}
+
+/// How often an event stream looks at its job: progress events come at most this often.
+const EVENT_POLL: std::time::Duration = std::time::Duration::from_millis(100);
+
+/// `GET /v1/jobs/{id}/events`: Server-Sent Events. A `state` event (id `N`, the state's
+/// number) for each state the job enters, `{"status", "at"}`, none missed; while it runs,
+/// a `progress` event (id `N.k`) when its progress moved, `{"shots", "unshot_fraction",
+/// "elapsed_ms", "stage"}`; once it is finished, a `status` event with the whole status (as
+/// `GET /v1/jobs/{id}`), and the stream ends. A client that reconnects with `Last-Event-ID`
+/// gets the states after the one it names.
+async fn events(
+    State(service): State<AppState>,
+    Path(id): Path<String>,
+    headers: axum::http::HeaderMap,
+) -> Result<Response, ApiError> {
+    use axum::response::sse::{Event, KeepAlive, Sse};
+    let after = match headers.get("last-event-id") {
+        None => 0,
+        Some(v) => {
+            let v = v.to_str().unwrap_or("");
+            let (number, step) = v.split_once('.').unwrap_or((v, "0"));
+            let step_ok = step == "end" || step.parse::<u64>().is_ok();
+            number
+                .parse::<usize>()
+                .ok()
+                .filter(|_| step_ok)
+                .ok_or_else(|| {
+                    ApiError::BadParameter(crate::params::ParamError::new(
+                        "Last-Event-ID",
+                        v,
+                        "an event id this stream sent (N or N.k)",
+                    ))
+                })?
+        }
+    };
+    // An unknown job is a 404 before the stream starts.
+    service.store.events(&id, after)?;
+    struct Cursor {
+        service: AppState,
+        id: String,
+        after: usize,
+        steps: u64,
+        last: Option<crate::solver::ProgressSnapshot>,
+        pending: std::collections::VecDeque<Event>,
+        done: bool,
+    }
+    let cursor = Cursor {
+        service,
+        id,
+        after,
+        steps: 0,
+        last: None,
+        pending: Default::default(),
+        done: false,
+    };
+    let stream = futures_util::stream::unfold(cursor, |mut c| async move {
+        loop {
+            if let Some(e) = c.pending.pop_front() {
+                return Some((Ok::<_, std::convert::Infallible>(e), c));
+            }
+            if c.done {
+                return None;
+            }
+            let Ok(view) = c.service.store.events(&c.id, c.after) else {
+                // Forgotten meanwhile (deleted, or beyond the history): nothing more to say.
+                return None;
+            };
+            for (n, state, at) in view.states {
+                c.after = n;
+                c.steps = 0;
+                let data = json!({"status": state, "at": at}).to_string();
+                c.pending
+                    .push_back(Event::default().event("state").id(n.to_string()).data(data));
+            }
+            if let Some(p) = view.progress.filter(|p| c.last.as_ref() != Some(p)) {
+                c.steps += 1;
+                c.last = Some(p);
+                let data = serde_json::to_string(&p).unwrap_or_default();
+                let id = format!("{}.{}", c.after, c.steps);
+                c.pending
+                    .push_back(Event::default().event("progress").id(id).data(data));
+            }
+            if let Some(status) = view.last {
+                let id = format!("{}.end", c.after);
+                c.pending.push_back(
+                    Event::default()
+                        .event("status")
+                        .id(id)
+                        .data(status.to_string()),
+                );
+                c.done = true;
+            }
+            if c.pending.is_empty() {
+                tokio::time::sleep(EVENT_POLL).await;
+            }
+        }
+    });
+    Ok(Sse::new(stream)
+        .keep_alive(KeepAlive::default())
+        .into_response())
 }
