@@ -236,10 +236,19 @@ paths:
           schema: {type: string, pattern: "^[0-9]+(\\.([0-9]+|end))?$"}
       responses:
         "200":
-          description: The event stream.
+          description: The event stream; the schema is each event's.
           content:
             text/event-stream:
-              schema: {type: string}
+              schema:
+                type: object
+                required: [event, id, data]
+                properties:
+                  event: {enum: [state, progress, status]}
+                  id: {type: string, pattern: "^[0-9]+(\\.([0-9]+|end))?$"}
+                  data:
+                    type: string
+                    contentMediaType: application/json
+                    description: "state: {status, at}; progress: {shots, unshot_fraction, elapsed_ms, stage}; status: the job status"
         "400":
           description: Last-Event-ID is not an id this stream sends.
           content:

@@ -339,7 +339,7 @@ async fn events(
                     ApiError::BadParameter(crate::params::ParamError::new(
                         "Last-Event-ID",
                         v,
-                        "an event id this stream sent (N or N.k)",
+                        "an event id this stream sends (N, N.k or N.end)",
                     ))
                 })?
         }

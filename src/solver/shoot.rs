@@ -230,9 +230,10 @@ pub(super) fn shoot_with(
 }
 
 /// One element's part of a shooting solve, side by side: a receiver's update reads and
-/// writes all of it. Held apart (the solution's arrays, the reflectances, the elements),
-/// these were six cache lines per receiver, and most of a relight's time where the elements
-/// do not fit in a core's cache (the hall at `high`).
+/// writes all of it. Held apart (the solution's arrays, the reflectances, the elements) they
+/// were six places to reach per receiver; side by side the hall's relight at `medium` went
+/// from 0.085 to 0.077 s (at `high`, where it waits on the rows, packing this into one cache
+/// line changed nothing).
 #[derive(Clone, Copy)]
 #[repr(align(64))]
 struct Receiver {
