@@ -255,6 +255,43 @@ paths:
             application/problem+json:
               schema: {$ref: "#/components/schemas/Problem"}
         "404": {$ref: "#/components/responses/NotFound"}
+  /v1/jobs/{id}/preview.png:
+    parameters:
+      - {$ref: "#/components/parameters/id"}
+    get:
+      tags: [jobs]
+      operationId: jobPreview
+      summary: The baked result drawn to a PNG on the server.
+      description: |
+        The baked .glb's COLOR_0 (exposed as the download is), drawn by a software
+        rasterizer: from the scene's first perspective glTF camera (`camera=auto`), its
+        `n`th (`camera=n`), or a view that frames the scene (`camera=framed`, and `auto`
+        when the scene has no camera): from outside its bounding sphere along the axis that
+        shows the most front-facing area less what it looks through, so a room open on one
+        side is seen through its opening. Back faces of single-sided materials are not drawn.
+      parameters:
+        - {name: width, in: query, required: false, description: "pixels (default 512)", schema: {type: integer, minimum: 1, maximum: 4096}}
+        - {name: height, in: query, required: false, description: "pixels (default 512); width × height at most 4194304", schema: {type: integer, minimum: 1, maximum: 4096}}
+        - {name: camera, in: query, required: false, description: "auto, framed, or a camera's number", schema: {type: string, pattern: "^(auto|framed|[0-9]+)$"}}
+      responses:
+        "200":
+          description: The preview.
+          content:
+            image/png:
+              schema: {type: string, contentMediaType: image/png}
+        "400": {$ref: "#/components/responses/BadParameter"}
+        "404": {$ref: "#/components/responses/NotFound"}
+        "409":
+          description: The job has not succeeded, or its output is json (a preview draws the baked .glb).
+          content:
+            application/problem+json:
+              schema: {$ref: "#/components/schemas/Problem"}
+        "410": {$ref: "#/components/responses/Expired"}
+        "429":
+          description: The memory budget cannot hold the drawing now (Retry-After).
+          content:
+            application/problem+json:
+              schema: {$ref: "#/components/schemas/Problem"}
   /v1/jobs/{id}/relight:
     parameters:
       - {$ref: "#/components/parameters/id"}

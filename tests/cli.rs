@@ -230,6 +230,35 @@ fn bake_writes_the_glb_and_json_and_says_what_it_ignored() {
     assert!(gltf::Gltf::from_slice(&std::fs::read(&glb).unwrap()).is_ok());
     let doc: serde_json::Value = serde_json::from_slice(&std::fs::read(&json).unwrap()).unwrap();
     assert_eq!(doc["surfaces"].as_array().unwrap().len(), 8);
+    // --preview draws the bake to a PNG of the size asked; a size out of range exits 2.
+    let png = dir.join("preview.png");
+    let preview = |size: &str| {
+        hemibake(&[
+            "bake",
+            input.to_str().unwrap(),
+            "-o",
+            glb.to_str().unwrap(),
+            "--quality",
+            "draft",
+            "--preview",
+            png.to_str().unwrap(),
+            "--preview-size",
+            size,
+        ])
+    };
+    let o = preview("64x48");
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let decoder = png::Decoder::new(std::io::Cursor::new(std::fs::read(&png).unwrap()));
+    let info = decoder.read_info().unwrap().info().clone();
+    assert_eq!((info.width, info.height), (64, 48));
+    for bad in ["0x10", "64", "5000x5000"] {
+        let o = preview(bad);
+        assert_eq!(o.status.code(), Some(2), "{bad}");
+        assert!(
+            String::from_utf8_lossy(&o.stderr).contains("preview-size"),
+            "{bad}"
+        );
+    }
     // Box.gltf's material is fully metallic by default and nothing emits: both are said.
     let out = dir.join("box.glb");
     let o = hemibake(&[

@@ -872,3 +872,118 @@ fn the_event_stream_sends_every_state_in_order_and_resumes() {
     );
     problem(server.get("/v1/jobs/nope/events"), 404);
 }
+
+/// The mean sRGB colour of a PNG's pixels in the box `[x0, x1) × [y0, y1)` (fractions of
+/// its width and height), and its size.
+fn png_mean(png: &[u8], x: [f64; 2], y: [f64; 2]) -> ([f64; 3], (u32, u32)) {
+    let mut decoder = png::Decoder::new(std::io::Cursor::new(png));
+    decoder.set_transformations(png::Transformations::EXPAND);
+    let mut reader = decoder.read_info().unwrap();
+    let mut buf = vec![0; reader.output_buffer_size().unwrap()];
+    let info = reader.next_frame(&mut buf).unwrap();
+    assert_eq!(info.color_type, png::ColorType::Rgb);
+    let (w, h) = (info.width as usize, info.height as usize);
+    let (mut sum, mut n) = ([0.0; 3], 0.0);
+    for py in (y[0] * h as f64) as usize..(y[1] * h as f64) as usize {
+        for px in (x[0] * w as f64) as usize..(x[1] * w as f64) as usize {
+            for c in 0..3 {
+                sum[c] += buf[(py * w + px) * 3 + c] as f64;
+            }
+            n += 1.0;
+        }
+    }
+    (sum.map(|s| s / n), (info.width, info.height))
+}
+
+#[test]
+fn the_preview_shows_the_cornell_box_red_on_the_left_and_green_on_the_right() {
+    let server = Server::start(config(2, 8));
+    let id = server.submit(scenes::cornell_box().to_glb(), "quality=draft");
+    server.wait_for(&id, "succeeded", LONG);
+    let r = server.get(&format!("/v1/jobs/{id}/preview.png?width=160&height=120"));
+    assert_eq!(r.status(), 200);
+    assert_eq!(r.headers()["content-type"], "image/png");
+    let png = r.bytes().unwrap();
+    // No camera in the scene: framed through its open front, the red wall on the left and
+    // the green on the right (each a band of the box's sides at mid height).
+    let (left, size) = png_mean(&png, [0.27, 0.31], [0.4, 0.6]);
+    let (right, _) = png_mean(&png, [0.69, 0.73], [0.4, 0.6]);
+    assert_eq!(size, (160, 120));
+    assert!(
+        left[0] > 2.0 * left[1] && left[0] > 2.0 * left[2],
+        "left {left:?}"
+    );
+    // (Green in sRGB: the wall's reflectance is 0.14, 0.45, 0.09 in linear light.)
+    assert!(
+        right[1] > 1.3 * right[0] && right[1] > 2.0 * right[2],
+        "right {right:?}"
+    );
+    // A glTF camera inside the box looking at the red wall (+x): the whole view is red.
+    let mut doc: Value = serde_json::from_slice(&scenes::cornell_box().to_gltf()).unwrap();
+    doc["cameras"] = json!([{"type": "perspective", "perspective": {"yfov": 0.5, "znear": 0.01}}]);
+    let s = std::f64::consts::FRAC_1_SQRT_2;
+    let nodes = doc["nodes"].as_array_mut().unwrap();
+    // Above the short block, in front of the tall one.
+    nodes.push(json!({"camera": 0, "translation": [0.1, 0.4, 0.1], "rotation": [0, -s, 0, s]}));
+    let camera_node = nodes.len() - 1;
+    let scene = doc["scene"].as_u64().unwrap_or(0) as usize;
+    doc["scenes"][scene]["nodes"]
+        .as_array_mut()
+        .unwrap()
+        .push(json!(camera_node));
+    let r = server.post(
+        serde_json::to_vec(&doc).unwrap(),
+        "model/gltf+json",
+        "quality=draft",
+    );
+    assert_eq!(r.status(), 202);
+    let with_camera = r.json::<Value>().unwrap()["id"]
+        .as_str()
+        .unwrap()
+        .to_string();
+    server.wait_for(&with_camera, "succeeded", LONG);
+    let get = |query: &str| server.get(&format!("/v1/jobs/{with_camera}/preview.png?{query}"));
+    let (seen, _) = png_mean(
+        &get("width=64&height=64").bytes().unwrap(),
+        [0.2, 0.8],
+        [0.2, 0.8],
+    );
+    assert!(
+        seen[0] > 2.0 * seen[1] && seen[0] > 2.0 * seen[2],
+        "camera 0 {seen:?}"
+    );
+    // camera=0 is the same view; camera=framed the framed one, with green in it again.
+    assert_eq!(
+        get("width=64&height=64&camera=0").bytes().unwrap(),
+        get("width=64&height=64").bytes().unwrap()
+    );
+    let (framed_right, _) = png_mean(
+        &get("camera=framed&width=160&height=120").bytes().unwrap(),
+        [0.69, 0.73],
+        [0.4, 0.6],
+    );
+    assert!(
+        framed_right[1] > 1.3 * framed_right[0],
+        "framed {framed_right:?}"
+    );
+    // Errors: sizes and cameras out of range name the parameter; before the job succeeds,
+    // and for a JSON result, a 409; an unknown job a 404.
+    for (query, name) in [
+        ("width=0", "width"),
+        ("height=5000", "height"),
+        ("width=4096&height=4096", "width"),
+        ("camera=1", "camera"),
+        ("camera=left", "camera"),
+    ] {
+        let p = problem(get(query), 400);
+        assert_eq!(p["parameter"], name, "{query}: {p}");
+    }
+    let long = long_job(&server);
+    problem(server.get(&format!("/v1/jobs/{long}/preview.png")), 409);
+    assert_eq!(server.delete(&long).status(), 204);
+    let json_job = server.submit(squares(1.0), &format!("{QUICK}&output=json"));
+    server.wait_for(&json_job, "succeeded", LONG);
+    let p = problem(server.get(&format!("/v1/jobs/{json_job}/preview.png")), 409);
+    assert!(p["detail"].as_str().unwrap().contains("output=gltf"), "{p}");
+    problem(server.get("/v1/jobs/nope/preview.png"), 404);
+}

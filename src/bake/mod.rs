@@ -3,6 +3,7 @@
 mod form_factors;
 mod gltf;
 mod json;
+pub mod preview;
 mod vertex;
 
 pub use form_factors::{

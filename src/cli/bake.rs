@@ -25,7 +25,31 @@ pub struct BakeArgs {
     #[arg(long)]
     pub keep_transport: Option<PathBuf>,
     #[command(flatten)]
+    pub preview: PreviewArgs,
+    #[command(flatten)]
     pub solve: SolveArgs,
+}
+
+#[derive(Args, Debug, Clone)]
+pub struct PreviewArgs {
+    /// Also render the baked result to this PNG (from the scene's first glTF camera, else a
+    /// view that frames the scene)
+    #[arg(long)]
+    pub preview: Option<PathBuf>,
+    /// The preview's size, WIDTHxHEIGHT
+    #[arg(long, default_value = "512x512", value_parser = parse_size)]
+    pub preview_size: (u32, u32),
+}
+
+fn parse_size(s: &str) -> Result<(u32, u32), String> {
+    let want = || format!("{s:?} is not WIDTHxHEIGHT (e.g. 640x480)");
+    let (w, h) = s.split_once(['x', 'X']).ok_or_else(want)?;
+    let size = (
+        w.trim().parse().map_err(|_| want())?,
+        h.trim().parse().map_err(|_| want())?,
+    );
+    hemibake::bake::preview::check_size(size.0, size.1).map_err(|e| e.to_string())?;
+    Ok(size)
 }
 
 pub(super) fn write_file(
@@ -61,6 +85,7 @@ pub fn run(args: &BakeArgs) -> Result<(), CliError> {
         &solved,
         &args.output,
         args.json.as_deref(),
+        &args.preview,
         peak,
     )
 }
@@ -106,6 +131,7 @@ pub(super) fn finish(
     solved: &hemibake::solver::Solved,
     output: &Path,
     json: Option<&Path>,
+    preview: &PreviewArgs,
     peak: Option<f64>,
 ) -> Result<(), CliError> {
     if let Some(why) = solved.solution.shortfall(params.tolerance) {
@@ -113,6 +139,13 @@ pub(super) fn finish(
     }
     let glb = bake_glb(scene, params, solved);
     write_file(output, |out| out.write_all(&glb))?;
+    if let Some(path) = &preview.preview {
+        let (w, h) = preview.preview_size;
+        use hemibake::bake::preview::{render_png, View};
+        let png = render_png(&glb, &scene.cameras, View::Auto, w, h)
+            .map_err(|e| CliError::Other(format!("the preview: {e}")))?;
+        write_file(path, |out| out.write_all(&png))?;
+    }
     if let Some(path) = json {
         write_file(path, |out| {
             write_solution_json(scene, params, solved, out).map_err(std::io::Error::other)

@@ -34,6 +34,8 @@ pub struct RelightArgs {
     /// The changes as the JSON body of `POST /v1/jobs/{id}/relight`
     #[arg(long)]
     pub changes: Option<PathBuf>,
+    #[command(flatten)]
+    pub preview: super::bake::PreviewArgs,
 }
 
 /// What a kept file holds.
@@ -185,6 +187,7 @@ pub fn run(args: &RelightArgs) -> Result<(), CliError> {
         &solved,
         &args.output,
         args.json.as_deref(),
+        &args.preview,
         peak,
     )
 }

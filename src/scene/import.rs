@@ -89,6 +89,7 @@ pub fn import_with(
         .map(|m| material::convert(&m, &mut scene.warnings))
         .collect::<Result<_, _>>()?;
     scene.lights = super::lights::placed_lights(&doc, &scene.nodes)?;
+    scene.cameras = super::cameras::placed_cameras(&doc, &scene.nodes, &mut scene.warnings);
     note_ignored_features(&doc, &mut scene.warnings);
     let mut builder = Builder {
         root: doc.as_json(),

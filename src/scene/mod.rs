@@ -3,6 +3,7 @@
 
 mod accessor;
 mod buffers;
+mod cameras;
 mod error;
 mod files;
 mod glb;
@@ -14,6 +15,7 @@ mod nodes;
 mod primitive;
 mod relight;
 
+pub use cameras::Camera;
 pub use error::ImportError;
 pub use files::Files;
 pub use import::{import, import_with, ImportLimits};

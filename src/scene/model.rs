@@ -18,6 +18,8 @@ pub struct Scene {
     pub nodes: Vec<NodeInfo>,
     /// `KHR_lights_punctual` lights placed by those nodes, in node order.
     pub lights: Vec<super::Light>,
+    /// The perspective cameras placed by those nodes, in node order.
+    pub cameras: Vec<super::Camera>,
     /// Triangles dropped during import, by reason.
     pub dropped: Dropped,
     /// Things the importer skipped or could not honour; the import still succeeded.

@@ -45,7 +45,6 @@ impl Budget {
     }
 
     /// Reserves `bytes`, or `None` if they do not fit beside what is reserved already.
-    #[cfg(test)]
     pub fn reserve(self: &Arc<Self>, bytes: u64) -> Option<Reservation> {
         let mut r = self.empty();
         r.resize(bytes).then_some(r)

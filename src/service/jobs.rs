@@ -111,6 +111,8 @@ pub struct JobResult {
     pub form_factors: Option<(Bytes, &'static str)>,
     /// What a relight of the job starts from, when it kept its transport.
     pub kept: Option<Kept>,
+    /// The scene's cameras, which a preview may look from.
+    pub cameras: Vec<crate::scene::Camera>,
 }
 
 /// A succeeded job's scene and transport, for `POST /v1/jobs/{id}/relight`.

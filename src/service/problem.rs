@@ -59,6 +59,9 @@ pub enum ApiError {
     /// A relight of a job that kept no transport.
     #[error("job {0} kept no transport to relight: submit it with keep_transport=true")]
     NoTransport(String),
+    /// A preview of a job whose result is not a baked .glb.
+    #[error("job {0} was submitted with output=json: a preview draws the baked .glb (submit with output=gltf)")]
+    NoPreview(String),
     /// A relight body that does not parse, or names what the scene does not have.
     #[error("{0}")]
     BadChange(crate::scene::ChangeError),
@@ -118,6 +121,11 @@ impl ApiError {
             Expired(_) => (StatusCode::GONE, "expired", "Result expired"),
             NoFormFactors(_) => (StatusCode::NOT_FOUND, "no-form-factors", "No form factors"),
             NoTransport(_) => (StatusCode::CONFLICT, "no-transport", "No transport kept"),
+            NoPreview(_) => (
+                StatusCode::CONFLICT,
+                "no-preview",
+                "No baked glTF to preview",
+            ),
             BadChange(_) => (StatusCode::BAD_REQUEST, "bad-relight", "Bad relight"),
             // 429, like a full queue: the client is to come back later, and nothing is wrong
             // with the server (a 5xx would say there is).

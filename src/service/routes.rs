@@ -38,6 +38,7 @@ fn table() -> Vec<(
         ("/v1/jobs/{id}/form-factors", &["GET"], get(form_factors)),
         ("/v1/jobs/{id}/relight", &["POST"], post(relight)),
         ("/v1/jobs/{id}/events", &["GET"], get(events)),
+        ("/v1/jobs/{id}/preview.png", &["GET"], get(preview)),
     ]
 }
 
@@ -408,5 +409,90 @@ async fn events(
     });
     Ok(Sse::new(stream)
         .keep_alive(KeepAlive::default())
+        .into_response())
+}
+
+#[derive(serde::Deserialize)]
+#[serde(deny_unknown_fields)]
+struct PreviewQuery {
+    width: Option<String>,
+    height: Option<String>,
+    camera: Option<String>,
+}
+
+/// `GET /v1/jobs/{id}/preview.png?width=&height=&camera=`: the baked result drawn from the
+/// scene's first glTF camera (`camera=auto`, the default), its `n`th (`camera=n`) or a view
+/// that frames the scene (`camera=framed`); 512 × 512 unless asked otherwise.
+async fn preview(
+    State(service): State<AppState>,
+    Path(id): Path<String>,
+    query: Result<Query<PreviewQuery>, axum::extract::rejection::QueryRejection>,
+) -> Result<Response, ApiError> {
+    use crate::bake::preview::{
+        estimate_bytes, render_png, PreviewError, View, MAX_SIDE, SIDE_RANGE,
+    };
+    use crate::params::ParamError;
+    let Query(q) = query.map_err(|e| ApiError::BadQuery(e.body_text()))?;
+    let side = |name: &'static str, v: &Option<String>| -> Result<u32, ApiError> {
+        match v {
+            None => Ok(512),
+            Some(s) => s
+                .trim()
+                .parse::<u32>()
+                .ok()
+                .filter(|n| (1..=MAX_SIDE).contains(n))
+                .ok_or_else(|| ApiError::BadParameter(ParamError::new(name, s, SIDE_RANGE))),
+        }
+    };
+    let (width, height) = (side("width", &q.width)?, side("height", &q.height)?);
+    let view = match q.camera.as_deref().map(str::trim) {
+        None | Some("auto") => View::Auto,
+        Some("framed") => View::Framed,
+        Some(s) => View::Camera(s.parse().map_err(|_| {
+            ApiError::BadParameter(ParamError::new(
+                "camera",
+                s,
+                "auto, framed, or a camera's number (0, 1, …)",
+            ))
+        })?),
+    };
+    let result = service.store.result(&id)?;
+    if result.content_type != "model/gltf-binary" {
+        return Err(ApiError::NoPreview(id));
+    }
+    // What the drawing holds, against the memory budget like an upload.
+    let bytes = estimate_bytes(width, height, result.body.len());
+    let reservation = service
+        .budget
+        .reserve(bytes)
+        .ok_or_else(|| ApiError::Busy {
+            what: format!(
+                "the server's memory budget cannot hold this preview now ({bytes} bytes)"
+            ),
+            retry_after: service.store.retry_after(),
+        })?;
+    let png = tokio::task::spawn_blocking(move || {
+        let _held = reservation;
+        render_png(&result.body, &result.cameras, view, width, height)
+    })
+    .await
+    .map_err(|e| ApiError::Internal(format!("the preview of job {id} panicked: {e}")))?
+    .map_err(|e| match e {
+        PreviewError::Size(why) => {
+            ApiError::BadParameter(ParamError::Refused { name: "width", why })
+        }
+        e @ PreviewError::NoCamera { .. } => ApiError::BadParameter(ParamError::Refused {
+            name: "camera",
+            why: e.to_string(),
+        }),
+        PreviewError::Baked(m) => ApiError::Internal(m),
+    })?;
+    Ok((
+        [
+            (header::CONTENT_TYPE, HeaderValue::from_static("image/png")),
+            (header::CACHE_CONTROL, HeaderValue::from_static("no-store")),
+        ],
+        png,
+    )
         .into_response())
 }

@@ -177,6 +177,7 @@ fn execute(
             content_type,
             form_factors,
             kept: None,
+            cameras: scene.cameras.clone(),
         })
     };
     let encoded = encode();
