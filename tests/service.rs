@@ -836,9 +836,12 @@ fn the_event_stream_sends_every_state_in_order_and_resumes() {
     // A cancelled job's stream ends with `cancelled`.
     let long = long_job(&server);
     server.wait_for(&long, "running", LONG);
+    // The open stream carries the running job's progress; the job is cancelled once it has.
+    let (seen, progress_seen) = std::sync::mpsc::channel();
     let reader = {
         let (base, long) = (server.base.clone(), long.clone());
         std::thread::spawn(move || {
+            use std::io::BufRead;
             let r = reqwest::blocking::Client::builder()
                 .timeout(LONG)
                 .build()
@@ -846,16 +849,24 @@ fn the_event_stream_sends_every_state_in_order_and_resumes() {
                 .get(format!("{base}/v1/jobs/{long}/events"))
                 .send()
                 .unwrap();
-            r.text().unwrap()
+            let mut lines = Vec::new();
+            for line in std::io::BufReader::new(r).lines() {
+                let line = line.unwrap();
+                if line == "event: progress" {
+                    let _ = seen.send(());
+                }
+                lines.push(line);
+            }
+            lines.join("\n")
         })
     };
-    std::thread::sleep(Duration::from_millis(300));
+    progress_seen
+        .recv_timeout(LONG)
+        .expect("a progress event while the job runs");
     assert_eq!(server.delete(&long).status(), 204);
+    // The open stream then ends with the cancelled status.
     let text = reader.join().unwrap();
-    assert!(
-        text.contains("event: progress"),
-        "a running job's progress: {text}"
-    );
+    assert!(text.contains("\"status\":\"cancelled\""), "{text}");
     let streamed = events(&server, &long, None);
     assert_eq!(states(&streamed), ["queued", "running", "cancelled"]);
     // Errors: an id the stream never sends, an unknown job.
