@@ -8,30 +8,31 @@ use clap::Args;
 use hemibake::bake::{bake_glb, write_solution_json};
 use hemibake::solver::{solve, Control};
 
-use super::{load_scene, print_warnings, CliError, SolveArgs};
+use super::{print_warnings, CliError, SceneFile, SolveArgs};
 
 #[derive(Args, Debug)]
 pub struct BakeArgs {
     /// The scene: .glb, or .gltf with data: URIs only
     pub input: PathBuf,
+    #[command(flatten)]
+    pub outputs: Outputs,
+    /// Keep the transport for `hemibake relight`: write it, with the scene and the
+    /// parameters, to this file
+    #[arg(long)]
+    pub keep_transport: Option<PathBuf>,
+    #[command(flatten)]
+    pub solve: SolveArgs,
+}
+
+/// What a bake (or a relight) writes.
+#[derive(Args, Debug, Clone)]
+pub struct Outputs {
     /// Where to write the baked .glb
     #[arg(short, long)]
     pub output: PathBuf,
     /// Also write the solution JSON (radiosity and irradiance per element, surface means)
     #[arg(long)]
     pub json: Option<PathBuf>,
-    /// Keep the transport for `hemibake relight`: write it, with the scene and the
-    /// parameters, to this file
-    #[arg(long)]
-    pub keep_transport: Option<PathBuf>,
-    #[command(flatten)]
-    pub preview: PreviewArgs,
-    #[command(flatten)]
-    pub solve: SolveArgs,
-}
-
-#[derive(Args, Debug, Clone)]
-pub struct PreviewArgs {
     /// Also render the baked result to this PNG (from the scene's first glTF camera, else a
     /// view that frames the scene)
     #[arg(long)]
@@ -65,7 +66,8 @@ pub(super) fn write_file(
 }
 
 pub fn run(args: &BakeArgs) -> Result<(), CliError> {
-    let scene = load_scene(&args.input)?;
+    let file = SceneFile::read(&args.input)?;
+    let scene = file.import()?;
     print_warnings(&scene);
     let mut raw = args.solve.raw();
     if args.keep_transport.is_some() {
@@ -76,18 +78,10 @@ pub fn run(args: &BakeArgs) -> Result<(), CliError> {
         .map_err(|e| CliError::BadArguments(e.to_string()))?;
     let (solved, peak) = solve_with_progress(|control| solve(&scene, &params, control))?;
     if let (Some(path), Some(transport)) = (&args.keep_transport, &solved.transport) {
-        let kept = super::relight::Kept::new(&args.input, &raw, transport)?;
-        write_file(path, |out| out.write_all(&kept.to_bytes()))?;
+        let kept = super::relight::Kept::file(&file, &raw, transport);
+        write_file(path, |out| out.write_all(&kept))?;
     }
-    finish(
-        &scene,
-        &params,
-        &solved,
-        &args.output,
-        args.json.as_deref(),
-        &args.preview,
-        peak,
-    )
+    finish(&scene, &params, &solved, &args.outputs, peak)
 }
 
 /// Runs `solve` on a thread with a spinner on stderr showing its progress.
@@ -124,25 +118,29 @@ pub(super) fn solve_with_progress(
     Ok((solved, peak))
 }
 
-/// Writes the baked .glb (and the solution JSON) of `solved` and says what was done.
+/// Writes the baked .glb (and the solution JSON, the preview) of `solved` and says what was
+/// done.
 pub(super) fn finish(
     scene: &hemibake::scene::Scene,
     params: &hemibake::params::SolveParams,
     solved: &hemibake::solver::Solved,
-    output: &Path,
-    json: Option<&Path>,
-    preview: &PreviewArgs,
+    outputs: &Outputs,
     peak: Option<f64>,
 ) -> Result<(), CliError> {
+    let Outputs {
+        output,
+        json,
+        preview,
+        preview_size: (w, h),
+    } = outputs;
     if let Some(why) = solved.solution.shortfall(params.tolerance) {
         eprintln!("hemibake: warning: {why}");
     }
     let glb = bake_glb(scene, params, solved);
     write_file(output, |out| out.write_all(&glb))?;
-    if let Some(path) = &preview.preview {
-        let (w, h) = preview.preview_size;
+    if let Some(path) = preview {
         use hemibake::bake::preview::{render_png, View};
-        let png = render_png(&glb, &scene.cameras, View::Auto, w, h)
+        let png = render_png(&glb, &scene.cameras, View::Auto, *w, *h)
             .map_err(|e| CliError::Other(format!("the preview: {e}")))?;
         write_file(path, |out| out.write_all(&png))?;
     }

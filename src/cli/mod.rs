@@ -229,18 +229,45 @@ pub fn print_warnings(scene: &Scene) {
     }
 }
 
+/// A scene file, read once: its bytes, and the folder its relative URIs are read from
+/// (canonical: never outside it).
+pub struct SceneFile {
+    /// What errors name it by.
+    pub path: PathBuf,
+    pub bytes: Vec<u8>,
+    pub folder: PathBuf,
+}
+
+impl SceneFile {
+    pub fn read(path: &Path) -> Result<SceneFile, CliError> {
+        let bytes = std::fs::read(path)
+            .map_err(|e| CliError::Other(format!("cannot read {}: {e}", path.display())))?;
+        let dir = path
+            .parent()
+            .filter(|d| !d.as_os_str().is_empty())
+            .unwrap_or(Path::new("."));
+        let folder = dir
+            .canonicalize()
+            .map_err(|e| CliError::Other(format!("cannot read {}: {e}", dir.display())))?;
+        Ok(SceneFile {
+            path: path.to_owned(),
+            bytes,
+            folder,
+        })
+    }
+
+    pub fn import(&self) -> Result<Scene, CliError> {
+        let files = hemibake::scene::Files::Folder(self.folder.clone());
+        import_with(&self.bytes, &ImportLimits::default(), &files).map_err(|source| {
+            CliError::InvalidScene {
+                path: self.path.clone(),
+                source,
+            }
+        })
+    }
+}
+
 /// Reads a scene file; relative URIs in it are read from its own folder (never outside it).
 pub fn load_scene(path: &Path) -> Result<Scene, CliError> {
-    let bytes = std::fs::read(path)
-        .map_err(|e| CliError::Other(format!("cannot read {}: {e}", path.display())))?;
-    let dir = path
-        .parent()
-        .filter(|d| !d.as_os_str().is_empty())
-        .unwrap_or(Path::new("."));
-    let files = hemibake::scene::Files::folder(dir)
-        .map_err(|e| CliError::Other(format!("cannot read {}: {e}", dir.display())))?;
-    import_with(&bytes, &ImportLimits::default(), &files).map_err(|source| CliError::InvalidScene {
-        path: path.to_owned(),
-        source,
-    })
+    SceneFile::read(path)?.import()
 }

@@ -10,23 +10,19 @@ use std::path::{Path, PathBuf};
 
 use clap::Args;
 use hemibake::params::RawParams;
-use hemibake::scene::{apply_changes, import_with, Files, ImportLimits};
+use hemibake::scene::apply_changes;
 use hemibake::solver::{relight, Transport};
 use serde_json::{json, Map, Value};
 
 use super::bake::{finish, solve_with_progress};
-use super::CliError;
+use super::{CliError, SceneFile};
 
 #[derive(Args, Debug)]
 pub struct RelightArgs {
     /// A file written by `hemibake bake … --keep-transport`
     pub kept: PathBuf,
-    /// Where to write the relit .glb
-    #[arg(short, long)]
-    pub output: PathBuf,
-    /// Also write the solution JSON
-    #[arg(long)]
-    pub json: Option<PathBuf>,
+    #[command(flatten)]
+    pub outputs: super::bake::Outputs,
     /// A change, `materials.NAME.emission=R,G,B`, `lights.NAME.intensity=I` or
     /// `lights.NAME.color=R,G,B` (NAME a glTF name or index); repeatable
     #[arg(long = "set")]
@@ -34,14 +30,12 @@ pub struct RelightArgs {
     /// The changes as the JSON body of `POST /v1/jobs/{id}/relight`
     #[arg(long)]
     pub changes: Option<PathBuf>,
-    #[command(flatten)]
-    pub preview: super::bake::PreviewArgs,
 }
 
 /// What a kept file holds.
 pub struct Kept {
-    folder: PathBuf,
-    scene: Vec<u8>,
+    /// The scene file as it was baked (`path` is the kept file's, for errors).
+    scene: SceneFile,
     params: Vec<(String, String)>,
     transport: Vec<u8>,
 }
@@ -49,51 +43,30 @@ pub struct Kept {
 const MAGIC: &[u8; 8] = b"HBKEEP1\n";
 
 impl Kept {
-    pub fn new(input: &Path, raw: &RawParams, transport: &Transport) -> Result<Kept, CliError> {
-        let scene = std::fs::read(input)
-            .map_err(|e| CliError::Other(format!("cannot read {}: {e}", input.display())))?;
-        let dir = input
-            .parent()
-            .filter(|d| !d.as_os_str().is_empty())
-            .unwrap_or(Path::new("."));
-        let folder = dir
-            .canonicalize()
-            .map_err(|e| CliError::Other(format!("cannot read {}: {e}", dir.display())))?;
-        Ok(Kept {
-            folder,
-            scene,
-            params: raw
-                .pairs()
-                .into_iter()
-                .map(|(k, v)| (k.to_string(), v))
-                .collect(),
-            transport: transport.to_bytes(),
-        })
-    }
-
-    pub fn to_bytes(&self) -> Vec<u8> {
-        let params: Map<String, Value> = self
-            .params
-            .iter()
-            .map(|(k, v)| (k.clone(), Value::String(v.clone())))
+    /// The kept file of a bake of `scene` with `raw` that kept `transport`.
+    pub fn file(scene: &SceneFile, raw: &RawParams, transport: &Transport) -> Vec<u8> {
+        let params: Map<String, Value> = raw
+            .pairs()
+            .into_iter()
+            .map(|(k, v)| (k.to_string(), Value::String(v)))
             .collect();
         let header = json!({
-            "input": self.folder.to_string_lossy(),
-            "input_bytes": self.scene.len(),
+            "input": scene.folder.to_string_lossy(),
+            "input_bytes": scene.bytes.len(),
             "params": params,
         })
         .to_string();
-        let mut out =
-            Vec::with_capacity(16 + header.len() + self.scene.len() + self.transport.len());
+        let transport = transport.to_bytes();
+        let mut out = Vec::with_capacity(16 + header.len() + scene.bytes.len() + transport.len());
         out.extend_from_slice(MAGIC);
         out.extend_from_slice(&(header.len() as u64).to_le_bytes());
         out.extend_from_slice(header.as_bytes());
-        out.extend_from_slice(&self.scene);
-        out.extend_from_slice(&self.transport);
+        out.extend_from_slice(&scene.bytes);
+        out.extend_from_slice(&transport);
         out
     }
 
-    fn from_bytes(bytes: &[u8]) -> Result<Kept, String> {
+    fn from_bytes(path: &Path, bytes: &[u8]) -> Result<Kept, String> {
         let bad = || "not a file written by `hemibake bake --keep-transport`".to_string();
         let rest = bytes.strip_prefix(MAGIC).ok_or_else(bad)?;
         let (len, rest) = rest.split_first_chunk::<8>().ok_or_else(bad)?;
@@ -114,8 +87,11 @@ impl Kept {
             .map(|(k, v)| Ok((k.clone(), v.as_str().ok_or_else(bad)?.to_string())))
             .collect::<Result<_, String>>()?;
         Ok(Kept {
-            folder: PathBuf::from(header["input"].as_str().ok_or_else(bad)?),
-            scene: rest[..scene_len].to_vec(),
+            scene: SceneFile {
+                path: path.to_owned(),
+                bytes: rest[..scene_len].to_vec(),
+                folder: PathBuf::from(header["input"].as_str().ok_or_else(bad)?),
+            },
             params,
             transport: rest[scene_len..].to_vec(),
         })
@@ -154,7 +130,7 @@ pub fn run(args: &RelightArgs) -> Result<(), CliError> {
         std::fs::read(path)
             .map_err(|e| CliError::Other(format!("cannot read {}: {e}", path.display())))
     };
-    let kept = Kept::from_bytes(&read(&args.kept)?)
+    let kept = Kept::from_bytes(&args.kept, &read(&args.kept)?)
         .map_err(|e| CliError::BadArguments(format!("{}: {e}", args.kept.display())))?;
     let mut body = match &args.changes {
         Some(path) => serde_json::from_slice(&read(path)?)
@@ -164,15 +140,7 @@ pub fn run(args: &RelightArgs) -> Result<(), CliError> {
     for set in &args.set {
         set_change(&mut body, set)?;
     }
-    let files = Files::folder(&kept.folder)
-        .map_err(|e| CliError::Other(format!("cannot read {}: {e}", kept.folder.display())))?;
-    let mut scene =
-        import_with(&kept.scene, &ImportLimits::default(), &files).map_err(|source| {
-            CliError::InvalidScene {
-                path: args.kept.clone(),
-                source,
-            }
-        })?;
+    let mut scene = kept.scene.import()?;
     apply_changes(&mut scene, &body).map_err(|e| CliError::BadArguments(e.to_string()))?;
     let params = RawParams::from_pairs(kept.params.iter().map(|(k, v)| (k.as_str(), v.as_str())))
         .and_then(|r| r.validate(scene.bounds().diagonal()))
@@ -181,13 +149,5 @@ pub fn run(args: &RelightArgs) -> Result<(), CliError> {
         .map_err(|e| CliError::BadArguments(format!("{}: {e}", args.kept.display())))?;
     let (solved, peak) =
         solve_with_progress(|control| relight(&scene, &params, &transport, control))?;
-    finish(
-        &scene,
-        &params,
-        &solved,
-        &args.output,
-        args.json.as_deref(),
-        &args.preview,
-        peak,
-    )
+    finish(&scene, &params, &solved, &args.outputs, peak)
 }

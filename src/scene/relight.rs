@@ -46,19 +46,10 @@ pub fn apply_changes(scene: &mut Scene, changes: &Value) -> Result<(), ChangeErr
     if let Some(m) = top.get("materials") {
         for (name, change) in entries(m, "materials")? {
             let at = format!("materials.{name}");
-            let found: Vec<usize> = next
-                .materials
-                .iter()
-                .enumerate()
-                .filter(|(_, mat)| {
-                    mat.name.as_deref() == Some(name.as_str())
-                        || mat.gltf_index.is_some_and(|i| i.to_string() == *name)
-                })
-                .map(|(k, _)| k)
-                .collect();
-            if found.is_empty() {
-                return Err(error(at, "no material has this name or index"));
-            }
+            let found = named(&next.materials, &at, "material", |mat| {
+                mat.name.as_deref() == Some(name.as_str())
+                    || mat.gltf_index.is_some_and(|i| i.to_string() == *name)
+            })?;
             let fields = object(change, &at)?;
             only(fields, &at, &["emission"])?;
             if let Some(e) = fields.get("emission") {
@@ -72,18 +63,9 @@ pub fn apply_changes(scene: &mut Scene, changes: &Value) -> Result<(), ChangeErr
     if let Some(l) = top.get("lights") {
         for (name, change) in entries(l, "lights")? {
             let at = format!("lights.{name}");
-            let found: Vec<usize> = next
-                .lights
-                .iter()
-                .enumerate()
-                .filter(|(_, light)| {
-                    light.name.as_deref() == Some(name.as_str()) || light.index.to_string() == *name
-                })
-                .map(|(k, _)| k)
-                .collect();
-            if found.is_empty() {
-                return Err(error(at, "no punctual light has this name or index"));
-            }
+            let found = named(&next.lights, &at, "punctual light", |light| {
+                light.name.as_deref() == Some(name.as_str()) || light.index.to_string() == *name
+            })?;
             let fields = object(change, &at)?;
             only(fields, &at, &["intensity", "color"])?;
             let strength = fields
@@ -104,6 +86,21 @@ pub fn apply_changes(scene: &mut Scene, changes: &Value) -> Result<(), ChangeErr
     }
     *scene = next;
     Ok(())
+}
+
+/// The indices of the `items` a change names (`is` says whether an item has the name or
+/// index); none is an error at `at`.
+fn named<T>(
+    items: &[T],
+    at: &str,
+    what: &str,
+    is: impl Fn(&T) -> bool,
+) -> Result<Vec<usize>, ChangeError> {
+    let found: Vec<usize> = (0..items.len()).filter(|&k| is(&items[k])).collect();
+    if found.is_empty() {
+        return Err(error(at, format!("no {what} has this name or index")));
+    }
+    Ok(found)
 }
 
 /// Refuses a key of `fields` (at `at`) that is not one of `allowed`.

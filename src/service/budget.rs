@@ -5,6 +5,8 @@
 
 use std::sync::{Arc, Mutex};
 
+use super::problem::ApiError;
+
 /// Bytes in use and the limit.
 #[derive(Debug)]
 pub struct Budget {
@@ -45,6 +47,7 @@ impl Budget {
     }
 
     /// Reserves `bytes`, or `None` if they do not fit beside what is reserved already.
+    #[cfg(test)]
     pub fn reserve(self: &Arc<Self>, bytes: u64) -> Option<Reservation> {
         let mut r = self.empty();
         r.resize(bytes).then_some(r)
@@ -71,6 +74,25 @@ impl Reservation {
         }
         self.bytes = bytes;
         true
+    }
+}
+
+impl Reservation {
+    /// [`resize`](Self::resize), or the `429` that says the budget cannot hold `bytes` of
+    /// `what` now.
+    pub fn hold(&mut self, bytes: u64, what: &str, retry_after: u64) -> Result<(), ApiError> {
+        if self.resize(bytes) {
+            return Ok(());
+        }
+        Err(ApiError::Busy {
+            what: format!(
+                "the server's memory budget cannot hold {what} now ({bytes} bytes, {} of {} in \
+                 use)",
+                self.budget.used(),
+                self.budget.limit()
+            ),
+            retry_after,
+        })
     }
 }
 

@@ -74,6 +74,28 @@ pub struct JobInput {
 }
 
 impl JobInput {
+    /// The job of `scene` meshed to `mesh`, with its plan; it holds `reservation` for
+    /// `estimate` until its worker is done.
+    pub fn new(
+        scene: Scene,
+        mesh: Mesh,
+        params: SolveParams,
+        estimate: MemoryEstimate,
+        reservation: Reservation,
+        relight: Option<(String, Arc<Transport>)>,
+    ) -> JobInput {
+        let plan = crate::plan::analyse(&scene, params.force_full);
+        JobInput {
+            scene,
+            mesh,
+            params,
+            plan,
+            estimate,
+            reservation: Some(reservation),
+            relight,
+        }
+    }
+
     /// Heap bytes of the scene and mesh, measured from their lists.
     pub fn heap_bytes(&self) -> u64 {
         let bytes = |len: usize, each: usize| (len * each) as u64;
@@ -400,20 +422,14 @@ impl JobStore {
     /// The job status document of API.md.
     pub fn status(&self, id: &str) -> Result<serde_json::Value, ApiError> {
         let inner = self.lock();
-        let job = inner
-            .jobs
-            .get(id)
-            .ok_or_else(|| ApiError::JobNotFound(id.to_string()))?;
+        let job = inner.job(id)?;
         Ok(status_view(id, job))
     }
 
     /// What job `id` has done since its state number `after` (0: from the start).
     pub fn events(&self, id: &str, after: usize) -> Result<EventsView, ApiError> {
         let inner = self.lock();
-        let job = inner
-            .jobs
-            .get(id)
-            .ok_or_else(|| ApiError::JobNotFound(id.to_string()))?;
+        let job = inner.job(id)?;
         let states = job
             .history
             .iter()
@@ -443,10 +459,7 @@ impl JobStore {
     /// A finished job's result (or why there is none).
     pub fn result(&self, id: &str) -> Result<JobResult, ApiError> {
         let inner = self.lock();
-        let job = inner
-            .jobs
-            .get(id)
-            .ok_or_else(|| ApiError::JobNotFound(id.to_string()))?;
+        let job = inner.job(id)?;
         match (&job.result, job.state) {
             (Some(r), _) => Ok(r.clone()),
             (None, JobState::Expired) => Err(ApiError::Expired(id.to_string())),
@@ -458,10 +471,7 @@ impl JobStore {
     pub fn form_factors(&self, id: &str) -> Result<(Bytes, &'static str), ApiError> {
         let asked = {
             let inner = self.lock();
-            let job = inner
-                .jobs
-                .get(id)
-                .ok_or_else(|| ApiError::JobNotFound(id.to_string()))?;
+            let job = inner.job(id)?;
             job.params.form_factors
         };
         if !asked {
@@ -478,10 +488,7 @@ impl JobStore {
     pub fn kept(&self, id: &str) -> Result<(Kept, SolveParams), ApiError> {
         let params = {
             let inner = self.lock();
-            let job = inner
-                .jobs
-                .get(id)
-                .ok_or_else(|| ApiError::JobNotFound(id.to_string()))?;
+            let job = inner.job(id)?;
             if !job.params.keep_transport {
                 return Err(ApiError::NoTransport(id.to_string()));
             }
@@ -503,6 +510,15 @@ impl JobStore {
             .filter(|j| j.state == JobState::Running)
             .count();
         (inner.queue.len(), running)
+    }
+}
+
+impl Inner {
+    /// Job `id`, or the 404 that says there is none.
+    fn job(&self, id: &str) -> Result<&Job, ApiError> {
+        self.jobs
+            .get(id)
+            .ok_or_else(|| ApiError::JobNotFound(id.to_string()))
     }
 }
 

@@ -228,26 +228,16 @@ async fn relight(
             )
         };
         let mut reservation = svc.budget.empty();
-        if !reservation.resize(estimate.total()) {
-            return Err(ApiError::Busy {
-                what: format!(
-                    "the server's memory budget cannot hold this relight now ({} bytes \
-                     estimated)",
-                    estimate.total()
-                ),
-                retry_after: svc.store.retry_after(),
-            });
-        }
-        let plan = crate::plan::analyse(&scene, params.force_full);
-        Ok(super::jobs::JobInput {
+        let retry_after = svc.store.retry_after();
+        reservation.hold(estimate.total(), "this relight", retry_after)?;
+        Ok(super::jobs::JobInput::new(
             scene,
             mesh,
             params,
-            plan,
             estimate,
-            reservation: Some(reservation),
-            relight: Some((id, kept.transport)),
-        })
+            reservation,
+            Some((id, kept.transport)),
+        ))
     })
     .await
     .map_err(|e| ApiError::Internal(format!("relight task: {e}")))??;
@@ -462,15 +452,9 @@ async fn preview(
     }
     // What the drawing holds, against the memory budget like an upload.
     let bytes = estimate_bytes(width, height, result.body.len());
-    let reservation = service
-        .budget
-        .reserve(bytes)
-        .ok_or_else(|| ApiError::Busy {
-            what: format!(
-                "the server's memory budget cannot hold this preview now ({bytes} bytes)"
-            ),
-            retry_after: service.store.retry_after(),
-        })?;
+    let mut reservation = service.budget.empty();
+    let retry_after = service.store.retry_after();
+    reservation.hold(bytes, "this preview", retry_after)?;
     let png = tokio::task::spawn_blocking(move || {
         let _held = reservation;
         render_png(&result.body, &result.cameras, view, width, height)

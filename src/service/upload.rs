@@ -60,14 +60,8 @@ pub async fn read_body(
     if declared.is_some_and(|n| n > limit as u64) {
         return Err(ApiError::PayloadTooLarge { limit });
     }
-    let busy = |bytes: u64| ApiError::Busy {
-        what: format!("the server's memory budget cannot hold this upload now ({bytes} bytes)"),
-        retry_after,
-    };
     if let Some(n) = declared {
-        if !reservation.resize(n) {
-            return Err(busy(n));
-        }
+        reservation.hold(n, "this upload", retry_after)?;
     }
     let mut body = Limited::new(body, limit);
     let mut data = Vec::with_capacity(declared.unwrap_or(0) as usize);
@@ -80,10 +74,9 @@ pub async fn read_body(
             continue;
         };
         let needed = (data.len() + chunk.len()) as u64;
-        if needed > reservation.bytes()
-            && !reservation.resize(needed.max(2 * data.len() as u64).min(limit as u64))
-        {
-            return Err(busy(needed));
+        if needed > reservation.bytes() {
+            let grown = needed.max(2 * data.len() as u64).min(limit as u64);
+            reservation.hold(grown, "this upload", retry_after)?;
         }
         data.extend_from_slice(&chunk);
     }
@@ -156,19 +149,8 @@ pub fn prepare(
         ..ImportLimits::default()
     };
     let held = bytes.len() as u64;
-    let busy = |step: &str, bytes: u64| ApiError::Busy {
-        what: format!(
-            "the server's memory budget cannot hold this job's {step} now ({bytes} bytes \
-             estimated, {} of {} in use)",
-            budget.used(),
-            budget.limit()
-        ),
-        retry_after,
-    };
     let importing = held + import_bound(bytes.len(), limits.max_triangles);
-    if !reservation.resize(importing) {
-        return Err(busy("import", importing));
-    }
+    reservation.hold(importing, "this job's import", retry_after)?;
     let scene = import(&bytes, &limits).map_err(ApiError::InvalidScene)?;
     let params = raw.validate(scene.bounds().diagonal())?;
     let count = mesh::count(&scene, &params.mesh).map_err(ParamError::from)?;
@@ -195,22 +177,19 @@ pub fn prepare(
         }));
     }
     let meshing = held + estimate.total();
-    if !reservation.resize(meshing.max(reservation.bytes())) {
-        return Err(busy("mesh and solve", meshing));
-    }
+    let bytes_held = meshing.max(reservation.bytes());
+    reservation.hold(bytes_held, "this job's mesh and solve", retry_after)?;
     let mesh = subdivide(&scene, &params.mesh).map_err(ParamError::from)?;
     drop(bytes);
     reservation.resize(estimate.total());
-    let plan = crate::plan::analyse(&scene, params.force_full);
-    Ok(JobInput {
+    Ok(JobInput::new(
         scene,
         mesh,
         params,
-        plan,
         estimate,
-        reservation: Some(reservation),
-        relight: None,
-    })
+        reservation,
+        None,
+    ))
 }
 
 #[cfg(test)]

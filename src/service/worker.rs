@@ -15,7 +15,7 @@ use crate::bake::{
     bake_glb, form_factor_bytes, form_factor_media_type, write_solution_json, FfData,
 };
 use crate::params::{Aggregate, Output, SolveParams};
-use crate::solver::{relight, solve_meshed, Control, NodeGroups, Stage};
+use crate::solver::{relight_meshed, solve_meshed, Control, NodeGroups, Stage};
 use crate::visibility::Aggregated;
 
 /// Called on the worker before each solve, with the job's parameters: a hook for embedding
@@ -127,8 +127,16 @@ fn execute(
         ..
     } = input;
     let mut solved = match &parent {
-        // A relight meshes again (the same mesh as its parent's, which the transport checks).
-        Some((_, transport)) => match relight(&scene, &params, transport, control) {
+        // A relight's mesh (made when it was accepted) is its parent's: the transport checks.
+        Some((_, transport)) => match relight_meshed(
+            &scene,
+            mesh,
+            plan,
+            &params,
+            transport,
+            control,
+            Instant::now(),
+        ) {
             Ok(solved) => solved,
             Err(e) => {
                 return Outcome::Failed {

@@ -21,5 +21,5 @@ pub use form_factors::{
 };
 pub use memory::{estimate as estimate_memory, MemoryEstimate};
 pub use solution::{Energy, Solution};
-pub use solve::{relight, solve, solve_meshed, Solved};
+pub use solve::{relight, relight_meshed, solve, solve_meshed, Solved};
 pub use transport::{Entry, Transport, ENTRY_BYTES};

@@ -128,10 +128,24 @@ pub fn relight(
 ) -> Result<Solved, Error> {
     let start = Instant::now();
     let mesh = subdivide(scene, &params.mesh)?;
+    let plan = crate::plan::analyse(scene, params.force_full);
+    relight_meshed(scene, mesh, plan, params, transport, control, start)
+}
+
+/// [`relight`] of a scene meshed already (to `mesh`, with `plan`), as the service's jobs are
+/// when they are accepted; `start` is when the relight began.
+pub fn relight_meshed(
+    scene: &Scene,
+    mesh: Mesh,
+    plan: crate::plan::Plan,
+    params: &SolveParams,
+    transport: &Transport,
+    control: &Control,
+    start: Instant,
+) -> Result<Solved, Error> {
     transport
         .check(&mesh, scene.lights.len())
         .map_err(Error::Transport)?;
-    let plan = crate::plan::analyse(scene, params.force_full);
     // No hemicube: neither a tree nor the delta form factor tables nor the polygons.
     let direct = super::direct::irradiance_from(
         &scene.lights,
