@@ -10,7 +10,8 @@ use std::time::{Duration, Instant};
 
 use common::binary::Binary;
 use common::server::{problem, Server};
-use common::{assert_valid, load, mesh_doc, schema_validator, TRI};
+use common::{assert_valid, close, load, mesh_doc, schema_validator, TRI};
+use glam::DVec3;
 use hemibake::service::Config;
 use hemibake::{params::RawParams, scenes, solver};
 use serde_json::{json, Value};
@@ -989,12 +990,53 @@ fn the_preview_shows_the_cornell_box_red_on_the_left_and_green_on_the_right() {
         let p = problem(get(query), 400);
         assert_eq!(p["parameter"], name, "{query}: {p}");
     }
+    // The camera each preview is drawn from, as JSON (the web page's 3-D view starts there).
+    let camera = |job: &str, query: &str| -> Value {
+        let r = server.get(&format!("/v1/jobs/{job}/camera?{query}"));
+        assert_eq!(r.status(), 200);
+        r.json().unwrap()
+    };
+    let vec = |v: &Value| DVec3::from_array([0, 1, 2].map(|k| v[k].as_f64().unwrap()));
+    let own = camera(&with_camera, "");
+    assert_eq!(own["gltf_camera"], 0, "{own}");
+    assert!(
+        close(vec(&own["camera"]["eye"]), DVec3::new(0.1, 0.4, 0.1), 1e-6),
+        "{own}"
+    );
+    assert!(
+        close(vec(&own["camera"]["forward"]), DVec3::X, 1e-6),
+        "{own}"
+    );
+    assert!((own["camera"]["yfov"].as_f64().unwrap() - 0.5).abs() < 1e-9);
+    assert_eq!(camera(&with_camera, "camera=0"), own);
+    for framing in [camera(&id, ""), camera(&with_camera, "camera=framed")] {
+        assert!(framing["gltf_camera"].is_null(), "{framing}");
+        // The framed eye is outside the sphere around the box, looking at its centre.
+        let (eye, centre) = (vec(&framing["camera"]["eye"]), vec(&framing["centre"]));
+        let radius = framing["radius"].as_f64().unwrap();
+        assert!(
+            radius > 0.0 && (eye - centre).length() > radius,
+            "{framing}"
+        );
+        let forward = vec(&framing["camera"]["forward"]);
+        assert!(
+            close((centre - eye).normalize(), forward, 1e-9),
+            "{framing}"
+        );
+    }
+    let p = problem(
+        server.get(&format!("/v1/jobs/{with_camera}/camera?camera=1")),
+        400,
+    );
+    assert_eq!(p["parameter"], "camera");
     let long = long_job(&server);
     problem(server.get(&format!("/v1/jobs/{long}/preview.png")), 409);
+    problem(server.get(&format!("/v1/jobs/{long}/camera")), 409);
     assert_eq!(server.delete(&long).status(), 204);
     let json_job = server.submit(squares(1.0), &format!("{QUICK}&output=json"));
     server.wait_for(&json_job, "succeeded", LONG);
     let p = problem(server.get(&format!("/v1/jobs/{json_job}/preview.png")), 409);
     assert!(p["detail"].as_str().unwrap().contains("output=gltf"), "{p}");
+    problem(server.get(&format!("/v1/jobs/{json_job}/camera")), 409);
     problem(server.get("/v1/jobs/nope/preview.png"), 404);
 }

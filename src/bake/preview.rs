@@ -82,16 +82,66 @@ pub fn render_png(
 ) -> Result<Vec<u8>, PreviewError> {
     check_size(width, height)?;
     let tris = triangles(glb)?;
-    let camera = match view {
-        View::Camera(n) => *cameras.get(n).ok_or(PreviewError::NoCamera {
-            asked: n,
-            count: cameras.len(),
-        })?,
-        View::Auto if !cameras.is_empty() => cameras[0],
-        View::Auto | View::Framed => framed(&tris, width as f64 / height as f64),
-    };
-    let image = draw(&tris, &camera, width as usize, height as usize);
+    let framing = choose(&tris, cameras, view, width as f64 / height as f64)?;
+    let image = draw(&tris, &framing.camera, width as usize, height as usize);
     encode(&image, width, height)
+}
+
+/// Where a preview looks from, and what it looks at.
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize)]
+pub struct Framing {
+    pub camera: Camera,
+    /// The glTF camera it is (its number among the scene's perspective cameras), or `None`
+    /// for a framed view.
+    pub gltf_camera: Option<usize>,
+    /// The centre and radius of a sphere around the baked scene (its bounding box's).
+    pub centre: DVec3,
+    pub radius: f64,
+}
+
+/// The view a `width × height` preview of the baked `glb` would be drawn from, without
+/// drawing it: what a client's own 3-D view starts from so that it matches the preview.
+pub fn framing(
+    glb: &[u8],
+    cameras: &[Camera],
+    view: View,
+    width: u32,
+    height: u32,
+) -> Result<Framing, PreviewError> {
+    check_size(width, height)?;
+    choose(
+        &triangles(glb)?,
+        cameras,
+        view,
+        width as f64 / height as f64,
+    )
+}
+
+fn choose(
+    tris: &[Tri],
+    cameras: &[Camera],
+    view: View,
+    aspect: f64,
+) -> Result<Framing, PreviewError> {
+    let corners = corners(tris);
+    let (centre, radius) = sphere(&corners);
+    let (camera, gltf_camera) = match view {
+        View::Camera(n) => (
+            *cameras.get(n).ok_or(PreviewError::NoCamera {
+                asked: n,
+                count: cameras.len(),
+            })?,
+            Some(n),
+        ),
+        View::Auto if !cameras.is_empty() => (cameras[0], Some(0)),
+        View::Auto | View::Framed => (framed_camera(&corners, aspect), None),
+    };
+    Ok(Framing {
+        camera,
+        gltf_camera,
+        centre,
+        radius,
+    })
 }
 
 /// The baked file's triangles in world space, with their colours.
@@ -195,10 +245,6 @@ pub fn framed_camera(triangles: &[[DVec3; 3]], aspect: f64) -> Camera {
 
 fn corners(tris: &[Tri]) -> Vec<[DVec3; 3]> {
     tris.iter().map(|t| t.p).collect()
-}
-
-fn framed(tris: &[Tri], aspect: f64) -> Camera {
-    framed_camera(&corners(tris), aspect)
 }
 
 /// The centre and radius of the triangles' bounding box's sphere (the unit sphere when

@@ -7,10 +7,12 @@ mod problem;
 mod routes;
 mod serve;
 mod upload;
+mod web;
 mod worker;
 
 pub use jobs::JobState;
 pub use problem::ApiError;
 pub use routes::{app, routes};
 pub use serve::{default_memory_budget, serve, shutdown_signal, Config, Service, ADMISSION_WAIT};
+pub use web::asset_names;
 pub use worker::JobHook;

@@ -27,6 +27,8 @@ fn table() -> Vec<(
     MethodRouter<AppState>,
 )> {
     vec![
+        ("/", &["GET"], get(super::web::index)),
+        ("/ui/{asset}", &["GET"], get(super::web::asset)),
         ("/healthz", &["GET"], get(healthz)),
         ("/v1/jobs", &["GET", "POST"], get(list).post(submit)),
         (
@@ -39,6 +41,7 @@ fn table() -> Vec<(
         ("/v1/jobs/{id}/relight", &["POST"], post(relight)),
         ("/v1/jobs/{id}/events", &["GET"], get(events)),
         ("/v1/jobs/{id}/preview.png", &["GET"], get(preview)),
+        ("/v1/jobs/{id}/camera", &["GET"], get(camera)),
     ]
 }
 
@@ -410,17 +413,12 @@ struct PreviewQuery {
     camera: Option<String>,
 }
 
-/// `GET /v1/jobs/{id}/preview.png?width=&height=&camera=`: the baked result drawn from the
-/// scene's first glTF camera (`camera=auto`, the default), its `n`th (`camera=n`) or a view
-/// that frames the scene (`camera=framed`); 512 × 512 unless asked otherwise.
-async fn preview(
-    State(service): State<AppState>,
-    Path(id): Path<String>,
+/// A preview's size and view from its query (512 × 512 from the scene's first camera unless
+/// asked otherwise).
+fn preview_view(
     query: Result<Query<PreviewQuery>, axum::extract::rejection::QueryRejection>,
-) -> Result<Response, ApiError> {
-    use crate::bake::preview::{
-        estimate_bytes, render_png, PreviewError, View, MAX_SIDE, SIDE_RANGE,
-    };
+) -> Result<(u32, u32, crate::bake::preview::View), ApiError> {
+    use crate::bake::preview::{View, MAX_SIDE, SIDE_RANGE};
     use crate::params::ParamError;
     let Query(q) = query.map_err(|e| ApiError::BadQuery(e.body_text()))?;
     let side = |name: &'static str, v: &Option<String>| -> Result<u32, ApiError> {
@@ -446,18 +444,31 @@ async fn preview(
             ))
         })?),
     };
-    let result = service.store.result(&id)?;
+    Ok((width, height, view))
+}
+
+/// Runs `draw` on job `id`'s baked glTF on a blocking thread, holding `bytes(glb size)`
+/// against the memory budget while it runs: the preview image and its camera.
+async fn with_baked<T: Send + 'static>(
+    service: &Service,
+    id: &str,
+    bytes: impl FnOnce(usize) -> u64,
+    draw: impl FnOnce(&[u8], &[crate::scene::Camera]) -> Result<T, crate::bake::preview::PreviewError>
+        + Send
+        + 'static,
+) -> Result<T, ApiError> {
+    use crate::bake::preview::PreviewError;
+    use crate::params::ParamError;
+    let result = service.store.result(id)?;
     if result.content_type != "model/gltf-binary" {
-        return Err(ApiError::NoPreview(id));
+        return Err(ApiError::NoPreview(id.to_string()));
     }
-    // What the drawing holds, against the memory budget like an upload.
-    let bytes = estimate_bytes(width, height, result.body.len());
     let mut reservation = service.budget.empty();
     let retry_after = service.store.retry_after();
-    reservation.hold(bytes, "this preview", retry_after)?;
-    let png = tokio::task::spawn_blocking(move || {
+    reservation.hold(bytes(result.body.len()), "this preview", retry_after)?;
+    tokio::task::spawn_blocking(move || {
         let _held = reservation;
-        render_png(&result.body, &result.cameras, view, width, height)
+        draw(&result.body, &result.cameras)
     })
     .await
     .map_err(|e| ApiError::Internal(format!("the preview of job {id} panicked: {e}")))?
@@ -470,7 +481,27 @@ async fn preview(
             why: e.to_string(),
         }),
         PreviewError::Baked(m) => ApiError::Internal(m),
-    })?;
+    })
+}
+
+/// `GET /v1/jobs/{id}/preview.png?width=&height=&camera=`: the baked result drawn from the
+/// scene's first glTF camera (`camera=auto`, the default), its `n`th (`camera=n`) or a view
+/// that frames the scene (`camera=framed`); 512 × 512 unless asked otherwise.
+async fn preview(
+    State(service): State<AppState>,
+    Path(id): Path<String>,
+    query: Result<Query<PreviewQuery>, axum::extract::rejection::QueryRejection>,
+) -> Result<Response, ApiError> {
+    use crate::bake::preview::{estimate_bytes, render_png};
+    let (width, height, view) = preview_view(query)?;
+    // What the drawing holds, against the memory budget like an upload.
+    let png = with_baked(
+        &service,
+        &id,
+        |glb| estimate_bytes(width, height, glb),
+        move |glb, cameras| render_png(glb, cameras, view, width, height),
+    )
+    .await?;
     Ok((
         [
             (header::CONTENT_TYPE, HeaderValue::from_static("image/png")),
@@ -479,4 +510,25 @@ async fn preview(
         png,
     )
         .into_response())
+}
+
+/// `GET /v1/jobs/{id}/camera?width=&height=&camera=`: the view the same preview is drawn
+/// from, and a sphere around the scene, as JSON, so that a client's own 3-D view (the web
+/// page's) starts where the preview looks.
+async fn camera(
+    State(service): State<AppState>,
+    Path(id): Path<String>,
+    query: Result<Query<PreviewQuery>, axum::extract::rejection::QueryRejection>,
+) -> Result<Json<crate::bake::preview::Framing>, ApiError> {
+    use crate::bake::preview::{estimate_bytes, framing};
+    let (width, height, view) = preview_view(query)?;
+    // It reads the triangles as a preview does, without the image.
+    let framed = with_baked(
+        &service,
+        &id,
+        |glb| estimate_bytes(0, 0, glb),
+        move |glb, cameras| framing(glb, cameras, view, width, height),
+    )
+    .await?;
+    Ok(Json(framed))
 }
