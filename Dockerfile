@@ -9,6 +9,8 @@ FROM rust:1-bookworm AS build
 WORKDIR /src
 COPY Cargo.toml Cargo.lock ./
 COPY src ./src
+# The web page, compiled into the binary (include_str!).
+COPY web ./web
 RUN cargo build --release --locked --bin hemibake
 
 FROM debian:bookworm-slim

@@ -17,7 +17,49 @@ servers:
 tags:
   - name: jobs
   - name: service
+  - name: page
 paths:
+  /:
+    get:
+      tags: [page]
+      operationId: webPage
+      summary: The web page, a client of this API for people.
+      description: |
+        An HTML page served by the binary itself: its scripts, styles and icon are under
+        `/ui/` and nothing is fetched from any other host (a content security policy allows
+        this origin alone). It submits scenes, lists every job the server holds, follows
+        them through their event streams, shows previews and statistics, orbits the baked
+        result in WebGL, downloads, cancels and deletes. It uses no endpoint but the ones
+        below.
+      responses:
+        "200":
+          description: The page.
+          content:
+            text/html:
+              schema: {type: string}
+  /ui/{asset}:
+    get:
+      tags: [page]
+      operationId: webAsset
+      summary: One of the web page's files.
+      parameters:
+        - name: asset
+          in: path
+          required: true
+          schema:
+            type: string
+            enum: [app.js, viewer.js, style.css, icon.svg]
+      responses:
+        "200":
+          description: The file (no-cache; the same content security policy as the page).
+          content:
+            text/javascript:
+              schema: {type: string}
+            text/css:
+              schema: {type: string}
+            image/svg+xml:
+              schema: {type: string}
+        "404": {$ref: "#/components/responses/NotFound"}
   /healthz:
     get:
       tags: [service]
@@ -292,6 +334,60 @@ paths:
           content:
             application/problem+json:
               schema: {$ref: "#/components/schemas/Problem"}
+  /v1/jobs/{id}/camera:
+    parameters:
+      - {$ref: "#/components/parameters/id"}
+    get:
+      tags: [jobs]
+      operationId: jobCamera
+      summary: Where the preview of the same size and camera looks from, without drawing it.
+      description: |
+        The view `preview.png` with the same `width`, `height` and `camera` is drawn from, so
+        that a client's own 3-D view of the result (the web page's) starts where the preview
+        does. Lengths are in the scene's units, in glTF's world frame (+Y up); the same
+        errors as the preview.
+      parameters:
+        - {name: width, in: query, required: false, description: "pixels (default 512)", schema: {type: integer, minimum: 1, maximum: 4096}}
+        - {name: height, in: query, required: false, description: "pixels (default 512); width × height at most 4194304", schema: {type: integer, minimum: 1, maximum: 4096}}
+        - {name: camera, in: query, required: false, description: "auto, framed, or a camera's number", schema: {type: string, pattern: "^(auto|framed|[0-9]+)$"}}
+      responses:
+        "200":
+          description: The framing.
+          content:
+            application/json:
+              schema:
+                type: object
+                additionalProperties: false
+                required: [camera, gltf_camera, centre, radius]
+                properties:
+                  camera:
+                    type: object
+                    additionalProperties: false
+                    required: [eye, forward, up, yfov]
+                    properties:
+                      eye: {$ref: "#/components/schemas/Vec3"}
+                      forward: {$ref: "#/components/schemas/Vec3", description: "unit direction of view"}
+                      up: {$ref: "#/components/schemas/Vec3", description: "unit, square to forward"}
+                      yfov: {type: number, exclusiveMinimum: 0, description: "vertical field of view, radians"}
+                  gltf_camera:
+                    description: the glTF camera used (its number among the scene's perspective cameras), or null for a framed view
+                    type: [integer, "null"]
+                    minimum: 0
+                  centre: {$ref: "#/components/schemas/Vec3", description: "centre of a sphere around the baked scene"}
+                  radius: {type: number, minimum: 0, description: "that sphere's radius"}
+        "400": {$ref: "#/components/responses/BadParameter"}
+        "404": {$ref: "#/components/responses/NotFound"}
+        "409":
+          description: The job has not succeeded, or its output is json.
+          content:
+            application/problem+json:
+              schema: {$ref: "#/components/schemas/Problem"}
+        "410": {$ref: "#/components/responses/Expired"}
+        "429":
+          description: The memory budget cannot hold the scene's triangles now (Retry-After).
+          content:
+            application/problem+json:
+              schema: {$ref: "#/components/schemas/Problem"}
   /v1/jobs/{id}/relight:
     parameters:
       - {$ref: "#/components/parameters/id"}
@@ -491,6 +587,11 @@ components:
       schema: {enum: [draft, medium, high, reference]}
       example: draft
   schemas:
+    Vec3:
+      type: array
+      items: {type: number}
+      minItems: 3
+      maxItems: 3
     State:
       enum: [queued, running, succeeded, failed, cancelled, expired]
     SurfaceFormFactors:

@@ -5,7 +5,7 @@
 
 use std::collections::BTreeSet;
 
-use hemibake::service::{app, routes, Config, Service};
+use hemibake::service::{app, asset_names, routes, Config, Service};
 use serde_json::Value;
 use tower::ServiceExt;
 
@@ -39,6 +39,19 @@ fn the_spec_lists_exactly_the_routes_of_the_router() {
         .flat_map(|(p, ms)| ms.iter().map(move |m| (p.to_string(), m.to_string())))
         .collect();
     assert_eq!(spec_routes(&spec), router);
+}
+
+#[test]
+fn the_spec_lists_exactly_the_web_page_files() {
+    let spec = spec();
+    let listed: BTreeSet<&str> = spec["paths"]["/ui/{asset}"]["get"]["parameters"][0]["schema"]
+        ["enum"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|v| v.as_str().unwrap())
+        .collect();
+    assert_eq!(listed, asset_names().collect());
 }
 
 #[test]
@@ -111,7 +124,9 @@ fn the_router_serves_every_spec_route_and_no_other_method() {
     let spec = spec();
     let served = spec_routes(&spec);
     let call = |method: &str, path: &str| -> (u16, String) {
-        let uri = path.replace("{id}", "no-such-job");
+        let uri = path
+            .replace("{id}", "no-such-job")
+            .replace("{asset}", asset_names().next().unwrap());
         let req = axum::http::Request::builder()
             .method(method)
             .uri(uri)
