@@ -3,7 +3,7 @@
 # the port to the host's loopback so it stays local:
 #
 #   docker build -t hemibake .
-#   docker run --rm -p 127.0.0.1:8080:8080 hemibake
+#   docker run --rm -p 127.0.0.1:8080:8080 -v hemibake-data:/var/lib/hemibake hemibake
 #   docker run --rm -v "$PWD:/data" hemibake bake /data/scene.glb -o /data/baked.glb
 FROM rust:1-bookworm AS build
 WORKDIR /src
@@ -18,8 +18,12 @@ FROM debian:bookworm-slim
 RUN apt-get update \
     && apt-get install -y --no-install-recommends curl \
     && rm -rf /var/lib/apt/lists/* \
-    && useradd --system --uid 10001 --no-create-home hemibake
+    && useradd --system --uid 10001 --no-create-home hemibake \
+    && install -d -o hemibake -g hemibake /var/lib/hemibake
 COPY --from=build /src/target/release/hemibake /usr/local/bin/hemibake
+# The job store (SQLite: jobs, uploads, results); mount a volume here to keep it.
+ENV HEMIBAKE_DATA_DIR=/var/lib/hemibake
+VOLUME /var/lib/hemibake
 USER hemibake
 EXPOSE 8080
 HEALTHCHECK --interval=30s --timeout=3s --start-period=5s --retries=3 \

@@ -12,7 +12,7 @@ use crate::scene::{LightKind, Scene};
 const MAX_TRIANGLES_FOR_CONVEXITY: usize = 20_000;
 
 /// Whether each effect is simulated (API.md's `plan.effects`).
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, serde::Deserialize)]
 pub struct Effects {
     /// Emissive materials light the scene.
     pub area_emitters: bool,
@@ -29,7 +29,7 @@ pub struct Effects {
 }
 
 /// The plan of one solve.
-#[derive(Clone, Debug, PartialEq, Serialize)]
+#[derive(Clone, Debug, PartialEq, Serialize, serde::Deserialize)]
 pub struct Plan {
     pub effects: Effects,
     /// One line per effect: why it is or is not simulated.

@@ -72,7 +72,7 @@ pub fn element_records(scene: &Scene, mesh: &Mesh) -> Vec<ElementRecord> {
 }
 
 /// Statistics of a form-factor computation or solve (the `stats` object of API.md).
-#[derive(Clone, Debug, Default, PartialEq, Serialize)]
+#[derive(Clone, Debug, Default, PartialEq, Serialize, serde::Deserialize)]
 pub struct Stats {
     pub patches: usize,
     pub elements: usize,

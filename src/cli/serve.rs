@@ -1,9 +1,12 @@
-//! `hemibake serve [--addr 127.0.0.1:8080] [--workers N] [--max-upload-mb 256] [--queue 64]`.
+//! `hemibake serve [--addr 127.0.0.1:8080] [--workers N] [--max-upload-mb 256] [--queue 64]
+//! [--store sqlite|memory] [--data-dir DIR] …`.
 
 use std::net::SocketAddr;
 
 use clap::{Args, ValueEnum};
-use hemibake::service::{serve, shutdown_signal, Config, Service};
+use std::path::PathBuf;
+
+use hemibake::service::{serve, shutdown_signal, Config, Service, StoreConfig};
 
 use super::CliError;
 
@@ -36,6 +39,14 @@ pub struct ServeArgs {
     /// Uploads imported, validated and meshed at once (429 when none is free for 10 s)
     #[arg(long, default_value_t = 2, value_parser = clap::value_parser!(u16).range(1..))]
     pub admissions: u16,
+    /// Where jobs live: `sqlite` (in --data-dir: jobs, uploads and results outlive a
+    /// restart) or `memory` (a restart forgets them)
+    #[arg(long, default_value = "sqlite", value_parser = ["sqlite", "memory"])]
+    pub store: String,
+    /// The SQLite store's directory, created on first start [default: $HEMIBAKE_DATA_DIR,
+    /// else $XDG_DATA_HOME/hemibake, else ~/.local/share/hemibake]
+    #[arg(long)]
+    pub data_dir: Option<std::path::PathBuf>,
     /// Log lines as text or as JSON objects (levels from RUST_LOG, default info)
     #[arg(long, value_enum, default_value_t = LogFormat::Text)]
     pub log_format: LogFormat,
@@ -47,10 +58,42 @@ pub enum LogFormat {
     Json,
 }
 
+/// The data directory when `--data-dir` is not given.
+fn default_data_dir() -> Result<PathBuf, CliError> {
+    let var = |name: &str| {
+        std::env::var_os(name)
+            .filter(|v| !v.is_empty())
+            .map(PathBuf::from)
+    };
+    if let Some(dir) = var("HEMIBAKE_DATA_DIR") {
+        return Ok(dir);
+    }
+    if let Some(dir) = var("XDG_DATA_HOME") {
+        return Ok(dir.join("hemibake"));
+    }
+    var("HOME")
+        .map(|home| home.join(".local/share/hemibake"))
+        .ok_or_else(|| {
+            CliError::Other(
+                "no data directory: give --data-dir (or set HEMIBAKE_DATA_DIR or HOME)".into(),
+            )
+        })
+}
+
 impl ServeArgs {
-    fn config(&self) -> Config {
+    fn store(&self) -> Result<StoreConfig, CliError> {
+        Ok(match self.store.as_str() {
+            "memory" => StoreConfig::Memory,
+            _ => StoreConfig::Sqlite(match &self.data_dir {
+                Some(dir) => dir.clone(),
+                None => default_data_dir()?,
+            }),
+        })
+    }
+
+    fn config(&self) -> Result<Config, CliError> {
         let defaults = Config::default();
-        Config {
+        Ok(Config {
             workers: self.workers.map_or(defaults.workers, usize::from),
             max_upload_bytes: (self.max_upload_mb as usize) << 20,
             queue: self.queue as usize,
@@ -63,12 +106,17 @@ impl ServeArgs {
                 }),
             admissions: self.admissions as usize,
             hook: None,
-        }
+            store: self.store()?,
+        })
     }
 }
 
 pub fn run(args: &ServeArgs) -> Result<(), CliError> {
-    let config = args.config();
+    let config = args.config()?;
+    let store = match &config.store {
+        StoreConfig::Memory => "in memory".to_string(),
+        StoreConfig::Sqlite(dir) => format!("stored in {}", dir.display()),
+    };
     // The runtime only moves bytes: two threads are plenty; solving runs on the service's
     // own rayon pool.
     let runtime = tokio::runtime::Builder::new_multi_thread()
@@ -90,7 +138,7 @@ pub fn run(args: &ServeArgs) -> Result<(), CliError> {
         tracing::info!(addr = %local, workers, budget_mib, "hemibake listening");
         eprintln!(
             "hemibake: listening on http://{local} ({workers} workers, memory budget \
-             {budget_mib} MiB)"
+             {budget_mib} MiB, jobs {store})"
         );
         serve(listener, service, shutdown_signal())
             .await

@@ -6,7 +6,7 @@ use serde::Serialize;
 use super::model::NodeInfo;
 
 /// A perspective view in world space.
-#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, serde::Deserialize)]
 pub struct Camera {
     pub eye: DVec3,
     /// Unit direction it looks along (the node's local −Z in world space).

@@ -1,26 +1,34 @@
 //! The job store: every job's state, the FIFO queue the workers take from, and the finished
 //! results, all behind one mutex so that admission, cancellation and eviction are atomic.
 //! Critical sections are short (no solving, no encoding, no I/O under the lock).
+//!
+//! With a [`Durable`] store beside it, every change is written through, outside the lock:
+//! each write carries a version from one counter, taken under the lock, so that writes which
+//! reach the store out of order still leave it at the latest state. A new job is durable
+//! before it is visible (before the `202`), and a result and the record saying `succeeded`
+//! are durable before the job shows as succeeded.
 
 use std::collections::{HashMap, VecDeque};
+use std::sync::atomic::{AtomicU64, Ordering};
 use std::sync::{Condvar, Mutex, MutexGuard};
 use std::time::{Duration, SystemTime};
 
 use axum::body::Bytes;
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 
 use super::budget::Reservation;
 use super::problem::ApiError;
+use super::store::{Durable, StoredResult, Upload};
 use crate::bake::Stats;
 use crate::mesh::Mesh;
-use crate::params::SolveParams;
+use crate::params::{Output, ParamError, RawParams, SolveParams};
 use crate::plan::Plan;
 use crate::scene::Scene;
 use crate::solver::{Control, MemoryEstimate, ProgressSnapshot, StopReason, Transport};
 use std::sync::Arc;
 
 /// A job's state (API.md's `status`).
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, serde::Deserialize)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "lowercase")]
 pub enum JobState {
     /// Accepted, waiting for a worker.
@@ -35,11 +43,17 @@ pub enum JobState {
     Cancelled,
     /// Succeeded, but its result was dropped to keep within the result budget.
     Expired,
+    /// Was running when the server stopped: seen only in a job's history, followed by
+    /// `queued` when a server on the same store starts again.
+    Interrupted,
 }
 
 impl JobState {
     pub fn finished(self) -> bool {
-        !matches!(self, JobState::Queued | JobState::Running)
+        !matches!(
+            self,
+            JobState::Queued | JobState::Running | JobState::Interrupted
+        )
     }
 
     /// The name API.md gives it (as serialized).
@@ -51,7 +65,37 @@ impl JobState {
             JobState::Failed => "failed",
             JobState::Cancelled => "cancelled",
             JobState::Expired => "expired",
+            JobState::Interrupted => "interrupted",
         }
+    }
+}
+
+/// The parameters as the client gave them and the scene diagonal they were validated
+/// against (its bits): what gives the same [`SolveParams`] back without the scene.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct Given {
+    pub pairs: Vec<(String, String)>,
+    pub diagonal_bits: u64,
+}
+
+impl Given {
+    pub fn new(raw: &RawParams, diagonal: f64) -> Given {
+        Given {
+            pairs: raw
+                .pairs()
+                .into_iter()
+                .map(|(k, v)| (k.to_string(), v))
+                .collect(),
+            diagonal_bits: diagonal.to_bits(),
+        }
+    }
+
+    pub fn raw(&self) -> Result<RawParams, ParamError> {
+        RawParams::from_pairs(self.pairs.iter().map(|(k, v)| (k.as_str(), v.as_str())))
+    }
+
+    pub fn params(&self) -> Result<SolveParams, ParamError> {
+        self.raw()?.validate(f64::from_bits(self.diagonal_bits))
     }
 }
 
@@ -61,6 +105,8 @@ pub struct JobInput {
     pub scene: Scene,
     pub mesh: Mesh,
     pub params: SolveParams,
+    /// The parameters as given (what a restart validates again).
+    pub given: Given,
     /// What the solve will simulate, and why.
     pub plan: Plan,
     /// What the job was estimated to need (and has reserved).
@@ -79,7 +125,7 @@ impl JobInput {
     pub fn new(
         scene: Scene,
         mesh: Mesh,
-        params: SolveParams,
+        (params, given): (SolveParams, Given),
         estimate: MemoryEstimate,
         reservation: Reservation,
         relight: Option<(String, Arc<Transport>)>,
@@ -89,6 +135,7 @@ impl JobInput {
             scene,
             mesh,
             params,
+            given,
             plan,
             estimate,
             reservation: Some(reservation),
@@ -111,7 +158,7 @@ impl JobInput {
 
 /// A job's memory (an extension of API.md's status): what it was estimated to need, what its
 /// scene and mesh hold while it waits, and the measured peak of its run.
-#[derive(Clone, Copy, Debug, Default, Serialize)]
+#[derive(Clone, Copy, Debug, Default, Serialize, Deserialize)]
 pub struct MemoryView {
     /// The estimate it was admitted on (and holds against the server's memory budget).
     pub estimated_bytes: u64,
@@ -173,13 +220,15 @@ pub enum Outcome {
 }
 
 /// `error` in the job status.
-#[derive(Clone, Debug, Serialize)]
+#[derive(Clone, Debug, Serialize, Deserialize)]
 pub struct JobError {
     pub title: String,
     pub detail: String,
 }
 
-struct Job {
+/// What of a job outlives the process: its durable record (JSON in the store).
+#[derive(Clone, Debug, Serialize, Deserialize)]
+pub struct Record {
     state: JobState,
     /// Every state it has been in, with when it entered it (an extension of API.md's
     /// status, and what `GET /v1/jobs/{id}/events` replays).
@@ -187,11 +236,8 @@ struct Job {
     created_at: SystemTime,
     started_at: Option<SystemTime>,
     finished_at: Option<SystemTime>,
-    params: SolveParams,
+    given: Given,
     plan: Plan,
-    control: Control,
-    input: Option<JobInput>,
-    result: Option<JobResult>,
     stats: Stats,
     stop: Option<StopReason>,
     warnings: Vec<String>,
@@ -201,6 +247,21 @@ struct Job {
     memory: MemoryView,
     /// The job this one relights.
     parent: Option<String>,
+}
+
+impl Record {
+    fn set(&mut self, state: JobState) {
+        self.state = state;
+        self.history.push((state, SystemTime::now()));
+    }
+}
+
+struct Job {
+    rec: Record,
+    params: SolveParams,
+    control: Control,
+    input: Option<JobInput>,
+    result: Option<JobResult>,
 }
 
 /// Limits of the store.
@@ -225,19 +286,49 @@ struct Inner {
     mean_job_secs: f64,
 }
 
+/// A change to write through to the durable store, taken under the lock and written after.
+enum Write {
+    Record {
+        id: String,
+        version: u64,
+        record: String,
+        finished: bool,
+        succeeded: bool,
+    },
+    Forget(String),
+}
+
+/// A restored job waiting to be imported and meshed again from its upload.
+pub struct Pending {
+    pub id: String,
+    pub upload: Upload,
+    pub given: Given,
+}
+
 /// The jobs of one service.
 pub struct JobStore {
     inner: Mutex<Inner>,
     ready: Condvar,
     limits: StoreLimits,
+    durable: Option<Box<dyn Durable>>,
+    /// The version of the next durable write.
+    version: AtomicU64,
 }
 
 fn stamp(t: SystemTime) -> String {
     humantime::format_rfc3339_millis(t).to_string()
 }
 
+/// The media type of a job's download, from its parameters.
+pub fn result_media_type(params: &SolveParams) -> &'static str {
+    match params.output {
+        Output::Gltf => "model/gltf-binary",
+        Output::Json => "application/json",
+    }
+}
+
 impl JobStore {
-    pub fn new(limits: StoreLimits) -> Self {
+    pub fn new(limits: StoreLimits, durable: Option<Box<dyn Durable>>) -> Self {
         JobStore {
             inner: Mutex::new(Inner {
                 jobs: HashMap::new(),
@@ -249,6 +340,8 @@ impl JobStore {
             }),
             ready: Condvar::new(),
             limits,
+            durable,
+            version: AtomicU64::new(1),
         }
     }
 
@@ -256,6 +349,44 @@ impl JobStore {
     /// cannot panic), so a poisoned lock is taken over rather than propagated.
     fn lock(&self) -> MutexGuard<'_, Inner> {
         self.inner.lock().unwrap_or_else(|p| p.into_inner())
+    }
+
+    /// The durable write of `job`'s record as it is now (under the lock).
+    fn record_write(&self, id: &str, rec: &Record) -> Option<Write> {
+        self.durable.as_ref()?;
+        Some(Write::Record {
+            id: id.to_string(),
+            version: self.version.fetch_add(1, Ordering::Relaxed),
+            record: serde_json::to_string(rec).unwrap_or_default(),
+            finished: rec.state.finished(),
+            succeeded: rec.state == JobState::Succeeded,
+        })
+    }
+
+    /// Writes `writes` to the durable store (after the lock is released). A failed write is
+    /// logged: the live store goes on, and the store catches up with the job's next write.
+    fn persist(&self, writes: Vec<Write>) {
+        let Some(durable) = &self.durable else {
+            return;
+        };
+        for w in writes {
+            let (id, outcome) = match &w {
+                Write::Record {
+                    id,
+                    version,
+                    record,
+                    finished,
+                    succeeded,
+                } => (
+                    id,
+                    durable.update(id, *version, record, *finished, *succeeded),
+                ),
+                Write::Forget(id) => (id, durable.forget(id)),
+            };
+            if let Err(e) = outcome {
+                tracing::error!(job = %id, error = %e, "job store write failed");
+            }
+        }
     }
 
     /// Whether a job would be admitted now (an early check, before the upload is parsed).
@@ -282,44 +413,67 @@ impl JobStore {
         retry_after(&self.lock())
     }
 
-    /// Queues a validated job and returns its id.
-    pub fn submit(&self, input: JobInput) -> Result<String, ApiError> {
-        let mut inner = self.lock();
-        self.check_admission(&inner)?;
+    /// Queues a validated job and returns its id. With a durable store the job and its
+    /// `upload` (what a restart solves again; `None` for a relight) are durable first.
+    pub fn submit(
+        &self,
+        input: JobInput,
+        upload: Option<&Upload<&[u8]>>,
+    ) -> Result<String, ApiError> {
+        self.admissible()?;
         let id = uuid::Uuid::new_v4().simple().to_string();
-        let job = Job {
+        let now = SystemTime::now();
+        let rec = Record {
             state: JobState::Queued,
-            history: vec![(JobState::Queued, SystemTime::now())],
-            created_at: SystemTime::now(),
+            history: vec![(JobState::Queued, now)],
+            created_at: now,
             started_at: None,
             finished_at: None,
-            params: input.params,
+            given: input.given.clone(),
             plan: input.plan.clone(),
-            control: Control::default(),
             stats: Stats {
                 patches: input.mesh.patches.len(),
                 elements: input.mesh.elements.len(),
                 ..Stats::default()
             },
+            stop: None,
             warnings: input.scene.warnings.clone(),
+            error: None,
+            progress: ProgressSnapshot::default(),
             memory: MemoryView {
                 estimated_bytes: input.estimate.total(),
                 input_bytes: input.heap_bytes(),
                 peak_bytes: None,
             },
             parent: input.relight.as_ref().map(|r| r.0.clone()),
+        };
+        if let Some(durable) = &self.durable {
+            let version = self.version.fetch_add(1, Ordering::Relaxed);
+            let record = serde_json::to_string(&rec).unwrap_or_default();
+            durable
+                .insert(&id, version, &record, upload)
+                .map_err(|e| ApiError::Store(e.to_string()))?;
+        }
+        let mut inner = self.lock();
+        if let Err(e) = self.check_admission(&inner) {
+            drop(inner);
+            self.persist(vec![Write::Forget(id)]);
+            return Err(e);
+        }
+        let job = Job {
+            rec,
+            params: input.params,
+            control: Control::default(),
             input: Some(input),
             result: None,
-            stop: None,
-            error: None,
-            progress: ProgressSnapshot::default(),
         };
         inner.jobs.insert(id.clone(), job);
         inner.order.push_back(id.clone());
         inner.queue.push_back(id.clone());
-        forget_old_records(&mut inner, self.limits.history);
+        let forgotten = forget_old_records(&mut inner, self.limits.history);
         drop(inner);
         self.ready.notify_one();
+        self.persist(forgotten.into_iter().map(Write::Forget).collect());
         Ok(id)
     }
 
@@ -338,50 +492,98 @@ impl JobStore {
                 let Some(input) = job.input.take() else {
                     continue;
                 };
-                job.set(JobState::Running);
-                job.started_at = Some(SystemTime::now());
-                return Some((id, input, job.control.clone()));
+                job.rec.set(JobState::Running);
+                job.rec.started_at = Some(SystemTime::now());
+                let control = job.control.clone();
+                let write = self.record_write(&id, &job.rec);
+                drop(inner);
+                self.persist(write.into_iter().collect());
+                return Some((id, input, control));
             }
             inner = self.ready.wait(inner).unwrap_or_else(|p| p.into_inner());
         }
     }
 
     /// Records how a running job ended and its measured peak memory. A job cancelled
-    /// meanwhile stays cancelled and its result is dropped.
-    pub fn finish(&self, id: &str, outcome: Outcome, took: Duration, peak: Option<u64>) {
-        let mut inner = self.lock();
-        let inner = &mut *inner;
-        inner.mean_job_secs = 0.8 * inner.mean_job_secs + 0.2 * took.as_secs_f64();
+    /// meanwhile stays cancelled and its result is dropped. With a durable store the result
+    /// and the finished record are written before the job shows as finished.
+    pub fn finish(&self, id: &str, mut outcome: Outcome, took: Duration, peak: Option<u64>) {
+        if let (Some(durable), Outcome::Succeeded { result, .. }) = (&self.durable, &outcome) {
+            let stored = StoredResult {
+                body: &result.body[..],
+                form_factors: result.form_factors.as_ref().map(|f| &f.0[..]),
+                cameras: serde_json::to_string(&result.cameras).unwrap_or_default(),
+            };
+            if let Err(e) = durable.put_result(id, &stored) {
+                tracing::error!(job = %id, error = %e, "the result could not be stored");
+                outcome = Outcome::Failed {
+                    title: "Store error".into(),
+                    detail: format!("the result could not be stored: {e}"),
+                };
+            }
+        }
+        // The job as it will be, made under the lock, written, then shown (unless cancelled
+        // meanwhile, whose own later write then wins).
+        let (mut rec, write) = {
+            let mut inner = self.lock();
+            let inner = &mut *inner;
+            inner.mean_job_secs = 0.8 * inner.mean_job_secs + 0.2 * took.as_secs_f64();
+            let Some(job) = inner.jobs.get_mut(id) else {
+                return;
+            };
+            job.rec.progress = job.control.progress.snapshot();
+            job.rec.memory.peak_bytes = peak;
+            if job.rec.state != JobState::Running {
+                return;
+            }
+            let mut rec = job.rec.clone();
+            rec.finished_at = Some(SystemTime::now());
+            match &mut outcome {
+                Outcome::Succeeded {
+                    stats,
+                    stop,
+                    warnings,
+                    ..
+                } => {
+                    rec.set(JobState::Succeeded);
+                    rec.stats = stats.clone();
+                    rec.stop = *stop;
+                    rec.warnings.append(warnings);
+                }
+                Outcome::Failed { title, detail } => {
+                    rec.set(JobState::Failed);
+                    rec.error = Some(JobError {
+                        title: title.clone(),
+                        detail: detail.clone(),
+                    });
+                }
+                Outcome::Cancelled => rec.set(JobState::Cancelled),
+            }
+            let write = self.record_write(id, &rec);
+            (rec, write)
+        };
+        self.persist(write.into_iter().collect());
+        let mut guard = self.lock();
+        let inner = &mut *guard;
         let Some(job) = inner.jobs.get_mut(id) else {
             return;
         };
-        job.progress = job.control.progress.snapshot();
-        job.memory.peak_bytes = peak;
-        if job.state != JobState::Running {
+        if job.rec.state != JobState::Running {
             return;
         }
-        job.finished_at = Some(SystemTime::now());
-        match outcome {
-            Outcome::Succeeded {
-                result,
-                stats,
-                stop,
-                warnings,
-            } => {
-                job.set(JobState::Succeeded);
-                job.stats = stats;
-                job.stop = stop;
-                job.warnings.extend(warnings);
-                inner.result_bytes += result.bytes();
-                job.result = Some(result);
-                evict_results(inner, id, self.limits.result_budget);
+        rec.progress = job.rec.progress;
+        rec.memory = job.rec.memory;
+        job.rec = rec;
+        let mut writes = Vec::new();
+        if let Outcome::Succeeded { result, .. } = outcome {
+            inner.result_bytes += result.bytes();
+            job.result = Some(result);
+            for expired in evict_results(inner, id, self.limits.result_budget) {
+                writes.extend(self.record_write(&expired, &inner.jobs[&expired].rec));
             }
-            Outcome::Failed { title, detail } => {
-                job.set(JobState::Failed);
-                job.error = Some(JobError { title, detail });
-            }
-            Outcome::Cancelled => job.set(JobState::Cancelled),
         }
+        drop(guard);
+        self.persist(writes);
     }
 
     /// `DELETE`: cancels a queued or running job (its status becomes `cancelled` at once, and
@@ -392,31 +594,217 @@ impl JobStore {
             .jobs
             .get_mut(id)
             .ok_or_else(|| ApiError::JobNotFound(id.to_string()))?;
-        if job.state.finished() {
+        let write = if job.rec.state.finished() {
             let freed = job.result.as_ref().map_or(0, JobResult::bytes);
             inner.result_bytes -= freed;
             inner.jobs.remove(id);
             inner.order.retain(|j| j != id);
+            self.durable.as_ref().map(|_| Write::Forget(id.to_string()))
         } else {
             cancel(job, "cancelled by DELETE");
+            let write = self.record_write(id, &job.rec);
             inner.queue.retain(|j| j != id);
-        }
+            write
+        };
+        drop(inner);
+        self.persist(write.into_iter().collect());
         Ok(())
     }
 
     /// Stops admission and cancels every queued and running job (the shutdown path); the
-    /// workers' `next` returns `None` from now on.
+    /// workers' `next` returns `None` from now on. With a durable store the cancellations are
+    /// not written: the jobs run again when a server starts on the same store.
     pub fn close(&self) {
         let mut inner = self.lock();
         inner.closed = true;
         inner.queue.clear();
+        let why = if self.durable.is_some() {
+            "stopped: the server shut down; the job runs again when it starts on the same store"
+        } else {
+            "cancelled: the server shut down"
+        };
         for job in inner.jobs.values_mut() {
-            if !job.state.finished() {
-                cancel(job, "cancelled: the server shut down");
+            if !job.rec.state.finished() {
+                cancel(job, why);
             }
         }
         drop(inner);
         self.ready.notify_all();
+    }
+
+    /// Reads the durable store back at start-up: finished jobs with their results (within
+    /// the result budget, oldest expiring first), queued ones, and running ones as
+    /// `interrupted` then `queued`. Returns the jobs to import and mesh again, in order,
+    /// for [`requeue`](Self::requeue). A relight that had not finished fails: its parent's
+    /// transport does not outlive the process.
+    pub fn restore(&self) -> Result<Vec<Pending>, super::store::StoreError> {
+        let Some(durable) = &self.durable else {
+            return Ok(Vec::new());
+        };
+        let stored = durable.load()?;
+        let mut guard = self.lock();
+        let inner = &mut *guard;
+        let mut writes = Vec::new();
+        let mut pending = Vec::new();
+        let mut max_version = 0;
+        for s in stored {
+            max_version = max_version.max(s.version);
+            let mut rec: Record = match serde_json::from_str(&s.record) {
+                Ok(rec) => rec,
+                Err(e) => {
+                    tracing::error!(job = %s.id, error = %e, "unreadable job record skipped");
+                    continue;
+                }
+            };
+            let params = match rec.given.params() {
+                Ok(p) => p,
+                Err(e) => {
+                    tracing::error!(job = %s.id, error = %e, "job record with invalid parameters skipped");
+                    continue;
+                }
+            };
+            let mut changed = false;
+            let fail = |rec: &mut Record, detail: String| {
+                rec.set(JobState::Failed);
+                rec.finished_at = Some(SystemTime::now());
+                rec.error = Some(JobError {
+                    title: "Interrupted".into(),
+                    detail,
+                });
+            };
+            if rec.state == JobState::Running {
+                rec.set(JobState::Interrupted);
+                rec.set(JobState::Queued);
+                rec.started_at = None;
+                rec.progress = ProgressSnapshot::default();
+                changed = true;
+            }
+            let mut result = None;
+            match rec.state {
+                JobState::Queued if rec.parent.is_some() => {
+                    fail(
+                        &mut rec,
+                        "the server stopped before this relight ran, and its parent's \
+                         transport does not outlive the server: relight again"
+                            .into(),
+                    );
+                    changed = true;
+                }
+                JobState::Queued => match s.upload {
+                    Some(upload) => pending.push(Pending {
+                        id: s.id.clone(),
+                        upload,
+                        given: rec.given.clone(),
+                    }),
+                    None => {
+                        fail(&mut rec, "its upload is missing from the store".into());
+                        changed = true;
+                    }
+                },
+                JobState::Succeeded => match s.result {
+                    Some(r) => {
+                        result = Some(JobResult {
+                            body: Bytes::from(r.body),
+                            content_type: result_media_type(&params),
+                            form_factors: r.form_factors.map(|f| {
+                                (
+                                    Bytes::from(f),
+                                    crate::bake::form_factor_media_type(params.ff_format),
+                                )
+                            }),
+                            kept: None,
+                            cameras: serde_json::from_str(&r.cameras).unwrap_or_default(),
+                        })
+                    }
+                    None => {
+                        rec.set(JobState::Expired);
+                        changed = true;
+                    }
+                },
+                _ => {}
+            }
+            if changed {
+                writes.push((s.id.clone(), rec.clone()));
+            }
+            if let Some(r) = &result {
+                inner.result_bytes += r.bytes();
+            }
+            inner.order.push_back(s.id.clone());
+            inner.jobs.insert(
+                s.id,
+                Job {
+                    rec,
+                    params,
+                    control: Control::default(),
+                    input: None,
+                    result,
+                },
+            );
+        }
+        self.version.fetch_max(max_version + 1, Ordering::Relaxed);
+        let mut writes: Vec<Write> = writes
+            .iter()
+            .filter_map(|(id, rec)| self.record_write(id, rec))
+            .collect();
+        let newest = inner.order.back().cloned().unwrap_or_default();
+        for expired in evict_results(inner, &newest, self.limits.result_budget) {
+            writes.extend(self.record_write(&expired, &inner.jobs[&expired].rec));
+        }
+        writes.extend(
+            forget_old_records(inner, self.limits.history)
+                .into_iter()
+                .map(Write::Forget),
+        );
+        drop(guard);
+        self.persist(writes);
+        Ok(pending)
+    }
+
+    /// Queues a restored job with its input made again; `false` if it was cancelled meanwhile
+    /// (or forgotten), and the input is dropped.
+    pub fn requeue(&self, id: &str, input: JobInput) -> bool {
+        let mut inner = self.lock();
+        let Some(job) = inner.jobs.get_mut(id) else {
+            return false;
+        };
+        if job.rec.state != JobState::Queued {
+            return false;
+        }
+        job.input = Some(input);
+        inner.queue.push_back(id.to_string());
+        drop(inner);
+        self.ready.notify_one();
+        true
+    }
+
+    /// Fails a restored job whose upload no longer imports (the server's limits changed).
+    pub fn fail_restored(&self, id: &str, error: &ApiError) {
+        let mut inner = self.lock();
+        let Some(job) = inner.jobs.get_mut(id) else {
+            return;
+        };
+        if job.rec.state != JobState::Queued {
+            return;
+        }
+        job.rec.set(JobState::Failed);
+        job.rec.finished_at = Some(SystemTime::now());
+        job.rec.error = Some(JobError {
+            title: "Interrupted".into(),
+            detail: format!("after a restart its upload could not be prepared again: {error}"),
+        });
+        let write = self.record_write(id, &job.rec);
+        drop(inner);
+        self.persist(write.into_iter().collect());
+    }
+
+    /// Whether job `id` is still waiting (a restored job's preparation gives up otherwise).
+    pub fn waiting(&self, id: &str) -> bool {
+        let inner = self.lock();
+        !inner.closed
+            && inner
+                .jobs
+                .get(id)
+                .is_some_and(|j| j.rec.state == JobState::Queued)
     }
 
     /// The job status document of API.md.
@@ -431,6 +819,7 @@ impl JobStore {
         let inner = self.lock();
         let job = inner.job(id)?;
         let states = job
+            .rec
             .history
             .iter()
             .enumerate()
@@ -439,8 +828,8 @@ impl JobStore {
             .collect();
         Ok(EventsView {
             states,
-            progress: (job.state == JobState::Running).then(|| job.control.progress.snapshot()),
-            last: job.state.finished().then(|| status_view(id, job)),
+            progress: (job.rec.state == JobState::Running).then(|| job.control.progress.snapshot()),
+            last: job.rec.state.finished().then(|| status_view(id, job)),
         })
     }
 
@@ -451,7 +840,7 @@ impl JobStore {
             .order
             .iter()
             .filter_map(|id| inner.jobs.get(id).map(|j| (id, j)))
-            .filter(|(_, j)| state.is_none_or(|s| j.state == s))
+            .filter(|(_, j)| state.is_none_or(|s| j.rec.state == s))
             .map(|(id, j)| status_view(id, j))
             .collect()
     }
@@ -460,7 +849,7 @@ impl JobStore {
     pub fn result(&self, id: &str) -> Result<JobResult, ApiError> {
         let inner = self.lock();
         let job = inner.job(id)?;
-        match (&job.result, job.state) {
+        match (&job.result, job.rec.state) {
             (Some(r), _) => Ok(r.clone()),
             (None, JobState::Expired) => Err(ApiError::Expired(id.to_string())),
             (None, state) => Err(ApiError::NotFinished(not_finished(id, job, state))),
@@ -484,21 +873,22 @@ impl JobStore {
     }
 
     /// What a relight of job `id` starts from, with its parameters: 404 for no such job,
-    /// 409 before it succeeds or when it kept no transport, 410 once its result expired.
-    pub fn kept(&self, id: &str) -> Result<(Kept, SolveParams), ApiError> {
-        let params = {
+    /// 409 before it succeeds or when it kept no transport (or lost it to a restart), 410
+    /// once its result expired.
+    pub fn kept(&self, id: &str) -> Result<(Kept, SolveParams, Given), ApiError> {
+        let (params, given) = {
             let inner = self.lock();
             let job = inner.job(id)?;
             if !job.params.keep_transport {
                 return Err(ApiError::NoTransport(id.to_string()));
             }
-            job.params
+            (job.params, job.rec.given.clone())
         };
         let kept = self
             .result(id)?
             .kept
-            .ok_or_else(|| ApiError::NoTransport(id.to_string()))?;
-        Ok((kept, params))
+            .ok_or_else(|| ApiError::TransportLost(id.to_string()))?;
+        Ok((kept, params, given))
     }
 
     /// (queued, running) counts.
@@ -507,9 +897,14 @@ impl JobStore {
         let running = inner
             .jobs
             .values()
-            .filter(|j| j.state == JobState::Running)
+            .filter(|j| j.rec.state == JobState::Running)
             .count();
-        (inner.queue.len(), running)
+        let queued = inner
+            .jobs
+            .values()
+            .filter(|j| j.rec.state == JobState::Queued)
+            .count();
+        (queued.max(inner.queue.len()), running)
     }
 }
 
@@ -519,13 +914,6 @@ impl Inner {
         self.jobs
             .get(id)
             .ok_or_else(|| ApiError::JobNotFound(id.to_string()))
-    }
-}
-
-impl Job {
-    fn set(&mut self, state: JobState) {
-        self.state = state;
-        self.history.push((state, SystemTime::now()));
     }
 }
 
@@ -547,14 +935,14 @@ fn cancel(job: &mut Job, why: &str) {
     job.control
         .cancel
         .store(true, std::sync::atomic::Ordering::Relaxed);
-    job.set(JobState::Cancelled);
-    job.finished_at = Some(SystemTime::now());
+    job.rec.set(JobState::Cancelled);
+    job.rec.finished_at = Some(SystemTime::now());
     job.input = None;
-    job.warnings.push(why.to_string());
+    job.rec.warnings.push(why.to_string());
 }
 
 fn not_finished(id: &str, job: &Job, state: JobState) -> String {
-    match (state, &job.error) {
+    match (state, &job.rec.error) {
         (JobState::Failed, Some(e)) => format!("job {id} failed: {}; it has no result", e.detail),
         (JobState::Queued | JobState::Running, _) => {
             format!(
@@ -566,8 +954,10 @@ fn not_finished(id: &str, job: &Job, state: JobState) -> String {
     }
 }
 
-/// Drops the oldest results (never `keep`'s) until the kept bytes fit the budget.
-fn evict_results(inner: &mut Inner, keep: &str, budget: usize) {
+/// Drops the oldest results (never `keep`'s) until the kept bytes fit the budget; returns
+/// the jobs that expired.
+fn evict_results(inner: &mut Inner, keep: &str, budget: usize) -> Vec<String> {
+    let mut expired = Vec::new();
     let mut k = 0;
     while inner.result_bytes > budget && k < inner.order.len() {
         let id = &inner.order[k];
@@ -578,30 +968,35 @@ fn evict_results(inner: &mut Inner, keep: &str, budget: usize) {
         if let Some(job) = inner.jobs.get_mut(id) {
             if let Some(r) = job.result.take() {
                 inner.result_bytes -= r.bytes();
-                job.set(JobState::Expired);
+                job.rec.set(JobState::Expired);
                 tracing::info!(job = %id, bytes = r.bytes(), "result expired (result budget)");
+                expired.push(id.clone());
             }
         }
     }
+    expired
 }
 
-/// Forgets the oldest finished records beyond `history`.
-fn forget_old_records(inner: &mut Inner, history: usize) {
+/// Forgets the oldest finished records beyond `history`; returns their ids.
+fn forget_old_records(inner: &mut Inner, history: usize) -> Vec<String> {
+    let mut forgotten = Vec::new();
     let mut k = 0;
     while inner.jobs.len() > history && k < inner.order.len() {
         let finished = inner
             .jobs
             .get(&inner.order[k])
-            .is_none_or(|j| j.state.finished());
+            .is_none_or(|j| j.rec.state.finished());
         if finished {
             let id = inner.order.remove(k).unwrap_or_default();
             if let Some(r) = inner.jobs.remove(&id).and_then(|j| j.result) {
                 inner.result_bytes -= r.bytes();
             }
+            forgotten.push(id);
         } else {
             k += 1;
         }
     }
+    forgotten
 }
 
 #[derive(Serialize)]
@@ -676,26 +1071,27 @@ struct HistoryView {
 }
 
 fn status_view(id: &str, job: &Job) -> serde_json::Value {
-    let progress = match job.state {
+    let rec = &job.rec;
+    let progress = match rec.state {
         JobState::Running => job.control.progress.snapshot(),
-        _ => job.progress,
+        _ => rec.progress,
     };
     let view = StatusView {
         id,
-        status: job.state,
-        created_at: stamp(job.created_at),
-        started_at: job.started_at.map(stamp),
-        finished_at: job.finished_at.map(stamp),
+        status: rec.state,
+        created_at: stamp(rec.created_at),
+        started_at: rec.started_at.map(stamp),
+        finished_at: rec.finished_at.map(stamp),
         params: &job.params,
-        plan: &job.plan,
+        plan: &rec.plan,
         progress,
-        stats: &job.stats,
-        stop: job.stop,
-        warnings: &job.warnings,
-        error: job.error.as_ref(),
-        memory: job.memory,
-        parent: job.parent.as_deref(),
-        history: job
+        stats: &rec.stats,
+        stop: rec.stop,
+        warnings: &rec.warnings,
+        error: rec.error.as_ref(),
+        memory: rec.memory,
+        parent: rec.parent.as_deref(),
+        history: rec
             .history
             .iter()
             .map(|&(status, at)| HistoryView {
@@ -703,7 +1099,7 @@ fn status_view(id: &str, job: &Job) -> serde_json::Value {
                 at: stamp(at),
             })
             .collect(),
-        links: Links::of(id, &job.params, job.parent.as_deref()),
+        links: Links::of(id, &job.params, rec.parent.as_deref()),
     };
     serde_json::to_value(view).unwrap_or_default()
 }

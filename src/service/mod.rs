@@ -6,6 +6,7 @@ mod jobs;
 mod problem;
 mod routes;
 mod serve;
+mod store;
 mod upload;
 mod web;
 mod worker;
@@ -13,6 +14,8 @@ mod worker;
 pub use jobs::JobState;
 pub use problem::ApiError;
 pub use routes::{app, routes};
-pub use serve::{default_memory_budget, serve, shutdown_signal, Config, Service, ADMISSION_WAIT};
+pub use serve::{
+    default_memory_budget, serve, shutdown_signal, Config, Service, StoreConfig, ADMISSION_WAIT,
+};
 pub use web::asset_names;
 pub use worker::JobHook;

@@ -59,6 +59,12 @@ pub enum ApiError {
     /// A relight of a job that kept no transport.
     #[error("job {0} kept no transport to relight: submit it with keep_transport=true")]
     NoTransport(String),
+    /// A relight of a job whose transport a restart dropped (it is kept in memory only).
+    #[error("job {0} kept its transport in memory, which does not outlive a restart of the server: submit the scene again with keep_transport=true")]
+    TransportLost(String),
+    /// The durable job store could not record an accepted job.
+    #[error("the job could not be recorded: {0}")]
+    Store(String),
     /// A preview of a job whose result is not a baked .glb.
     #[error("job {0} was submitted with output=json: a preview draws the baked .glb (submit with output=gltf)")]
     NoPreview(String),
@@ -120,7 +126,14 @@ impl ApiError {
             NotFinished(_) => (StatusCode::CONFLICT, "not-finished", "Job has no result"),
             Expired(_) => (StatusCode::GONE, "expired", "Result expired"),
             NoFormFactors(_) => (StatusCode::NOT_FOUND, "no-form-factors", "No form factors"),
-            NoTransport(_) => (StatusCode::CONFLICT, "no-transport", "No transport kept"),
+            NoTransport(_) | TransportLost(_) => {
+                (StatusCode::CONFLICT, "no-transport", "No transport kept")
+            }
+            Store(_) => (
+                StatusCode::SERVICE_UNAVAILABLE,
+                "store-unavailable",
+                "Job store unavailable",
+            ),
             NoPreview(_) => (
                 StatusCode::CONFLICT,
                 "no-preview",

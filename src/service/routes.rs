@@ -15,7 +15,8 @@ use tracing::Level;
 
 use super::jobs::{links, JobResult, JobState};
 use super::problem::ApiError;
-use super::upload::{prepare, raw_params, read_body, scene_format, Admission};
+use super::store::Upload;
+use super::upload::{prepare, raw_params, read_body, scene_format, Admission, SceneFormat};
 use super::{Service, ADMISSION_WAIT};
 
 type AppState = Arc<Service>;
@@ -152,6 +153,8 @@ async fn submit(State(service): State<AppState>, req: Request) -> Result<Respons
         .map_err(|_| busy("every admission slot stayed busy (--admissions)"))?
         .map_err(|_| ApiError::ShuttingDown)?;
     let svc = service.clone();
+    // What a durable store keeps to solve the job again after a restart (shared, not copied).
+    let kept = bytes.clone();
     let input = tokio::task::spawn_blocking(move || {
         let admission = Admission {
             max_bytes: limit,
@@ -164,15 +167,29 @@ async fn submit(State(service): State<AppState>, req: Request) -> Result<Respons
     })
     .await
     .map_err(|e| ApiError::Internal(format!("upload validation task: {e}")))??;
-    accepted(&service, input)
+    accepted(&service, input, Some((format, kept))).await
 }
 
-/// Queues `input` and answers 202 with its URL in `Location`.
-fn accepted(service: &Service, input: super::jobs::JobInput) -> Result<Response, ApiError> {
+/// Queues `input` (recording it and its upload in the durable store first, off the async
+/// runtime) and answers 202 with its URL in `Location`.
+async fn accepted(
+    service: &AppState,
+    input: super::jobs::JobInput,
+    upload: Option<(SceneFormat, Bytes)>,
+) -> Result<Response, ApiError> {
     let params = input.params;
     let parent = input.relight.as_ref().map(|r| r.0.clone());
     let (elements, patches) = (input.mesh.elements.len(), input.mesh.patches.len());
-    let id = service.store.submit(input)?;
+    let svc = service.clone();
+    let id = tokio::task::spawn_blocking(move || {
+        let upload = upload.as_ref().map(|(format, bytes)| Upload {
+            content_type: format.media_type().to_string(),
+            bytes: &bytes[..],
+        });
+        svc.store.submit(input, upload.as_ref())
+    })
+    .await
+    .map_err(|e| ApiError::Internal(format!("job record task: {e}")))??;
     tracing::info!(job = %id, elements, patches, parent, "job accepted");
     let location = format!("/v1/jobs/{id}");
     let body = json!({"id": id, "status": "queued",
@@ -206,7 +223,7 @@ async fn relight(
         })
     })?;
     service.store.admissible()?;
-    let (kept, params) = service.store.kept(&id)?;
+    let (kept, params, given) = service.store.kept(&id)?;
     let svc = service.clone();
     let input = tokio::task::spawn_blocking(move || -> Result<_, ApiError> {
         let mut scene = (*kept.scene).clone();
@@ -236,7 +253,7 @@ async fn relight(
         Ok(super::jobs::JobInput::new(
             scene,
             mesh,
-            params,
+            (params, given),
             estimate,
             reservation,
             Some((id, kept.transport)),
@@ -244,7 +261,7 @@ async fn relight(
     })
     .await
     .map_err(|e| ApiError::Internal(format!("relight task: {e}")))??;
-    accepted(&service, input)
+    accepted(&service, input, None).await
 }
 
 async fn status(

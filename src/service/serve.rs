@@ -6,8 +6,22 @@ use std::sync::{Arc, Mutex};
 use std::thread::JoinHandle;
 
 use super::budget::Budget;
-use super::jobs::{JobStore, StoreLimits};
+use super::jobs::{JobStore, Pending, StoreLimits};
+use super::problem::ApiError;
+use super::store::{Durable, Sqlite};
+use super::upload::{format_of, prepare, Admission};
 use super::worker::{self, JobHook};
+
+/// Where the jobs live.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub enum StoreConfig {
+    /// In memory only: a restart forgets every job (tests, throw-away servers).
+    #[default]
+    Memory,
+    /// SQLite in this data directory (created on first start): jobs, uploads and results
+    /// outlive the process.
+    Sqlite(std::path::PathBuf),
+}
 
 /// How the service runs (the `serve` flags).
 #[derive(Clone)]
@@ -32,6 +46,8 @@ pub struct Config {
     pub admissions: usize,
     /// Called before each solve (see [`JobHook`]).
     pub hook: Option<JobHook>,
+    /// Where the jobs live.
+    pub store: StoreConfig,
 }
 
 /// How long an upload waits for an admission slot before it is refused: long enough to ride
@@ -62,6 +78,7 @@ impl Default for Config {
             memory_budget_bytes: default_memory_budget(),
             admissions: 2,
             hook: None,
+            store: StoreConfig::Memory,
         }
     }
 }
@@ -77,7 +94,9 @@ pub struct Service {
 }
 
 impl Service {
-    /// Builds the rayon pool and starts the workers.
+    /// Opens the store and reads its jobs back, builds the rayon pool and starts the
+    /// workers; the restored queued jobs are imported and meshed again on a thread of their
+    /// own and join the queue in their order.
     pub fn start(config: Config) -> std::io::Result<Arc<Service>> {
         let workers = config.workers.max(1);
         let pool = rayon::ThreadPoolBuilder::new()
@@ -87,20 +106,93 @@ impl Service {
             .panic_handler(|_| tracing::error!("a solver task panicked outside a job"))
             .build()
             .map_err(std::io::Error::other)?;
-        let store = Arc::new(JobStore::new(StoreLimits {
-            queue: config.queue,
-            result_budget: config.result_budget_bytes,
-            history: config.history.max(1),
-        }));
-        let threads = worker::start(store.clone(), Arc::new(pool), workers, config.hook)?;
-        Ok(Arc::new(Service {
+        let durable: Option<Box<dyn Durable>> = match &config.store {
+            StoreConfig::Memory => None,
+            StoreConfig::Sqlite(dir) => {
+                Some(Box::new(Sqlite::open(dir).map_err(std::io::Error::other)?))
+            }
+        };
+        match &durable {
+            Some(d) => tracing::info!(store = %d.describe(), "job store opened"),
+            None => tracing::info!("jobs kept in memory only (a restart forgets them)"),
+        }
+        let store = Arc::new(JobStore::new(
+            StoreLimits {
+                queue: config.queue,
+                result_budget: config.result_budget_bytes,
+                history: config.history.max(1),
+            },
+            durable,
+        ));
+        let pending = store.restore().map_err(std::io::Error::other)?;
+        let mut threads = worker::start(store.clone(), Arc::new(pool), workers, config.hook)?;
+        let service = Arc::new(Service {
             store,
             workers,
             max_upload_bytes: config.max_upload_bytes,
             budget: Budget::new(config.memory_budget_bytes),
             admissions: tokio::sync::Semaphore::new(config.admissions.max(1)),
-            threads: Mutex::new(threads),
-        }))
+            threads: Mutex::new(Vec::new()),
+        });
+        if !pending.is_empty() {
+            tracing::info!(jobs = pending.len(), "restoring queued jobs");
+            let svc = service.clone();
+            threads.push(
+                std::thread::Builder::new()
+                    .name("hemibake-restore".into())
+                    .spawn(move || svc.prepare_restored(pending))?,
+            );
+        }
+        *service.threads.lock().unwrap_or_else(|p| p.into_inner()) = threads;
+        Ok(service)
+    }
+
+    /// Imports and meshes the restored jobs again, in order, as an upload is; a job the
+    /// memory budget cannot hold yet waits for room (the workers free it as they finish).
+    fn prepare_restored(&self, pending: Vec<Pending>) {
+        for job in pending {
+            loop {
+                if !self.store.waiting(&job.id) {
+                    break;
+                }
+                let Some(format) = format_of(&job.upload.content_type) else {
+                    let e = ApiError::UnsupportedMediaType {
+                        got: job.upload.content_type.clone(),
+                    };
+                    self.store.fail_restored(&job.id, &e);
+                    break;
+                };
+                let raw = match job.given.raw() {
+                    Ok(raw) => raw,
+                    Err(e) => {
+                        self.store
+                            .fail_restored(&job.id, &ApiError::BadParameter(e));
+                        break;
+                    }
+                };
+                let admission = Admission {
+                    max_bytes: self.max_upload_bytes,
+                    reservation: self.budget.empty(),
+                    threads: self.workers,
+                    retry_after: 1,
+                    budget: &self.budget,
+                };
+                let bytes = axum::body::Bytes::from(job.upload.bytes.clone());
+                match prepare(bytes, format, &raw, admission) {
+                    Ok(input) => {
+                        self.store.requeue(&job.id, input);
+                        break;
+                    }
+                    Err(ApiError::Busy { .. }) => {
+                        std::thread::sleep(std::time::Duration::from_millis(200))
+                    }
+                    Err(e) => {
+                        self.store.fail_restored(&job.id, &e);
+                        break;
+                    }
+                }
+            }
+        }
     }
 
     /// Refuses new jobs (503) and cancels the queued and running ones.

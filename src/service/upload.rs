@@ -7,7 +7,7 @@ use axum::http::{header, HeaderMap};
 use http_body_util::{BodyExt, LengthLimitError, Limited};
 
 use super::budget::{Budget, Reservation};
-use super::jobs::JobInput;
+use super::jobs::{Given, JobInput};
 use super::problem::ApiError;
 use crate::mesh::{self, subdivide};
 use crate::params::{ParamError, RawParams};
@@ -23,23 +23,38 @@ pub enum SceneFormat {
     Json,
 }
 
-/// The declared content type, media-type parameters (`; charset=…`) ignored.
-pub fn scene_format(headers: &HeaderMap) -> Result<SceneFormat, ApiError> {
-    let raw = headers
-        .get(header::CONTENT_TYPE)
-        .map(|v| String::from_utf8_lossy(v.as_bytes()).into_owned())
-        .unwrap_or_default();
-    let essence = raw
+impl SceneFormat {
+    /// Its media type (as an upload is stored).
+    pub fn media_type(self) -> &'static str {
+        match self {
+            SceneFormat::Binary => "model/gltf-binary",
+            SceneFormat::Json => "model/gltf+json",
+        }
+    }
+}
+
+/// The format of a media type, parameters (`; charset=…`) and case ignored.
+pub fn format_of(media_type: &str) -> Option<SceneFormat> {
+    let essence = media_type
         .split(';')
         .next()
         .unwrap_or("")
         .trim()
         .to_ascii_lowercase();
     match essence.as_str() {
-        "model/gltf-binary" => Ok(SceneFormat::Binary),
-        "model/gltf+json" => Ok(SceneFormat::Json),
-        _ => Err(ApiError::UnsupportedMediaType { got: raw }),
+        "model/gltf-binary" => Some(SceneFormat::Binary),
+        "model/gltf+json" => Some(SceneFormat::Json),
+        _ => None,
     }
+}
+
+/// The declared content type, media-type parameters (`; charset=…`) ignored.
+pub fn scene_format(headers: &HeaderMap) -> Result<SceneFormat, ApiError> {
+    let raw = headers
+        .get(header::CONTENT_TYPE)
+        .map(|v| String::from_utf8_lossy(v.as_bytes()).into_owned())
+        .unwrap_or_default();
+    format_of(&raw).ok_or(ApiError::UnsupportedMediaType { got: raw })
 }
 
 /// Reads the whole body, refusing it (413) as soon as it passes `limit` bytes; a declared
@@ -182,10 +197,11 @@ pub fn prepare(
     let mesh = subdivide(&scene, &params.mesh).map_err(ParamError::from)?;
     drop(bytes);
     reservation.resize(estimate.total());
+    let given = Given::new(raw, scene.bounds().diagonal());
     Ok(JobInput::new(
         scene,
         mesh,
-        params,
+        (params, given),
         estimate,
         reservation,
         None,

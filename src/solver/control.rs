@@ -7,7 +7,7 @@ use std::sync::Arc;
 use serde::Serialize;
 
 /// What a solve is doing (an extension of API.md's `progress`).
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, serde::Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum Stage {
     /// Not started (a queued job; its mesh was made when it was accepted).
@@ -47,7 +47,7 @@ pub struct Progress {
 }
 
 /// A copy of the progress at one moment (the `progress` object of the job status).
-#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, serde::Deserialize)]
 pub struct ProgressSnapshot {
     pub shots: u64,
     pub unshot_fraction: f64,
@@ -117,7 +117,7 @@ impl Control {
 }
 
 /// Why a solve ended.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, serde::Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum StopReason {
     /// Unshot power fell below the tolerance.

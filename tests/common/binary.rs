@@ -19,9 +19,14 @@ pub struct Binary {
 
 impl Binary {
     /// Starts `hemibake serve --addr 127.0.0.1:0 ARGS` and waits for its listening line.
+    /// Jobs are kept in memory unless ARGS name a store or a data directory (the default
+    /// data directory is the user's own, not a test's).
     pub fn spawn(args: &[&str]) -> Binary {
+        let stored = args.iter().any(|a| *a == "--store" || *a == "--data-dir");
+        let memory: &[&str] = if stored { &[] } else { &["--store", "memory"] };
         let mut child = Command::new(env!("CARGO_BIN_EXE_hemibake"))
             .args(["serve", "--addr", "127.0.0.1:0"])
+            .args(memory)
             .args(args)
             .env("RUST_LOG", "info")
             .stderr(Stdio::piped())

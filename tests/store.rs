@@ -1,0 +1,312 @@
+//! The durable job store, with real `hemibake serve` processes on one data directory: a
+//! server killed with SIGKILL (during a solve, with jobs queued behind it, and in the middle
+//! of uploads) and started again keeps every job it answered with a 202, solves each exactly
+//! once to the result an uninterrupted run gives, and serves the results it had finished.
+#![cfg(feature = "server")]
+
+mod common;
+
+use std::collections::BTreeMap;
+use std::io::Write;
+use std::path::PathBuf;
+use std::time::{Duration, Instant};
+
+use common::binary::Binary;
+use hemibake::scenes;
+use reqwest::blocking::Client;
+use serde_json::Value;
+
+/// A few seconds of solving on one worker: long enough to be killed while it runs.
+const LONG: &str = "resolution=256&element_size=0.04&tolerance=0.0002&batch=1";
+/// Milliseconds.
+const QUICK: &str = "resolution=32&element_size=0.25&patch_size=0.5";
+
+fn data_dir(test: &str) -> PathBuf {
+    let dir = std::env::temp_dir().join(format!("hemibake-store-{}-{test}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    dir
+}
+
+fn client() -> Client {
+    Client::builder()
+        .timeout(Duration::from_secs(60))
+        .build()
+        .unwrap()
+}
+
+fn stored(dir: &std::path::Path) -> Binary {
+    Binary::spawn(&["--workers", "1", "--data-dir", dir.to_str().unwrap()])
+}
+
+fn submit(c: &Client, server: &Binary, glb: &[u8], query: &str) -> String {
+    let r = c
+        .post(server.url(&format!("/v1/jobs?{query}")))
+        .header("content-type", "model/gltf-binary")
+        .body(glb.to_vec())
+        .send()
+        .unwrap();
+    assert_eq!(r.status(), 202);
+    r.json::<Value>().unwrap()["id"]
+        .as_str()
+        .unwrap()
+        .to_string()
+}
+
+fn status(c: &Client, server: &Binary, id: &str) -> Value {
+    let r = c.get(server.url(&format!("/v1/jobs/{id}"))).send().unwrap();
+    assert_eq!(r.status(), 200, "job {id}");
+    r.json().unwrap()
+}
+
+fn wait_for(c: &Client, server: &Binary, id: &str, what: impl Fn(&Value) -> bool) -> Value {
+    let start = Instant::now();
+    loop {
+        let s = status(c, server, id);
+        if what(&s) {
+            return s;
+        }
+        assert!(
+            start.elapsed() < Duration::from_secs(300),
+            "job {id} stuck: {s}"
+        );
+        std::thread::sleep(Duration::from_millis(50));
+    }
+}
+
+fn succeeded(c: &Client, server: &Binary, id: &str) -> Value {
+    let s = wait_for(c, server, id, |s| {
+        s["status"] != "queued" && s["status"] != "running"
+    });
+    assert_eq!(s["status"], "succeeded", "{s}");
+    s
+}
+
+/// The baked geometry and colours of a result (the GLB's binary chunk): what must be
+/// identical between runs (the JSON chunk also holds the run's timings).
+fn baked(c: &Client, server: &Binary, id: &str) -> Vec<u8> {
+    let r = c
+        .get(server.url(&format!("/v1/jobs/{id}/result")))
+        .send()
+        .unwrap();
+    assert_eq!(r.status(), 200, "result of {id}");
+    let glb = r.bytes().unwrap().to_vec();
+    let json_len = u32::from_le_bytes(glb[12..16].try_into().unwrap()) as usize;
+    glb[20 + json_len + 8..].to_vec()
+}
+
+fn states(s: &Value) -> Vec<String> {
+    s["history"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|h| h["status"].as_str().unwrap().to_string())
+        .collect()
+}
+
+/// What the same jobs give on a server that is never interrupted (kept in memory).
+fn uninterrupted(jobs: &[(&[u8], &str)]) -> Vec<Vec<u8>> {
+    let server = Binary::spawn(&["--workers", "1"]);
+    let c = client();
+    let ids: Vec<String> = jobs
+        .iter()
+        .map(|(glb, q)| submit(&c, &server, glb, q))
+        .collect();
+    ids.iter()
+        .map(|id| {
+            succeeded(&c, &server, id);
+            baked(&c, &server, id)
+        })
+        .collect()
+}
+
+#[test]
+fn a_killed_server_keeps_its_results_and_solves_every_accepted_job_again_exactly_once() {
+    let dir = data_dir("kill");
+    let c = client();
+    let cornell = scenes::cornell_box().to_glb();
+    let squares = scenes::parallel_squares(1.0).to_glb();
+    let reference = uninterrupted(&[(&squares, QUICK), (&cornell, LONG), (&squares, QUICK)]);
+
+    let mut first = stored(&dir);
+    let done = submit(&c, &first, &squares, QUICK);
+    succeeded(&c, &first, &done);
+    assert_eq!(baked(&c, &first, &done), reference[0]);
+    let long = submit(&c, &first, &cornell, LONG);
+    let queued = submit(&c, &first, &squares, &format!("{QUICK}&output=gltf"));
+    wait_for(&c, &first, &long, |s| {
+        s["status"] == "running" && s["progress"]["shots"].as_u64() > Some(0)
+    });
+    assert_eq!(status(&c, &first, &queued)["status"], "queued");
+    first.child.kill().unwrap();
+    first.child.wait().unwrap();
+
+    let second = stored(&dir);
+    // The finished job and its result are there, as they were.
+    let s = status(&c, &second, &done);
+    assert_eq!(s["status"], "succeeded");
+    assert_eq!(baked(&c, &second, &done), reference[0]);
+    // The one that was running runs again from the start, and the queued one after it.
+    let s = succeeded(&c, &second, &long);
+    assert_eq!(
+        states(&s),
+        [
+            "queued",
+            "running",
+            "interrupted",
+            "queued",
+            "running",
+            "succeeded"
+        ],
+        "{s}"
+    );
+    assert_eq!(baked(&c, &second, &long), reference[1]);
+    let s = succeeded(&c, &second, &queued);
+    assert_eq!(states(&s), ["queued", "running", "succeeded"]);
+    assert_eq!(baked(&c, &second, &queued), reference[2]);
+    // The event stream replays the whole history, the interruption included.
+    let events = c
+        .get(second.url(&format!("/v1/jobs/{long}/events")))
+        .send()
+        .unwrap()
+        .text()
+        .unwrap();
+    assert!(events.contains("\"status\":\"interrupted\""), "{events}");
+    drop(second);
+
+    // A third start finds the same, with nothing run twice.
+    let third = stored(&dir);
+    let all: Vec<Value> = c.get(third.url("/v1/jobs")).send().unwrap().json().unwrap();
+    let ids: Vec<&str> = all.iter().map(|s| s["id"].as_str().unwrap()).collect();
+    assert_eq!(ids, [done.as_str(), long.as_str(), queued.as_str()]);
+    for s in &all {
+        let n = states(s).iter().filter(|x| *x == "succeeded").count();
+        assert_eq!((s["status"].as_str(), n), (Some("succeeded"), 1), "{s}");
+    }
+    assert_eq!(baked(&c, &third, &long), reference[1]);
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn a_server_killed_during_uploads_loses_none_it_answered() {
+    let dir = data_dir("uploads");
+    let squares = scenes::parallel_squares(1.0).to_glb();
+    let reference = uninterrupted(&[(&squares, QUICK)]).remove(0);
+    let mut first = stored(&dir);
+
+    // An upload cut off by the kill: its request never gets an answer.
+    let addr = first.base.trim_start_matches("http://").to_string();
+    let mut half = std::net::TcpStream::connect(&addr).unwrap();
+    write!(
+        half,
+        "POST /v1/jobs?{QUICK} HTTP/1.1\r\nhost: {addr}\r\ncontent-type: model/gltf-binary\r\n\
+         content-length: {}\r\n\r\n",
+        squares.len()
+    )
+    .unwrap();
+    half.write_all(&squares[..squares.len() / 2]).unwrap();
+
+    // Submissions from four clients at once while the server is killed.
+    let base = first.base.clone();
+    let answered = std::sync::Arc::new(std::sync::Mutex::new(Vec::<String>::new()));
+    let clients: Vec<_> = (0..4)
+        .map(|_| {
+            let (base, glb, answered) = (base.clone(), squares.clone(), answered.clone());
+            std::thread::spawn(move || {
+                let c = Client::builder()
+                    .timeout(Duration::from_secs(10))
+                    .build()
+                    .unwrap();
+                for _ in 0..50 {
+                    let sent = c
+                        .post(format!("{base}/v1/jobs?{QUICK}"))
+                        .header("content-type", "model/gltf-binary")
+                        .body(glb.clone())
+                        .send();
+                    match sent {
+                        Ok(r) if r.status() == 202 => {
+                            let id = r.json::<Value>().unwrap()["id"]
+                                .as_str()
+                                .unwrap()
+                                .to_string();
+                            answered.lock().unwrap().push(id);
+                        }
+                        Ok(r) if r.status() == 429 => std::thread::sleep(Duration::from_millis(20)),
+                        Ok(r) => panic!("{}", r.status()),
+                        Err(_) => return, // the server is gone
+                    }
+                }
+            })
+        })
+        .collect();
+    let start = Instant::now();
+    while answered.lock().unwrap().len() < 12 {
+        assert!(start.elapsed() < Duration::from_secs(60));
+        std::thread::sleep(Duration::from_millis(5));
+    }
+    first.child.kill().unwrap();
+    first.child.wait().unwrap();
+    for t in clients {
+        t.join().unwrap();
+    }
+    drop(half);
+    let answered = answered.lock().unwrap().clone();
+
+    let second = stored(&dir);
+    let c = client();
+    for id in &answered {
+        succeeded(&c, &second, id);
+        assert_eq!(baked(&c, &second, id), reference, "job {id}");
+    }
+    // Nothing but what was answered (the cut-off upload left no job), each solved once.
+    let all: Vec<Value> = c
+        .get(second.url("/v1/jobs"))
+        .send()
+        .unwrap()
+        .json()
+        .unwrap();
+    let mut seen: BTreeMap<String, usize> = BTreeMap::new();
+    for s in &all {
+        let id = s["id"].as_str().unwrap().to_string();
+        let n = states(s).iter().filter(|x| *x == "succeeded").count();
+        seen.insert(id, n);
+    }
+    // A job accepted in the instant of the kill, whose 202 never reached its client, may be
+    // there too; every job answered is, and none was solved twice.
+    for id in &answered {
+        assert_eq!(seen.get(id), Some(&1), "job {id}");
+    }
+    assert!(
+        seen.len() <= answered.len() + 4,
+        "{} jobs, {} answered",
+        seen.len(),
+        answered.len()
+    );
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn a_stopped_server_runs_its_queued_jobs_when_it_starts_again() {
+    // SIGTERM stops the solves; with a store, the jobs are not cancelled but run again.
+    let dir = data_dir("term");
+    let c = client();
+    let cornell = scenes::cornell_box().to_glb();
+    let mut first = stored(&dir);
+    let long = submit(&c, &first, &cornell, LONG);
+    wait_for(&c, &first, &long, |s| s["status"] == "running");
+    let status = first.terminate(Duration::from_secs(30));
+    assert!(status.success());
+    let second = stored(&dir);
+    let s = succeeded(&c, &second, &long);
+    assert_eq!(
+        states(&s),
+        [
+            "queued",
+            "running",
+            "interrupted",
+            "queued",
+            "running",
+            "succeeded"
+        ]
+    );
+    let _ = std::fs::remove_dir_all(&dir);
+}
