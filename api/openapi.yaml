@@ -23,6 +23,7 @@ paths:
     get:
       tags: [page]
       operationId: webPage
+      security: []
       summary: The web page, a client of this API for people.
       description: |
         An HTML page served by the binary itself: its scripts, styles and icon are under
@@ -41,6 +42,7 @@ paths:
     get:
       tags: [page]
       operationId: webAsset
+      security: []
       summary: One of the web page's files.
       parameters:
         - name: asset
@@ -64,6 +66,7 @@ paths:
     get:
       tags: [service]
       operationId: healthz
+      security: []
       summary: Liveness and load.
       responses:
         "200":
@@ -464,7 +467,19 @@ paths:
               schema: {$ref: "#/components/schemas/Problem"}
         "410": {$ref: "#/components/responses/Expired"}
         "413": {$ref: "#/components/responses/PayloadTooLarge"}
+# A server started with --require-token, or on an address other machines can reach, needs
+# `Authorization: Bearer TOKEN` on every request but /healthz and the web page's files, and
+# answers 401 (problem type urn:hemibake:problem:unauthorized, WWW-Authenticate: Bearer)
+# without it; a loopback server started without a token needs none.
+security:
+  - {}
+  - bearerAuth: []
 components:
+  securitySchemes:
+    bearerAuth:
+      type: http
+      scheme: bearer
+      description: the token given to `hemibake serve` with --token-file or HEMIBAKE_TOKEN
   parameters:
     id:
       name: id

@@ -153,6 +153,12 @@ fn the_page_works_in_a_real_browser() {
         }
     };
     let server = Server::start(config());
+    // The same page on a server that requires a token.
+    const TOKEN: &str = "browser-test-token";
+    let guarded = Server::start(Config {
+        token: Some(hemibake::service::Token::new(TOKEN).unwrap()),
+        ..config()
+    });
     let out = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("target/browser");
     let scenes_dir = out.join("scenes");
     std::fs::create_dir_all(&scenes_dir).unwrap();
@@ -166,6 +172,8 @@ fn the_page_works_in_a_real_browser() {
         .arg(&server.base)
         .arg(&scenes_dir)
         .arg(&out)
+        .arg(&guarded.base)
+        .arg(TOKEN)
         .env("HEMIBAKE_CHROMIUM", &chromium)
         .current_dir(&dir)
         .stdout(std::process::Stdio::piped())

@@ -19,6 +19,16 @@ function rememberName(id, name) {
   sessionStorage.setItem("hemibake-names", JSON.stringify([...names]));
 }
 
+/** The bearer token a server started with --require-token (or off loopback) wants, kept
+ *  for this tab only. With one, event streams are not used (EventSource cannot send a
+ *  header): the list's polling keeps the cards current instead. */
+let token = sessionStorage.getItem("hemibake-token") || "";
+
+function withToken(options = {}) {
+  if (!token) return options;
+  return { ...options, headers: { ...(options.headers || {}), authorization: `Bearer ${token}` } };
+}
+
 /** Jobs shown: id → {status, element, parts, stream}. */
 const jobs = new Map();
 let viewer = null;
@@ -49,16 +59,63 @@ async function problemOf(response) {
   return new Problem(`${response.status} ${response.statusText}`, text.slice(0, 500), response.status);
 }
 
-/** fetch, with any non-2xx answer thrown as a Problem. */
+/** fetch (with the token, if any), with any non-2xx answer thrown as a Problem; a 401
+ *  also asks for the token. */
 async function api(path, options) {
   let response;
   try {
-    response = await fetch(path, options);
+    response = await fetch(path, withToken(options));
   } catch (e) {
     throw new Problem("The service does not answer", `${path}: ${e.message}`, 0);
   }
+  if (response.status === 401) askForToken();
   if (!response.ok) throw await problemOf(response);
   return response;
+}
+
+function askForToken() {
+  const panel = $("token-panel");
+  if (!panel.hidden) return;
+  panel.hidden = false;
+  $("token").focus();
+}
+
+function setupToken() {
+  $("token-form").addEventListener("submit", (e) => {
+    e.preventDefault();
+    token = $("token").value.trim();
+    sessionStorage.setItem("hemibake-token", token);
+    $("token").value = "";
+    $("token-panel").hidden = true;
+    say("info", "Token set", "it is sent with every request from this tab");
+    refresh();
+  });
+}
+
+/** A download or image the browser would fetch by itself, fetched with the token instead:
+ *  a blob: URL of it. */
+async function blobUrl(path) {
+  const blob = await (await api(path)).blob();
+  return URL.createObjectURL(blob);
+}
+
+/** A link that downloads `path`; with a token, through fetch. */
+function downloadLink(path, filename, text) {
+  const a = element("a", { href: path, download: filename, textContent: text });
+  a.addEventListener("click", (e) => {
+    if (!token) return;
+    e.preventDefault();
+    blobUrl(path)
+      .then((url) => {
+        const save = element("a", { href: url, download: filename });
+        document.body.append(save);
+        save.click();
+        save.remove();
+        setTimeout(() => URL.revokeObjectURL(url), 10000);
+      })
+      .catch(fail);
+  });
+  return a;
 }
 
 function say(kind, title, detail) {
@@ -261,13 +318,13 @@ function actions(id, status) {
         onclick: () => view(id).catch(fail),
       }));
     }
-    out.push(element("a", {
-      href: status.links.result,
-      download: json ? `${base}.json` : `${base}.baked.glb`,
-      textContent: json ? "Download JSON" : "Download .glb",
-    }));
+    out.push(downloadLink(
+      status.links.result,
+      json ? `${base}.json` : `${base}.baked.glb`,
+      json ? "Download JSON" : "Download .glb",
+    ));
     if (status.links.form_factors) {
-      out.push(element("a", { href: status.links.form_factors, download: `${base}.form-factors`, textContent: "Form factors" }));
+      out.push(downloadLink(status.links.form_factors, `${base}.form-factors`, "Form factors"));
     }
   }
   const button = element("button", {
@@ -315,12 +372,14 @@ function show(status) {
     parts.facts.replaceChildren(...facts(status));
     parts.actions.replaceChildren(...actions(id, status));
     if (status.status === "succeeded" && status.params.output !== "json" && !parts.preview) {
+      const src = `/v1/jobs/${id}/preview.png?width=${PREVIEW.width}&height=${PREVIEW.height}`;
       parts.preview = element("img", {
-        src: `/v1/jobs/${id}/preview.png?width=${PREVIEW.width}&height=${PREVIEW.height}`,
         alt: `Preview of the bake of job ${id}`,
         width: PREVIEW.width / 2,
         height: PREVIEW.height / 2,
       });
+      if (token) blobUrl(src).then((url) => { parts.preview.src = url; }).catch(fail);
+      else parts.preview.src = src;
       parts.body.prepend(parts.preview);
     }
   }
@@ -332,7 +391,7 @@ function show(status) {
  *  the final status event replaces it and ends the stream. */
 function follow(job) {
   const open = [...jobs.values()].filter((j) => j.stream).length;
-  if (job.stream || open >= MAX_STREAMS) return;
+  if (token || job.stream || open >= MAX_STREAMS) return;
   const id = job.status.id;
   const stream = new EventSource(`/v1/jobs/${id}/events`);
   job.stream = stream;
@@ -438,6 +497,7 @@ async function view(id) {
 
 // ---- start -----------------------------------------------------------------------------
 
+setupToken();
 setupForm();
 refresh();
 setInterval(refresh, POLL_MS);

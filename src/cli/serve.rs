@@ -6,7 +6,7 @@ use std::net::SocketAddr;
 use clap::{Args, ValueEnum};
 use std::path::PathBuf;
 
-use hemibake::service::{serve, shutdown_signal, Config, Service, StoreConfig};
+use hemibake::service::{serve, shutdown_signal, Config, Service, StoreConfig, Token};
 
 use super::CliError;
 
@@ -47,6 +47,13 @@ pub struct ServeArgs {
     /// else $XDG_DATA_HOME/hemibake, else ~/.local/share/hemibake]
     #[arg(long)]
     pub data_dir: Option<std::path::PathBuf>,
+    /// File holding the bearer token that every request but /healthz and the web page's
+    /// files must carry (else HEMIBAKE_TOKEN); required when --addr is not a loopback address
+    #[arg(long)]
+    pub token_file: Option<PathBuf>,
+    /// Require the token on a loopback address too
+    #[arg(long)]
+    pub require_token: bool,
     /// Log lines as text or as JSON objects (levels from RUST_LOG, default info)
     #[arg(long, value_enum, default_value_t = LogFormat::Text)]
     pub log_format: LogFormat,
@@ -81,6 +88,36 @@ fn default_data_dir() -> Result<PathBuf, CliError> {
 }
 
 impl ServeArgs {
+    /// The token from --token-file or HEMIBAKE_TOKEN; an error where one is needed and
+    /// there is none (a server reachable from other machines, or --require-token).
+    fn token(&self) -> Result<Option<Token>, CliError> {
+        let secret = match &self.token_file {
+            Some(path) => Some(std::fs::read_to_string(path).map_err(|e| {
+                CliError::Other(format!("cannot read --token-file {}: {e}", path.display()))
+            })?),
+            None => std::env::var("HEMIBAKE_TOKEN")
+                .ok()
+                .filter(|t| !t.is_empty()),
+        };
+        let needed = self.require_token || !self.addr.ip().is_loopback();
+        match secret {
+            Some(secret) => Token::new(&secret)
+                .map(Some)
+                .map_err(|e| CliError::Other(format!("bad token: {e}"))),
+            None if needed => Err(CliError::BadArguments(format!(
+                "refusing to serve on {} without a token: {}give one with --token-file FILE \
+                 or HEMIBAKE_TOKEN (clients send Authorization: Bearer TOKEN)",
+                self.addr,
+                if self.require_token {
+                    "--require-token is set; "
+                } else {
+                    "the address is reachable from other machines; "
+                }
+            ))),
+            None => Ok(None),
+        }
+    }
+
     fn store(&self) -> Result<StoreConfig, CliError> {
         Ok(match self.store.as_str() {
             "memory" => StoreConfig::Memory,
@@ -107,6 +144,7 @@ impl ServeArgs {
             admissions: self.admissions as usize,
             hook: None,
             store: self.store()?,
+            token: self.token()?,
         })
     }
 }

@@ -1,6 +1,7 @@
 //! The HTTP solving service (`hemibake serve`): an axum router over a job store, with
 //! workers that solve on a dedicated rayon pool. Only this module depends on axum and tokio.
 
+mod auth;
 mod budget;
 mod jobs;
 mod problem;
@@ -11,6 +12,7 @@ mod upload;
 mod web;
 mod worker;
 
+pub use auth::Token;
 pub use jobs::JobState;
 pub use problem::ApiError;
 pub use routes::{app, routes};

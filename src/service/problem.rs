@@ -62,6 +62,9 @@ pub enum ApiError {
     /// A relight of a job whose transport a restart dropped (it is kept in memory only).
     #[error("job {0} kept its transport in memory, which does not outlive a restart of the server: submit the scene again with keep_transport=true")]
     TransportLost(String),
+    /// A request without the server's bearer token, or with another.
+    #[error("{0}")]
+    Unauthorized(String),
     /// The durable job store could not record an accepted job.
     #[error("the job could not be recorded: {0}")]
     Store(String),
@@ -129,6 +132,7 @@ impl ApiError {
             NoTransport(_) | TransportLost(_) => {
                 (StatusCode::CONFLICT, "no-transport", "No transport kept")
             }
+            Unauthorized(_) => (StatusCode::UNAUTHORIZED, "unauthorized", "Token required"),
             Store(_) => (
                 StatusCode::SERVICE_UNAVAILABLE,
                 "store-unavailable",
@@ -222,6 +226,12 @@ impl IntoResponse for ApiError {
         );
         if let ApiError::QueueFull { retry_after, .. } | ApiError::Busy { retry_after, .. } = self {
             headers.insert(header::RETRY_AFTER, HeaderValue::from(retry_after));
+        }
+        if let ApiError::Unauthorized(_) = self {
+            headers.insert(
+                header::WWW_AUTHENTICATE,
+                HeaderValue::from_static("Bearer realm=\"hemibake\""),
+            );
         }
         response
     }

@@ -74,6 +74,10 @@ pub fn app(service: Arc<Service>) -> Router {
     router
         .fallback(not_found)
         .method_not_allowed_fallback(method_not_allowed)
+        .layer(axum::middleware::from_fn_with_state(
+            service.clone(),
+            super::auth::require,
+        ))
         .with_state(service)
         .layer(PropagateRequestIdLayer::x_request_id())
         .layer(trace)

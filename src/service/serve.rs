@@ -5,6 +5,7 @@ use std::future::Future;
 use std::sync::{Arc, Mutex};
 use std::thread::JoinHandle;
 
+use super::auth::Token;
 use super::budget::Budget;
 use super::jobs::{JobStore, Pending, StoreLimits};
 use super::problem::ApiError;
@@ -48,6 +49,9 @@ pub struct Config {
     pub hook: Option<JobHook>,
     /// Where the jobs live.
     pub store: StoreConfig,
+    /// The bearer token every request but `/healthz` and the page's files must carry
+    /// (`401` otherwise); `None`: no check.
+    pub token: Option<Token>,
 }
 
 /// How long an upload waits for an admission slot before it is refused: long enough to ride
@@ -79,6 +83,7 @@ impl Default for Config {
             admissions: 2,
             hook: None,
             store: StoreConfig::Memory,
+            token: None,
         }
     }
 }
@@ -90,6 +95,7 @@ pub struct Service {
     pub(super) max_upload_bytes: usize,
     pub(super) budget: Arc<Budget>,
     pub(super) admissions: tokio::sync::Semaphore,
+    pub(super) token: Option<Token>,
     threads: Mutex<Vec<JoinHandle<()>>>,
 }
 
@@ -132,6 +138,7 @@ impl Service {
             max_upload_bytes: config.max_upload_bytes,
             budget: Budget::new(config.memory_budget_bytes),
             admissions: tokio::sync::Semaphore::new(config.admissions.max(1)),
+            token: config.token,
             threads: Mutex::new(Vec::new()),
         });
         if !pending.is_empty() {

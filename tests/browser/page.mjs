@@ -5,17 +5,19 @@
 // cancels and deletes a running job, sees a job submitted by another client, and fails on
 // any JavaScript error or console error.
 //
-//   node page.mjs BASE_URL SCENES_DIR OUT_DIR
+//   node page.mjs BASE_URL SCENES_DIR OUT_DIR [TOKEN_BASE_URL TOKEN]
 //
 // SCENES_DIR holds cornell_box.glb and long.glb (a scene that runs for a while); OUT_DIR
-// receives page.png (the README's screenshot) and viewer.png. tests/browser.rs runs it
-// against a server of its own.
+// receives page.png (the README's screenshot) and viewer.png. With TOKEN_BASE_URL (a server
+// started with --require-token) and its TOKEN, the page is also used there: it asks for the
+// token, then submits and shows a preview fetched with it. tests/browser.rs runs it against
+// servers of its own.
 
 import { chromium } from "playwright-core";
 import { readFileSync, mkdirSync, writeFileSync } from "node:fs";
 import { join } from "node:path";
 
-const [base, scenes, out] = process.argv.slice(2);
+const [base, scenes, out, tokenBase, token] = process.argv.slice(2);
 if (!base || !scenes || !out) {
   console.error("usage: node page.mjs BASE_URL SCENES_DIR OUT_DIR");
   process.exit(2);
@@ -182,6 +184,8 @@ try {
   check(gone.status === 404, "Delete removes it from the server");
 
   check(expected.length === 0, "the broken upload's 422 was the one network error logged");
+
+  if (tokenBase) await withToken(context);
 } catch (e) {
   failure = e;
 } finally {
@@ -227,6 +231,41 @@ async function colours(page, png) {
     }
     return { ...share, distinct: distinct.size, width, height };
   }, png.toString("base64"));
+}
+
+/** The page on a server that requires a token: it asks for it, and once given uses it for
+ *  every request (no event streams then: the list's polling follows the job). */
+async function withToken(context) {
+  const page = await context.newPage();
+  page.on("pageerror", (e) => errors.push(`page error: ${e.message}`));
+  page.on("console", (m) => {
+    // Until the token is given, every poll's 401 is logged by Chromium as a failed load.
+    if (m.type() !== "error" || /status of 401/.test(m.text())) return;
+    errors.push(`console error (token page): ${m.text()}`);
+  });
+  await page.goto(tokenBase + "/");
+  await page.locator("#token-panel:not([hidden])").waitFor({ timeout: LONG });
+  check(await page.evaluate(() => document.activeElement.id === "token"), "a 401 asks for the token, focused");
+  const message = await page.locator("#message").textContent();
+  check(message.includes("Token required"), `the 401's problem is shown ("${message}")`);
+  await page.keyboard.type(token);
+  await page.keyboard.press("Enter");
+  await page.locator("#token-panel[hidden]").waitFor({ state: "attached", timeout: LONG });
+  await page.setInputFiles("#scene", join(scenes, "cornell_box.glb"));
+  await page.selectOption("#quality", "draft");
+  await page.click("#submit");
+  const submitted = page.locator("#message.info .detail");
+  await page.locator("#message.info .title", { hasText: "Submitted" }).waitFor({ timeout: LONG });
+  const id = (await submitted.textContent()).replace("job ", "").trim();
+  await page.locator(`li[data-job="${id}"][data-status="succeeded"]`).waitFor({ timeout: LONG });
+  check(true, "with the token, a job is submitted and followed to succeeded");
+  await page.waitForFunction((sel) => {
+    const i = document.querySelector(sel);
+    return i && i.complete && i.naturalWidth > 0 && i.src.startsWith("blob:");
+  }, `li[data-job="${id}"] img`, { timeout: LONG });
+  const img = page.locator(`li[data-job="${id}"] img`);
+  walls(await colours(page, await img.screenshot()), "the preview fetched with the token");
+  await page.close();
 }
 
 function walls(c, what) {

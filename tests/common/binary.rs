@@ -22,6 +22,11 @@ impl Binary {
     /// Jobs are kept in memory unless ARGS name a store or a data directory (the default
     /// data directory is the user's own, not a test's).
     pub fn spawn(args: &[&str]) -> Binary {
+        Binary::spawn_with(args, &[])
+    }
+
+    /// [`spawn`](Self::spawn) with these environment variables set.
+    pub fn spawn_with(args: &[&str], env: &[(&str, &str)]) -> Binary {
         let stored = args.iter().any(|a| *a == "--store" || *a == "--data-dir");
         let memory: &[&str] = if stored { &[] } else { &["--store", "memory"] };
         let mut child = Command::new(env!("CARGO_BIN_EXE_hemibake"))
@@ -29,6 +34,8 @@ impl Binary {
             .args(memory)
             .args(args)
             .env("RUST_LOG", "info")
+            .env_remove("HEMIBAKE_TOKEN")
+            .envs(env.iter().copied())
             .stderr(Stdio::piped())
             .spawn()
             .unwrap();
