@@ -123,6 +123,7 @@ paths:
         - {$ref: "#/components/parameters/force_full"}
         - {$ref: "#/components/parameters/keep_transport"}
         - {$ref: "#/components/parameters/quality"}
+        - {$ref: "#/components/parameters/cache"}
       requestBody:
         required: true
         content:
@@ -134,11 +135,18 @@ paths:
               description: a glTF 2.0 document whose buffers are data URIs
       responses:
         "202":
-          description: Accepted and queued.
+          description: |
+            Accepted and queued; or, when a succeeded job has the same result cache key (the
+            scene's bytes, the effective parameters after presets and defaults, the solver
+            version), answered at once: a new job already `succeeded` with that result
+            (`cached: true`, `X-Cache: hit`), also across restarts on the same store.
           headers:
             Location:
               description: the job's status URL
               schema: {type: string, example: /v1/jobs/5f0c2d0e8c8b4d6c9f1e2a3b4c5d6e7f}
+            X-Cache:
+              description: hit (answered from a stored result) or miss (queued to solve)
+              schema: {enum: [hit, miss]}
           content:
             application/json:
               schema:
@@ -146,7 +154,8 @@ paths:
                 required: [id, status, links]
                 properties:
                   id: {type: string}
-                  status: {const: queued}
+                  status: {enum: [queued, succeeded]}
+                  cached: {const: true, description: "present on a cache hit"}
                   links: {$ref: "#/components/schemas/Links"}
           links:
             GetJob:
@@ -595,6 +604,11 @@ components:
       in: query
       description: "keep the transport (every patch's row once, from the geometry alone, and each punctual light's factor per element) for relighting; the bake then solves with those rows (README: relighting); its size is estimated before the solve (memory.estimated_bytes); not with form_factors, aggregate or ff_format"
       schema: {type: boolean, default: false}
+    cache:
+      name: cache
+      in: query
+      description: "false: solve even when a succeeded job has the same key (the result cache); not a solve parameter, so not part of the key"
+      schema: {type: boolean, default: true}
     quality:
       name: quality
       in: query

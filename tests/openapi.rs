@@ -1,6 +1,6 @@
 //! `api/openapi.yaml` and the router agree: every route of the router is in the spec and
 //! every path and method of the spec is served; the solve parameters of the spec are exactly
-//! the ones the service accepts; every file the spec refers to exists.
+//! the ones the service accepts (and `cache`); every file the spec refers to exists.
 #![cfg(feature = "server")]
 
 use std::collections::BTreeSet;
@@ -70,8 +70,10 @@ fn the_spec_lists_exactly_the_solve_parameters() {
             name.to_string()
         })
         .collect();
+    // Besides the solve parameters, the one submission option: `cache`.
     let names: BTreeSet<String> = hemibake::params::NAMES
         .iter()
+        .chain(&["cache"])
         .map(|s| s.to_string())
         .collect();
     assert_eq!(params, names);

@@ -467,7 +467,8 @@ fn results_beyond_the_budget_expire_oldest_first() {
         server.get(&format!("/v1/jobs/{first}/result")).status(),
         200
     );
-    let second = server.submit(squares(1.0), QUICK);
+    // Solved again (not answered from the cache by the first's result).
+    let second = server.submit(squares(1.0), &format!("{QUICK}&cache=false"));
     server.wait_for(&second, "succeeded", LONG);
     assert_eq!(server.status(&first)["status"], "expired");
     problem(server.get(&format!("/v1/jobs/{first}/result")), 410);

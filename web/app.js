@@ -271,6 +271,7 @@ function facts(status) {
   }
   if (s.elements !== undefined) row("elements / patches", `${fmt.count(s.elements)} / ${fmt.count(s.patches)}`);
   if (s.shots !== undefined) row("shots", fmt.count(s.shots));
+  if (status.cached) row("from the cache", `the result of job ${status.cached_from}`);
   if (FINISHED.has(status.status) && p.unshot_fraction !== undefined) {
     row("unshot (error bound)", `${fmt.fraction(p.unshot_fraction)} of the emitted power`);
   }

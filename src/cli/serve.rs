@@ -145,6 +145,7 @@ impl ServeArgs {
             hook: None,
             store: self.store()?,
             token: self.token()?,
+            solver_version: defaults.solver_version.clone(),
         })
     }
 }

@@ -99,6 +99,25 @@ impl Given {
     }
 }
 
+/// The result cache's key of a job: SHA-256 over the solver version, the effective
+/// parameters (after presets and defaults, as the status shows them) and the scene's bytes,
+/// in hex. Equal keys give equal results.
+pub fn job_key(version: &str, scene: &[u8], params: &SolveParams) -> String {
+    use sha2::{Digest, Sha256};
+    let mut h = Sha256::new();
+    for part in [
+        b"hemibake job key 1\0".as_slice(),
+        version.as_bytes(),
+        b"\0",
+        serde_json::to_string(params).unwrap_or_default().as_bytes(),
+        b"\0",
+    ] {
+        h.update(part);
+    }
+    h.update(scene);
+    h.finalize().iter().map(|b| format!("{b:02x}")).collect()
+}
+
 /// What a worker needs to run a job: the imported scene, its mesh and the parameters, all
 /// validated when the job was accepted.
 pub struct JobInput {
@@ -107,6 +126,8 @@ pub struct JobInput {
     pub params: SolveParams,
     /// The parameters as given (what a restart validates again).
     pub given: Given,
+    /// Its result cache key ([`job_key`]); `None` for a relight, which is not cached.
+    pub key: Option<String>,
     /// What the solve will simulate, and why.
     pub plan: Plan,
     /// What the job was estimated to need (and has reserved).
@@ -136,6 +157,7 @@ impl JobInput {
             mesh,
             params,
             given,
+            key: None,
             plan,
             estimate,
             reservation: Some(reservation),
@@ -247,6 +269,12 @@ pub struct Record {
     memory: MemoryView,
     /// The job this one relights.
     parent: Option<String>,
+    /// Its result cache key.
+    #[serde(default)]
+    key: Option<String>,
+    /// The solved job whose result answered this one (a cache hit).
+    #[serde(default)]
+    cached_from: Option<String>,
 }
 
 impl Record {
@@ -317,6 +345,15 @@ pub struct JobStore {
 
 fn stamp(t: SystemTime) -> String {
     humantime::format_rfc3339_millis(t).to_string()
+}
+
+/// A result as the durable store keeps it.
+fn stored_result(result: &JobResult) -> StoredResult<&[u8]> {
+    StoredResult {
+        body: &result.body[..],
+        form_factors: result.form_factors.as_ref().map(|f| &f.0[..]),
+        cameras: serde_json::to_string(&result.cameras).unwrap_or_default(),
+    }
 }
 
 /// The media type of a job's download, from its parameters.
@@ -446,6 +483,8 @@ impl JobStore {
                 peak_bytes: None,
             },
             parent: input.relight.as_ref().map(|r| r.0.clone()),
+            key: input.key.clone(),
+            cached_from: None,
         };
         if let Some(durable) = &self.durable {
             let version = self.version.fetch_add(1, Ordering::Relaxed);
@@ -509,12 +548,7 @@ impl JobStore {
     /// and the finished record are written before the job shows as finished.
     pub fn finish(&self, id: &str, mut outcome: Outcome, took: Duration, peak: Option<u64>) {
         if let (Some(durable), Outcome::Succeeded { result, .. }) = (&self.durable, &outcome) {
-            let stored = StoredResult {
-                body: &result.body[..],
-                form_factors: result.form_factors.as_ref().map(|f| &f.0[..]),
-                cameras: serde_json::to_string(&result.cameras).unwrap_or_default(),
-            };
-            if let Err(e) = durable.put_result(id, &stored) {
+            if let Err(e) = durable.put_result(id, &stored_result(result)) {
                 tracing::error!(job = %id, error = %e, "the result could not be stored");
                 outcome = Outcome::Failed {
                     title: "Store error".into(),
@@ -807,6 +841,104 @@ impl JobStore {
                 .is_some_and(|j| j.rec.state == JobState::Queued)
     }
 
+    /// The newest succeeded job with `key` whose result is still held (a cache hit).
+    pub fn cached(&self, key: &str) -> Option<String> {
+        let inner = self.lock();
+        inner
+            .order
+            .iter()
+            .rev()
+            .find(|id| {
+                inner.jobs.get(*id).is_some_and(|j| {
+                    j.rec.state == JobState::Succeeded
+                        && j.result.is_some()
+                        && j.rec.key.as_deref() == Some(key)
+                })
+            })
+            .cloned()
+    }
+
+    /// A new job answered at once by `source`'s result (a cache hit): already `succeeded`,
+    /// with `cached_from` in its status. With a durable store its record and result are
+    /// durable before it is visible. `None` when `source` no longer holds a result (it
+    /// expired or was deleted since it was looked up): then solve.
+    pub fn submit_cached(
+        &self,
+        source: &str,
+        key: String,
+        params: SolveParams,
+        given: Given,
+    ) -> Result<Option<String>, ApiError> {
+        let (rec, result) = {
+            let inner = self.lock();
+            if inner.closed {
+                return Err(ApiError::ShuttingDown);
+            }
+            let Some(job) = inner.jobs.get(source) else {
+                return Ok(None);
+            };
+            let Some(result) = job.result.clone() else {
+                return Ok(None);
+            };
+            let now = SystemTime::now();
+            let rec = Record {
+                state: JobState::Succeeded,
+                history: vec![(JobState::Succeeded, now)],
+                created_at: now,
+                started_at: None,
+                finished_at: Some(now),
+                given,
+                plan: job.rec.plan.clone(),
+                stats: job.rec.stats.clone(),
+                stop: job.rec.stop,
+                warnings: job.rec.warnings.clone(),
+                error: None,
+                progress: job.rec.progress,
+                memory: MemoryView::default(),
+                parent: None,
+                key: Some(key),
+                // The solve that made the result, also when a copy of it answered.
+                cached_from: Some(job.rec.cached_from.clone().unwrap_or(source.to_string())),
+            };
+            (rec, result)
+        };
+        let id = uuid::Uuid::new_v4().simple().to_string();
+        if let Some(durable) = &self.durable {
+            let version = self.version.fetch_add(1, Ordering::Relaxed);
+            let record = serde_json::to_string(&rec).unwrap_or_default();
+            durable
+                .insert(&id, version, &record, None)
+                .and_then(|()| durable.put_result(&id, &stored_result(&result)))
+                .map_err(|e| ApiError::Store(e.to_string()))?;
+        }
+        let mut guard = self.lock();
+        let inner = &mut *guard;
+        inner.result_bytes += result.bytes();
+        inner.jobs.insert(
+            id.clone(),
+            Job {
+                rec,
+                params,
+                control: Control::default(),
+                input: None,
+                result: Some(result),
+            },
+        );
+        inner.order.push_back(id.clone());
+        let mut writes: Vec<Write> = Vec::new();
+        for expired in evict_results(inner, &id, self.limits.result_budget) {
+            writes.extend(self.record_write(&expired, &inner.jobs[&expired].rec));
+        }
+        writes.extend(
+            forget_old_records(inner, self.limits.history)
+                .into_iter()
+                .map(Write::Forget),
+        );
+        drop(guard);
+        self.persist(writes);
+        Ok(Some(id))
+    }
+
     /// The job status document of API.md.
     pub fn status(&self, id: &str) -> Result<serde_json::Value, ApiError> {
         let inner = self.lock();
@@ -1061,6 +1193,11 @@ struct StatusView<'a> {
     parent: Option<&'a str>,
     /// Every state it has been in, oldest first (an extension).
     history: Vec<HistoryView>,
+    /// Whether a succeeded job's result answered it at once (the result cache; an
+    /// extension), and which.
+    cached: bool,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    cached_from: Option<&'a str>,
     links: Links,
 }
 
@@ -1099,6 +1236,8 @@ fn status_view(id: &str, job: &Job) -> serde_json::Value {
                 at: stamp(at),
             })
             .collect(),
+        cached: rec.cached_from.is_some(),
+        cached_from: rec.cached_from.as_deref(),
         links: Links::of(id, &job.params, rec.parent.as_deref()),
     };
     serde_json::to_value(view).unwrap_or_default()

@@ -18,6 +18,7 @@ pub use problem::ApiError;
 pub use routes::{app, routes};
 pub use serve::{
     default_memory_budget, serve, shutdown_signal, Config, Service, StoreConfig, ADMISSION_WAIT,
+    SOLVER_VERSION,
 };
 pub use web::asset_names;
 pub use worker::JobHook;

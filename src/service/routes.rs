@@ -16,8 +16,9 @@ use tracing::Level;
 use super::jobs::{links, JobResult, JobState};
 use super::problem::ApiError;
 use super::store::Upload;
-use super::upload::{prepare, raw_params, read_body, scene_format, Admission, SceneFormat};
+use super::upload::{prepare, raw_params, read_body, scene_format, Prepared, SceneFormat};
 use super::{Service, ADMISSION_WAIT};
+use crate::params::ParamError;
 
 type AppState = Arc<Service>;
 
@@ -141,6 +142,7 @@ async fn submit(State(service): State<AppState>, req: Request) -> Result<Respons
     let format = scene_format(&parts.headers)?;
     let Query(pairs) = Query::<Vec<(String, String)>>::try_from_uri(&parts.uri)
         .map_err(|e| ApiError::BadQuery(e.body_text()))?;
+    let (pairs, use_cache) = cache_flag(pairs)?;
     let raw = raw_params(&pairs)?;
     service.store.admissible()?;
     let limit = service.max_upload_bytes;
@@ -159,19 +161,80 @@ async fn submit(State(service): State<AppState>, req: Request) -> Result<Respons
     let svc = service.clone();
     // What a durable store keeps to solve the job again after a restart (shared, not copied).
     let kept = bytes.clone();
-    let input = tokio::task::spawn_blocking(move || {
-        let admission = Admission {
-            max_bytes: limit,
-            reservation,
-            threads: svc.workers,
-            retry_after,
-            budget: &svc.budget,
+    let outcome = tokio::task::spawn_blocking(move || -> Result<_, ApiError> {
+        let find = |key: &str| svc.store.cached(key);
+        let first = prepare(
+            bytes.clone(),
+            format,
+            &raw,
+            svc.admission(reservation, retry_after, use_cache.then_some(&find)),
+        )?;
+        let Prepared::Hit {
+            source,
+            key,
+            params,
+            given,
+        } = first
+        else {
+            return Ok(Err(first));
         };
-        prepare(bytes, format, &raw, admission)
+        match svc.store.submit_cached(&source, key, params, given)? {
+            Some(id) => Ok(Ok((id, params))),
+            // The result looked up went (expired, deleted) before it was copied: solve.
+            None => {
+                let admission = svc.admission(svc.budget.empty(), retry_after, None);
+                prepare(bytes, format, &raw, admission).map(Err)
+            }
+        }
     })
     .await
     .map_err(|e| ApiError::Internal(format!("upload validation task: {e}")))??;
-    accepted(&service, input, Some((format, kept))).await
+    let (mut response, cache) = match outcome {
+        Ok((id, params)) => {
+            tracing::info!(job = %id, "job answered from the result cache");
+            let body = json!({"id": id, "status": "succeeded", "cached": true,
+                              "links": links(&id, &params, None)});
+            (located(&id, body), "hit")
+        }
+        Err(Prepared::Job(input)) => (
+            accepted(&service, input, Some((format, kept))).await?,
+            "miss",
+        ),
+        Err(Prepared::Hit { source, .. }) => {
+            return Err(ApiError::Internal(format!(
+                "a second cache hit on {source}"
+            )))
+        }
+    };
+    response
+        .headers_mut()
+        .insert("x-cache", HeaderValue::from_static(cache));
+    Ok(response)
+}
+
+/// The `cache` query parameter (not a solve parameter: it decides whether a stored result
+/// may answer), and the other pairs.
+fn cache_flag(pairs: Vec<(String, String)>) -> Result<(Vec<(String, String)>, bool), ApiError> {
+    let (cache, rest): (Vec<_>, Vec<_>) = pairs.into_iter().partition(|(k, _)| k == "cache");
+    let flag = match cache.as_slice() {
+        [] => true,
+        [(_, v)] => match v.trim() {
+            "true" => true,
+            "false" => false,
+            other => return Err(ParamError::new("cache", other, "true or false").into()),
+        },
+        _ => return Err(ParamError::Repeated("cache".into()).into()),
+    };
+    Ok((rest, flag))
+}
+
+/// A 202 with `body` and the job's URL in `Location`.
+fn located(id: &str, body: serde_json::Value) -> Response {
+    let mut response = (StatusCode::ACCEPTED, Json(body)).into_response();
+    if let Ok(v) = HeaderValue::from_str(&format!("/v1/jobs/{id}")) {
+        response.headers_mut().insert(header::LOCATION, v);
+    }
+    response
 }
 
 /// Queues `input` (recording it and its upload in the durable store first, off the async
@@ -195,14 +258,9 @@ async fn accepted(
     .await
     .map_err(|e| ApiError::Internal(format!("job record task: {e}")))??;
     tracing::info!(job = %id, elements, patches, parent, "job accepted");
-    let location = format!("/v1/jobs/{id}");
     let body = json!({"id": id, "status": "queued",
                       "links": links(&id, &params, parent.as_deref())});
-    let mut response = (StatusCode::ACCEPTED, Json(body)).into_response();
-    if let Ok(v) = HeaderValue::from_str(&location) {
-        response.headers_mut().insert(header::LOCATION, v);
-    }
-    Ok(response)
+    Ok(located(&id, body))
 }
 
 /// The most a relight body may hold: a few names and numbers per material and light.

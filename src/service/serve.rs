@@ -6,11 +6,11 @@ use std::sync::{Arc, Mutex};
 use std::thread::JoinHandle;
 
 use super::auth::Token;
-use super::budget::Budget;
+use super::budget::{Budget, Reservation};
 use super::jobs::{JobStore, Pending, StoreLimits};
 use super::problem::ApiError;
 use super::store::{Durable, Sqlite};
-use super::upload::{format_of, prepare, Admission};
+use super::upload::{format_of, prepare, Admission, CacheLookup, Prepared};
 use super::worker::{self, JobHook};
 
 /// Where the jobs live.
@@ -52,7 +52,14 @@ pub struct Config {
     /// The bearer token every request but `/healthz` and the page's files must carry
     /// (`401` otherwise); `None`: no check.
     pub token: Option<Token>,
+    /// The solver version in the result cache's keys ([`SOLVER_VERSION`]): a stored result
+    /// made by another version never answers.
+    pub solver_version: String,
 }
+
+/// What the result cache's keys say made a result: the crate's version and the solver's
+/// revision, which a change that alters any result bumps.
+pub const SOLVER_VERSION: &str = concat!(env!("CARGO_PKG_VERSION"), "+solver.1");
 
 /// How long an upload waits for an admission slot before it is refused: long enough to ride
 /// out another upload's meshing (seconds at the element limit), short enough that a client is
@@ -84,6 +91,7 @@ impl Default for Config {
             hook: None,
             store: StoreConfig::Memory,
             token: None,
+            solver_version: SOLVER_VERSION.to_string(),
         }
     }
 }
@@ -96,6 +104,7 @@ pub struct Service {
     pub(super) budget: Arc<Budget>,
     pub(super) admissions: tokio::sync::Semaphore,
     pub(super) token: Option<Token>,
+    pub(super) solver_version: String,
     threads: Mutex<Vec<JoinHandle<()>>>,
 }
 
@@ -139,6 +148,7 @@ impl Service {
             budget: Budget::new(config.memory_budget_bytes),
             admissions: tokio::sync::Semaphore::new(config.admissions.max(1)),
             token: config.token,
+            solver_version: config.solver_version,
             threads: Mutex::new(Vec::new()),
         });
         if !pending.is_empty() {
@@ -152,6 +162,27 @@ impl Service {
         }
         *service.threads.lock().unwrap_or_else(|p| p.into_inner()) = threads;
         Ok(service)
+    }
+
+    /// What [`prepare`] needs from the service for an upload holding `reservation`, with
+    /// `find` to look its key up in the result cache (`None`: solve it whatever is stored).
+    pub(super) fn admission<'a>(
+        &'a self,
+        reservation: Reservation,
+        retry_after: u64,
+        find: Option<&'a (dyn Fn(&str) -> Option<String> + Sync)>,
+    ) -> Admission<'a> {
+        Admission {
+            max_bytes: self.max_upload_bytes,
+            reservation,
+            threads: self.workers,
+            retry_after,
+            budget: &self.budget,
+            cache: CacheLookup {
+                version: &self.solver_version,
+                find,
+            },
+        }
     }
 
     /// Imports and meshes the restored jobs again, in order, as an upload is; a job the
@@ -177,16 +208,16 @@ impl Service {
                         break;
                     }
                 };
-                let admission = Admission {
-                    max_bytes: self.max_upload_bytes,
-                    reservation: self.budget.empty(),
-                    threads: self.workers,
-                    retry_after: 1,
-                    budget: &self.budget,
-                };
+                // It was accepted as a job to solve: it is solved, not looked up again.
+                let admission = self.admission(self.budget.empty(), 1, None);
                 let bytes = axum::body::Bytes::from(job.upload.bytes.clone());
                 match prepare(bytes, format, &raw, admission) {
-                    Ok(input) => {
+                    Ok(Prepared::Hit { source, .. }) => {
+                        let e = ApiError::Internal(format!("a cache hit on {source}"));
+                        self.store.fail_restored(&job.id, &e);
+                        break;
+                    }
+                    Ok(Prepared::Job(input)) => {
                         self.store.requeue(&job.id, input);
                         break;
                     }

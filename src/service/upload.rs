@@ -7,10 +7,10 @@ use axum::http::{header, HeaderMap};
 use http_body_util::{BodyExt, LengthLimitError, Limited};
 
 use super::budget::{Budget, Reservation};
-use super::jobs::{Given, JobInput};
+use super::jobs::{job_key, Given, JobInput};
 use super::problem::ApiError;
 use crate::mesh::{self, subdivide};
-use crate::params::{ParamError, RawParams};
+use crate::params::{ParamError, RawParams, SolveParams};
 use crate::scene::{import, ImportLimits, Triangle};
 use crate::solver::estimate_memory;
 
@@ -113,6 +113,27 @@ fn import_bound(bytes: usize, max_triangles: usize) -> u64 {
     triangles * std::mem::size_of::<Triangle>() as u64 + 2 * bytes as u64 + (1 << 20)
 }
 
+/// The result cache as an upload sees it: the solver version that goes into the key, and
+/// where to look for a succeeded job with the key (`None`: do not look, as for `cache=false`
+/// or a restored job).
+pub struct CacheLookup<'a> {
+    pub version: &'a str,
+    pub find: Option<&'a (dyn Fn(&str) -> Option<String> + Sync)>,
+}
+
+/// What an upload became.
+pub enum Prepared {
+    /// A job to queue.
+    Job(JobInput),
+    /// A succeeded job (`source`) has the same key: its result answers this one.
+    Hit {
+        source: String,
+        key: String,
+        params: SolveParams,
+        given: Given,
+    },
+}
+
 /// What [`prepare`] needs from the service: the limits and the budget.
 pub struct Admission<'a> {
     pub max_bytes: usize,
@@ -123,17 +144,18 @@ pub struct Admission<'a> {
     pub threads: usize,
     pub retry_after: u64,
     pub budget: &'a Budget,
+    pub cache: CacheLookup<'a>,
 }
 
-/// Imports the scene, validates the parameters against it, counts the mesh, estimates the
-/// job's memory and, when the budget holds it, meshes it. Blocking: call it off the async
-/// runtime.
+/// Imports the scene, validates the parameters against it, looks its key up in the result
+/// cache, counts the mesh, estimates the job's memory and, when the budget holds it, meshes
+/// it. Blocking: call it off the async runtime.
 pub fn prepare(
     bytes: Bytes,
     format: SceneFormat,
     raw: &RawParams,
     admission: Admission<'_>,
-) -> Result<JobInput, ApiError> {
+) -> Result<Prepared, ApiError> {
     let is_glb = bytes.starts_with(GLB_MAGIC);
     match (format, is_glb) {
         (SceneFormat::Binary, false) => {
@@ -158,6 +180,7 @@ pub fn prepare(
         threads,
         retry_after,
         budget,
+        cache,
     } = admission;
     let limits = ImportLimits {
         max_bytes,
@@ -168,6 +191,16 @@ pub fn prepare(
     reservation.hold(importing, "this job's import", retry_after)?;
     let scene = import(&bytes, &limits).map_err(ApiError::InvalidScene)?;
     let params = raw.validate(scene.bounds().diagonal())?;
+    let given = Given::new(raw, scene.bounds().diagonal());
+    let key = job_key(cache.version, &bytes, &params);
+    if let Some(source) = cache.find.and_then(|find| find(&key)) {
+        return Ok(Prepared::Hit {
+            source,
+            key,
+            params,
+            given,
+        });
+    }
     let count = mesh::count(&scene, &params.mesh).map_err(ParamError::from)?;
     let estimate = estimate_memory(
         scene.triangles.len(),
@@ -197,15 +230,9 @@ pub fn prepare(
     let mesh = subdivide(&scene, &params.mesh).map_err(ParamError::from)?;
     drop(bytes);
     reservation.resize(estimate.total());
-    let given = Given::new(raw, scene.bounds().diagonal());
-    Ok(JobInput::new(
-        scene,
-        mesh,
-        (params, given),
-        estimate,
-        reservation,
-        None,
-    ))
+    let mut input = JobInput::new(scene, mesh, (params, given), estimate, reservation, None);
+    input.key = Some(key);
+    Ok(Prepared::Job(input))
 }
 
 #[cfg(test)]
@@ -245,6 +272,19 @@ mod tests {
             threads: 1,
             retry_after: 1,
             budget,
+            cache: CacheLookup {
+                version: "test",
+                find: None,
+            },
+        }
+    }
+
+    impl Prepared {
+        fn job(self) -> JobInput {
+            match self {
+                Prepared::Job(input) => input,
+                Prepared::Hit { source, .. } => panic!("a cache hit on {source}"),
+            }
         }
     }
 
@@ -273,7 +313,9 @@ mod tests {
         let glb = Bytes::from(crate::scenes::cornell_box().to_glb());
         let raw = RawParams::from_pairs([("element_size", "0.05")]).unwrap();
         let budget = Budget::new(1 << 30);
-        let input = prepare(glb.clone(), SceneFormat::Binary, &raw, admission(&budget)).unwrap();
+        let input = prepare(glb.clone(), SceneFormat::Binary, &raw, admission(&budget))
+            .unwrap()
+            .job();
         assert_eq!(budget.used(), input.estimate.total());
         assert!(input.estimate.total() > input.heap_bytes());
         drop(input);
