@@ -1,9 +1,10 @@
 # Multi-stage build: compile in the Rust image, run from a small Debian image as a non-root
-# user. The image runs the HTTP service, bound to 0.0.0.0 inside the container only; publish
-# the port to the host's loopback so it stays local:
+# user. The image runs the HTTP service, bound to 0.0.0.0 inside the container only (not a
+# loopback address, so it needs a token: HEMIBAKE_TOKEN); publish the port to the host's
+# loopback so it stays local, and keep the job store in a volume:
 #
 #   docker build -t hemibake .
-#   docker run --rm -p 127.0.0.1:8080:8080 -v hemibake-data:/var/lib/hemibake hemibake
+#   docker run --rm -p 127.0.0.1:8080:8080 -e HEMIBAKE_TOKEN=… -v hemibake-data:/var/lib/hemibake hemibake
 #   docker run --rm -v "$PWD:/data" hemibake bake /data/scene.glb -o /data/baked.glb
 FROM rust:1-bookworm AS build
 WORKDIR /src

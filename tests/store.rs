@@ -310,3 +310,46 @@ fn a_stopped_server_runs_its_queued_jobs_when_it_starts_again() {
     );
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+#[test]
+fn two_hundred_submissions_at_once_all_succeed_and_all_are_stored() {
+    use common::server::Server;
+    use hemibake::service::{Config, StoreConfig};
+    let dir = data_dir("load");
+    let config = || Config {
+        workers: 2,
+        queue: 256,
+        store: StoreConfig::Sqlite(dir.clone()),
+        ..Config::default()
+    };
+    let server = std::sync::Arc::new(Server::start(config()));
+    // Two hundred scenes that differ (so that none is answered from the cache).
+    let ids: Vec<(String, Vec<u8>)> = std::thread::scope(|s| {
+        let handles: Vec<_> = (0..200)
+            .map(|i| {
+                let server = server.clone();
+                s.spawn(move || {
+                    let glb = scenes::parallel_squares(0.5 + 0.005 * i as f64).to_glb();
+                    let id = server.submit(glb, QUICK);
+                    server.wait_for(&id, "succeeded", Duration::from_secs(300));
+                    let r = server.get(&format!("/v1/jobs/{id}/result"));
+                    assert_eq!(r.status(), 200);
+                    (id, r.bytes().unwrap().to_vec())
+                })
+            })
+            .collect();
+        handles.into_iter().map(|h| h.join().unwrap()).collect()
+    });
+    std::sync::Arc::into_inner(server).unwrap().stop().unwrap();
+    // All of them, with their results, from the store.
+    let again = Server::start(config());
+    let listed: Vec<Value> = again.get("/v1/jobs").json().unwrap();
+    assert_eq!(listed.len(), 200);
+    for (id, body) in &ids {
+        assert_eq!(again.status(id)["status"], "succeeded");
+        let r = again.get(&format!("/v1/jobs/{id}/result"));
+        assert_eq!(&r.bytes().unwrap().to_vec(), body, "job {id}");
+    }
+    drop(again);
+    let _ = std::fs::remove_dir_all(&dir);
+}
