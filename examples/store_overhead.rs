@@ -8,7 +8,8 @@
 //! ```
 //!
 //! Each store runs a real server on 127.0.0.1 (an ephemeral port) in this process; the
-//! SQLite one in a fresh directory under the system's temp folder.
+//! SQLite one in a fresh directory under the system's temp folder, and with
+//! `HEMIBAKE_TEST_POSTGRES=postgres://…` a PostgreSQL one in a fresh database on that server.
 
 use std::sync::Arc;
 use std::time::{Duration, Instant};
@@ -108,10 +109,14 @@ fn main() {
     let glb = Arc::new(scenes::parallel_squares(1.0).to_glb());
     let dir = std::env::temp_dir().join(format!("hemibake-store-overhead-{}", std::process::id()));
     let _ = std::fs::remove_dir_all(&dir);
-    let stores = [
+    let postgres = hemibake::service::test_database("overhead");
+    let mut stores = vec![
         ("memory", StoreConfig::Memory),
         ("sqlite", StoreConfig::Sqlite(dir.clone())),
     ];
+    if let Some(url) = &postgres {
+        stores.push(("postgres", StoreConfig::Postgres(url.clone())));
+    }
     println!("| store | small job, median | 90th percentile | 200 at once: succeeded | wall |");
     println!("|---|---|---|---|---|");
     for (name, store) in stores {
@@ -157,4 +162,7 @@ fn main() {
         );
     }
     let _ = std::fs::remove_dir_all(&dir);
+    if let Some(url) = &postgres {
+        hemibake::service::drop_test_database(url);
+    }
 }

@@ -1,4 +1,5 @@
-//! The durable job store, with real `hemibake serve` processes on one data directory: a
+//! The durable job store, with real `hemibake serve` processes on one store (an SQLite data
+//! directory, and a PostgreSQL database when `HEMIBAKE_TEST_POSTGRES` names a server): a
 //! server killed with SIGKILL (during a solve, with jobs queued behind it, and in the middle
 //! of uploads) and started again keeps every job it answered with a 202, solves each exactly
 //! once to the result an uninterrupted run gives, and serves the results it had finished.
@@ -21,10 +22,53 @@ const LONG: &str = "resolution=256&element_size=0.04&tolerance=0.0002&batch=1";
 /// Milliseconds.
 const QUICK: &str = "resolution=32&element_size=0.25&patch_size=0.5";
 
-fn data_dir(test: &str) -> PathBuf {
-    let dir = std::env::temp_dir().join(format!("hemibake-store-{}-{test}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&dir);
-    dir
+/// Where a test's jobs are kept.
+enum Place {
+    Dir(PathBuf),
+    Db(String),
+}
+
+impl Place {
+    fn sqlite(test: &str) -> Place {
+        let dir =
+            std::env::temp_dir().join(format!("hemibake-store-{}-{test}", std::process::id()));
+        Place::Dir(dir)
+    }
+
+    /// A fresh database, or `None` (and a note) without a test server.
+    fn postgres(test: &str) -> Option<Place> {
+        let db = hemibake::service::test_database(test).map(Place::Db);
+        if db.is_none() {
+            eprintln!("skipped: {test} on PostgreSQL (set HEMIBAKE_TEST_POSTGRES to a server URL)");
+        }
+        db
+    }
+
+    fn args(&self) -> [&str; 2] {
+        match self {
+            Place::Dir(dir) => ["--data-dir", dir.to_str().unwrap()],
+            Place::Db(url) => ["--store", url.as_str()],
+        }
+    }
+
+    fn config(&self) -> hemibake::service::StoreConfig {
+        use hemibake::service::StoreConfig;
+        match self {
+            Place::Dir(dir) => StoreConfig::Sqlite(dir.clone()),
+            Place::Db(url) => StoreConfig::Postgres(url.clone()),
+        }
+    }
+}
+
+impl Drop for Place {
+    fn drop(&mut self) {
+        match self {
+            Place::Dir(dir) => {
+                let _ = std::fs::remove_dir_all(dir);
+            }
+            Place::Db(url) => hemibake::service::drop_test_database(url),
+        }
+    }
 }
 
 fn client() -> Client {
@@ -34,8 +78,9 @@ fn client() -> Client {
         .unwrap()
 }
 
-fn stored(dir: &std::path::Path) -> Binary {
-    Binary::spawn(&["--workers", "1", "--data-dir", dir.to_str().unwrap()])
+fn stored(place: &Place) -> Binary {
+    let [flag, value] = place.args();
+    Binary::spawn(&["--workers", "1", flag, value])
 }
 
 fn submit(c: &Client, server: &Binary, glb: &[u8], query: &str) -> String {
@@ -121,18 +166,30 @@ fn uninterrupted(jobs: &[(&[u8], &str)]) -> Vec<Vec<u8>> {
 
 #[test]
 fn a_killed_server_keeps_its_results_and_solves_every_accepted_job_again_exactly_once() {
-    let dir = data_dir("kill");
+    killed_mid_solve(&Place::sqlite("kill"));
+}
+
+#[test]
+fn a_killed_server_on_postgres_keeps_its_results_and_solves_every_job_again_exactly_once() {
+    if let Some(db) = Place::postgres("kill") {
+        killed_mid_solve(&db);
+    }
+}
+
+fn killed_mid_solve(place: &Place) {
     let c = client();
     let cornell = scenes::cornell_box().to_glb();
     let squares = scenes::parallel_squares(1.0).to_glb();
-    let reference = uninterrupted(&[(&squares, QUICK), (&cornell, LONG), (&squares, QUICK)]);
+    // The third is the first again, solved again (cache=false): it must queue behind the second.
+    let again = format!("{QUICK}&cache=false");
+    let reference = uninterrupted(&[(&squares, QUICK), (&cornell, LONG), (&squares, &again)]);
 
-    let mut first = stored(&dir);
+    let mut first = stored(place);
     let done = submit(&c, &first, &squares, QUICK);
     succeeded(&c, &first, &done);
     assert_eq!(baked(&c, &first, &done), reference[0]);
     let long = submit(&c, &first, &cornell, LONG);
-    let queued = submit(&c, &first, &squares, &format!("{QUICK}&output=gltf"));
+    let queued = submit(&c, &first, &squares, &again);
     wait_for(&c, &first, &long, |s| {
         s["status"] == "running" && s["progress"]["shots"].as_u64() > Some(0)
     });
@@ -140,7 +197,7 @@ fn a_killed_server_keeps_its_results_and_solves_every_accepted_job_again_exactly
     first.child.kill().unwrap();
     first.child.wait().unwrap();
 
-    let second = stored(&dir);
+    let second = stored(place);
     // The finished job and its result are there, as they were.
     let s = status(&c, &second, &done);
     assert_eq!(s["status"], "succeeded");
@@ -174,7 +231,7 @@ fn a_killed_server_keeps_its_results_and_solves_every_accepted_job_again_exactly
     drop(second);
 
     // A third start finds the same, with nothing run twice.
-    let third = stored(&dir);
+    let third = stored(place);
     let all: Vec<Value> = c.get(third.url("/v1/jobs")).send().unwrap().json().unwrap();
     let ids: Vec<&str> = all.iter().map(|s| s["id"].as_str().unwrap()).collect();
     assert_eq!(ids, [done.as_str(), long.as_str(), queued.as_str()]);
@@ -183,15 +240,24 @@ fn a_killed_server_keeps_its_results_and_solves_every_accepted_job_again_exactly
         assert_eq!((s["status"].as_str(), n), (Some("succeeded"), 1), "{s}");
     }
     assert_eq!(baked(&c, &third, &long), reference[1]);
-    let _ = std::fs::remove_dir_all(&dir);
 }
 
 #[test]
 fn a_server_killed_during_uploads_loses_none_it_answered() {
-    let dir = data_dir("uploads");
+    killed_during_uploads(&Place::sqlite("uploads"));
+}
+
+#[test]
+fn a_server_on_postgres_killed_during_uploads_loses_none_it_answered() {
+    if let Some(db) = Place::postgres("uploads") {
+        killed_during_uploads(&db);
+    }
+}
+
+fn killed_during_uploads(place: &Place) {
     let squares = scenes::parallel_squares(1.0).to_glb();
     let reference = uninterrupted(&[(&squares, QUICK)]).remove(0);
-    let mut first = stored(&dir);
+    let mut first = stored(place);
 
     // An upload cut off by the kill: its request never gets an answer.
     let addr = first.base.trim_start_matches("http://").to_string();
@@ -251,7 +317,7 @@ fn a_server_killed_during_uploads_loses_none_it_answered() {
     drop(half);
     let answered = answered.lock().unwrap().clone();
 
-    let second = stored(&dir);
+    let second = stored(place);
     let c = client();
     for id in &answered {
         succeeded(&c, &second, id);
@@ -281,13 +347,12 @@ fn a_server_killed_during_uploads_loses_none_it_answered() {
         seen.len(),
         answered.len()
     );
-    let _ = std::fs::remove_dir_all(&dir);
 }
 
 #[test]
 fn a_stopped_server_runs_its_queued_jobs_when_it_starts_again() {
     // SIGTERM stops the solves; with a store, the jobs are not cancelled but run again.
-    let dir = data_dir("term");
+    let dir = Place::sqlite("term");
     let c = client();
     let cornell = scenes::cornell_box().to_glb();
     let mut first = stored(&dir);
@@ -308,18 +373,27 @@ fn a_stopped_server_runs_its_queued_jobs_when_it_starts_again() {
             "succeeded"
         ]
     );
-    let _ = std::fs::remove_dir_all(&dir);
 }
 
 #[test]
 fn two_hundred_submissions_at_once_all_succeed_and_all_are_stored() {
+    two_hundred_at_once(&Place::sqlite("load"));
+}
+
+#[test]
+fn two_hundred_submissions_at_once_all_succeed_and_all_are_stored_on_postgres() {
+    if let Some(db) = Place::postgres("load") {
+        two_hundred_at_once(&db);
+    }
+}
+
+fn two_hundred_at_once(place: &Place) {
     use common::server::Server;
-    use hemibake::service::{Config, StoreConfig};
-    let dir = data_dir("load");
+    use hemibake::service::Config;
     let config = || Config {
         workers: 2,
         queue: 256,
-        store: StoreConfig::Sqlite(dir.clone()),
+        store: place.config(),
         ..Config::default()
     };
     let server = std::sync::Arc::new(Server::start(config()));
@@ -350,6 +424,4 @@ fn two_hundred_submissions_at_once_all_succeed_and_all_are_stored() {
         let r = again.get(&format!("/v1/jobs/{id}/result"));
         assert_eq!(&r.bytes().unwrap().to_vec(), body, "job {id}");
     }
-    drop(again);
-    let _ = std::fs::remove_dir_all(&dir);
 }

@@ -40,8 +40,9 @@ pub struct ServeArgs {
     #[arg(long, default_value_t = 2, value_parser = clap::value_parser!(u16).range(1..))]
     pub admissions: u16,
     /// Where jobs live: `sqlite` (in --data-dir: jobs, uploads and results outlive a
-    /// restart) or `memory` (a restart forgets them)
-    #[arg(long, default_value = "sqlite", value_parser = ["sqlite", "memory"])]
+    /// restart), `memory` (a restart forgets them), or a PostgreSQL URL
+    /// (`postgres://user@host/db`, one server per database)
+    #[arg(long, default_value = "sqlite", value_parser = parse_store)]
     pub store: String,
     /// The SQLite store's directory, created on first start [default: $HEMIBAKE_DATA_DIR,
     /// else $XDG_DATA_HOME/hemibake, else ~/.local/share/hemibake]
@@ -63,6 +64,15 @@ pub struct ServeArgs {
 pub enum LogFormat {
     Text,
     Json,
+}
+
+fn parse_store(s: &str) -> Result<String, String> {
+    let postgres = s.starts_with("postgres://") || s.starts_with("postgresql://");
+    if s == "sqlite" || s == "memory" || postgres {
+        Ok(s.to_string())
+    } else {
+        Err("expected sqlite, memory or a postgres:// URL".into())
+    }
 }
 
 /// The data directory when `--data-dir` is not given.
@@ -121,6 +131,7 @@ impl ServeArgs {
     fn store(&self) -> Result<StoreConfig, CliError> {
         Ok(match self.store.as_str() {
             "memory" => StoreConfig::Memory,
+            url if url.contains("://") => StoreConfig::Postgres(url.to_string()),
             _ => StoreConfig::Sqlite(match &self.data_dir {
                 Some(dir) => dir.clone(),
                 None => default_data_dir()?,
@@ -152,10 +163,13 @@ impl ServeArgs {
 
 pub fn run(args: &ServeArgs) -> Result<(), CliError> {
     let config = args.config()?;
-    let store = match &config.store {
-        StoreConfig::Memory => "in memory".to_string(),
-        StoreConfig::Sqlite(dir) => format!("stored in {}", dir.display()),
-    };
+    let store = config.store.describe();
+    let workers = config.workers;
+    let budget_mib = config.memory_budget_bytes >> 20;
+    // Opened (and its jobs read back) before the async runtime starts: the store's clients
+    // block.
+    let service =
+        Service::start(config).map_err(|e| CliError::Other(format!("cannot start: {e}")))?;
     // The runtime only moves bytes: two threads are plenty; solving runs on the service's
     // own rayon pool.
     let runtime = tokio::runtime::Builder::new_multi_thread()
@@ -170,10 +184,6 @@ pub fn run(args: &ServeArgs) -> Result<(), CliError> {
         let local = listener
             .local_addr()
             .map_err(|e| CliError::Other(e.to_string()))?;
-        let workers = config.workers;
-        let budget_mib = config.memory_budget_bytes >> 20;
-        let service =
-            Service::start(config).map_err(|e| CliError::Other(format!("cannot start: {e}")))?;
         tracing::info!(addr = %local, workers, budget_mib, "hemibake listening");
         eprintln!(
             "hemibake: listening on http://{local} ({workers} workers, memory budget \

@@ -20,5 +20,7 @@ pub use serve::{
     default_memory_budget, serve, shutdown_signal, Config, Service, StoreConfig, ADMISSION_WAIT,
     SOLVER_VERSION,
 };
+#[doc(hidden)]
+pub use store::{drop_test_database, test_database};
 pub use web::asset_names;
 pub use worker::JobHook;

@@ -197,7 +197,7 @@ async fn submit(State(service): State<AppState>, req: Request) -> Result<Respons
             (located(&id, body), "hit")
         }
         Err(Prepared::Job(input)) => (
-            accepted(&service, input, Some((format, kept))).await?,
+            accepted(&service, *input, Some((format, kept))).await?,
             "miss",
         ),
         Err(Prepared::Hit { source, .. }) => {
@@ -337,7 +337,10 @@ async fn delete(
     State(service): State<AppState>,
     Path(id): Path<String>,
 ) -> Result<StatusCode, ApiError> {
-    service.store.delete(&id)?;
+    // The store's write may wait on a disk or a database server: off the async runtime.
+    tokio::task::spawn_blocking(move || service.store.delete(&id))
+        .await
+        .map_err(|e| ApiError::Internal(format!("delete task: {e}")))??;
     Ok(StatusCode::NO_CONTENT)
 }
 

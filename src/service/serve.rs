@@ -9,8 +9,8 @@ use super::auth::Token;
 use super::budget::{Budget, Reservation};
 use super::jobs::{JobStore, Pending, StoreLimits};
 use super::problem::ApiError;
-use super::store::{Durable, Sqlite};
-use super::upload::{format_of, prepare, Admission, CacheLookup, Prepared};
+use super::store::{Durable, Postgres, Sqlite};
+use super::upload::{format_of, prepare, Admission, CacheLookup, Find, Prepared};
 use super::worker::{self, JobHook};
 
 /// Where the jobs live.
@@ -22,6 +22,19 @@ pub enum StoreConfig {
     /// SQLite in this data directory (created on first start): jobs, uploads and results
     /// outlive the process.
     Sqlite(std::path::PathBuf),
+    /// The same on a PostgreSQL server (a `postgres://` URL), one server per database.
+    Postgres(String),
+}
+
+impl StoreConfig {
+    /// What logs and messages call it (never with a password).
+    pub fn describe(&self) -> String {
+        match self {
+            StoreConfig::Memory => "in memory".into(),
+            StoreConfig::Sqlite(dir) => format!("SQLite in {}", dir.display()),
+            StoreConfig::Postgres(url) => format!("PostgreSQL {}", super::store::redact(url)),
+        }
+    }
 }
 
 /// How the service runs (the `serve` flags).
@@ -126,6 +139,9 @@ impl Service {
             StoreConfig::Sqlite(dir) => {
                 Some(Box::new(Sqlite::open(dir).map_err(std::io::Error::other)?))
             }
+            StoreConfig::Postgres(url) => Some(Box::new(
+                Postgres::open(url).map_err(std::io::Error::other)?,
+            )),
         };
         match &durable {
             Some(d) => tracing::info!(store = %d.describe(), "job store opened"),
@@ -170,7 +186,7 @@ impl Service {
         &'a self,
         reservation: Reservation,
         retry_after: u64,
-        find: Option<&'a (dyn Fn(&str) -> Option<String> + Sync)>,
+        find: Find<'a>,
     ) -> Admission<'a> {
         Admission {
             max_bytes: self.max_upload_bytes,
@@ -218,7 +234,7 @@ impl Service {
                         break;
                     }
                     Ok(Prepared::Job(input)) => {
-                        self.store.requeue(&job.id, input);
+                        self.store.requeue(&job.id, *input);
                         break;
                     }
                     Err(ApiError::Busy { .. }) => {

@@ -118,13 +118,16 @@ fn import_bound(bytes: usize, max_triangles: usize) -> u64 {
 /// or a restored job).
 pub struct CacheLookup<'a> {
     pub version: &'a str,
-    pub find: Option<&'a (dyn Fn(&str) -> Option<String> + Sync)>,
+    pub find: Find<'a>,
 }
+
+/// Looks a key up: the id of a succeeded job with that key whose result is held.
+pub type Find<'a> = Option<&'a (dyn Fn(&str) -> Option<String> + Sync)>;
 
 /// What an upload became.
 pub enum Prepared {
     /// A job to queue.
-    Job(JobInput),
+    Job(Box<JobInput>),
     /// A succeeded job (`source`) has the same key: its result answers this one.
     Hit {
         source: String,
@@ -232,7 +235,7 @@ pub fn prepare(
     reservation.resize(estimate.total());
     let mut input = JobInput::new(scene, mesh, (params, given), estimate, reservation, None);
     input.key = Some(key);
-    Ok(Prepared::Job(input))
+    Ok(Prepared::Job(Box::new(input)))
 }
 
 #[cfg(test)]
@@ -282,7 +285,7 @@ mod tests {
     impl Prepared {
         fn job(self) -> JobInput {
             match self {
-                Prepared::Job(input) => input,
+                Prepared::Job(input) => *input,
                 Prepared::Hit { source, .. } => panic!("a cache hit on {source}"),
             }
         }
