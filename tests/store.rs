@@ -425,3 +425,40 @@ fn two_hundred_at_once(place: &Place) {
         assert_eq!(&r.bytes().unwrap().to_vec(), body, "job {id}");
     }
 }
+
+#[test]
+fn a_relight_after_a_restart_says_the_transport_was_not_kept() {
+    // The transport lives in memory: after a restart the job and its result are there, but a
+    // relight of it is a 409 that says why and what to do.
+    let dir = Place::sqlite("relight");
+    let c = client();
+    let cornell = scenes::cornell_box().to_glb();
+    let mut first = stored(&dir);
+    let id = submit(
+        &c,
+        &first,
+        &cornell,
+        &format!("{QUICK}&keep_transport=true"),
+    );
+    succeeded(&c, &first, &id);
+    let relight = |server: &Binary| {
+        c.post(server.url(&format!("/v1/jobs/{id}/relight")))
+            .header("content-type", "application/json")
+            .body(r#"{"materials": {}}"#)
+            .send()
+            .unwrap()
+    };
+    assert_eq!(relight(&first).status(), 202);
+    assert!(first.terminate(Duration::from_secs(30)).success());
+    let second = stored(&dir);
+    assert_eq!(status(&c, &second, &id)["status"], "succeeded");
+    let r = relight(&second);
+    assert_eq!(r.status(), 409);
+    let body: Value = r.json().unwrap();
+    assert_eq!(body["type"], "urn:hemibake:problem:no-transport");
+    let detail = body["detail"].as_str().unwrap();
+    assert!(
+        detail.contains("restart") && detail.contains("keep_transport=true"),
+        "{detail}"
+    );
+}
