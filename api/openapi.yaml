@@ -133,6 +133,20 @@ paths:
             schema:
               type: object
               description: a glTF 2.0 document whose buffers are data URIs
+          multipart/form-data:
+            schema:
+              type: object
+              description: |
+                A .gltf with the files it names (what Blender's "glTF Separate" export
+                writes): the part named `scene` is the .gltf (or a .glb), and every other part
+                is a file one of its buffer or image URIs names, the part named by that URI
+                (percent-decoded or not). A URI with a scheme, an absolute path or `..` is
+                refused; a missing part, a part no URI names, or two parts for one file is a
+                422 naming it. The upload limit covers the whole body.
+              required: [scene]
+              properties:
+                scene: {type: string, contentMediaType: model/gltf+json}
+              additionalProperties: {type: string, contentMediaType: application/octet-stream}
       responses:
         "202":
           description: |
@@ -677,7 +691,7 @@ components:
         application/problem+json:
           schema: {$ref: "#/components/schemas/Problem"}
     UnsupportedMediaType:
-      description: The content type is neither model/gltf-binary nor model/gltf+json.
+      description: The content type is none of model/gltf-binary, model/gltf+json and multipart/form-data (with a boundary).
       content:
         application/problem+json:
           schema: {$ref: "#/components/schemas/Problem"}

@@ -163,6 +163,10 @@ fn the_page_works_in_a_real_browser() {
     let scenes_dir = out.join("scenes");
     std::fs::create_dir_all(&scenes_dir).unwrap();
     let cornell = scenes::cornell_box().to_glb();
+    // The same box as a .gltf with its buffer beside it (a multipart upload from the page).
+    let (gltf, bin) = common::separate(&cornell, "buffers/cornell%20box.bin");
+    std::fs::write(scenes_dir.join("cornell_box.gltf"), gltf).unwrap();
+    std::fs::write(scenes_dir.join("cornell box.bin"), bin).unwrap();
     std::fs::write(scenes_dir.join("cornell_box.glb"), cornell).unwrap();
     // Runs for minutes at quality=high: long enough to be seen running and cancelled.
     std::fs::write(scenes_dir.join("long.glb"), scenes::hall(1).to_glb()).unwrap();

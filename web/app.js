@@ -159,13 +159,13 @@ function setupForm() {
   drop.addEventListener("drop", (e) => {
     e.preventDefault();
     drop.classList.remove("over");
-    const file = e.dataTransfer && e.dataTransfer.files[0];
-    if (!file) return;
-    dropped = file;
+    const files = e.dataTransfer ? [...e.dataTransfer.files] : [];
+    if (!files.length) return;
+    dropped = files;
     try {
       input.files = e.dataTransfer.files;
     } catch (_) {
-      $("drop-hint").textContent = `Dropped: ${file.name}`;
+      $("drop-hint").textContent = `Dropped: ${files.map((f) => f.name).join(", ")}`;
     }
   });
   $("submit-form").addEventListener("submit", (e) => {
@@ -174,27 +174,64 @@ function setupForm() {
   });
 }
 
+/** The request body for the chosen files: a .glb or .gltf alone as itself; a .gltf with the
+ *  files it names (its buffers and images beside it) as one multipart upload, the .gltf as
+ *  the part named scene and each file it names as a part named by its URI. */
+async function body(files) {
+  const scenes = files.filter((f) => /\.(glb|gltf)$/i.test(f.name));
+  if (scenes.length !== 1) {
+    throw new Problem("Choose one scene",
+      "Choose one .glb or .gltf file, with the files a .gltf names beside it if it has any.", 0);
+  }
+  const [scene] = scenes;
+  const others = files.filter((f) => f !== scene);
+  const gltf = scene.name.toLowerCase().endsWith(".gltf");
+  if (!others.length || !gltf) {
+    return { scene, body: scene, type: gltf ? "model/gltf+json" : "model/gltf-binary" };
+  }
+  let doc;
+  try {
+    doc = JSON.parse(await scene.text());
+  } catch (e) {
+    throw new Problem("Invalid scene", `${scene.name} is not JSON: ${e.message}`, 0);
+  }
+  const form = new FormData();
+  form.append("scene", scene, scene.name);
+  const uris = [...(doc.buffers || []), ...(doc.images || [])]
+    .map((x) => x.uri)
+    .filter((u) => typeof u === "string" && !u.startsWith("data:"));
+  for (const uri of new Set(uris)) {
+    let name = uri;
+    try { name = decodeURIComponent(uri); } catch (_) { /* the server names a bad escape */ }
+    const file = others.find((f) => f.name === name.split("/").pop());
+    // A file not chosen is left out: the service's 422 names it.
+    if (file) form.append(name, file, file.name);
+  }
+  return { scene, body: form, type: null };
+}
+
 async function submit() {
-  const file = dropped || $("scene").files[0];
-  if (!file) {
+  const files = dropped || [...$("scene").files];
+  if (!files.length) {
     say("error", "No scene chosen", "Choose a .glb or .gltf file, or drop one on the box.");
     $("scene").focus();
     return;
   }
+  const { scene: file, body: payload, type } = await body(files);
   const query = new URLSearchParams();
   if ($("quality").value) query.set("quality", $("quality").value);
   for (const field of document.querySelectorAll("[data-param]")) {
     const value = field.value.trim();
     if (value) query.set(field.dataset.param, value);
   }
-  const type = file.name.toLowerCase().endsWith(".gltf") ? "model/gltf+json" : "model/gltf-binary";
   const button = $("submit");
   button.disabled = true;
   try {
+    // A FormData body sets its own multipart content type, with the boundary.
     const response = await api(`/v1/jobs?${query}`, {
       method: "POST",
-      headers: { "content-type": type },
-      body: file,
+      headers: type ? { "content-type": type } : {},
+      body: payload,
     });
     const job = await response.json();
     rememberName(job.id, file.name);

@@ -10,8 +10,8 @@ use super::{Files, ImportError};
 pub struct Buffers(pub Vec<Vec<u8>>);
 
 /// Refuses any image or buffer URI that is not a `data:` URI and that `files` does not allow
-/// (with [`Files::None`]: every one), before anything is decoded. Images are only checked:
-/// textures are not read yet.
+/// (with [`Files::None`]: every one), and any upload part no URI refers to, before anything
+/// is decoded. Images are only checked: textures are not read yet.
 pub fn check_external_uris(root: &Root, files: &Files) -> Result<(), ImportError> {
     let buffers = root.buffers.iter().map(|b| b.uri.as_deref());
     let images = root.images.iter().map(|i| i.uri.as_deref());
@@ -19,14 +19,21 @@ pub fn check_external_uris(root: &Root, files: &Files) -> Result<(), ImportError
         .enumerate()
         .map(|(i, u)| (format!("buffers[{i}]"), u))
         .chain(images.enumerate().map(|(i, u)| (format!("images[{i}]"), u)));
-    for (at, uri) in named {
+    for (at, uri) in named.clone() {
         if let Some(uri) = uri.filter(|u| !u.starts_with("data:")) {
             if at.starts_with("images") {
                 files.check(&at, uri)?;
             } else {
-                files.path(&at, uri)?;
+                files.check_buffer(&at, uri)?;
             }
         }
+    }
+    // An upload's every part stands for a file the document names.
+    if let Some(name) = files.unreferenced(named.filter_map(|(_, u)| u)).first() {
+        return Err(ImportError::invalid(
+            format!("upload part {name:?}"),
+            "no buffer or image uri of the .gltf refers to it",
+        ));
     }
     Ok(())
 }

@@ -3,8 +3,10 @@
 //! percent-decoded and must name a file inside the `.gltf`'s own folder: a scheme (`http:`,
 //! `file:`), an absolute path, or anything that leaves the folder (`..`, or a symlink that
 //! points out of it) is refused with the element named. The service never reads files: it
-//! imports with [`Files::None`].
+//! imports with [`Files::None`], or, for a multipart upload, with [`Files::Parts`]: the
+//! upload's own parts, each named by the URI it stands for, under the same refusals.
 
+use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
 use super::ImportError;
@@ -17,9 +19,25 @@ pub enum Files {
     None,
     /// The folder of the `.gltf` (canonical: symlinks resolved).
     Folder(PathBuf),
+    /// The parts of an upload, by the (percent-decoded) URI each stands for. Every part must
+    /// be referenced ([`Files::unreferenced`]).
+    Parts(BTreeMap<String, Vec<u8>>),
 }
 
 impl Files {
+    /// The parts of an upload, each named by the URI it stands for (percent-encoded or not);
+    /// two parts for one file are refused.
+    pub fn parts(named: Vec<(String, Vec<u8>)>) -> Result<Files, String> {
+        let mut parts = BTreeMap::new();
+        for (name, bytes) in named {
+            let key = percent_decode(&name).unwrap_or_else(|| name.clone());
+            if parts.insert(key, bytes).is_some() {
+                return Err(format!("two parts stand for the file {name:?}"));
+            }
+        }
+        Ok(Files::Parts(parts))
+    }
+
     /// The folder `dir`, resolved to its canonical path.
     pub fn folder(dir: &Path) -> std::io::Result<Files> {
         Ok(Files::Folder(dir.canonicalize()?))
@@ -28,26 +46,31 @@ impl Files {
     /// Checks a URI that is not read (an image: textures are not used yet): refused as
     /// [`path`](Self::path) refuses, but a file that is missing is no error.
     pub fn check(&self, at: &str, uri: &str) -> Result<(), ImportError> {
-        match self.path(at, uri) {
+        let found = match self {
+            Files::Parts(_) => self.part(at, uri).map(drop),
+            _ => self.path(at, uri).map(drop),
+        };
+        match found {
             Err(ImportError::Invalid { .. }) => Ok(()),
-            other => other.map(|_| ()),
+            other => other,
         }
     }
 
-    /// The file `uri` names, checked to lie inside the folder; `at` names the element.
-    pub fn path(&self, at: &str, uri: &str) -> Result<PathBuf, ImportError> {
+    /// The relative file name `uri` stands for, percent-decoded: a scheme, an absolute path,
+    /// or a `..` component is refused naming `at`.
+    fn relative_name(&self, at: &str, uri: &str) -> Result<String, ImportError> {
         let shown: String = uri.chars().take(200).collect();
         let refuse = |why: &str| ImportError::UnsafeUri {
             at: at.to_string(),
             uri: shown.clone(),
             why: why.to_string(),
         };
-        let Files::Folder(root) = self else {
+        if matches!(self, Files::None) {
             return Err(ImportError::ExternalUri {
                 at: at.to_string(),
                 uri: shown.clone(),
             });
-        };
+        }
         let before_slash = uri.split('/').next().unwrap_or("");
         if before_slash.contains(':') {
             return Err(refuse("a URI with a scheme names no file beside the .gltf"));
@@ -61,6 +84,57 @@ impl Files {
         if decoded.split(['/', '\\']).any(|c| c == "..") {
             return Err(refuse("it leaves the .gltf's folder"));
         }
+        Ok(decoded)
+    }
+
+    /// The upload part `uri` stands for.
+    fn part(&self, at: &str, uri: &str) -> Result<&[u8], ImportError> {
+        let name = self.relative_name(at, uri)?;
+        let Files::Parts(parts) = self else {
+            return Err(ImportError::invalid(at, "not a multipart upload"));
+        };
+        parts.get(&name).map(Vec::as_slice).ok_or_else(|| {
+            ImportError::invalid(
+                at,
+                format!("the upload has no part named {name:?} (the file its uri names)"),
+            )
+        })
+    }
+
+    /// Checks a buffer's URI: its part (an upload), or its file inside the folder.
+    pub fn check_buffer(&self, at: &str, uri: &str) -> Result<(), ImportError> {
+        match self {
+            Files::Parts(_) => self.part(at, uri).map(drop),
+            _ => self.path(at, uri).map(drop),
+        }
+    }
+
+    /// The parts of an upload that no URI of the document refers to (`uris`: the URIs of
+    /// its buffers and images), by name.
+    pub fn unreferenced<'a>(&self, uris: impl Iterator<Item = &'a str>) -> Vec<String> {
+        let Files::Parts(parts) = self else {
+            return Vec::new();
+        };
+        let used: std::collections::BTreeSet<String> = uris.filter_map(percent_decode).collect();
+        parts
+            .keys()
+            .filter(|k| !used.contains(*k))
+            .cloned()
+            .collect()
+    }
+
+    /// The file `uri` names, checked to lie inside the folder; `at` names the element.
+    pub fn path(&self, at: &str, uri: &str) -> Result<PathBuf, ImportError> {
+        let decoded = self.relative_name(at, uri)?;
+        let Files::Folder(root) = self else {
+            return Err(ImportError::invalid(at, "not read from a folder"));
+        };
+        let shown: String = uri.chars().take(200).collect();
+        let refuse = |why: &str| ImportError::UnsafeUri {
+            at: at.to_string(),
+            uri: shown.clone(),
+            why: why.to_string(),
+        };
         let path = root.join(&decoded);
         let real = path.canonicalize().map_err(|e| {
             ImportError::invalid(at, format!("cannot read {} beside the .gltf: {e}", decoded))
@@ -74,8 +148,18 @@ impl Files {
         Ok(real)
     }
 
-    /// Reads the file `uri` names, refusing it when it is larger than `room` bytes.
+    /// Reads the file (or part) `uri` names, refusing it when it is larger than `room` bytes.
     pub fn read(&self, at: &str, uri: &str, room: usize) -> Result<Vec<u8>, ImportError> {
+        if let Files::Parts(_) = self {
+            let part = self.part(at, uri)?;
+            if part.len() > room {
+                return Err(ImportError::TooLarge {
+                    size: part.len(),
+                    limit: room,
+                });
+            }
+            return Ok(part.to_vec());
+        }
         let path = self.path(at, uri)?;
         let io = |e: std::io::Error| ImportError::invalid(at, format!("cannot read {uri}: {e}"));
         let size = std::fs::metadata(&path).map_err(io)?.len();

@@ -23,10 +23,11 @@ pub enum ApiError {
     /// The upload is larger than `--max-upload-mb`.
     #[error("the upload is larger than the limit of {limit} bytes (--max-upload-mb)")]
     PayloadTooLarge { limit: usize },
-    /// Neither `model/gltf-binary` nor `model/gltf+json`.
+    /// Neither `model/gltf-binary`, `model/gltf+json` nor `multipart/form-data`.
     #[error(
-        "Content-Type {got:?} is not accepted: send model/gltf-binary (.glb) or \
-         model/gltf+json (.gltf with data: URIs only)"
+        "Content-Type {got:?} is not accepted: send model/gltf-binary (.glb), \
+         model/gltf+json (.gltf with data: URIs only), or multipart/form-data with a boundary \
+         (a part named scene, the .gltf, and one part per file it names)"
     )]
     UnsupportedMediaType { got: String },
     /// The scene does not import (or names an external file).

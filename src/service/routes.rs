@@ -160,12 +160,12 @@ async fn submit(State(service): State<AppState>, req: Request) -> Result<Respons
         .map_err(|_| ApiError::ShuttingDown)?;
     let svc = service.clone();
     // What a durable store keeps to solve the job again after a restart (shared, not copied).
-    let kept = bytes.clone();
+    let kept = (format.clone(), bytes.clone());
     let outcome = tokio::task::spawn_blocking(move || -> Result<_, ApiError> {
         let find = |key: &str| svc.store.cached(key);
         let first = prepare(
             bytes.clone(),
-            format,
+            format.clone(),
             &raw,
             svc.admission(reservation, retry_after, use_cache.then_some(&find)),
         )?;
@@ -196,10 +196,7 @@ async fn submit(State(service): State<AppState>, req: Request) -> Result<Respons
                               "links": links(&id, &params, None)});
             (located(&id, body), "hit")
         }
-        Err(Prepared::Job(input)) => (
-            accepted(&service, *input, Some((format, kept))).await?,
-            "miss",
-        ),
+        Err(Prepared::Job(input)) => (accepted(&service, *input, Some(kept)).await?, "miss"),
         Err(Prepared::Hit { source, .. }) => {
             return Err(ApiError::Internal(format!(
                 "a second cache hit on {source}"
@@ -250,7 +247,7 @@ async fn accepted(
     let svc = service.clone();
     let id = tokio::task::spawn_blocking(move || {
         let upload = upload.as_ref().map(|(format, bytes)| Upload {
-            content_type: format.media_type().to_string(),
+            content_type: format.media_type(),
             bytes: &bytes[..],
         });
         svc.store.submit(input, upload.as_ref())

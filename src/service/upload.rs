@@ -11,26 +11,78 @@ use super::jobs::{job_key, Given, JobInput};
 use super::problem::ApiError;
 use crate::mesh::{self, subdivide};
 use crate::params::{ParamError, RawParams, SolveParams};
-use crate::scene::{import, ImportLimits, Triangle};
+use crate::scene::{import_with, Files, ImportLimits, Triangle};
 use crate::solver::estimate_memory;
 
-/// The two encodings of a glTF scene API.md accepts.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+/// The encodings of a glTF scene the service accepts: API.md's two, and a multipart upload.
+#[derive(Clone, Debug, PartialEq, Eq)]
 pub enum SceneFormat {
     /// `model/gltf-binary`: a .glb.
     Binary,
     /// `model/gltf+json`: a .gltf whose buffers are `data:` URIs.
     Json,
+    /// `multipart/form-data`: a part named `scene` (the .gltf, or a .glb), and one part per
+    /// file its buffer and image URIs name, each named by that URI.
+    Multipart { boundary: String },
 }
+
+/// The name of a multipart upload's scene part.
+pub const SCENE_PART: &str = "scene";
 
 impl SceneFormat {
     /// Its media type (as an upload is stored).
-    pub fn media_type(self) -> &'static str {
+    pub fn media_type(&self) -> String {
         match self {
-            SceneFormat::Binary => "model/gltf-binary",
-            SceneFormat::Json => "model/gltf+json",
+            SceneFormat::Binary => "model/gltf-binary".into(),
+            SceneFormat::Json => "model/gltf+json".into(),
+            SceneFormat::Multipart { boundary } => {
+                format!("multipart/form-data; boundary=\"{boundary}\"")
+            }
         }
     }
+}
+
+/// A multipart upload split into its scene and the files it names.
+fn split_parts(body: &Bytes, boundary: &str) -> Result<(Bytes, Files), ApiError> {
+    use futures_util::FutureExt;
+    let bad = |why: String| ApiError::ContentMismatch(format!("multipart upload: {why}"));
+    // The body is whole in memory, so every step is ready at its first poll.
+    let incomplete = || bad("the body ends inside a part".into());
+    let body = body.clone();
+    let stream = futures_util::stream::once(std::future::ready(Ok::<_, std::io::Error>(body)));
+    let mut multipart = multer::Multipart::new(stream, boundary);
+    let mut scene = None;
+    let mut parts = Vec::new();
+    loop {
+        let field = multipart
+            .next_field()
+            .now_or_never()
+            .ok_or_else(incomplete)?
+            .map_err(|e| bad(e.to_string()))?;
+        let Some(field) = field else { break };
+        let name = field.name().map(str::to_string).ok_or_else(|| {
+            bad("a part has no name (Content-Disposition: form-data; name=…)".into())
+        })?;
+        let data = field
+            .bytes()
+            .now_or_never()
+            .ok_or_else(incomplete)?
+            .map_err(|e| bad(format!("part {name:?}: {e}")))?;
+        if name == SCENE_PART {
+            if scene.replace(data).is_some() {
+                return Err(bad(format!("more than one part is named {SCENE_PART:?}")));
+            }
+        } else {
+            parts.push((name, data.to_vec()));
+        }
+    }
+    let scene = scene.ok_or_else(|| {
+        bad(format!(
+            "no part is named {SCENE_PART:?} (the .gltf; the other parts are the files it names)"
+        ))
+    })?;
+    let files = Files::parts(parts).map_err(bad)?;
+    Ok((scene, files))
 }
 
 /// The format of a media type, parameters (`; charset=…`) and case ignored.
@@ -44,6 +96,9 @@ pub fn format_of(media_type: &str) -> Option<SceneFormat> {
     match essence.as_str() {
         "model/gltf-binary" => Some(SceneFormat::Binary),
         "model/gltf+json" => Some(SceneFormat::Json),
+        "multipart/form-data" => multer::parse_boundary(media_type)
+            .ok()
+            .map(|boundary| SceneFormat::Multipart { boundary }),
         _ => None,
     }
 }
@@ -160,7 +215,7 @@ pub fn prepare(
     admission: Admission<'_>,
 ) -> Result<Prepared, ApiError> {
     let is_glb = bytes.starts_with(GLB_MAGIC);
-    match (format, is_glb) {
+    match (&format, is_glb) {
         (SceneFormat::Binary, false) => {
             return Err(ApiError::ContentMismatch(
                 "GLB: Content-Type is model/gltf-binary but the body does not start with the \
@@ -192,7 +247,12 @@ pub fn prepare(
     let held = bytes.len() as u64;
     let importing = held + import_bound(bytes.len(), limits.max_triangles);
     reservation.hold(importing, "this job's import", retry_after)?;
-    let scene = import(&bytes, &limits).map_err(ApiError::InvalidScene)?;
+    let (scene_bytes, files) = match &format {
+        SceneFormat::Multipart { boundary } => split_parts(&bytes, boundary)?,
+        _ => (bytes.clone(), Files::None),
+    };
+    let scene = import_with(&scene_bytes, &limits, &files).map_err(ApiError::InvalidScene)?;
+    drop((scene_bytes, files));
     let params = raw.validate(scene.bounds().diagonal())?;
     let given = Given::new(raw, scene.bounds().diagonal());
     let key = job_key(cache.version, &bytes, &params);
@@ -289,6 +349,21 @@ mod tests {
                 Prepared::Hit { source, .. } => panic!("a cache hit on {source}"),
             }
         }
+    }
+
+    #[test]
+    fn a_multipart_type_keeps_its_boundary_through_the_store() {
+        let format = format_of("multipart/form-data; boundary=abc-123").unwrap();
+        assert_eq!(
+            format,
+            SceneFormat::Multipart {
+                boundary: "abc-123".into()
+            }
+        );
+        // As stored for a restart, and read back.
+        assert_eq!(format_of(&format.media_type()), Some(format));
+        assert_eq!(format_of("multipart/form-data"), None, "no boundary");
+        assert_eq!(format_of("multipart/mixed; boundary=x"), None);
     }
 
     #[test]

@@ -7,7 +7,8 @@
 //
 //   node page.mjs BASE_URL SCENES_DIR OUT_DIR [TOKEN_BASE_URL TOKEN]
 //
-// SCENES_DIR holds cornell_box.glb and long.glb (a scene that runs for a while); OUT_DIR
+// SCENES_DIR holds cornell_box.glb, cornell_box.gltf with its buffer "cornell box.bin" (the
+// .gltf names it buffers/cornell%20box.bin), and long.glb (a scene that runs for a while); OUT_DIR
 // receives page.png (the README's screenshot) and viewer.png. With TOKEN_BASE_URL (a server
 // started with --require-token) and its TOKEN, the page is also used there: it asks for the
 // token, then submits and shows a preview fetched with it. tests/browser.rs runs it against
@@ -147,6 +148,17 @@ try {
   const turned = await page.locator("#viewer").screenshot();
   check(!turned.equals(shot), "the arrow keys orbit the view");
   await page.screenshot({ path: join(out, "page.png"), fullPage: true });
+
+  // A .gltf with its buffer beside it, chosen together: one multipart upload, the buffer
+  // sent as the part its (nested, percent-encoded) URI names.
+  await page.setInputFiles("#scene", [join(scenes, "cornell_box.gltf"), join(scenes, "cornell box.bin")]);
+  await page.selectOption("#quality", "draft");
+  await page.fill("#p-resolution", "32");
+  await page.click("#submit");
+  await page.locator("#message.info .title", { hasText: "Submitted cornell_box.gltf" }).waitFor({ timeout: LONG });
+  const gltfId = (await page.locator("#message.info .detail").textContent()).replace("job ", "").trim();
+  await page.locator(`li[data-job="${gltfId}"][data-status="succeeded"]`).waitFor({ timeout: LONG });
+  check(true, "a .gltf chosen with its buffer file bakes (a multipart upload)");
 
   // A broken file: the problem's title and detail, as the API gives them, on the page.
   const broken = Buffer.from("glTF this is not a binary glTF file at all");

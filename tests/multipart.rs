@@ -1,0 +1,140 @@
+//! A `.gltf` with its files beside it, uploaded as one `multipart/form-data` request: a part
+//! named `scene` (the .gltf) and one part per file its URIs name, named by the URI. It bakes
+//! as the same scene in one .glb does; a missing part, a part nothing names, a part that
+//! would leave the folder and any other external URI are refused naming what is wrong.
+#![cfg(feature = "server")]
+
+mod common;
+
+use std::time::Duration;
+
+use common::separate;
+use common::server::{problem, Server};
+use hemibake::scenes;
+use hemibake::service::Config;
+use reqwest::blocking::multipart::{Form, Part};
+use serde_json::Value;
+
+const QUICK: &str = "resolution=32&element_size=0.1";
+
+/// Posts `form`, its part names sent as written (as curl and browsers send them).
+fn upload(server: &Server, form: Form, query: &str) -> reqwest::blocking::Response {
+    server
+        .client
+        .post(server.url(&format!("/v1/jobs?{query}")))
+        .multipart(form.percent_encode_noop())
+        .send()
+        .unwrap()
+}
+
+fn part(bytes: &[u8], file: &str) -> Part {
+    Part::bytes(bytes.to_vec()).file_name(file.to_string())
+}
+
+/// The baked geometry and colours of a result (the GLB's binary chunk).
+fn baked(server: &Server, id: &str) -> Vec<u8> {
+    server.wait_for(id, "succeeded", Duration::from_secs(60));
+    let glb = server
+        .get(&format!("/v1/jobs/{id}/result"))
+        .bytes()
+        .unwrap()
+        .to_vec();
+    let json_len = u32::from_le_bytes(glb[12..16].try_into().unwrap()) as usize;
+    glb[20 + json_len + 8..].to_vec()
+}
+
+#[test]
+fn a_gltf_with_its_buffer_as_a_part_bakes_as_the_same_glb() {
+    let server = Server::start(Config {
+        workers: 1,
+        ..Config::default()
+    });
+    let glb = scenes::cornell_box().to_glb();
+    let whole = server.submit(glb.clone(), QUICK);
+    // Named plainly, and percent-encoded in the .gltf with the part named by the decoded
+    // name (what a form's file name is).
+    for (uri, name) in [
+        ("cornell.bin", "cornell.bin"),
+        ("data/cornell%20box.bin", "data/cornell box.bin"),
+    ] {
+        let (gltf, bin) = separate(&glb, uri);
+        let form = Form::new()
+            .part("scene", part(&gltf, "cornell.gltf"))
+            .part(name.to_string(), part(&bin, name));
+        let r = upload(&server, form, QUICK);
+        assert_eq!(r.status(), 202, "{uri}: {}", r.text().unwrap_or_default());
+        let id = r.json::<Value>().unwrap()["id"]
+            .as_str()
+            .unwrap()
+            .to_string();
+        assert_eq!(baked(&server, &id), baked(&server, &whole), "{uri}");
+    }
+}
+
+#[test]
+fn what_a_multipart_upload_lacks_or_adds_is_named() {
+    let server = Server::start(Config {
+        workers: 1,
+        ..Config::default()
+    });
+    let glb = scenes::cornell_box().to_glb();
+    let (gltf, bin) = separate(&glb, "cornell.bin");
+    let refused = |form: Form| problem(upload(&server, form, QUICK), 422);
+    let detail = |b: &Value| b["detail"].as_str().unwrap().to_string();
+
+    // The file its buffer names is missing.
+    let b = refused(Form::new().part("scene", part(&gltf, "c.gltf")));
+    assert_eq!(b["element"], "buffers[0]");
+    assert!(detail(&b).contains("cornell.bin"), "{b}");
+    // A part that nothing names.
+    let b = refused(
+        Form::new()
+            .part("scene", part(&gltf, "c.gltf"))
+            .part("cornell.bin", part(&bin, "cornell.bin"))
+            .part("notes.txt", part(b"hello", "notes.txt")),
+    );
+    assert!(detail(&b).contains("notes.txt"), "{b}");
+    // No scene part; two scene parts; two parts for one file.
+    let b = refused(Form::new().part("cornell.bin", part(&bin, "cornell.bin")));
+    assert!(detail(&b).contains("\"scene\""), "{b}");
+    let b = refused(
+        Form::new()
+            .part("scene", part(&gltf, "c.gltf"))
+            .part("scene", part(&gltf, "c.gltf")),
+    );
+    assert!(detail(&b).contains("more than one"), "{b}");
+    let b = refused(
+        Form::new()
+            .part("scene", part(&gltf, "c.gltf"))
+            .part("cornell.bin", part(&bin, "cornell.bin"))
+            .part("cornell.bin", part(&bin, "cornell.bin")),
+    );
+    assert!(detail(&b).contains("two parts"), "{b}");
+    // URIs that would leave the folder, or name another host, are refused as on the
+    // command line, whatever the parts.
+    for uri in [
+        "../cornell.bin",
+        "/etc/passwd",
+        "https://example.com/cornell.bin",
+    ] {
+        let (gltf, bin) = separate(&glb, uri);
+        let b = refused(
+            Form::new()
+                .part("scene", part(&gltf, "c.gltf"))
+                .part(uri.to_string(), part(&bin, "cornell.bin")),
+        );
+        assert_eq!(b["element"], "buffers[0]", "{uri}: {b}");
+    }
+    // A body that is not multipart at all, under the multipart type.
+    let r = server
+        .client
+        .post(server.url(&format!("/v1/jobs?{QUICK}")))
+        .header("content-type", "multipart/form-data; boundary=x")
+        .body(glb)
+        .send()
+        .unwrap();
+    problem(r, 422);
+    // The .gltf alone (not multipart) still may not name a file.
+    let b = problem(server.post(gltf, "model/gltf+json", QUICK), 422);
+    assert_eq!(b["element"], "buffers[0]");
+}
