@@ -11,6 +11,9 @@ use super::{Durable, StoreError, StoredJob, StoredResult, Upload};
 pub struct Sqlite {
     conn: Mutex<Connection>,
     path: PathBuf,
+    /// An exclusive lock on `hemibake.lock` beside the database, held while the store is
+    /// open: one server per data directory, as one per PostgreSQL database.
+    _lock: std::fs::File,
 }
 
 /// The schema's version (`PRAGMA user_version`): a database written by a later hemibake
@@ -43,6 +46,20 @@ impl Sqlite {
         };
         std::fs::create_dir_all(dir)
             .map_err(|e| fail(format!("cannot create the data directory: {e}")))?;
+        let lock = std::fs::OpenOptions::new()
+            .create(true)
+            .truncate(false)
+            .write(true)
+            .open(dir.join("hemibake.lock"))
+            .map_err(|e| fail(format!("cannot open its lock file: {e}")))?;
+        lock.try_lock().map_err(|e| match e {
+            std::fs::TryLockError::WouldBlock => fail(
+                "another hemibake serve uses this data directory (one server per directory: \
+                 give each its own --data-dir)"
+                    .into(),
+            ),
+            std::fs::TryLockError::Error(e) => fail(format!("cannot lock it: {e}")),
+        })?;
         let conn = Connection::open(&path).map_err(|e| fail(e.to_string()))?;
         let version: i64 = conn
             .query_row("PRAGMA user_version", [], |r| r.get(0))
@@ -67,6 +84,7 @@ impl Sqlite {
         Ok(Sqlite {
             conn: Mutex::new(conn),
             path,
+            _lock: lock,
         })
     }
 
@@ -217,6 +235,17 @@ mod tests {
     fn an_unfinished_job_keeps_its_upload() {
         let dir = temp("upload");
         super::super::suite::unfinished_jobs_keep_their_upload(&Sqlite::open(&dir).unwrap());
+        let _ = std::fs::remove_dir_all(&dir);
+    }
+
+    #[test]
+    fn one_server_per_data_directory() {
+        let dir = temp("lock");
+        let first = Sqlite::open(&dir).unwrap();
+        let e = Sqlite::open(&dir).err().unwrap();
+        assert!(e.to_string().contains("another hemibake serve"), "{e}");
+        drop(first);
+        Sqlite::open(&dir).unwrap();
         let _ = std::fs::remove_dir_all(&dir);
     }
 
