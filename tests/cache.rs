@@ -114,15 +114,10 @@ fn an_identical_submission_is_answered_from_the_cache_and_any_change_is_solved()
     // Any byte of the scene changed is a miss: here one byte of the JSON chunk's padding
     // space (the scene itself is the same).
     let mut touched = glb.clone();
-    let json_len = u32::from_le_bytes(touched[12..16].try_into().unwrap()) as usize;
-    let json_end = 20 + json_len;
-    let pad = touched[20..json_end]
-        .iter()
-        .rposition(|&b| b == b'}')
-        .unwrap()
-        + 21;
-    if pad < json_end {
-        touched[pad] = b'\n';
+    let json = common::glb_chunks(&glb).0;
+    let pad = json.iter().rposition(|&b| b == b'}').unwrap() + 1;
+    if pad < json.len() {
+        touched[20 + pad] = b'\n';
     } else {
         // No padding: another scene instead.
         touched = scenes::parallel_squares(1.001).to_glb();

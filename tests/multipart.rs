@@ -37,10 +37,8 @@ fn baked(server: &Server, id: &str) -> Vec<u8> {
     let glb = server
         .get(&format!("/v1/jobs/{id}/result"))
         .bytes()
-        .unwrap()
-        .to_vec();
-    let json_len = u32::from_le_bytes(glb[12..16].try_into().unwrap()) as usize;
-    glb[20 + json_len + 8..].to_vec()
+        .unwrap();
+    common::glb_chunks(&glb).1.to_vec()
 }
 
 #[test]

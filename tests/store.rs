@@ -134,9 +134,7 @@ fn baked(c: &Client, server: &Binary, id: &str) -> Vec<u8> {
         .send()
         .unwrap();
     assert_eq!(r.status(), 200, "result of {id}");
-    let glb = r.bytes().unwrap().to_vec();
-    let json_len = u32::from_le_bytes(glb[12..16].try_into().unwrap()) as usize;
-    glb[20 + json_len + 8..].to_vec()
+    common::glb_chunks(&r.bytes().unwrap()).1.to_vec()
 }
 
 fn states(s: &Value) -> Vec<String> {

@@ -400,6 +400,22 @@ impl JobStore {
         })
     }
 
+    /// Keeps the store within its limits after a change (under the lock): the oldest
+    /// results beyond the result budget expire (never `keep`'s), the oldest finished records
+    /// beyond `history` are forgotten; returns what to write.
+    fn retain(&self, inner: &mut Inner, keep: &str) -> Vec<Write> {
+        let mut writes: Vec<Write> = evict_results(inner, keep, self.limits.result_budget)
+            .iter()
+            .filter_map(|id| self.record_write(id, &inner.jobs[id].rec))
+            .collect();
+        writes.extend(
+            forget_old_records(inner, self.limits.history)
+                .into_iter()
+                .map(Write::Forget),
+        );
+        writes
+    }
+
     /// Writes `writes` to the durable store (after the lock is released). A failed write is
     /// logged: the live store goes on, and the store catches up with the job's next write.
     fn persist(&self, writes: Vec<Write>) {
@@ -509,10 +525,10 @@ impl JobStore {
         inner.jobs.insert(id.clone(), job);
         inner.order.push_back(id.clone());
         inner.queue.push_back(id.clone());
-        let forgotten = forget_old_records(&mut inner, self.limits.history);
+        let writes = self.retain(&mut inner, &id);
         drop(inner);
         self.ready.notify_one();
-        self.persist(forgotten.into_iter().map(Write::Forget).collect());
+        self.persist(writes);
         Ok(id)
     }
 
@@ -608,14 +624,11 @@ impl JobStore {
         rec.progress = job.rec.progress;
         rec.memory = job.rec.memory;
         job.rec = rec;
-        let mut writes = Vec::new();
         if let Outcome::Succeeded { result, .. } = outcome {
             inner.result_bytes += result.bytes();
             job.result = Some(result);
-            for expired in evict_results(inner, id, self.limits.result_budget) {
-                writes.extend(self.record_write(&expired, &inner.jobs[&expired].rec));
-            }
         }
+        let writes = self.retain(inner, id);
         drop(guard);
         self.persist(writes);
     }
@@ -781,14 +794,7 @@ impl JobStore {
             .filter_map(|(id, rec)| self.record_write(id, rec))
             .collect();
         let newest = inner.order.back().cloned().unwrap_or_default();
-        for expired in evict_results(inner, &newest, self.limits.result_budget) {
-            writes.extend(self.record_write(&expired, &inner.jobs[&expired].rec));
-        }
-        writes.extend(
-            forget_old_records(inner, self.limits.history)
-                .into_iter()
-                .map(Write::Forget),
-        );
+        writes.extend(self.retain(inner, &newest));
         drop(guard);
         self.persist(writes);
         Ok(pending)
@@ -925,15 +931,7 @@ impl JobStore {
             },
         );
         inner.order.push_back(id.clone());
-        let mut writes: Vec<Write> = Vec::new();
-        for expired in evict_results(inner, &id, self.limits.result_budget) {
-            writes.extend(self.record_write(&expired, &inner.jobs[&expired].rec));
-        }
-        writes.extend(
-            forget_old_records(inner, self.limits.history)
-                .into_iter()
-                .map(Write::Forget),
-        );
+        let writes = self.retain(inner, &id);
         drop(guard);
         self.persist(writes);
         Ok(Some(id))
@@ -1031,12 +1029,14 @@ impl JobStore {
             .values()
             .filter(|j| j.rec.state == JobState::Running)
             .count();
+        // Counted by state, not by the queue: a restored job waiting to be meshed again is
+        // queued before it joins the queue.
         let queued = inner
             .jobs
             .values()
             .filter(|j| j.rec.state == JobState::Queued)
             .count();
-        (queued.max(inner.queue.len()), running)
+        (queued, running)
     }
 }
 

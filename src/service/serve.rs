@@ -143,10 +143,7 @@ impl Service {
                 Postgres::open(url).map_err(std::io::Error::other)?,
             )),
         };
-        match &durable {
-            Some(d) => tracing::info!(store = %d.describe(), "job store opened"),
-            None => tracing::info!("jobs kept in memory only (a restart forgets them)"),
-        }
+        tracing::info!(store = %config.store.describe(), "job store opened");
         let store = Arc::new(JobStore::new(
             StoreLimits {
                 queue: config.queue,
@@ -205,48 +202,44 @@ impl Service {
     /// memory budget cannot hold yet waits for room (the workers free it as they finish).
     fn prepare_restored(&self, pending: Vec<Pending>) {
         for job in pending {
-            loop {
-                if !self.store.waiting(&job.id) {
-                    break;
-                }
-                let Some(format) = format_of(&job.upload.content_type) else {
-                    let e = ApiError::UnsupportedMediaType {
-                        got: job.upload.content_type.clone(),
-                    };
-                    self.store.fail_restored(&job.id, &e);
-                    break;
-                };
-                let raw = match job.given.raw() {
-                    Ok(raw) => raw,
-                    Err(e) => {
-                        self.store
-                            .fail_restored(&job.id, &ApiError::BadParameter(e));
-                        break;
-                    }
-                };
-                // It was accepted as a job to solve: it is solved, not looked up again.
-                let admission = self.admission(self.budget.empty(), 1, None);
-                let bytes = axum::body::Bytes::from(job.upload.bytes.clone());
-                match prepare(bytes, format, &raw, admission) {
-                    Ok(Prepared::Hit { source, .. }) => {
-                        let e = ApiError::Internal(format!("a cache hit on {source}"));
-                        self.store.fail_restored(&job.id, &e);
-                        break;
-                    }
-                    Ok(Prepared::Job(input)) => {
-                        self.store.requeue(&job.id, *input);
-                        break;
-                    }
-                    Err(ApiError::Busy { .. }) => {
-                        std::thread::sleep(std::time::Duration::from_millis(200))
-                    }
-                    Err(e) => {
-                        self.store.fail_restored(&job.id, &e);
-                        break;
-                    }
-                }
+            if let Err(e) = self.prepare_one_restored(job.upload, &job.given, &job.id) {
+                self.store.fail_restored(&job.id, &e);
             }
         }
+    }
+
+    /// [`prepare_restored`](Self::prepare_restored) for one job: its format, parameters and
+    /// bytes are read once; only the import and meshing are tried again while the budget is
+    /// busy.
+    fn prepare_one_restored(
+        &self,
+        upload: super::store::Upload,
+        given: &super::jobs::Given,
+        id: &str,
+    ) -> Result<(), ApiError> {
+        let format = format_of(&upload.content_type).ok_or(ApiError::UnsupportedMediaType {
+            got: upload.content_type,
+        })?;
+        let raw = given.raw()?;
+        let bytes = axum::body::Bytes::from(upload.bytes);
+        while self.store.waiting(id) {
+            // It was accepted as a job to solve: it is solved, not looked up again.
+            let admission = self.admission(self.budget.empty(), 1, None);
+            match prepare(bytes.clone(), format.clone(), &raw, admission) {
+                Ok(Prepared::Job(input)) => {
+                    self.store.requeue(id, *input);
+                    break;
+                }
+                Ok(Prepared::Hit { source, .. }) => {
+                    return Err(ApiError::Internal(format!("a cache hit on {source}")))
+                }
+                Err(ApiError::Busy { .. }) => {
+                    std::thread::sleep(std::time::Duration::from_millis(200))
+                }
+                Err(e) => return Err(e),
+            }
+        }
+        Ok(())
     }
 
     /// Refuses new jobs (503) and cancels the queued and running ones.

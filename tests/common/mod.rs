@@ -274,14 +274,19 @@ pub fn worst_radiosity_difference(a: &serde_json::Value, b: &serde_json::Value) 
         .fold(0.0, f64::max)
 }
 
+/// A .glb's JSON chunk (with its padding) and binary chunk.
+pub fn glb_chunks(glb: &[u8]) -> (&[u8], &[u8]) {
+    let len = |at: usize| u32::from_le_bytes(glb[at..at + 4].try_into().unwrap()) as usize;
+    let json_end = 20 + len(12);
+    let bin = &glb[json_end + 8..json_end + 8 + len(json_end)];
+    (&glb[20..json_end], bin)
+}
+
 /// A .glb as a .gltf whose buffer is the file `uri` (returned with the buffer's bytes).
 pub fn separate(glb: &[u8], uri: &str) -> (Vec<u8>, Vec<u8>) {
     use serde_json::Value;
-    let json_len = u32::from_le_bytes(glb[12..16].try_into().unwrap()) as usize;
-    let mut doc: Value = serde_json::from_slice(&glb[20..20 + json_len]).unwrap();
-    let bin_at = 20 + json_len;
-    let bin_len = u32::from_le_bytes(glb[bin_at..bin_at + 4].try_into().unwrap()) as usize;
-    let bin = glb[bin_at + 8..bin_at + 8 + bin_len].to_vec();
+    let (json, bin) = glb_chunks(glb);
+    let mut doc: Value = serde_json::from_slice(json).unwrap();
     doc["buffers"][0]["uri"] = Value::from(uri);
-    (serde_json::to_vec(&doc).unwrap(), bin)
+    (serde_json::to_vec(&doc).unwrap(), bin.to_vec())
 }

@@ -80,8 +80,6 @@ pub trait Durable: Send + Sync {
     fn forget(&self, id: &str) -> Result<(), StoreError>;
     /// Every job, in the order they were accepted.
     fn load(&self) -> Result<Vec<StoredJob>, StoreError>;
-    /// What to call it in logs and errors (never with a password).
-    fn describe(&self) -> String;
 }
 
 /// The behaviour every [`Durable`] store shows, run against each.

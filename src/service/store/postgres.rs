@@ -268,10 +268,6 @@ impl Durable for Postgres {
             })
             .collect())
     }
-
-    fn describe(&self) -> String {
-        format!("postgres {}", self.shown)
-    }
 }
 
 /// For tests (this crate's and its integration tests'): a fresh, empty database on the

@@ -207,10 +207,6 @@ impl Durable for Sqlite {
         }
         Ok(jobs)
     }
-
-    fn describe(&self) -> String {
-        format!("sqlite {}", self.path.display())
-    }
 }
 
 #[cfg(test)]
