@@ -37,6 +37,9 @@ pub enum Command {
     /// Run the HTTP solving service (API.md): POST a scene, poll the job, download the bake.
     #[cfg(feature = "server")]
     Serve(serve::ServeArgs),
+    /// Solve a bake farm's jobs (queued by any `serve --store postgres://…`), without HTTP.
+    #[cfg(feature = "server")]
+    Worker(serve::WorkerArgs),
 }
 
 /// Meshing parameters, named as in API.md (kebab-cased).
@@ -198,6 +201,8 @@ pub fn run(cli: Cli) -> Result<(), CliError> {
         Command::Relight(args) => relight::run(&args),
         #[cfg(feature = "server")]
         Command::Serve(args) => serve::run(&args),
+        #[cfg(feature = "server")]
+        Command::Worker(args) => serve::run_worker(&args),
     }
 }
 
@@ -206,7 +211,9 @@ pub fn run(cli: Cli) -> Result<(), CliError> {
 pub fn init_tracing(cli: &Cli) {
     let (default, json) = match &cli.command {
         #[cfg(feature = "server")]
-        Command::Serve(a) => ("info", a.log_format == serve::LogFormat::Json),
+        Command::Serve(a) => ("info", a.solve.log_format == serve::LogFormat::Json),
+        #[cfg(feature = "server")]
+        Command::Worker(a) => ("info", a.solve.log_format == serve::LogFormat::Json),
         _ => ("warn", false),
     };
     let filter = tracing_subscriber::EnvFilter::try_from_default_env()

@@ -1,5 +1,6 @@
 //! `hemibake serve [--addr 127.0.0.1:8080] [--workers N] [--max-upload-mb 256] [--queue 64]
-//! [--store sqlite|memory] [--data-dir DIR] …`.
+//! [--store sqlite|memory|postgres://…] [--data-dir DIR] …`, and a bake farm's
+//! `hemibake worker --store postgres://… [--workers N] …`.
 
 use std::net::SocketAddr;
 
@@ -10,22 +11,17 @@ use hemibake::service::{serve, shutdown_signal, Config, Service, StoreConfig, To
 
 use super::CliError;
 
+/// What a process that solves jobs is given: `serve`'s and `worker`'s flags alike.
 #[derive(Args, Debug)]
-pub struct ServeArgs {
-    /// Address to listen on
-    #[arg(long, default_value = "127.0.0.1:8080")]
-    pub addr: SocketAddr,
+pub struct SolveArgs {
     /// Solver threads, and jobs solved at once [default: the number of cores]
     #[arg(long, value_parser = clap::value_parser!(u16).range(1..))]
     pub workers: Option<u16>,
     /// Largest upload in MiB (413 beyond)
     #[arg(long, default_value_t = 256, value_parser = clap::value_parser!(u32).range(1..=4096))]
     pub max_upload_mb: u32,
-    /// Jobs that may wait for a worker (429 with Retry-After beyond)
-    #[arg(long, default_value_t = 64, value_parser = clap::value_parser!(u32).range(1..))]
-    pub queue: u32,
-    /// MiB of finished results kept in memory; beyond it the oldest results are dropped and
-    /// their jobs report `expired`
+    /// MiB of finished results kept (in the store); beyond it the oldest results are dropped
+    /// and their jobs report `expired`
     #[arg(long, default_value_t = 1024, value_parser = clap::value_parser!(u32).range(1..))]
     pub result_budget_mb: u32,
     /// Job records kept; beyond it the oldest finished jobs are forgotten
@@ -36,12 +32,39 @@ pub struct ServeArgs {
     /// is larger gets a 400) [default: half the machine's memory]
     #[arg(long, value_parser = clap::value_parser!(u64).range(1..))]
     pub memory_budget_mb: Option<u64>,
+    /// Log lines as text or as JSON objects (levels from RUST_LOG, default info)
+    #[arg(long, value_enum, default_value_t = LogFormat::Text)]
+    pub log_format: LogFormat,
+}
+
+/// `hemibake worker`: solves a bake farm's jobs, without HTTP.
+#[derive(Args, Debug)]
+pub struct WorkerArgs {
+    /// The farm's PostgreSQL database (`postgres://user@host/db`), shared with its
+    /// `hemibake serve --store` processes
+    #[arg(long, value_parser = parse_farm)]
+    pub store: String,
+    #[command(flatten)]
+    pub solve: SolveArgs,
+}
+
+#[derive(Args, Debug)]
+pub struct ServeArgs {
+    /// Address to listen on
+    #[arg(long, default_value = "127.0.0.1:8080")]
+    pub addr: SocketAddr,
+    #[command(flatten)]
+    pub solve: SolveArgs,
+    /// Jobs that may wait for a worker (429 with Retry-After beyond; in a farm, the jobs
+    /// queued in its database)
+    #[arg(long, default_value_t = 64, value_parser = clap::value_parser!(u32).range(1..))]
+    pub queue: u32,
     /// Uploads imported, validated and meshed at once (429 when none is free for 10 s)
     #[arg(long, default_value_t = 2, value_parser = clap::value_parser!(u16).range(1..))]
     pub admissions: u16,
     /// Where jobs live: `sqlite` (in --data-dir: jobs, uploads and results outlive a
-    /// restart), `memory` (a restart forgets them), or a PostgreSQL URL
-    /// (`postgres://user@host/db`, one server per database)
+    /// restart), `memory` (a restart forgets them), or a bake farm's PostgreSQL database
+    /// (`postgres://user@host/db`), which any number of `serve` and `worker` processes share
     #[arg(long, default_value = "sqlite", value_parser = parse_store)]
     pub store: String,
     /// The SQLite store's directory, created on first start [default: $HEMIBAKE_DATA_DIR,
@@ -55,9 +78,6 @@ pub struct ServeArgs {
     /// Require the token on a loopback address too
     #[arg(long)]
     pub require_token: bool,
-    /// Log lines as text or as JSON objects (levels from RUST_LOG, default info)
-    #[arg(long, value_enum, default_value_t = LogFormat::Text)]
-    pub log_format: LogFormat,
 }
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
@@ -66,12 +86,25 @@ pub enum LogFormat {
     Json,
 }
 
+fn is_postgres(s: &str) -> bool {
+    s.starts_with("postgres://") || s.starts_with("postgresql://")
+}
+
 fn parse_store(s: &str) -> Result<String, String> {
-    let postgres = s.starts_with("postgres://") || s.starts_with("postgresql://");
-    if s == "sqlite" || s == "memory" || postgres {
+    if s == "sqlite" || s == "memory" || is_postgres(s) {
         Ok(s.to_string())
     } else {
         Err("expected sqlite, memory or a postgres:// URL".into())
+    }
+}
+
+fn parse_farm(s: &str) -> Result<String, String> {
+    if is_postgres(s) {
+        Ok(s.to_string())
+    } else {
+        Err("expected a postgres:// URL: workers share a farm's PostgreSQL database (an \
+             SQLite store belongs to the one server that opened it)"
+            .into())
     }
 }
 
@@ -140,11 +173,23 @@ impl ServeArgs {
     }
 
     fn config(&self) -> Result<Config, CliError> {
-        let defaults = Config::default();
         Ok(Config {
+            queue: self.queue as usize,
+            admissions: self.admissions as usize,
+            store: self.store()?,
+            token: self.token()?,
+            ..self.solve.config()
+        })
+    }
+}
+
+impl SolveArgs {
+    /// The service's configuration from these flags (the rest at its defaults).
+    fn config(&self) -> Config {
+        let defaults = Config::default();
+        Config {
             workers: self.workers.map_or(defaults.workers, usize::from),
             max_upload_bytes: (self.max_upload_mb as usize) << 20,
-            queue: self.queue as usize,
             result_budget_bytes: (self.result_budget_mb as usize) << 20,
             history: self.history as usize,
             memory_budget_bytes: self
@@ -152,13 +197,27 @@ impl ServeArgs {
                 .map_or(defaults.memory_budget_bytes, |mb| {
                     mb.saturating_mul(1 << 20)
                 }),
-            admissions: self.admissions as usize,
-            hook: None,
-            store: self.store()?,
-            token: self.token()?,
-            solver_version: defaults.solver_version.clone(),
-        })
+            ..defaults
+        }
     }
+}
+
+/// `hemibake worker`: the service's workers on a farm's database, until SIGINT or SIGTERM
+/// (which hands the jobs running here back to the queue).
+pub fn run_worker(args: &WorkerArgs) -> Result<(), CliError> {
+    let config = Config {
+        store: StoreConfig::Postgres(args.store.clone()),
+        ..args.solve.config()
+    };
+    let store = config.store.describe();
+    let workers = config.workers;
+    let service =
+        Service::start(config).map_err(|e| CliError::Other(format!("cannot start: {e}")))?;
+    tracing::info!(workers, "hemibake worker ready");
+    eprintln!("hemibake: worker ready ({workers} workers, jobs {store})");
+    service
+        .work_until_signalled()
+        .map_err(|e| CliError::Other(format!("worker error: {e}")))
 }
 
 pub fn run(args: &ServeArgs) -> Result<(), CliError> {

@@ -214,8 +214,24 @@ pub struct Kept {
 }
 
 impl JobResult {
+    /// A result read back from a store, for a job with `params`.
+    pub(super) fn stored(r: StoredResult, params: &SolveParams) -> JobResult {
+        JobResult {
+            body: Bytes::from(r.body),
+            content_type: result_media_type(params),
+            form_factors: r.form_factors.map(|f| {
+                (
+                    Bytes::from(f),
+                    crate::bake::form_factor_media_type(params.ff_format),
+                )
+            }),
+            kept: None,
+            cameras: serde_json::from_str(&r.cameras).unwrap_or_default(),
+        }
+    }
+
     /// What the result holds against the result budget: the downloads and a kept transport.
-    fn bytes(&self) -> usize {
+    pub(super) fn bytes(&self) -> usize {
         self.body.len()
             + self.form_factors.as_ref().map_or(0, |f| f.0.len())
             + self
@@ -251,38 +267,160 @@ pub struct JobError {
 /// What of a job outlives the process: its durable record (JSON in the store).
 #[derive(Clone, Debug, Serialize, Deserialize)]
 pub struct Record {
-    state: JobState,
+    pub(super) state: JobState,
     /// Every state it has been in, with when it entered it (an extension of API.md's
     /// status, and what `GET /v1/jobs/{id}/events` replays).
-    history: Vec<(JobState, SystemTime)>,
-    created_at: SystemTime,
-    started_at: Option<SystemTime>,
-    finished_at: Option<SystemTime>,
-    given: Given,
-    plan: Plan,
-    stats: Stats,
-    stop: Option<StopReason>,
-    warnings: Vec<String>,
-    error: Option<JobError>,
+    pub(super) history: Vec<(JobState, SystemTime)>,
+    pub(super) created_at: SystemTime,
+    pub(super) started_at: Option<SystemTime>,
+    pub(super) finished_at: Option<SystemTime>,
+    pub(super) given: Given,
+    pub(super) plan: Plan,
+    pub(super) stats: Stats,
+    pub(super) stop: Option<StopReason>,
+    pub(super) warnings: Vec<String>,
+    pub(super) error: Option<JobError>,
     /// The last progress, kept when the solve is over.
-    progress: ProgressSnapshot,
-    memory: MemoryView,
+    pub(super) progress: ProgressSnapshot,
+    pub(super) memory: MemoryView,
     /// The job this one relights.
-    parent: Option<String>,
+    pub(super) parent: Option<String>,
     /// Its result cache key.
     #[serde(default)]
-    key: Option<String>,
+    pub(super) key: Option<String>,
     /// The solved job whose result answered this one (a cache hit).
     #[serde(default)]
-    cached_from: Option<String>,
+    pub(super) cached_from: Option<String>,
+    /// The process running it, or that ran it (`host:pid`; a farm's jobs move between
+    /// processes).
+    #[serde(default)]
+    pub(super) worker: Option<String>,
 }
 
 impl Record {
-    fn set(&mut self, state: JobState) {
+    pub(super) fn set(&mut self, state: JobState) {
         self.state = state;
         self.history.push((state, SystemTime::now()));
     }
+
+    /// A new job's record, `queued` (from its prepared input).
+    pub(super) fn queued(input: &JobInput) -> Record {
+        let now = SystemTime::now();
+        Record {
+            state: JobState::Queued,
+            history: vec![(JobState::Queued, now)],
+            created_at: now,
+            started_at: None,
+            finished_at: None,
+            given: input.given.clone(),
+            plan: input.plan.clone(),
+            stats: Stats {
+                patches: input.mesh.patches.len(),
+                elements: input.mesh.elements.len(),
+                ..Stats::default()
+            },
+            stop: None,
+            warnings: input.scene.warnings.clone(),
+            error: None,
+            progress: ProgressSnapshot::default(),
+            memory: MemoryView {
+                estimated_bytes: input.estimate.total(),
+                input_bytes: input.heap_bytes(),
+                peak_bytes: None,
+            },
+            parent: input.relight.as_ref().map(|r| r.0.clone()),
+            key: input.key.clone(),
+            cached_from: None,
+            worker: None,
+        }
+    }
+
+    /// A new job answered at once by `source`'s result (a cache hit), `succeeded`.
+    pub(super) fn cache_hit(source_id: &str, source: &Record, key: String, given: Given) -> Record {
+        let now = SystemTime::now();
+        Record {
+            state: JobState::Succeeded,
+            history: vec![(JobState::Succeeded, now)],
+            created_at: now,
+            started_at: None,
+            finished_at: Some(now),
+            given,
+            plan: source.plan.clone(),
+            stats: source.stats.clone(),
+            stop: source.stop,
+            warnings: source.warnings.clone(),
+            error: None,
+            progress: source.progress,
+            memory: MemoryView::default(),
+            parent: None,
+            key: Some(key),
+            // The solve that made the result, also when a copy of it answered.
+            cached_from: Some(
+                source
+                    .cached_from
+                    .clone()
+                    .unwrap_or(source_id.to_string()),
+            ),
+            worker: None,
+        }
+    }
+
+    /// Enters the state a worker's run ended in, with its statistics, warnings or error.
+    pub(super) fn conclude(&mut self, outcome: &mut Outcome) {
+        self.finished_at = Some(SystemTime::now());
+        match outcome {
+            Outcome::Succeeded {
+                stats,
+                stop,
+                warnings,
+                ..
+            } => {
+                self.set(JobState::Succeeded);
+                self.stats = stats.clone();
+                self.stop = *stop;
+                self.warnings.append(warnings);
+            }
+            Outcome::Failed { title, detail } => {
+                self.set(JobState::Failed);
+                self.error = Some(JobError {
+                    title: title.clone(),
+                    detail: detail.clone(),
+                });
+            }
+            Outcome::Cancelled => self.set(JobState::Cancelled),
+        }
+    }
+
+    /// Fails a job that cannot run (after an interruption), saying why.
+    pub(super) fn fail(&mut self, detail: String) {
+        self.set(JobState::Failed);
+        self.finished_at = Some(SystemTime::now());
+        self.error = Some(JobError {
+            title: "Interrupted".into(),
+            detail,
+        });
+    }
+
+    /// A running job stopped by a server's end or a worker's loss: `interrupted`, then
+    /// `queued` again, to run from the start.
+    pub(super) fn interrupt(&mut self) {
+        self.set(JobState::Interrupted);
+        self.set(JobState::Queued);
+        self.started_at = None;
+        self.progress = ProgressSnapshot::default();
+    }
+
+    /// Cancels it (`DELETE`, or a shutdown without a durable store).
+    pub(super) fn cancel(&mut self, why: &str) {
+        self.set(JobState::Cancelled);
+        self.finished_at = Some(SystemTime::now());
+        self.warnings.push(why.to_string());
+    }
 }
+
+/// What a relight that did not run before its process stopped fails with.
+pub(super) const RELIGHT_LOST: &str = "the server stopped before this relight ran, and its \
+    parent's transport does not outlive the server: relight again";
 
 struct Job {
     rec: Record,
@@ -333,7 +471,70 @@ pub struct Pending {
     pub given: Given,
 }
 
-/// The jobs of one service.
+/// A job handed to a worker ([`Jobs::next`]).
+pub struct Claim {
+    pub id: String,
+    pub work: Work,
+    /// Its cancel flag and progress.
+    pub control: Control,
+}
+
+/// What a worker starts a claimed job from.
+pub enum Work {
+    /// Its input, imported and meshed when it was accepted (or restored).
+    Ready(JobInput),
+    /// Its upload, to import and mesh again first (a farm's job, accepted by any process).
+    Upload { upload: Upload, given: Given },
+}
+
+/// What the handlers and the workers ask of the jobs. [`JobStore`] keeps them in this
+/// process (and journals them to a [`Durable`] store); [`super::farm::Farm`] keeps them in a
+/// PostgreSQL database that several processes share.
+pub trait Jobs: Send + Sync {
+    /// Whether a job would be admitted now (an early check, before the upload is parsed).
+    fn admissible(&self) -> Result<(), ApiError>;
+    /// Seconds a client refused for want of room should wait: the recent mean job time.
+    fn retry_after(&self) -> u64;
+    /// Queues a validated job and returns its id. The job and its `upload` (what a restart
+    /// or another process solves again; `None` for a relight) are durable first.
+    fn submit(&self, input: JobInput, upload: Option<&Upload<&[u8]>>) -> Result<String, ApiError>;
+    /// Blocks until a job can be run here, marks it running and hands it out; `None` once
+    /// the store is closed.
+    fn next(&self) -> Option<Claim>;
+    /// Records how a running job ended and its measured peak memory.
+    fn finish(&self, id: &str, outcome: Outcome, took: Duration, peak: Option<u64>);
+    /// `DELETE`: cancels a queued or running job; forgets a finished one and its result.
+    fn delete(&self, id: &str) -> Result<(), ApiError>;
+    /// Stops admission and the jobs running here (the shutdown path).
+    fn close(&self);
+    /// The newest succeeded job with result cache `key` whose result is still held.
+    fn cached(&self, key: &str) -> Option<String>;
+    /// A new job answered at once by `source`'s result (a cache hit); `None` when `source`
+    /// no longer holds a result.
+    fn submit_cached(
+        &self,
+        source: &str,
+        key: String,
+        params: SolveParams,
+        given: Given,
+    ) -> Result<Option<String>, ApiError>;
+    /// The job status document of API.md.
+    fn status(&self, id: &str) -> Result<serde_json::Value, ApiError>;
+    /// What job `id` has done since its state number `after` (0: from the start).
+    fn events(&self, id: &str, after: usize) -> Result<EventsView, ApiError>;
+    /// Every job's status, oldest first; only those in `state` when given.
+    fn list(&self, state: Option<JobState>) -> Result<Vec<serde_json::Value>, ApiError>;
+    /// A finished job's result (or why there is none).
+    fn result(&self, id: &str) -> Result<JobResult, ApiError>;
+    /// A job's form-factor download and its media type.
+    fn form_factors(&self, id: &str) -> Result<(Bytes, &'static str), ApiError>;
+    /// What a relight of job `id` starts from, with its parameters.
+    fn kept(&self, id: &str) -> Result<(Kept, SolveParams, Given), ApiError>;
+    /// (queued, running) counts.
+    fn load(&self) -> Result<(usize, usize), ApiError>;
+}
+
+/// The jobs of one service, in this process.
 pub struct JobStore {
     inner: Mutex<Inner>,
     ready: Condvar,
@@ -348,7 +549,7 @@ fn stamp(t: SystemTime) -> String {
 }
 
 /// A result as the durable store keeps it.
-fn stored_result(result: &JobResult) -> StoredResult<&[u8]> {
+pub(super) fn stored_result(result: &JobResult) -> StoredResult<&[u8]> {
     StoredResult {
         body: &result.body[..],
         form_factors: result.form_factors.as_ref().map(|f| &f.0[..]),
@@ -442,12 +643,6 @@ impl JobStore {
         }
     }
 
-    /// Whether a job would be admitted now (an early check, before the upload is parsed).
-    pub fn admissible(&self) -> Result<(), ApiError> {
-        let inner = self.lock();
-        self.check_admission(&inner)
-    }
-
     fn check_admission(&self, inner: &Inner) -> Result<(), ApiError> {
         if inner.closed {
             return Err(ApiError::ShuttingDown);
@@ -459,224 +654,6 @@ impl JobStore {
             });
         }
         Ok(())
-    }
-
-    /// Seconds a client refused for want of room should wait: the recent mean job time.
-    pub fn retry_after(&self) -> u64 {
-        retry_after(&self.lock())
-    }
-
-    /// Queues a validated job and returns its id. With a durable store the job and its
-    /// `upload` (what a restart solves again; `None` for a relight) are durable first.
-    pub fn submit(
-        &self,
-        input: JobInput,
-        upload: Option<&Upload<&[u8]>>,
-    ) -> Result<String, ApiError> {
-        self.admissible()?;
-        let id = uuid::Uuid::new_v4().simple().to_string();
-        let now = SystemTime::now();
-        let rec = Record {
-            state: JobState::Queued,
-            history: vec![(JobState::Queued, now)],
-            created_at: now,
-            started_at: None,
-            finished_at: None,
-            given: input.given.clone(),
-            plan: input.plan.clone(),
-            stats: Stats {
-                patches: input.mesh.patches.len(),
-                elements: input.mesh.elements.len(),
-                ..Stats::default()
-            },
-            stop: None,
-            warnings: input.scene.warnings.clone(),
-            error: None,
-            progress: ProgressSnapshot::default(),
-            memory: MemoryView {
-                estimated_bytes: input.estimate.total(),
-                input_bytes: input.heap_bytes(),
-                peak_bytes: None,
-            },
-            parent: input.relight.as_ref().map(|r| r.0.clone()),
-            key: input.key.clone(),
-            cached_from: None,
-        };
-        if let Some(durable) = &self.durable {
-            let version = self.version.fetch_add(1, Ordering::Relaxed);
-            let record = serde_json::to_string(&rec).unwrap_or_default();
-            durable
-                .insert(&id, version, &record, upload)
-                .map_err(|e| ApiError::Store(e.to_string()))?;
-        }
-        let mut inner = self.lock();
-        if let Err(e) = self.check_admission(&inner) {
-            drop(inner);
-            self.persist(vec![Write::Forget(id)]);
-            return Err(e);
-        }
-        let job = Job {
-            rec,
-            params: input.params,
-            control: Control::default(),
-            input: Some(input),
-            result: None,
-        };
-        inner.jobs.insert(id.clone(), job);
-        inner.order.push_back(id.clone());
-        inner.queue.push_back(id.clone());
-        let writes = self.retain(&mut inner, &id);
-        drop(inner);
-        self.ready.notify_one();
-        self.persist(writes);
-        Ok(id)
-    }
-
-    /// Blocks until a job is queued, marks it running and hands it out; `None` once the
-    /// store is closed.
-    pub fn next(&self) -> Option<(String, JobInput, Control)> {
-        let mut inner = self.lock();
-        loop {
-            if inner.closed {
-                return None;
-            }
-            if let Some(id) = inner.queue.pop_front() {
-                let Some(job) = inner.jobs.get_mut(&id) else {
-                    continue;
-                };
-                let Some(input) = job.input.take() else {
-                    continue;
-                };
-                job.rec.set(JobState::Running);
-                job.rec.started_at = Some(SystemTime::now());
-                let control = job.control.clone();
-                let write = self.record_write(&id, &job.rec);
-                drop(inner);
-                self.persist(write.into_iter().collect());
-                return Some((id, input, control));
-            }
-            inner = self.ready.wait(inner).unwrap_or_else(|p| p.into_inner());
-        }
-    }
-
-    /// Records how a running job ended and its measured peak memory. A job cancelled
-    /// meanwhile stays cancelled and its result is dropped. With a durable store the result
-    /// and the finished record are written before the job shows as finished.
-    pub fn finish(&self, id: &str, mut outcome: Outcome, took: Duration, peak: Option<u64>) {
-        if let (Some(durable), Outcome::Succeeded { result, .. }) = (&self.durable, &outcome) {
-            if let Err(e) = durable.put_result(id, &stored_result(result)) {
-                tracing::error!(job = %id, error = %e, "the result could not be stored");
-                outcome = Outcome::Failed {
-                    title: "Store error".into(),
-                    detail: format!("the result could not be stored: {e}"),
-                };
-            }
-        }
-        // The job as it will be, made under the lock, written, then shown (unless cancelled
-        // meanwhile, whose own later write then wins).
-        let (mut rec, write) = {
-            let mut inner = self.lock();
-            let inner = &mut *inner;
-            inner.mean_job_secs = 0.8 * inner.mean_job_secs + 0.2 * took.as_secs_f64();
-            let Some(job) = inner.jobs.get_mut(id) else {
-                return;
-            };
-            job.rec.progress = job.control.progress.snapshot();
-            job.rec.memory.peak_bytes = peak;
-            if job.rec.state != JobState::Running {
-                return;
-            }
-            let mut rec = job.rec.clone();
-            rec.finished_at = Some(SystemTime::now());
-            match &mut outcome {
-                Outcome::Succeeded {
-                    stats,
-                    stop,
-                    warnings,
-                    ..
-                } => {
-                    rec.set(JobState::Succeeded);
-                    rec.stats = stats.clone();
-                    rec.stop = *stop;
-                    rec.warnings.append(warnings);
-                }
-                Outcome::Failed { title, detail } => {
-                    rec.set(JobState::Failed);
-                    rec.error = Some(JobError {
-                        title: title.clone(),
-                        detail: detail.clone(),
-                    });
-                }
-                Outcome::Cancelled => rec.set(JobState::Cancelled),
-            }
-            let write = self.record_write(id, &rec);
-            (rec, write)
-        };
-        self.persist(write.into_iter().collect());
-        let mut guard = self.lock();
-        let inner = &mut *guard;
-        let Some(job) = inner.jobs.get_mut(id) else {
-            return;
-        };
-        if job.rec.state != JobState::Running {
-            return;
-        }
-        rec.progress = job.rec.progress;
-        rec.memory = job.rec.memory;
-        job.rec = rec;
-        if let Outcome::Succeeded { result, .. } = outcome {
-            inner.result_bytes += result.bytes();
-            job.result = Some(result);
-        }
-        let writes = self.retain(inner, id);
-        drop(guard);
-        self.persist(writes);
-    }
-
-    /// `DELETE`: cancels a queued or running job (its status becomes `cancelled` at once, and
-    /// a running solve stops within one batch of shots); forgets a finished one and its result.
-    pub fn delete(&self, id: &str) -> Result<(), ApiError> {
-        let mut inner = self.lock();
-        let job = inner
-            .jobs
-            .get_mut(id)
-            .ok_or_else(|| ApiError::JobNotFound(id.to_string()))?;
-        let write = if job.rec.state.finished() {
-            let freed = job.result.as_ref().map_or(0, JobResult::bytes);
-            inner.result_bytes -= freed;
-            inner.jobs.remove(id);
-            inner.order.retain(|j| j != id);
-            self.durable.as_ref().map(|_| Write::Forget(id.to_string()))
-        } else {
-            cancel(job, "cancelled by DELETE");
-            let write = self.record_write(id, &job.rec);
-            inner.queue.retain(|j| j != id);
-            write
-        };
-        drop(inner);
-        self.persist(write.into_iter().collect());
-        Ok(())
-    }
-
-    /// Stops admission and cancels every queued and running job (the shutdown path); the
-    /// workers' `next` returns `None` from now on. With a durable store the cancellations are
-    /// not written: the jobs run again when a server starts on the same store.
-    pub fn close(&self) {
-        let mut inner = self.lock();
-        inner.closed = true;
-        inner.queue.clear();
-        let why = if self.durable.is_some() {
-            "stopped: the server shut down; the job runs again when it starts on the same store"
-        } else {
-            "cancelled: the server shut down"
-        };
-        for job in inner.jobs.values_mut() {
-            if !job.rec.state.finished() {
-                cancel(job, why);
-            }
-        }
-        drop(inner);
-        self.ready.notify_all();
     }
 
     /// Reads the durable store back at start-up: finished jobs with their results (within
@@ -711,30 +688,14 @@ impl JobStore {
                 }
             };
             let mut changed = false;
-            let fail = |rec: &mut Record, detail: String| {
-                rec.set(JobState::Failed);
-                rec.finished_at = Some(SystemTime::now());
-                rec.error = Some(JobError {
-                    title: "Interrupted".into(),
-                    detail,
-                });
-            };
             if rec.state == JobState::Running {
-                rec.set(JobState::Interrupted);
-                rec.set(JobState::Queued);
-                rec.started_at = None;
-                rec.progress = ProgressSnapshot::default();
+                rec.interrupt();
                 changed = true;
             }
             let mut result = None;
             match rec.state {
                 JobState::Queued if rec.parent.is_some() => {
-                    fail(
-                        &mut rec,
-                        "the server stopped before this relight ran, and its parent's \
-                         transport does not outlive the server: relight again"
-                            .into(),
-                    );
+                    rec.fail(RELIGHT_LOST.into());
                     changed = true;
                 }
                 JobState::Queued => match s.upload {
@@ -744,25 +705,12 @@ impl JobStore {
                         given: rec.given.clone(),
                     }),
                     None => {
-                        fail(&mut rec, "its upload is missing from the store".into());
+                        rec.fail("its upload is missing from the store".into());
                         changed = true;
                     }
                 },
                 JobState::Succeeded => match s.result {
-                    Some(r) => {
-                        result = Some(JobResult {
-                            body: Bytes::from(r.body),
-                            content_type: result_media_type(&params),
-                            form_factors: r.form_factors.map(|f| {
-                                (
-                                    Bytes::from(f),
-                                    crate::bake::form_factor_media_type(params.ff_format),
-                                )
-                            }),
-                            kept: None,
-                            cameras: serde_json::from_str(&r.cameras).unwrap_or_default(),
-                        })
-                    }
+                    Some(r) => result = Some(JobResult::stored(r, &params)),
                     None => {
                         rec.set(JobState::Expired);
                         changed = true;
@@ -826,12 +774,9 @@ impl JobStore {
         if job.rec.state != JobState::Queued {
             return;
         }
-        job.rec.set(JobState::Failed);
-        job.rec.finished_at = Some(SystemTime::now());
-        job.rec.error = Some(JobError {
-            title: "Interrupted".into(),
-            detail: format!("after a restart its upload could not be prepared again: {error}"),
-        });
+        job.rec.fail(format!(
+            "after a restart its upload could not be prepared again: {error}"
+        ));
         let write = self.record_write(id, &job.rec);
         drop(inner);
         self.persist(write.into_iter().collect());
@@ -846,9 +791,192 @@ impl JobStore {
                 .get(id)
                 .is_some_and(|j| j.rec.state == JobState::Queued)
     }
+}
+
+impl Jobs for JobStore {
+    /// Whether a job would be admitted now (an early check, before the upload is parsed).
+    fn admissible(&self) -> Result<(), ApiError> {
+        let inner = self.lock();
+        self.check_admission(&inner)
+    }
+
+    /// Seconds a client refused for want of room should wait: the recent mean job time.
+    fn retry_after(&self) -> u64 {
+        retry_after(&self.lock())
+    }
+
+    /// Queues a validated job and returns its id. With a durable store the job and its
+    /// `upload` (what a restart solves again; `None` for a relight) are durable first.
+    fn submit(
+        &self,
+        input: JobInput,
+        upload: Option<&Upload<&[u8]>>,
+    ) -> Result<String, ApiError> {
+        self.admissible()?;
+        let id = uuid::Uuid::new_v4().simple().to_string();
+        let rec = Record::queued(&input);
+        if let Some(durable) = &self.durable {
+            let version = self.version.fetch_add(1, Ordering::Relaxed);
+            let record = serde_json::to_string(&rec).unwrap_or_default();
+            durable
+                .insert(&id, version, &record, upload)
+                .map_err(|e| ApiError::Store(e.to_string()))?;
+        }
+        let mut inner = self.lock();
+        if let Err(e) = self.check_admission(&inner) {
+            drop(inner);
+            self.persist(vec![Write::Forget(id)]);
+            return Err(e);
+        }
+        let job = Job {
+            rec,
+            params: input.params,
+            control: Control::default(),
+            input: Some(input),
+            result: None,
+        };
+        inner.jobs.insert(id.clone(), job);
+        inner.order.push_back(id.clone());
+        inner.queue.push_back(id.clone());
+        let writes = self.retain(&mut inner, &id);
+        drop(inner);
+        self.ready.notify_one();
+        self.persist(writes);
+        Ok(id)
+    }
+
+    /// Blocks until a job is queued, marks it running and hands it out; `None` once the
+    /// store is closed.
+    fn next(&self) -> Option<Claim> {
+        let mut inner = self.lock();
+        loop {
+            if inner.closed {
+                return None;
+            }
+            if let Some(id) = inner.queue.pop_front() {
+                let Some(job) = inner.jobs.get_mut(&id) else {
+                    continue;
+                };
+                let Some(input) = job.input.take() else {
+                    continue;
+                };
+                job.rec.set(JobState::Running);
+                job.rec.started_at = Some(SystemTime::now());
+                let control = job.control.clone();
+                let write = self.record_write(&id, &job.rec);
+                drop(inner);
+                self.persist(write.into_iter().collect());
+                return Some(Claim {
+                    id,
+                    work: Work::Ready(input),
+                    control,
+                });
+            }
+            inner = self.ready.wait(inner).unwrap_or_else(|p| p.into_inner());
+        }
+    }
+
+    /// Records how a running job ended and its measured peak memory. A job cancelled
+    /// meanwhile stays cancelled and its result is dropped. With a durable store the result
+    /// and the finished record are written before the job shows as finished.
+    fn finish(&self, id: &str, mut outcome: Outcome, took: Duration, peak: Option<u64>) {
+        if let (Some(durable), Outcome::Succeeded { result, .. }) = (&self.durable, &outcome) {
+            if let Err(e) = durable.put_result(id, &stored_result(result)) {
+                tracing::error!(job = %id, error = %e, "the result could not be stored");
+                outcome = Outcome::Failed {
+                    title: "Store error".into(),
+                    detail: format!("the result could not be stored: {e}"),
+                };
+            }
+        }
+        // The job as it will be, made under the lock, written, then shown (unless cancelled
+        // meanwhile, whose own later write then wins).
+        let (mut rec, write) = {
+            let mut inner = self.lock();
+            let inner = &mut *inner;
+            inner.mean_job_secs = 0.8 * inner.mean_job_secs + 0.2 * took.as_secs_f64();
+            let Some(job) = inner.jobs.get_mut(id) else {
+                return;
+            };
+            job.rec.progress = job.control.progress.snapshot();
+            job.rec.memory.peak_bytes = peak;
+            if job.rec.state != JobState::Running {
+                return;
+            }
+            let mut rec = job.rec.clone();
+            rec.conclude(&mut outcome);
+            let write = self.record_write(id, &rec);
+            (rec, write)
+        };
+        self.persist(write.into_iter().collect());
+        let mut guard = self.lock();
+        let inner = &mut *guard;
+        let Some(job) = inner.jobs.get_mut(id) else {
+            return;
+        };
+        if job.rec.state != JobState::Running {
+            return;
+        }
+        rec.progress = job.rec.progress;
+        rec.memory = job.rec.memory;
+        job.rec = rec;
+        if let Outcome::Succeeded { result, .. } = outcome {
+            inner.result_bytes += result.bytes();
+            job.result = Some(result);
+        }
+        let writes = self.retain(inner, id);
+        drop(guard);
+        self.persist(writes);
+    }
+
+    /// `DELETE`: cancels a queued or running job (its status becomes `cancelled` at once, and
+    /// a running solve stops within one batch of shots); forgets a finished one and its result.
+    fn delete(&self, id: &str) -> Result<(), ApiError> {
+        let mut inner = self.lock();
+        let job = inner
+            .jobs
+            .get_mut(id)
+            .ok_or_else(|| ApiError::JobNotFound(id.to_string()))?;
+        let write = if job.rec.state.finished() {
+            let freed = job.result.as_ref().map_or(0, JobResult::bytes);
+            inner.result_bytes -= freed;
+            inner.jobs.remove(id);
+            inner.order.retain(|j| j != id);
+            self.durable.as_ref().map(|_| Write::Forget(id.to_string()))
+        } else {
+            cancel(job, "cancelled by DELETE");
+            let write = self.record_write(id, &job.rec);
+            inner.queue.retain(|j| j != id);
+            write
+        };
+        drop(inner);
+        self.persist(write.into_iter().collect());
+        Ok(())
+    }
+
+    /// Stops admission and cancels every queued and running job (the shutdown path); the
+    /// workers' `next` returns `None` from now on. With a durable store the cancellations are
+    /// not written: the jobs run again when a server starts on the same store.
+    fn close(&self) {
+        let mut inner = self.lock();
+        inner.closed = true;
+        inner.queue.clear();
+        let why = if self.durable.is_some() {
+            "stopped: the server shut down; the job runs again when it starts on the same store"
+        } else {
+            "cancelled: the server shut down"
+        };
+        for job in inner.jobs.values_mut() {
+            if !job.rec.state.finished() {
+                cancel(job, why);
+            }
+        }
+        drop(inner);
+        self.ready.notify_all();
+    }
 
     /// The newest succeeded job with `key` whose result is still held (a cache hit).
-    pub fn cached(&self, key: &str) -> Option<String> {
+    fn cached(&self, key: &str) -> Option<String> {
         let inner = self.lock();
         inner
             .order
@@ -868,7 +996,7 @@ impl JobStore {
     /// with `cached_from` in its status. With a durable store its record and result are
     /// durable before it is visible. `None` when `source` no longer holds a result (it
     /// expired or was deleted since it was looked up): then solve.
-    pub fn submit_cached(
+    fn submit_cached(
         &self,
         source: &str,
         key: String,
@@ -886,26 +1014,7 @@ impl JobStore {
             let Some(result) = job.result.clone() else {
                 return Ok(None);
             };
-            let now = SystemTime::now();
-            let rec = Record {
-                state: JobState::Succeeded,
-                history: vec![(JobState::Succeeded, now)],
-                created_at: now,
-                started_at: None,
-                finished_at: Some(now),
-                given,
-                plan: job.rec.plan.clone(),
-                stats: job.rec.stats.clone(),
-                stop: job.rec.stop,
-                warnings: job.rec.warnings.clone(),
-                error: None,
-                progress: job.rec.progress,
-                memory: MemoryView::default(),
-                parent: None,
-                key: Some(key),
-                // The solve that made the result, also when a copy of it answered.
-                cached_from: Some(job.rec.cached_from.clone().unwrap_or(source.to_string())),
-            };
+            let rec = Record::cache_hit(source, &job.rec, key, given);
             (rec, result)
         };
         let id = uuid::Uuid::new_v4().simple().to_string();
@@ -938,56 +1047,45 @@ impl JobStore {
     }
 
     /// The job status document of API.md.
-    pub fn status(&self, id: &str) -> Result<serde_json::Value, ApiError> {
+    fn status(&self, id: &str) -> Result<serde_json::Value, ApiError> {
         let inner = self.lock();
         let job = inner.job(id)?;
         Ok(status_view(id, job))
     }
 
     /// What job `id` has done since its state number `after` (0: from the start).
-    pub fn events(&self, id: &str, after: usize) -> Result<EventsView, ApiError> {
+    fn events(&self, id: &str, after: usize) -> Result<EventsView, ApiError> {
         let inner = self.lock();
         let job = inner.job(id)?;
-        let states = job
-            .rec
-            .history
-            .iter()
-            .enumerate()
-            .skip(after)
-            .map(|(k, &(state, at))| (k + 1, state, stamp(at)))
-            .collect();
-        Ok(EventsView {
-            states,
-            progress: (job.rec.state == JobState::Running).then(|| job.control.progress.snapshot()),
-            last: job.rec.state.finished().then(|| status_view(id, job)),
-        })
+        let live = (job.rec.state == JobState::Running).then(|| job.control.progress.snapshot());
+        Ok(EventsView::of(id, &job.rec, &job.params, live, after))
     }
 
     /// Every job's status, oldest first; only those in `state` when given.
-    pub fn list(&self, state: Option<JobState>) -> Vec<serde_json::Value> {
+    fn list(&self, state: Option<JobState>) -> Result<Vec<serde_json::Value>, ApiError> {
         let inner = self.lock();
-        inner
+        Ok(inner
             .order
             .iter()
             .filter_map(|id| inner.jobs.get(id).map(|j| (id, j)))
             .filter(|(_, j)| state.is_none_or(|s| j.rec.state == s))
             .map(|(id, j)| status_view(id, j))
-            .collect()
+            .collect())
     }
 
     /// A finished job's result (or why there is none).
-    pub fn result(&self, id: &str) -> Result<JobResult, ApiError> {
+    fn result(&self, id: &str) -> Result<JobResult, ApiError> {
         let inner = self.lock();
         let job = inner.job(id)?;
         match (&job.result, job.rec.state) {
             (Some(r), _) => Ok(r.clone()),
             (None, JobState::Expired) => Err(ApiError::Expired(id.to_string())),
-            (None, state) => Err(ApiError::NotFinished(not_finished(id, job, state))),
+            (None, _) => Err(ApiError::NotFinished(not_finished(id, &job.rec))),
         }
     }
 
     /// A job's form-factor download and its media type.
-    pub fn form_factors(&self, id: &str) -> Result<(Bytes, &'static str), ApiError> {
+    fn form_factors(&self, id: &str) -> Result<(Bytes, &'static str), ApiError> {
         let asked = {
             let inner = self.lock();
             let job = inner.job(id)?;
@@ -1005,7 +1103,7 @@ impl JobStore {
     /// What a relight of job `id` starts from, with its parameters: 404 for no such job,
     /// 409 before it succeeds or when it kept no transport (or lost it to a restart), 410
     /// once its result expired.
-    pub fn kept(&self, id: &str) -> Result<(Kept, SolveParams, Given), ApiError> {
+    fn kept(&self, id: &str) -> Result<(Kept, SolveParams, Given), ApiError> {
         let (params, given) = {
             let inner = self.lock();
             let job = inner.job(id)?;
@@ -1022,7 +1120,7 @@ impl JobStore {
     }
 
     /// (queued, running) counts.
-    pub fn load(&self) -> (usize, usize) {
+    fn load(&self) -> Result<(usize, usize), ApiError> {
         let inner = self.lock();
         let running = inner
             .jobs
@@ -1036,7 +1134,7 @@ impl JobStore {
             .values()
             .filter(|j| j.rec.state == JobState::Queued)
             .count();
-        (queued, running)
+        Ok((queued, running))
     }
 }
 
@@ -1049,7 +1147,7 @@ impl Inner {
     }
 }
 
-/// What `GET /v1/jobs/{id}/events` sends next ([`JobStore::events`]).
+/// What `GET /v1/jobs/{id}/events` sends next ([`Jobs::events`]).
 pub struct EventsView {
     /// The states entered since the one asked after: `(number, state, when)`, numbered from 1.
     pub states: Vec<(usize, JobState, String)>,
@@ -1057,6 +1155,34 @@ pub struct EventsView {
     pub progress: Option<ProgressSnapshot>,
     /// The status, once the job is finished.
     pub last: Option<serde_json::Value>,
+}
+
+impl EventsView {
+    /// Job `id`'s events after its state number `after`, with `live` progress while it runs.
+    pub(super) fn of(
+        id: &str,
+        rec: &Record,
+        params: &SolveParams,
+        live: Option<ProgressSnapshot>,
+        after: usize,
+    ) -> EventsView {
+        let states = rec
+            .history
+            .iter()
+            .enumerate()
+            .skip(after)
+            .map(|(k, &(state, at))| (k + 1, state, stamp(at)))
+            .collect();
+        let running = rec.state == JobState::Running;
+        EventsView {
+            states,
+            progress: running.then(|| live.unwrap_or(rec.progress)),
+            last: rec
+                .state
+                .finished()
+                .then(|| record_view(id, rec, params, None)),
+        }
+    }
 }
 
 fn retry_after(inner: &Inner) -> u64 {
@@ -1067,22 +1193,20 @@ fn cancel(job: &mut Job, why: &str) {
     job.control
         .cancel
         .store(true, std::sync::atomic::Ordering::Relaxed);
-    job.rec.set(JobState::Cancelled);
-    job.rec.finished_at = Some(SystemTime::now());
+    job.rec.cancel(why);
     job.input = None;
-    job.rec.warnings.push(why.to_string());
 }
 
-fn not_finished(id: &str, job: &Job, state: JobState) -> String {
-    match (state, &job.rec.error) {
+pub(super) fn not_finished(id: &str, rec: &Record) -> String {
+    match (rec.state, &rec.error) {
         (JobState::Failed, Some(e)) => format!("job {id} failed: {}; it has no result", e.detail),
         (JobState::Queued | JobState::Running, _) => {
             format!(
                 "job {id} is {}; poll its status until it has succeeded",
-                state.name()
+                rec.state.name()
             )
         }
-        _ => format!("job {id} is {}; it has no result", state.name()),
+        _ => format!("job {id} is {}; it has no result", rec.state.name()),
     }
 }
 
@@ -1198,6 +1322,9 @@ struct StatusView<'a> {
     cached: bool,
     #[serde(skip_serializing_if = "Option::is_none")]
     cached_from: Option<&'a str>,
+    /// The process running it or that ran it, `host:pid` (a farm's; an extension).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    worker: Option<&'a str>,
     links: Links,
 }
 
@@ -1208,18 +1335,25 @@ struct HistoryView {
 }
 
 fn status_view(id: &str, job: &Job) -> serde_json::Value {
-    let rec = &job.rec;
-    let progress = match rec.state {
-        JobState::Running => job.control.progress.snapshot(),
-        _ => rec.progress,
-    };
+    let live = (job.rec.state == JobState::Running).then(|| job.control.progress.snapshot());
+    record_view(id, &job.rec, &job.params, live)
+}
+
+/// The status of job `id` from its record, with `live` progress while it runs.
+pub(super) fn record_view(
+    id: &str,
+    rec: &Record,
+    params: &SolveParams,
+    live: Option<ProgressSnapshot>,
+) -> serde_json::Value {
+    let progress = live.unwrap_or(rec.progress);
     let view = StatusView {
         id,
         status: rec.state,
         created_at: stamp(rec.created_at),
         started_at: rec.started_at.map(stamp),
         finished_at: rec.finished_at.map(stamp),
-        params: &job.params,
+        params,
         plan: &rec.plan,
         progress,
         stats: &rec.stats,
@@ -1238,7 +1372,8 @@ fn status_view(id: &str, job: &Job) -> serde_json::Value {
             .collect(),
         cached: rec.cached_from.is_some(),
         cached_from: rec.cached_from.as_deref(),
-        links: Links::of(id, &job.params, rec.parent.as_deref()),
+        worker: rec.worker.as_deref(),
+        links: Links::of(id, params, rec.parent.as_deref()),
     };
     serde_json::to_value(view).unwrap_or_default()
 }

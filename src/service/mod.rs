@@ -3,6 +3,7 @@
 
 mod auth;
 mod budget;
+mod farm;
 mod jobs;
 mod problem;
 mod routes;
@@ -21,6 +22,7 @@ pub use serve::{
     SOLVER_VERSION,
 };
 #[doc(hidden)]
-pub use store::{drop_test_database, test_database};
+pub use farm::{drop_test_database, test_database};
+pub use farm::{HEARTBEAT, LEASE};
 pub use web::asset_names;
 pub use worker::JobHook;

@@ -66,8 +66,8 @@ pub enum ApiError {
     /// A request without the server's bearer token, or with another.
     #[error("{0}")]
     Unauthorized(String),
-    /// The durable job store could not record an accepted job.
-    #[error("the job could not be recorded: {0}")]
+    /// The durable job store could not be read or written (an accepted job not recorded).
+    #[error("the job store failed: {0}")]
     Store(String),
     /// A preview of a job whose result is not a baked .glb.
     #[error("job {0} was submitted with output=json: a preview draws the baked .glb (submit with output=gltf)")]

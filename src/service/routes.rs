@@ -13,7 +13,7 @@ use axum::{Json, Router};
 use serde_json::json;
 use tracing::Level;
 
-use super::jobs::{links, JobResult, JobState};
+use super::jobs::{links, JobResult, JobState, Jobs};
 use super::problem::ApiError;
 use super::store::Upload;
 use super::upload::{prepare, raw_params, read_body, scene_format, Prepared, SceneFormat};
@@ -95,9 +95,21 @@ async fn method_not_allowed(method: Method) -> ApiError {
     }
 }
 
-async fn healthz(State(service): State<AppState>) -> Json<serde_json::Value> {
-    let (queued, running) = service.store.load();
-    Json(json!({
+/// Runs a call on the job store off the async runtime: a farm's store waits on its
+/// database server.
+async fn on_store<T: Send + 'static>(
+    service: &AppState,
+    call: impl FnOnce(&dyn Jobs) -> Result<T, ApiError> + Send + 'static,
+) -> Result<T, ApiError> {
+    let svc = service.clone();
+    tokio::task::spawn_blocking(move || call(&*svc.store))
+        .await
+        .map_err(|e| ApiError::Internal(format!("job store task: {e}")))?
+}
+
+async fn healthz(State(service): State<AppState>) -> Result<Json<serde_json::Value>, ApiError> {
+    let (queued, running) = on_store(&service, |s| s.load()).await?;
+    Ok(Json(json!({
         "status": "ok",
         "version": env!("CARGO_PKG_VERSION"),
         "workers": service.workers,
@@ -107,7 +119,7 @@ async fn healthz(State(service): State<AppState>) -> Json<serde_json::Value> {
             "budget_bytes": service.budget.limit(),
             "reserved_bytes": service.budget.used(),
         },
-    }))
+    })))
 }
 
 #[derive(serde::Deserialize)]
@@ -131,7 +143,7 @@ async fn list(
             ))
         })?),
     };
-    Ok(Json(service.store.list(state)))
+    on_store(&service, move |s| s.list(state)).await.map(Json)
 }
 
 /// `POST /v1/jobs`: checks in the order a client can fix them (content type, parameter
@@ -144,8 +156,8 @@ async fn submit(State(service): State<AppState>, req: Request) -> Result<Respons
         .map_err(|e| ApiError::BadQuery(e.body_text()))?;
     let (pairs, use_cache) = cache_flag(pairs)?;
     let raw = raw_params(&pairs)?;
-    service.store.admissible()?;
-    let limit = service.max_upload_bytes;
+    on_store(&service, |s| s.admissible()).await?;
+    let limit = service.preparer.max_bytes;
     let retry_after = service.store.retry_after();
     let busy = |what: &str| ApiError::Busy {
         what: what.to_string(),
@@ -153,7 +165,7 @@ async fn submit(State(service): State<AppState>, req: Request) -> Result<Respons
     };
     let mut reservation = service.budget.empty();
     let bytes = read_body(&parts.headers, body, limit, &mut reservation, retry_after).await?;
-    service.store.admissible()?;
+    on_store(&service, |s| s.admissible()).await?;
     let _permit = tokio::time::timeout(ADMISSION_WAIT, service.admissions.acquire())
         .await
         .map_err(|_| busy("every admission slot stayed busy (--admissions)"))?
@@ -281,8 +293,12 @@ async fn relight(
             message: format!("not JSON: {e}"),
         })
     })?;
-    service.store.admissible()?;
-    let (kept, params, given) = service.store.kept(&id)?;
+    let parent = id.clone();
+    let (kept, params, given) = on_store(&service, move |s| {
+        s.admissible()?;
+        s.kept(&parent)
+    })
+    .await?;
     let svc = service.clone();
     let input = tokio::task::spawn_blocking(move || -> Result<_, ApiError> {
         let mut scene = (*kept.scene).clone();
@@ -327,7 +343,7 @@ async fn status(
     State(service): State<AppState>,
     Path(id): Path<String>,
 ) -> Result<Json<serde_json::Value>, ApiError> {
-    service.store.status(&id).map(Json)
+    on_store(&service, move |s| s.status(&id)).await.map(Json)
 }
 
 async fn delete(
@@ -335,9 +351,7 @@ async fn delete(
     Path(id): Path<String>,
 ) -> Result<StatusCode, ApiError> {
     // The store's write may wait on a disk or a database server: off the async runtime.
-    tokio::task::spawn_blocking(move || service.store.delete(&id))
-        .await
-        .map_err(|e| ApiError::Internal(format!("delete task: {e}")))??;
+    on_store(&service, move |s| s.delete(&id)).await?;
     Ok(StatusCode::NO_CONTENT)
 }
 
@@ -357,7 +371,10 @@ async fn result(
 ) -> Result<Response, ApiError> {
     let JobResult {
         body, content_type, ..
-    } = service.store.result(&id)?;
+    } = {
+        let id = id.clone();
+        on_store(&service, move |s| s.result(&id)).await?
+    };
     let ext = if content_type == "model/gltf-binary" {
         "glb"
     } else {
@@ -370,7 +387,10 @@ async fn form_factors(
     State(service): State<AppState>,
     Path(id): Path<String>,
 ) -> Result<Response, ApiError> {
-    let (body, media_type) = service.store.form_factors(&id)?;
+    let (body, media_type) = {
+        let id = id.clone();
+        on_store(&service, move |s| s.form_factors(&id)).await?
+    };
     let ext = if media_type == "application/json" {
         "json"
     } else {
@@ -418,7 +438,10 @@ async fn events(
         }
     };
     // An unknown job is a 404 before the stream starts.
-    service.store.events(&id, after)?;
+    {
+        let id = id.clone();
+        on_store(&service, move |s| s.events(&id, after).map(drop)).await?;
+    }
     struct Cursor {
         service: AppState,
         id: String,
@@ -445,7 +468,8 @@ async fn events(
             if c.done {
                 return None;
             }
-            let Ok(view) = c.service.store.events(&c.id, c.after) else {
+            let (id, after) = (c.id.clone(), c.after);
+            let Ok(view) = on_store(&c.service, move |s| s.events(&id, after)).await else {
                 // Forgotten meanwhile (deleted, or beyond the history): nothing more to say.
                 return None;
             };
@@ -529,7 +553,7 @@ fn preview_view(
 /// Runs `draw` on job `id`'s baked glTF on a blocking thread, holding `bytes(glb size)`
 /// against the memory budget while it runs: the preview image and its camera.
 async fn with_baked<T: Send + 'static>(
-    service: &Service,
+    service: &AppState,
     id: &str,
     bytes: impl FnOnce(usize) -> u64,
     draw: impl FnOnce(&[u8], &[crate::scene::Camera]) -> Result<T, crate::bake::preview::PreviewError>
@@ -538,7 +562,10 @@ async fn with_baked<T: Send + 'static>(
 ) -> Result<T, ApiError> {
     use crate::bake::preview::PreviewError;
     use crate::params::ParamError;
-    let result = service.store.result(id)?;
+    let result = {
+        let id = id.to_string();
+        on_store(service, move |s| s.result(&id)).await?
+    };
     if result.content_type != "model/gltf-binary" {
         return Err(ApiError::NoPreview(id.to_string()));
     }

@@ -7,10 +7,10 @@ use std::thread::JoinHandle;
 
 use super::auth::Token;
 use super::budget::{Budget, Reservation};
-use super::jobs::{JobStore, Pending, StoreLimits};
-use super::problem::ApiError;
-use super::store::{Durable, Postgres, Sqlite};
-use super::upload::{format_of, prepare, Admission, CacheLookup, Find, Prepared};
+use super::farm::Farm;
+use super::jobs::{JobStore, Jobs, Pending, StoreLimits};
+use super::store::{Durable, Sqlite};
+use super::upload::{Admission, Find, Preparer};
 use super::worker::{self, JobHook};
 
 /// Where the jobs live.
@@ -22,7 +22,8 @@ pub enum StoreConfig {
     /// SQLite in this data directory (created on first start): jobs, uploads and results
     /// outlive the process.
     Sqlite(std::path::PathBuf),
-    /// The same on a PostgreSQL server (a `postgres://` URL), one server per database.
+    /// A bake farm's database on a PostgreSQL server (a `postgres://` URL): the queue, the
+    /// uploads and the results that every `serve` and `worker` process on it shares.
     Postgres(String),
 }
 
@@ -32,7 +33,7 @@ impl StoreConfig {
         match self {
             StoreConfig::Memory => "in memory".into(),
             StoreConfig::Sqlite(dir) => format!("SQLite in {}", dir.display()),
-            StoreConfig::Postgres(url) => format!("PostgreSQL {}", super::store::redact(url)),
+            StoreConfig::Postgres(url) => format!("PostgreSQL {}", super::farm::redact(url)),
         }
     }
 }
@@ -111,20 +112,20 @@ impl Default for Config {
 
 /// The job store, the workers and the limits the handlers apply.
 pub struct Service {
-    pub(super) store: Arc<JobStore>,
+    pub(super) store: Arc<dyn Jobs>,
     pub(super) workers: usize,
-    pub(super) max_upload_bytes: usize,
+    /// The limits, budget and solver version an upload is prepared with.
+    pub(super) preparer: Arc<Preparer>,
     pub(super) budget: Arc<Budget>,
     pub(super) admissions: tokio::sync::Semaphore,
     pub(super) token: Option<Token>,
-    pub(super) solver_version: String,
     threads: Mutex<Vec<JoinHandle<()>>>,
 }
 
 impl Service {
-    /// Opens the store and reads its jobs back, builds the rayon pool and starts the
-    /// workers; the restored queued jobs are imported and meshed again on a thread of their
-    /// own and join the queue in their order.
+    /// Opens the store, builds the rayon pool and starts the workers. A local store's jobs
+    /// are read back and its queued ones imported and meshed again on a thread of their own,
+    /// joining the queue in their order; a farm's are in its database already.
     pub fn start(config: Config) -> std::io::Result<Arc<Service>> {
         let workers = config.workers.max(1);
         let pool = rayon::ThreadPoolBuilder::new()
@@ -134,43 +135,60 @@ impl Service {
             .panic_handler(|_| tracing::error!("a solver task panicked outside a job"))
             .build()
             .map_err(std::io::Error::other)?;
+        let limits = StoreLimits {
+            queue: config.queue,
+            result_budget: config.result_budget_bytes,
+            history: config.history.max(1),
+        };
+        let budget = Budget::new(config.memory_budget_bytes);
+        let preparer = Arc::new(Preparer {
+            max_bytes: config.max_upload_bytes,
+            threads: workers,
+            budget: budget.clone(),
+            version: config.solver_version,
+        });
         let durable: Option<Box<dyn Durable>> = match &config.store {
-            StoreConfig::Memory => None,
+            StoreConfig::Memory | StoreConfig::Postgres(_) => None,
             StoreConfig::Sqlite(dir) => {
                 Some(Box::new(Sqlite::open(dir).map_err(std::io::Error::other)?))
             }
-            StoreConfig::Postgres(url) => Some(Box::new(
-                Postgres::open(url).map_err(std::io::Error::other)?,
-            )),
+        };
+        let (store, local): (Arc<dyn Jobs>, _) = match &config.store {
+            StoreConfig::Postgres(url) => {
+                (Farm::open(url, limits).map_err(std::io::Error::other)?, None)
+            }
+            _ => {
+                let local = Arc::new(JobStore::new(limits, durable));
+                (local.clone(), Some(local))
+            }
         };
         tracing::info!(store = %config.store.describe(), "job store opened");
-        let store = Arc::new(JobStore::new(
-            StoreLimits {
-                queue: config.queue,
-                result_budget: config.result_budget_bytes,
-                history: config.history.max(1),
-            },
-            durable,
-        ));
-        let pending = store.restore().map_err(std::io::Error::other)?;
-        let mut threads = worker::start(store.clone(), Arc::new(pool), workers, config.hook)?;
+        let pending = match &local {
+            Some(local) => local.restore().map_err(std::io::Error::other)?,
+            None => Vec::new(),
+        };
+        let mut threads = worker::start(
+            store.clone(),
+            Arc::new(pool),
+            preparer.clone(),
+            workers,
+            config.hook,
+        )?;
         let service = Arc::new(Service {
             store,
             workers,
-            max_upload_bytes: config.max_upload_bytes,
-            budget: Budget::new(config.memory_budget_bytes),
+            preparer: preparer.clone(),
+            budget,
             admissions: tokio::sync::Semaphore::new(config.admissions.max(1)),
             token: config.token,
-            solver_version: config.solver_version,
             threads: Mutex::new(Vec::new()),
         });
-        if !pending.is_empty() {
+        if let (Some(local), false) = (local, pending.is_empty()) {
             tracing::info!(jobs = pending.len(), "restoring queued jobs");
-            let svc = service.clone();
             threads.push(
                 std::thread::Builder::new()
                     .name("hemibake-restore".into())
-                    .spawn(move || svc.prepare_restored(pending))?,
+                    .spawn(move || prepare_restored(&local, &preparer, pending))?,
             );
         }
         *service.threads.lock().unwrap_or_else(|p| p.into_inner()) = threads;
@@ -185,60 +203,18 @@ impl Service {
         retry_after: u64,
         find: Find<'a>,
     ) -> Admission<'a> {
-        Admission {
-            max_bytes: self.max_upload_bytes,
-            reservation,
-            threads: self.workers,
-            retry_after,
-            budget: &self.budget,
-            cache: CacheLookup {
-                version: &self.solver_version,
-                find,
-            },
-        }
+        self.preparer.admission(reservation, retry_after, find)
     }
 
-    /// Imports and meshes the restored jobs again, in order, as an upload is; a job the
-    /// memory budget cannot hold yet waits for room (the workers free it as they finish).
-    fn prepare_restored(&self, pending: Vec<Pending>) {
-        for job in pending {
-            if let Err(e) = self.prepare_one_restored(job.upload, &job.given, &job.id) {
-                self.store.fail_restored(&job.id, &e);
-            }
-        }
-    }
-
-    /// [`prepare_restored`](Self::prepare_restored) for one job: its format, parameters and
-    /// bytes are read once; only the import and meshing are tried again while the budget is
-    /// busy.
-    fn prepare_one_restored(
-        &self,
-        upload: super::store::Upload,
-        given: &super::jobs::Given,
-        id: &str,
-    ) -> Result<(), ApiError> {
-        let format = format_of(&upload.content_type).ok_or(ApiError::UnsupportedMediaType {
-            got: upload.content_type,
-        })?;
-        let raw = given.raw()?;
-        let bytes = axum::body::Bytes::from(upload.bytes);
-        while self.store.waiting(id) {
-            // It was accepted as a job to solve: it is solved, not looked up again.
-            let admission = self.admission(self.budget.empty(), 1, None);
-            match prepare(bytes.clone(), format.clone(), &raw, admission) {
-                Ok(Prepared::Job(input)) => {
-                    self.store.requeue(id, *input);
-                    break;
-                }
-                Ok(Prepared::Hit { source, .. }) => {
-                    return Err(ApiError::Internal(format!("a cache hit on {source}")))
-                }
-                Err(ApiError::Busy { .. }) => {
-                    std::thread::sleep(std::time::Duration::from_millis(200))
-                }
-                Err(e) => return Err(e),
-            }
-        }
+    /// Runs until SIGINT or SIGTERM without HTTP (`hemibake worker`), then stops as
+    /// [`shutdown`](Self::shutdown) does. Blocking.
+    pub fn work_until_signalled(&self) -> std::io::Result<()> {
+        tokio::runtime::Builder::new_current_thread()
+            .enable_all()
+            .build()?
+            .block_on(shutdown_signal());
+        tracing::info!("shutting down: handing running jobs back to the queue");
+        self.shutdown();
         Ok(())
     }
 
@@ -254,6 +230,20 @@ impl Service {
         let threads = std::mem::take(&mut *self.threads.lock().unwrap_or_else(|p| p.into_inner()));
         for t in threads {
             let _ = t.join();
+        }
+    }
+}
+
+/// Imports and meshes a local store's restored jobs again, in order, as an upload is; a job
+/// the memory budget cannot hold yet waits for room (the workers free it as they finish).
+fn prepare_restored(store: &JobStore, preparer: &Preparer, pending: Vec<Pending>) {
+    for job in pending {
+        match preparer.again(job.upload, &job.given, || store.waiting(&job.id)) {
+            Ok(Some(input)) => {
+                store.requeue(&job.id, input);
+            }
+            Ok(None) => {}
+            Err(e) => store.fail_restored(&job.id, &e),
         }
     }
 }

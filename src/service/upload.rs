@@ -205,6 +205,75 @@ pub struct Admission<'a> {
     pub cache: CacheLookup<'a>,
 }
 
+/// What importing and meshing an upload needs from the service: its limits, its memory
+/// budget and its solver version (shared by the handlers and the workers).
+pub struct Preparer {
+    pub max_bytes: usize,
+    /// Threads a solve uses.
+    pub threads: usize,
+    pub budget: std::sync::Arc<Budget>,
+    /// The solver version in the result cache's keys.
+    pub version: String,
+}
+
+impl Preparer {
+    /// What [`prepare`] needs for an upload holding `reservation`, with `find` to look its
+    /// key up in the result cache (`None`: solve it whatever is stored).
+    pub fn admission<'a>(
+        &'a self,
+        reservation: Reservation,
+        retry_after: u64,
+        find: Find<'a>,
+    ) -> Admission<'a> {
+        Admission {
+            max_bytes: self.max_bytes,
+            reservation,
+            threads: self.threads,
+            retry_after,
+            budget: &self.budget,
+            cache: CacheLookup {
+                version: &self.version,
+                find,
+            },
+        }
+    }
+
+    /// Imports and meshes an accepted job's upload again (after a restart, or in the farm
+    /// process that claimed it), as it was accepted: solved, not looked up in the cache. Its
+    /// format, parameters and bytes are read once; while the memory budget cannot hold it,
+    /// it waits and tries again as long as `wanted()`; `Ok(None)` once not wanted.
+    pub fn again(
+        &self,
+        upload: super::store::Upload,
+        given: &Given,
+        wanted: impl Fn() -> bool,
+    ) -> Result<Option<JobInput>, ApiError> {
+        let format = format_of(&upload.content_type).ok_or(ApiError::UnsupportedMediaType {
+            got: upload.content_type,
+        })?;
+        let raw = given.raw()?;
+        let bytes = Bytes::from(upload.bytes);
+        while wanted() {
+            match prepare(
+                bytes.clone(),
+                format.clone(),
+                &raw,
+                self.admission(self.budget.empty(), 1, None),
+            ) {
+                Ok(Prepared::Job(input)) => return Ok(Some(*input)),
+                Ok(Prepared::Hit { source, .. }) => {
+                    return Err(ApiError::Internal(format!("a cache hit on {source}")))
+                }
+                Err(ApiError::Busy { .. }) => {
+                    std::thread::sleep(std::time::Duration::from_millis(200))
+                }
+                Err(e) => return Err(e),
+            }
+        }
+        Ok(None)
+    }
+}
+
 /// Imports the scene, validates the parameters against it, looks its key up in the result
 /// cache, counts the mesh, estimates the job's memory and, when the budget holds it, meshes
 /// it. Blocking: call it off the async runtime.

@@ -10,7 +10,8 @@ use std::time::Instant;
 use axum::body::Bytes;
 use tracing::{error, info, info_span};
 
-use super::jobs::{JobInput, JobResult, JobStore, Kept, Outcome};
+use super::jobs::{Claim, JobInput, JobResult, Jobs, Kept, Outcome, Work};
+use super::upload::Preparer;
 use crate::bake::{
     bake_glb, form_factor_bytes, form_factor_media_type, write_solution_json, FfData,
 };
@@ -24,27 +25,53 @@ pub type JobHook = Arc<dyn Fn(&SolveParams) + Send + Sync>;
 
 /// Starts `n` worker threads.
 pub fn start(
-    store: Arc<JobStore>,
+    store: Arc<dyn Jobs>,
     pool: Arc<rayon::ThreadPool>,
+    preparer: Arc<Preparer>,
     n: usize,
     hook: Option<JobHook>,
 ) -> std::io::Result<Vec<JoinHandle<()>>> {
     (0..n)
         .map(|i| {
-            let (store, pool, hook) = (store.clone(), pool.clone(), hook.clone());
+            let (store, pool, preparer, hook) =
+                (store.clone(), pool.clone(), preparer.clone(), hook.clone());
             std::thread::Builder::new()
                 .name(format!("hemibake-job-{i}"))
-                .spawn(move || work(&store, &pool, hook.as_deref()))
+                .spawn(move || work(&*store, &pool, &preparer, hook.as_deref()))
         })
         .collect()
 }
 
 fn work(
-    store: &JobStore,
+    store: &dyn Jobs,
     pool: &rayon::ThreadPool,
+    preparer: &Preparer,
     hook: Option<&(dyn Fn(&SolveParams) + Send + Sync)>,
 ) {
-    while let Some((id, mut input, control)) = store.next() {
+    while let Some(Claim { id, work, control }) = store.next() {
+        let start = Instant::now();
+        // A farm's job arrives as its upload: imported and meshed here first.
+        let mut input = match work {
+            Work::Ready(input) => input,
+            Work::Upload { upload, given } => {
+                match preparer.again(upload, &given, || !control.cancelled()) {
+                    Ok(Some(input)) => input,
+                    Ok(None) => {
+                        store.finish(&id, Outcome::Cancelled, start.elapsed(), None);
+                        continue;
+                    }
+                    Err(e) => {
+                        let (_, _, title) = e.spec();
+                        let outcome = Outcome::Failed {
+                            title: title.into(),
+                            detail: format!("its upload could not be prepared here: {e}"),
+                        };
+                        store.finish(&id, outcome, start.elapsed(), None);
+                        continue;
+                    }
+                }
+            }
+        };
         let span = info_span!(
             "job",
             %id,
@@ -53,7 +80,6 @@ fn work(
             elements = input.mesh.elements.len(),
             patches = input.mesh.patches.len(),
         );
-        let start = Instant::now();
         span.in_scope(|| info!("job started"));
         // Held until the job is recorded as finished: the budget covers the run, not the
         // result (which the result budget covers).

@@ -5,12 +5,11 @@
 //!
 //! [`Sqlite`] is the embedded implementation: one database file in the data directory, in
 //! WAL mode with `synchronous=FULL`, so a committed write survives a killed process and a
-//! power cut alike. [`Postgres`] keeps the same tables on a PostgreSQL server.
+//! power cut alike. (A PostgreSQL database is not a journal but the farm's shared store:
+//! [`super::farm`].)
 
-mod postgres;
 mod sqlite;
 
-pub use self::postgres::{drop_test_database, redact, test_database, Postgres};
 pub use sqlite::Sqlite;
 
 /// A store that cannot be read or written.

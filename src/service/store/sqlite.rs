@@ -12,7 +12,7 @@ pub struct Sqlite {
     conn: Mutex<Connection>,
     path: PathBuf,
     /// An exclusive lock on `hemibake.lock` beside the database, held while the store is
-    /// open: one server per data directory, as one per PostgreSQL database.
+    /// open: one server per data directory.
     _lock: std::fs::File,
 }
 
