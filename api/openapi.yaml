@@ -88,6 +88,7 @@ paths:
                     properties:
                       budget_bytes: {type: integer, minimum: 0}
                       reserved_bytes: {type: integer, minimum: 0}
+        "503": {$ref: "#/components/responses/Unavailable"}
   /v1/jobs:
     post:
       tags: [jobs]
@@ -208,6 +209,7 @@ paths:
                 type: array
                 items: {$ref: "./schemas/job.schema.json"}
         "400": {$ref: "#/components/responses/BadParameter"}
+        "503": {$ref: "#/components/responses/Unavailable"}
   /v1/jobs/{id}:
     parameters:
       - {$ref: "#/components/parameters/id"}
@@ -222,6 +224,7 @@ paths:
             application/json:
               schema: {$ref: "./schemas/job.schema.json"}
         "404": {$ref: "#/components/responses/NotFound"}
+        "503": {$ref: "#/components/responses/Unavailable"}
     delete:
       tags: [jobs]
       operationId: deleteJob
@@ -233,6 +236,7 @@ paths:
       responses:
         "204": {description: "Cancelled or forgotten."}
         "404": {$ref: "#/components/responses/NotFound"}
+        "503": {$ref: "#/components/responses/Unavailable"}
   /v1/jobs/{id}/result:
     parameters:
       - {$ref: "#/components/parameters/id"}
@@ -252,6 +256,7 @@ paths:
             application/json:
               schema: {$ref: "./schemas/solution.schema.json"}
         "404": {$ref: "#/components/responses/NotFound"}
+        "503": {$ref: "#/components/responses/Unavailable"}
         "409": {$ref: "#/components/responses/NotFinished"}
         "410": {$ref: "#/components/responses/Expired"}
   /v1/jobs/{id}/form-factors:
@@ -278,6 +283,7 @@ paths:
             application/octet-stream:
               schema: {type: string, contentMediaType: application/octet-stream}
         "404": {$ref: "#/components/responses/NotFound"}
+        "503": {$ref: "#/components/responses/Unavailable"}
         "409": {$ref: "#/components/responses/NotFinished"}
         "410": {$ref: "#/components/responses/Expired"}
   /v1/jobs/{id}/events:
@@ -323,6 +329,7 @@ paths:
             application/problem+json:
               schema: {$ref: "#/components/schemas/Problem"}
         "404": {$ref: "#/components/responses/NotFound"}
+        "503": {$ref: "#/components/responses/Unavailable"}
   /v1/jobs/{id}/preview.png:
     parameters:
       - {$ref: "#/components/parameters/id"}
@@ -349,6 +356,7 @@ paths:
               schema: {type: string, contentMediaType: image/png}
         "400": {$ref: "#/components/responses/BadParameter"}
         "404": {$ref: "#/components/responses/NotFound"}
+        "503": {$ref: "#/components/responses/Unavailable"}
         "409":
           description: The job has not succeeded, or its output is json (a preview draws the baked .glb).
           content:
@@ -403,6 +411,7 @@ paths:
                   radius: {type: number, minimum: 0, description: "that sphere's radius"}
         "400": {$ref: "#/components/responses/BadParameter"}
         "404": {$ref: "#/components/responses/NotFound"}
+        "503": {$ref: "#/components/responses/Unavailable"}
         "409":
           description: The job has not succeeded, or its output is json.
           content:
@@ -483,6 +492,7 @@ paths:
             application/problem+json:
               schema: {$ref: "#/components/schemas/Problem"}
         "404": {$ref: "#/components/responses/NotFound"}
+        "503": {$ref: "#/components/responses/Unavailable"}
         "409":
           description: The job has not succeeded, or it kept no transport (submit it with keep_transport=true).
           content:
@@ -713,7 +723,7 @@ components:
         application/problem+json:
           schema: {$ref: "#/components/schemas/Problem"}
     Unavailable:
-      description: The server is shutting down and accepts no new jobs.
+      description: The server is shutting down and accepts no new jobs (shutting-down), or its job store (a bake farm's database) cannot be reached (store-unavailable).
       content:
         application/problem+json:
           schema: {$ref: "#/components/schemas/Problem"}

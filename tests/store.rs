@@ -460,3 +460,202 @@ fn a_relight_after_a_restart_says_the_transport_was_not_kept() {
         "{detail}"
     );
 }
+
+/// About half a second of solving on one core: long enough to be killed while it runs.
+const MEDIUM: &str = "resolution=128&tolerance=0.001&cache=false";
+
+/// The job ids whose solves ran to completion in these log lines, with how often.
+fn completed(lines: &[String]) -> BTreeMap<String, usize> {
+    let mut done = BTreeMap::new();
+    for line in lines {
+        if !(line.contains("job finished") && line.contains("status=\"succeeded\"")) {
+            continue;
+        }
+        let id = line
+            .split("job{id=")
+            .nth(1)
+            .and_then(|rest| rest.split([' ', '}']).next())
+            .unwrap();
+        *done.entry(id.to_string()).or_insert(0) += 1;
+    }
+    done
+}
+
+fn pid_of(status: &Value) -> Option<u32> {
+    status["worker"].as_str()?.rsplit(':').next()?.parse().ok()
+}
+
+#[test]
+fn a_farm_of_three_workers_solves_a_hundred_jobs_each_once_though_one_is_killed() {
+    let Some(db) = Place::postgres("farm") else {
+        return;
+    };
+    let Place::Db(url) = &db else { unreachable!() };
+    let cornell = scenes::cornell_box().to_glb();
+    // Four variants, so that a result given to the wrong job would show.
+    let variants: Vec<String> = [0.05, 0.055, 0.06, 0.065]
+        .iter()
+        .map(|size| format!("{MEDIUM}&element_size={size}"))
+        .collect();
+    let jobs: Vec<(&[u8], &str)> = variants.iter().map(|q| (&cornell[..], &q[..])).collect();
+    let reference = uninterrupted(&jobs);
+
+    let c = client();
+    let server = Binary::spawn(&["--workers", "1", "--queue", "200", "--store", url]);
+    let mut workers: Vec<Binary> = (0..3)
+        .map(|_| Binary::worker(&["--workers", "1", "--store", url]))
+        .collect();
+    let ids: Vec<(String, usize)> = (0..100)
+        .map(|k| (submit(&c, &server, &cornell, &variants[k % 4]), k % 4))
+        .collect();
+    // Kill the first worker while it runs a job.
+    let victim = workers[0].child.id();
+    let start = Instant::now();
+    let killed = loop {
+        let running: Vec<Value> = c
+            .get(server.url("/v1/jobs?status=running"))
+            .send()
+            .unwrap()
+            .json()
+            .unwrap();
+        if let Some(s) = running.iter().find(|s| pid_of(s) == Some(victim)) {
+            break s["id"].as_str().unwrap().to_string();
+        }
+        assert!(start.elapsed() < Duration::from_secs(120), "worker {victim} ran nothing");
+        std::thread::sleep(Duration::from_millis(20));
+    };
+    workers[0].child.kill().unwrap();
+    workers[0].child.wait().unwrap();
+
+    for (id, variant) in &ids {
+        let s = succeeded(&c, &server, id);
+        assert_eq!(baked(&c, &server, id), reference[*variant], "job {id}");
+        if *id == killed {
+            let states = states(&s);
+            assert_eq!(
+                states[..4],
+                ["queued", "running", "interrupted", "queued"],
+                "{s}"
+            );
+            assert_ne!(pid_of(&s), Some(victim), "{s}");
+        } else {
+            assert_eq!(states(&s), ["queued", "running", "succeeded"], "{s}");
+        }
+    }
+    // Every job's solve ran to completion once, in one process or another: the killed one's
+    // completions before it died count too.
+    let mut lines = Vec::new();
+    for mut w in workers {
+        if w.child.id() != victim {
+            assert!(w.terminate(Duration::from_secs(30)).success());
+        }
+        let own = w.all_lines();
+        // Each worker took its share.
+        assert!(own.iter().any(|l| l.contains("job started")));
+        lines.extend(own);
+    }
+    let mut server = server;
+    assert!(server.terminate(Duration::from_secs(30)).success());
+    lines.extend(server.all_lines());
+    let done = completed(&lines);
+    for (id, _) in &ids {
+        assert_eq!(done.get(id), Some(&1), "job {id}");
+    }
+    assert_eq!(done.len(), 100);
+}
+
+#[test]
+fn any_process_of_a_farm_answers_for_any_job() {
+    let Some(db) = Place::postgres("farm_any") else {
+        return;
+    };
+    let Place::Db(url) = &db else { unreachable!() };
+    let c = client();
+    let squares = scenes::parallel_squares(1.0).to_glb();
+    let cornell = scenes::cornell_box().to_glb();
+    let a = Binary::spawn(&["--workers", "1", "--store", url]);
+    let mut b = Binary::spawn(&["--workers", "1", "--store", url]);
+
+    // A job accepted by one is seen, and downloaded, through the other.
+    let first = submit(&c, &a, &squares, QUICK);
+    succeeded(&c, &b, &first);
+    assert_eq!(baked(&c, &b, &first), baked(&c, &a, &first));
+    // The result cache is the farm's: the same upload to the other is a hit.
+    let r = c
+        .post(b.url(&format!("/v1/jobs?{QUICK}")))
+        .header("content-type", "model/gltf-binary")
+        .body(squares.clone())
+        .send()
+        .unwrap();
+    assert_eq!(r.headers()["x-cache"], "hit");
+    let hit = r.json::<Value>().unwrap()["id"].as_str().unwrap().to_string();
+    assert_eq!(status(&c, &a, &hit)["cached_from"], first.as_str());
+    assert_eq!(baked(&c, &a, &hit), baked(&c, &b, &first));
+
+    // A cancel through either reaches the process running the job within a few seconds.
+    let long = submit(&c, &a, &cornell, &format!("{LONG}&cache=false"));
+    let s = wait_for(&c, &a, &long, |s| s["status"] == "running");
+    let runner = pid_of(&s).unwrap();
+    let other = if runner == a.child.id() { &a } else { &b };
+    let r = c
+        .delete(other.url(&format!("/v1/jobs/{long}")))
+        .send()
+        .unwrap();
+    assert_eq!(r.status(), 204);
+    assert_eq!(status(&c, &a, &long)["status"], "cancelled");
+    // Its worker is free again: a quick job is solved at once.
+    let next = submit(&c, &b, &squares, &format!("{QUICK}&cache=false"));
+    let start = Instant::now();
+    succeeded(&c, &a, &next);
+    assert!(start.elapsed() < Duration::from_secs(20));
+
+    // A process stopped with SIGTERM hands its running job back at once: the other runs it.
+    let long = submit(&c, &b, &cornell, &format!("{LONG}&cache=false"));
+    let s = wait_for(&c, &a, &long, |s| s["status"] == "running");
+    let (mut stopped, survivor) = if pid_of(&s) == Some(b.child.id()) {
+        (b, a)
+    } else {
+        (a, b)
+    };
+    assert!(stopped.terminate(Duration::from_secs(30)).success());
+    let s = succeeded(&c, &survivor, &long);
+    assert_eq!(
+        states(&s),
+        [
+            "queued",
+            "running",
+            "interrupted",
+            "queued",
+            "running",
+            "succeeded"
+        ],
+        "{s}"
+    );
+    assert_eq!(pid_of(&s), Some(survivor.child.id()));
+
+    // A relight runs where its parent's transport is; elsewhere it is a 409 that says why.
+    let second = Binary::spawn(&["--workers", "1", "--store", url]);
+    let kept = submit(
+        &c,
+        &survivor,
+        &squares,
+        &format!("{QUICK}&keep_transport=true&cache=false"),
+    );
+    let s = succeeded(&c, &second, &kept);
+    assert_eq!(pid_of(&s), Some(survivor.child.id()), "{s}");
+    let relight = |server: &Binary| {
+        c.post(server.url(&format!("/v1/jobs/{kept}/relight")))
+            .header("content-type", "application/json")
+            .body(r#"{"materials": {}}"#)
+            .send()
+            .unwrap()
+    };
+    let r = relight(&survivor);
+    assert_eq!(r.status(), 202);
+    let id = r.json::<Value>().unwrap()["id"].as_str().unwrap().to_string();
+    succeeded(&c, &second, &id);
+    let r = relight(&second);
+    assert_eq!(r.status(), 409);
+    let body: Value = r.json().unwrap();
+    assert_eq!(body["type"], "urn:hemibake:problem:no-transport");
+}

@@ -60,8 +60,9 @@ pub enum ApiError {
     /// A relight of a job that kept no transport.
     #[error("job {0} kept no transport to relight: submit it with keep_transport=true")]
     NoTransport(String),
-    /// A relight of a job whose transport a restart dropped (it is kept in memory only).
-    #[error("job {0} kept its transport in memory, which does not outlive a restart of the server: submit the scene again with keep_transport=true")]
+    /// A relight of a job whose transport a restart dropped (it is kept in memory only), or
+    /// that another process of a farm holds.
+    #[error("job {0} kept its transport in the memory of the process that solved it, which does not outlive a restart of that process and, in a bake farm, is relit only through the server that accepted the job: relight it there, or submit the scene again with keep_transport=true")]
     TransportLost(String),
     /// A request without the server's bearer token, or with another.
     #[error("{0}")]

@@ -29,9 +29,24 @@ impl Binary {
     pub fn spawn_with(args: &[&str], env: &[(&str, &str)]) -> Binary {
         let stored = args.iter().any(|a| *a == "--store" || *a == "--data-dir");
         let memory: &[&str] = if stored { &[] } else { &["--store", "memory"] };
+        let mut all = vec!["serve", "--addr", "127.0.0.1:0"];
+        all.extend(memory);
+        all.extend(args);
+        Binary::run(&all, env, "listening on ")
+    }
+
+    /// Starts `hemibake worker ARGS` (a bake farm's worker, without HTTP: `base` is empty)
+    /// and waits for its ready line.
+    pub fn worker(args: &[&str]) -> Binary {
+        let mut all = vec!["worker"];
+        all.extend(args);
+        Binary::run(&all, &[], "worker ready")
+    }
+
+    /// Starts `hemibake ARGS` and waits for the line holding `ready` (an address follows
+    /// it, if any).
+    fn run(args: &[&str], env: &[(&str, &str)], ready: &str) -> Binary {
         let mut child = Command::new(env!("CARGO_BIN_EXE_hemibake"))
-            .args(["serve", "--addr", "127.0.0.1:0"])
-            .args(memory)
             .args(args)
             .env("RUST_LOG", "info")
             .env_remove("HEMIBAKE_TOKEN")
@@ -49,8 +64,12 @@ impl Binary {
         let mut early = Vec::new();
         let base = loop {
             let line = rx.recv_timeout(Duration::from_secs(20)).unwrap();
-            if let Some(rest) = line.split("listening on ").nth(1) {
-                break rest.split_whitespace().next().unwrap().to_string();
+            if let Some(rest) = line.split(ready).nth(1) {
+                break if ready == "listening on " {
+                    rest.split_whitespace().next().unwrap().to_string()
+                } else {
+                    String::new()
+                };
             }
             early.push(line);
         };
