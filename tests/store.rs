@@ -659,3 +659,57 @@ fn any_process_of_a_farm_answers_for_any_job() {
     let body: Value = r.json().unwrap();
     assert_eq!(body["type"], "urn:hemibake:problem:no-transport");
 }
+
+#[test]
+fn retention_applies_to_the_store() {
+    retention(&Place::sqlite("retention"));
+}
+
+#[test]
+fn retention_applies_to_the_farm_database() {
+    if let Some(db) = Place::postgres("retention") {
+        retention(&db);
+    }
+}
+
+/// `--result-budget-mb` and `--history` keep the store itself in bounds, oldest first,
+/// also across a restart.
+fn retention(place: &Place) {
+    use common::server::{problem, Server};
+    use hemibake::service::Config;
+    let config = || Config {
+        workers: 1,
+        // One result at a time, three records.
+        result_budget_bytes: 1,
+        history: 3,
+        store: place.config(),
+        ..Config::default()
+    };
+    let server = Server::start(config());
+    let wait = Duration::from_secs(60);
+    let squares = |k: usize| scenes::parallel_squares(1.0 + 0.01 * k as f64).to_glb();
+    let ids: Vec<String> = (0..5)
+        .map(|k| {
+            let id = server.submit(squares(k), QUICK);
+            server.wait_for(&id, "succeeded", wait);
+            id
+        })
+        .collect();
+    let check = |server: &Server| {
+        let listed: Vec<Value> = server.get("/v1/jobs").json().unwrap();
+        let kept: Vec<&str> = listed.iter().map(|s| s["id"].as_str().unwrap()).collect();
+        assert_eq!(kept, [&ids[2], &ids[3], &ids[4]]);
+        problem(server.get(&format!("/v1/jobs/{}", ids[0])), 404);
+        for id in &ids[2..4] {
+            assert_eq!(server.status(id)["status"], "expired");
+            problem(server.get(&format!("/v1/jobs/{id}/result")), 410);
+        }
+        assert_eq!(
+            server.get(&format!("/v1/jobs/{}/result", ids[4])).status(),
+            200
+        );
+    };
+    check(&server);
+    server.stop().unwrap();
+    check(&Server::start(config()));
+}
