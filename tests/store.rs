@@ -521,7 +521,10 @@ fn a_farm_of_three_workers_solves_a_hundred_jobs_each_once_though_one_is_killed(
         if let Some(s) = running.iter().find(|s| pid_of(s) == Some(victim)) {
             break s["id"].as_str().unwrap().to_string();
         }
-        assert!(start.elapsed() < Duration::from_secs(120), "worker {victim} ran nothing");
+        assert!(
+            start.elapsed() < Duration::from_secs(120),
+            "worker {victim} ran nothing"
+        );
         std::thread::sleep(Duration::from_millis(20));
     };
     workers[0].child.kill().unwrap();
@@ -574,7 +577,7 @@ fn any_process_of_a_farm_answers_for_any_job() {
     let squares = scenes::parallel_squares(1.0).to_glb();
     let cornell = scenes::cornell_box().to_glb();
     let a = Binary::spawn(&["--workers", "1", "--store", url]);
-    let mut b = Binary::spawn(&["--workers", "1", "--store", url]);
+    let b = Binary::spawn(&["--workers", "1", "--store", url]);
 
     // A job accepted by one is seen, and downloaded, through the other.
     let first = submit(&c, &a, &squares, QUICK);
@@ -588,7 +591,10 @@ fn any_process_of_a_farm_answers_for_any_job() {
         .send()
         .unwrap();
     assert_eq!(r.headers()["x-cache"], "hit");
-    let hit = r.json::<Value>().unwrap()["id"].as_str().unwrap().to_string();
+    let hit = r.json::<Value>().unwrap()["id"]
+        .as_str()
+        .unwrap()
+        .to_string();
     assert_eq!(status(&c, &a, &hit)["cached_from"], first.as_str());
     assert_eq!(baked(&c, &a, &hit), baked(&c, &b, &first));
 
@@ -652,7 +658,10 @@ fn any_process_of_a_farm_answers_for_any_job() {
     };
     let r = relight(&survivor);
     assert_eq!(r.status(), 202);
-    let id = r.json::<Value>().unwrap()["id"].as_str().unwrap().to_string();
+    let id = r.json::<Value>().unwrap()["id"]
+        .as_str()
+        .unwrap()
+        .to_string();
     succeeded(&c, &second, &id);
     let r = relight(&second);
     assert_eq!(r.status(), 409);
@@ -712,4 +721,32 @@ fn retention(place: &Place) {
     check(&server);
     server.stop().unwrap();
     check(&Server::start(config()));
+}
+
+#[test]
+fn a_farm_refuses_jobs_beyond_its_queue() {
+    let Some(db) = Place::postgres("farm_queue") else {
+        return;
+    };
+    let Place::Db(url) = &db else { unreachable!() };
+    let c = client();
+    let cornell = scenes::cornell_box().to_glb();
+    let squares = scenes::parallel_squares(1.0).to_glb();
+    let server = Binary::spawn(&["--workers", "1", "--queue", "2", "--store", url]);
+    let long = submit(&c, &server, &cornell, &format!("{LONG}&cache=false"));
+    wait_for(&c, &server, &long, |s| s["status"] == "running");
+    for _ in 0..2 {
+        submit(&c, &server, &squares, &format!("{QUICK}&cache=false"));
+    }
+    // The row is refused as it goes in, however fresh the early check's count.
+    let r = c
+        .post(server.url(&format!("/v1/jobs?{QUICK}&cache=false")))
+        .header("content-type", "model/gltf-binary")
+        .body(squares.clone())
+        .send()
+        .unwrap();
+    assert_eq!(r.status(), 429);
+    assert!(r.headers().contains_key("retry-after"));
+    let body: Value = r.json().unwrap();
+    assert_eq!(body["type"], "urn:hemibake:problem:queue-full");
 }

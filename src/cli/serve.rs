@@ -102,9 +102,11 @@ fn parse_farm(s: &str) -> Result<String, String> {
     if is_postgres(s) {
         Ok(s.to_string())
     } else {
-        Err("expected a postgres:// URL: workers share a farm's PostgreSQL database (an \
+        Err(
+            "expected a postgres:// URL: workers share a farm's PostgreSQL database (an \
              SQLite store belongs to the one server that opened it)"
-            .into())
+                .into(),
+        )
     }
 }
 

@@ -21,13 +21,13 @@
 //! The URL's password never appears in logs, statuses or errors ([`redact`]).
 
 use std::collections::{HashMap, VecDeque};
-use std::ops::{Deref, DerefMut};
 use std::sync::atomic::Ordering;
 use std::sync::{Arc, Condvar, Mutex, MutexGuard, Weak};
 use std::time::{Duration, SystemTime};
 
 use axum::body::Bytes;
-use postgres::{Client, NoTls, Row};
+use postgres::types::ToSql;
+use postgres::{Client, GenericClient, NoTls, Row, Statement, Transaction};
 
 use super::jobs::{
     not_finished, record_view, stored_result, Claim, EventsView, Given, JobInput, JobResult,
@@ -94,13 +94,119 @@ pub const HEARTBEAT: Duration = Duration::from_secs(1);
 /// process wakes its workers at once).
 const POLL: Duration = Duration::from_millis(250);
 
-/// Idle connections kept for requests (more are opened while requests need them).
-const POOL_IDLE: usize = 8;
+/// Connections a process opens for requests at most (beside its claims' session): enough
+/// for its handlers and workers at once; a farm of `n` processes holds up to `n × 17` of the
+/// server's `max_connections` (100 by default).
+const POOL_SIZE: u32 = 16;
 
-/// This session as a claim's owner: its backend pid and start (a pid is reused, the pair
-/// is not).
-const SESSION: &str =
-    "pg_backend_pid(), (SELECT backend_start FROM pg_stat_activity WHERE pid = pg_backend_pid())";
+/// How long a request waits for one of the [`POOL_SIZE`] connections (or for the server to
+/// accept a new one) before it is answered `503`.
+const POOL_WAIT: Duration = Duration::from_secs(10);
+
+type Pool = r2d2::Pool<Manager>;
+
+type Params<'a> = &'a [&'a (dyn ToSql + Sync)];
+
+/// A connection with its prepared statements: a query is parsed once per connection, not
+/// on every call (a round trip saved on each statement).
+struct Conn {
+    client: Client,
+    prepared: HashMap<String, Statement>,
+}
+
+/// `sql`'s statement on `client`, prepared on first use.
+fn statement(
+    client: &mut impl GenericClient,
+    prepared: &mut HashMap<String, Statement>,
+    sql: &str,
+) -> Result<Statement, postgres::Error> {
+    if let Some(s) = prepared.get(sql) {
+        return Ok(s.clone());
+    }
+    let s = client.prepare(sql)?;
+    prepared.insert(sql.to_string(), s.clone());
+    Ok(s)
+}
+
+impl Conn {
+    fn new(client: Client) -> Conn {
+        Conn {
+            client,
+            prepared: HashMap::new(),
+        }
+    }
+
+    fn execute(&mut self, sql: &str, params: Params<'_>) -> Result<u64, postgres::Error> {
+        let s = statement(&mut self.client, &mut self.prepared, sql)?;
+        self.client.execute(&s, params)
+    }
+
+    fn query(&mut self, sql: &str, params: Params<'_>) -> Result<Vec<Row>, postgres::Error> {
+        let s = statement(&mut self.client, &mut self.prepared, sql)?;
+        self.client.query(&s, params)
+    }
+
+    fn query_one(&mut self, sql: &str, params: Params<'_>) -> Result<Row, postgres::Error> {
+        let s = statement(&mut self.client, &mut self.prepared, sql)?;
+        self.client.query_one(&s, params)
+    }
+
+    fn query_opt(&mut self, sql: &str, params: Params<'_>) -> Result<Option<Row>, postgres::Error> {
+        let s = statement(&mut self.client, &mut self.prepared, sql)?;
+        self.client.query_opt(&s, params)
+    }
+
+    fn transaction(&mut self) -> Result<Tx<'_>, postgres::Error> {
+        Ok(Tx {
+            tx: self.client.transaction()?,
+            prepared: &mut self.prepared,
+        })
+    }
+}
+
+/// A transaction on a [`Conn`], using its prepared statements.
+struct Tx<'a> {
+    tx: Transaction<'a>,
+    prepared: &'a mut HashMap<String, Statement>,
+}
+
+impl Tx<'_> {
+    fn execute(&mut self, sql: &str, params: Params<'_>) -> Result<u64, postgres::Error> {
+        let s = statement(&mut self.tx, self.prepared, sql)?;
+        self.tx.execute(&s, params)
+    }
+
+    fn query_opt(&mut self, sql: &str, params: Params<'_>) -> Result<Option<Row>, postgres::Error> {
+        let s = statement(&mut self.tx, self.prepared, sql)?;
+        self.tx.query_opt(&s, params)
+    }
+
+    fn commit(self) -> Result<(), postgres::Error> {
+        self.tx.commit()
+    }
+}
+
+/// Opens the pool's connections.
+struct Manager {
+    config: postgres::Config,
+}
+
+impl r2d2::ManageConnection for Manager {
+    type Connection = Conn;
+    type Error = postgres::Error;
+
+    fn connect(&self) -> Result<Conn, postgres::Error> {
+        Ok(Conn::new(self.config.connect(NoTls)?))
+    }
+
+    fn is_valid(&self, conn: &mut Conn) -> Result<(), postgres::Error> {
+        conn.client.simple_query("").map(drop)
+    }
+
+    fn has_broken(&self, conn: &mut Conn) -> bool {
+        conn.client.is_closed()
+    }
+}
 
 /// A claimed row (alias `j`) whose claim no longer holds: its lease expired or its owner's
 /// session ended.
@@ -148,10 +254,13 @@ pub fn redact(url: &str) -> String {
         .join(" ")
 }
 
-/// A job this process claimed (or holds): the claim's token and the job's control.
+/// A job this process claimed (or holds): the claim's token, the job's control, and its
+/// record as this process last wrote it (nothing else changes a claimed job's record but a
+/// cancel or another claim, which the claim's guard then refuses).
 struct Mine {
     token: String,
     control: Control,
+    record: Record,
 }
 
 /// What this process keeps of the farm's jobs.
@@ -161,6 +270,15 @@ struct Local {
     mine: HashMap<String, Mine>,
     /// Held jobs waiting for a worker here, in the order accepted.
     held: VecDeque<(String, JobInput)>,
+    /// Workers of this process waiting for a job: a job accepted while one waits is held
+    /// for it (run here from the input already prepared, without a claim's round trips).
+    idle: usize,
+    /// Counts the jobs queued or held here, so that a worker does not sleep through one
+    /// accepted while it was looking.
+    generation: u64,
+    /// The farm's queued jobs as last counted, and when: the early admission check (the
+    /// insert itself enforces `--queue`).
+    counted: Option<(std::time::Instant, usize)>,
     /// Transports of jobs solved here, oldest first, within the result budget.
     kept: VecDeque<(String, Kept)>,
     kept_bytes: usize,
@@ -172,45 +290,17 @@ pub struct Farm {
     url: String,
     /// The URL without its password: what logs and errors show.
     shown: String,
-    /// The session that owns this process's claims: claims, renewals and ends run on it.
-    session: Mutex<Client>,
-    /// Idle connections for requests.
-    idle: Mutex<Vec<Client>>,
+    /// The session whose life marks this process's claims as held (renewals run on it).
+    session: Mutex<Conn>,
+    /// Its backend pid and start (a pid is reused, the pair is not), written into claims.
+    session_id: Mutex<(i32, SystemTime)>,
+    /// Connections for requests.
+    pool: Pool,
     limits: StoreLimits,
     local: Mutex<Local>,
     wake: Condvar,
     /// This process, as a job status's `worker` shows it: `host:pid`.
     name: String,
-}
-
-/// A request's connection, back to the idle ones when dropped.
-struct Pooled<'a> {
-    farm: &'a Farm,
-    client: Option<Client>,
-}
-
-impl Deref for Pooled<'_> {
-    type Target = Client;
-    fn deref(&self) -> &Client {
-        self.client.as_ref().expect("a pooled connection until dropped")
-    }
-}
-
-impl DerefMut for Pooled<'_> {
-    fn deref_mut(&mut self) -> &mut Client {
-        self.client.as_mut().expect("a pooled connection until dropped")
-    }
-}
-
-impl Drop for Pooled<'_> {
-    fn drop(&mut self) {
-        if let Some(c) = self.client.take() {
-            let mut idle = self.farm.idle.lock().unwrap_or_else(|p| p.into_inner());
-            if !c.is_closed() && idle.len() < POOL_IDLE {
-                idle.push(c);
-            }
-        }
-    }
 }
 
 /// What a row's `state` column says of a job's state.
@@ -267,17 +357,34 @@ impl Farm {
             }
         }
         tx.commit().map_err(|e| fail(e.to_string()))?;
-        let session = Client::connect(url, NoTls).map_err(|e| fail(e.to_string()))?;
+        drop(client);
+        let (session, session_id) = connect_session(url).map_err(|e| fail(e.to_string()))?;
+        let config: postgres::Config = url
+            .parse()
+            .map_err(|e: postgres::Error| fail(e.to_string()))?;
+        let pool = r2d2::Pool::builder()
+            .max_size(POOL_SIZE)
+            .min_idle(Some(1))
+            .connection_timeout(POOL_WAIT)
+            // A connection the server dropped is found broken on its return (is_closed);
+            // a query on checkout would add a round trip to every request.
+            .test_on_check_out(false)
+            .build(Manager { config })
+            .map_err(|e| fail(e.to_string()))?;
         let farm = Arc::new(Farm {
             url: url.to_string(),
             shown: shown.clone(),
             session: Mutex::new(session),
-            idle: Mutex::new(vec![client]),
+            session_id: Mutex::new(session_id),
+            pool,
             limits,
             local: Mutex::new(Local {
                 closed: false,
                 mine: HashMap::new(),
                 held: VecDeque::new(),
+                idle: 0,
+                generation: 0,
+                counted: None,
                 kept: VecDeque::new(),
                 kept_bytes: 0,
                 mean_job_secs: 1.0,
@@ -302,26 +409,27 @@ impl Farm {
     }
 
     /// A connection for a request.
-    fn conn(&self) -> Result<Pooled<'_>, ApiError> {
-        let idle = self.idle.lock().unwrap_or_else(|p| p.into_inner()).pop();
-        let client = match idle {
-            Some(c) if !c.is_closed() => c,
-            _ => Client::connect(&self.url, NoTls).map_err(|e| self.error(e))?,
-        };
-        Ok(Pooled {
-            farm: self,
-            client: Some(client),
-        })
+    fn conn(&self) -> Result<r2d2::PooledConnection<Manager>, ApiError> {
+        self.pool
+            .get()
+            .map_err(|e| ApiError::Store(format!("{}: {e}", self.shown)))
     }
 
     /// The claims' session, connected again if the server dropped it (its claims are then
     /// orphaned, and the next renewal finds out whether another process took them).
-    fn session(&self) -> Result<MutexGuard<'_, Client>, ApiError> {
+    fn session(&self) -> Result<MutexGuard<'_, Conn>, ApiError> {
         let mut client = self.session.lock().unwrap_or_else(|p| p.into_inner());
-        if client.is_closed() {
-            *client = Client::connect(&self.url, NoTls).map_err(|e| self.error(e))?;
+        if client.client.is_closed() {
+            let (c, id) = connect_session(&self.url).map_err(|e| self.error(e))?;
+            *client = c;
+            *self.session_id.lock().unwrap_or_else(|p| p.into_inner()) = id;
         }
         Ok(client)
+    }
+
+    /// The session's (pid, start), as a claim records its owner.
+    fn owner(&self) -> (i32, SystemTime) {
+        *self.session_id.lock().unwrap_or_else(|p| p.into_inner())
     }
 
     /// Job `id`'s record, its parameters, its `state` column and its last progress.
@@ -355,23 +463,25 @@ impl Farm {
         written.and_then(|p| serde_json::from_str(&p).ok())
     }
 
-    /// Changes job `id`'s record under a row lock when `guard` (SQL on alias `j`) holds, and
-    /// writes `state` (the column) and the columns `set` names. `None`: no such row.
+    /// Changes job `id`'s record under a row lock when `guard` (SQL on alias `j`) holds and,
+    /// with `owner`, the job is claimed by it, and writes `state` (the column) and the
+    /// columns `set` names. `None`: no such row.
     fn change(
         &self,
-        client: &mut Client,
+        client: &mut Conn,
         id: &str,
-        guard: &str,
-        set: &str,
+        (guard, owner): (&'static str, Option<&str>),
+        set: &'static str,
         edit: impl FnOnce(&mut Record) -> &'static str,
     ) -> Result<Option<Record>, ApiError> {
         let mut tx = client.transaction().map_err(|e| self.error(e))?;
         let row = tx
             .query_opt(
                 &format!(
-                    "SELECT record FROM hemibake_jobs j WHERE id = $1 AND {guard} FOR UPDATE"
+                    "SELECT record FROM hemibake_jobs j
+                     WHERE id = $1 AND {guard} AND ($2::text IS NULL OR owner = $2) FOR UPDATE"
                 ),
-                &[&id],
+                &[&id, &owner],
             )
             .map_err(|e| self.error(e))?;
         let Some(row) = row else {
@@ -389,45 +499,54 @@ impl Farm {
         Ok(Some(rec))
     }
 
-    /// Claims the oldest queued job, or one whose claim no longer holds.
+    /// Claims a held job, else the oldest queued one or one whose claim no longer holds.
     fn claim(&self) -> Result<Option<Claim>, ApiError> {
-        // A held job first: only this process can run it.
+        // A held job first: only this process runs it.
         loop {
             let Some((id, input)) = self.local().held.pop_front() else {
                 break;
             };
-            let token = match self.local().mine.get(&id) {
-                Some(m) => m.token.clone(),
-                None => continue,
+            let Some((token, mut rec, control)) = self
+                .local()
+                .mine
+                .get(&id)
+                .map(|m| (m.token.clone(), m.record.clone(), m.control.clone()))
+            else {
+                continue;
             };
-            let name = self.name.clone();
-            let rec = self.change(
-                &mut *self.session()?,
-                &id,
-                &format!("state = 'held' AND owner = '{token}'"),
-                "",
-                |rec| {
-                    rec.set(JobState::Running);
-                    rec.started_at = Some(SystemTime::now());
-                    rec.worker = Some(name);
-                    "running"
-                },
-            )?;
-            if rec.is_none() {
+            rec.set(JobState::Running);
+            rec.started_at = Some(SystemTime::now());
+            rec.worker = Some(self.name.clone());
+            let record = serde_json::to_string(&rec).unwrap_or_default();
+            // On the session, whose commits do not wait for the disk: a claim lost to a crash
+            // of the database server leaves the job to be claimed again, which its end's
+            // guard makes harmless.
+            let n = self
+                .session()?
+                .execute(
+                    "UPDATE hemibake_jobs SET state = 'running', record = $3
+                     WHERE id = $1 AND owner = $2 AND state = 'held'",
+                    &[&id, &token, &record],
+                )
+                .map_err(|e| self.error(e))?;
+            let mut local = self.local();
+            if n == 0 {
                 // Deleted, or taken by another process while this one's session was lost.
-                self.local().mine.remove(&id);
+                local.mine.remove(&id);
                 continue;
             }
-            let control = self.local().mine[&id].control.clone();
+            if let Some(m) = local.mine.get_mut(&id) {
+                m.record = rec;
+            }
             return Ok(Some(Claim {
                 id,
-                work: Work::Ready(input),
+                work: Work::Ready(Box::new(input)),
                 control,
             }));
         }
-        let mut session = self.session()?;
+        let mut c = self.session()?;
         loop {
-            let mut tx = session.transaction().map_err(|e| self.error(e))?;
+            let mut tx = c.transaction().map_err(|e| self.error(e))?;
             let row = tx
                 .query_opt(
                     &format!(
@@ -465,8 +584,11 @@ impl Farm {
                 }
             };
             if was != "queued" {
-                tracing::info!(job = %id, "its claim lapsed (its process stopped): run again");
-                rec.interrupt();
+                tracing::info!(job = %id, "its claim lapsed (its process stopped): run here");
+                // A held job that had not started is simply queued still.
+                if rec.state == JobState::Running {
+                    rec.interrupt();
+                }
             }
             let runnable = match (&upload, &rec.parent) {
                 (_, Some(_)) => Err(RELIGHT_LOST.to_string()),
@@ -490,32 +612,30 @@ impl Farm {
             rec.worker = Some(self.name.clone());
             let token = uuid::Uuid::new_v4().simple().to_string();
             let record = serde_json::to_string(&rec).unwrap_or_default();
+            let (pid, start) = self.owner();
             tx.execute(
-                &format!(
-                    "UPDATE hemibake_jobs SET state = 'running', record = $2, owner = $3,
-                         (owner_pid, owner_start) = ({SESSION}),
-                         lease_until = now() + $4 * interval '1 second', progress = NULL
-                     WHERE id = $1"
-                ),
-                &[&id, &record, &token, &LEASE.as_secs_f64()],
+                "UPDATE hemibake_jobs SET state = 'running', record = $2, owner = $3,
+                     owner_pid = $4, owner_start = $5,
+                     lease_until = now() + $6 * interval '1 second', progress = NULL
+                 WHERE id = $1",
+                &[&id, &record, &token, &pid, &start, &LEASE.as_secs_f64()],
             )
             .map_err(|e| self.error(e))?;
             tx.commit().map_err(|e| self.error(e))?;
             let control = Control::default();
+            let given = rec.given.clone();
             self.local().mine.insert(
                 id.clone(),
                 Mine {
                     token,
                     control: control.clone(),
+                    record: rec,
                 },
             );
             let upload = upload.expect("checked above");
             return Ok(Some(Claim {
                 id,
-                work: Work::Upload {
-                    upload,
-                    given: rec.given,
-                },
+                work: Work::Upload { upload, given },
                 control,
             }));
         }
@@ -533,16 +653,15 @@ impl Farm {
         let mut lost = Vec::new();
         {
             let mut session = self.session()?;
+            let (pid, start) = self.owner();
             for (id, token, progress) in &mine {
                 let progress = serde_json::to_string(progress).unwrap_or_default();
                 let n = session
                     .execute(
-                        &format!(
-                            "UPDATE hemibake_jobs SET lease_until = now() + $3 * interval '1 second',
-                                 (owner_pid, owner_start) = ({SESSION}), progress = $4
-                             WHERE id = $1 AND owner = $2 AND state IN ('running', 'held')"
-                        ),
-                        &[id, token, &LEASE.as_secs_f64(), &progress],
+                        "UPDATE hemibake_jobs SET lease_until = now() + $3 * interval '1 second',
+                             owner_pid = $5, owner_start = $6, progress = $4
+                         WHERE id = $1 AND owner = $2 AND state IN ('running', 'held')",
+                        &[id, token, &LEASE.as_secs_f64(), &progress, &pid, &start],
                     )
                     .map_err(|e| self.error(e))?;
                 if n == 0 {
@@ -582,7 +701,7 @@ impl Farm {
             let expired = self.change(
                 &mut c,
                 &id,
-                "state = 'succeeded'",
+                ("state = 'succeeded'", None),
                 ", result_bytes = 0",
                 |rec| {
                     rec.set(JobState::Expired);
@@ -631,74 +750,93 @@ impl Farm {
         }
     }
 
-    /// Records the end of a run under its claim; `false` when the claim no longer held.
+    /// Records the end of a run under its claim (one statement: the record, and the result
+    /// with it); `false` when the claim no longer held.
     fn conclude(
         &self,
         id: &str,
-        token: &str,
+        mine: Mine,
         outcome: &mut Outcome,
-        progress: ProgressSnapshot,
         peak: Option<u64>,
     ) -> Result<bool, ApiError> {
-        let mut session = self.session()?;
-        let mut tx = session.transaction().map_err(|e| self.error(e))?;
-        let row = tx
-            .query_opt(
-                "SELECT record FROM hemibake_jobs
-                 WHERE id = $1 AND owner = $2 AND state = 'running' FOR UPDATE",
-                &[&id, &token],
-            )
-            .map_err(|e| self.error(e))?;
-        let Some(row) = row else {
-            return Ok(false);
-        };
-        let (mut rec, _) = parse(id, row.get(0))?;
-        rec.progress = progress;
+        let Mine {
+            token,
+            control,
+            record: mut rec,
+        } = mine;
+        rec.progress = control.progress.snapshot();
         rec.memory.peak_bytes = peak;
         rec.conclude(outcome);
-        let mut bytes = 0i64;
-        if let Outcome::Succeeded { result, .. } = &*outcome {
-            let r = stored_result(result);
-            bytes = (r.body.len() + r.form_factors.map_or(0, <[u8]>::len)) as i64;
-            tx.execute(
-                "INSERT INTO hemibake_results (id, body, form_factors, cameras)
-                 VALUES ($1, $2, $3, $4)
-                 ON CONFLICT (id) DO UPDATE SET body = excluded.body,
-                     form_factors = excluded.form_factors, cameras = excluded.cameras",
-                &[&id, &r.body, &r.form_factors, &r.cameras],
-            )
-            .map_err(|e| self.error(e))?;
-        }
         let record = serde_json::to_string(&rec).unwrap_or_default();
-        tx.execute(
-            "UPDATE hemibake_jobs SET state = $2, record = $3, result_bytes = $4,
+        let state = column(rec.state);
+        const END: &str = "UPDATE hemibake_jobs SET state = $3, record = $4, result_bytes = $5,
                  upload = NULL, upload_type = NULL, owner = NULL, owner_pid = NULL,
                  owner_start = NULL, lease_until = NULL, progress = NULL
-             WHERE id = $1",
-            &[&id, &column(rec.state), &record, &bytes],
-        )
+             WHERE id = $1 AND owner = $2 AND state = 'running'";
+        let mut c = self.conn()?;
+        let n = match &*outcome {
+            Outcome::Succeeded { result, .. } => {
+                let r = stored_result(result);
+                let bytes = (r.body.len() + r.form_factors.map_or(0, <[u8]>::len)) as i64;
+                c.execute(
+                    &format!(
+                        "WITH ended AS ({END} RETURNING id)
+                         INSERT INTO hemibake_results (id, body, form_factors, cameras)
+                         SELECT id, $6, $7, $8 FROM ended
+                         ON CONFLICT (id) DO UPDATE SET body = excluded.body,
+                             form_factors = excluded.form_factors, cameras = excluded.cameras"
+                    ),
+                    &[
+                        &id,
+                        &token,
+                        &state,
+                        &record,
+                        &bytes,
+                        &r.body,
+                        &r.form_factors,
+                        &r.cameras,
+                    ],
+                )
+            }
+            _ => c.execute(END, &[&id, &token, &state, &record, &0i64]),
+        }
         .map_err(|e| self.error(e))?;
-        tx.commit().map_err(|e| self.error(e))?;
-        Ok(true)
+        Ok(n > 0)
     }
 
-    /// The admission check without the `closed` flag.
+    /// The early admission check: the farm's queued jobs, counted at most every [`POLL`].
     fn room(&self) -> Result<(), ApiError> {
-        let queued: i64 = self
-            .conn()?
-            .query_one(
-                "SELECT count(*) FROM hemibake_jobs WHERE state IN ('queued', 'held')",
-                &[],
-            )
-            .map_err(|e| self.error(e))?
-            .get(0);
-        if queued as usize >= self.limits.queue {
-            return Err(ApiError::QueueFull {
-                capacity: self.limits.queue,
-                retry_after: self.retry_after(),
-            });
+        let fresh = self
+            .local()
+            .counted
+            .filter(|(at, _)| at.elapsed() < POLL)
+            .map(|(_, n)| n);
+        let queued = match fresh {
+            Some(n) => n,
+            None => {
+                let n: i64 = self
+                    .conn()?
+                    .query_one(
+                        "SELECT count(*) FROM hemibake_jobs WHERE state IN ('queued', 'held')",
+                        &[],
+                    )
+                    .map_err(|e| self.error(e))?
+                    .get(0);
+                self.local().counted = Some((std::time::Instant::now(), n as usize));
+                n as usize
+            }
+        };
+        if queued >= self.limits.queue {
+            return Err(self.queue_full());
         }
         Ok(())
+    }
+
+    fn queue_full(&self) -> ApiError {
+        ApiError::QueueFull {
+            capacity: self.limits.queue,
+            retry_after: self.retry_after(),
+        }
     }
 }
 
@@ -716,6 +854,18 @@ fn parse(id: &str, record: String) -> Result<(Record, SolveParams), ApiError> {
         .params()
         .map_err(|e| ApiError::Internal(format!("job {id}: its parameters: {e}")))?;
     Ok((rec, params))
+}
+
+/// Connects the claims' session and reads its (pid, start). Its commits need not wait for
+/// the disk: a renewal lost to a crash of the database server is one the next renews again.
+fn connect_session(url: &str) -> Result<(Conn, (i32, SystemTime)), postgres::Error> {
+    let mut client = Client::connect(url, NoTls)?;
+    client.batch_execute("SET synchronous_commit = off")?;
+    let row = client.query_one(
+        "SELECT pid, backend_start FROM pg_stat_activity WHERE pid = pg_backend_pid()",
+        &[],
+    )?;
+    Ok((Conn::new(client), (row.get(0), row.get(1))))
 }
 
 /// The lease thread: renews this process's claims every [`HEARTBEAT`] until the farm is
@@ -748,65 +898,81 @@ impl Jobs for Farm {
     }
 
     fn submit(&self, input: JobInput, upload: Option<&Upload<&[u8]>>) -> Result<String, ApiError> {
-        self.admissible()?;
+        if self.local().closed {
+            return Err(ApiError::ShuttingDown);
+        }
         let id = uuid::Uuid::new_v4().simple().to_string();
         let rec = Record::queued(&input);
         let record = serde_json::to_string(&rec).unwrap_or_default();
         // A relight starts from, and a job that keeps its transport leaves, a transport in
-        // this process's memory: held here.
-        let held = input.relight.is_some() || input.params.keep_transport;
+        // this process's memory: held here. So is a job that a worker here waits for: it
+        // runs from the input prepared for the 202, without claiming it through the queue.
+        let pinned = input.relight.is_some() || input.params.keep_transport;
+        let held = pinned || {
+            let local = self.local();
+            local.idle > local.held.len()
+        };
+        let token = held.then(|| uuid::Uuid::new_v4().simple().to_string());
+        let (pid, start) = self.owner();
         let upload_type = upload.map(|u| u.content_type.as_str());
         let bytes = upload.map(|u| u.bytes);
-        if held {
-            let token = uuid::Uuid::new_v4().simple().to_string();
-            self.session()?
-                .execute(
-                    &format!(
-                        "INSERT INTO hemibake_jobs (id, state, record, key, upload_type, upload,
-                             owner, owner_pid, owner_start, lease_until)
-                         SELECT $1, 'held', $2, $3, $4, $5, $6, {SESSION},
-                             now() + $7 * interval '1 second'"
-                    ),
-                    &[
-                        &id,
-                        &record,
-                        &rec.key,
-                        &upload_type,
-                        &bytes,
-                        &token,
-                        &LEASE.as_secs_f64(),
-                    ],
-                )
-                .map_err(|e| self.error(e))?;
-            let mut local = self.local();
+        // One statement: the queue's room (`--queue`) is checked as the row goes in.
+        let n = self
+            .conn()?
+            .execute(
+                "INSERT INTO hemibake_jobs (id, state, record, key, upload_type, upload,
+                     owner, owner_pid, owner_start, lease_until)
+                 SELECT $1, CASE WHEN $6::text IS NULL THEN 'queued' ELSE 'held' END, $2, $3,
+                     $4, $5, $6, $7, $8, now() + $9 * interval '1 second'
+                 WHERE (SELECT count(*) FROM hemibake_jobs WHERE state IN ('queued', 'held'))
+                     < $10",
+                &[
+                    &id,
+                    &record,
+                    &rec.key,
+                    &upload_type,
+                    &bytes,
+                    &token,
+                    &pid,
+                    &start,
+                    &LEASE.as_secs_f64(),
+                    &(self.limits.queue as i64),
+                ],
+            )
+            .map_err(|e| self.error(e))?;
+        if n == 0 {
+            return Err(self.queue_full());
+        }
+        let mut local = self.local();
+        if let Some(token) = token {
             local.mine.insert(
                 id.clone(),
                 Mine {
                     token,
                     control: Control::default(),
+                    record: rec,
                 },
             );
             local.held.push_back((id.clone(), input));
         } else {
-            self.conn()?
-                .execute(
-                    "INSERT INTO hemibake_jobs (id, state, record, key, upload_type, upload)
-                     VALUES ($1, 'queued', $2, $3, $4, $5)",
-                    &[&id, &record, &rec.key, &upload_type, &bytes],
-                )
-                .map_err(|e| self.error(e))?;
-            // The worker that claims it imports and meshes the upload again: any process may.
+            // The worker that claims it, in any process, imports and meshes the upload again.
             drop(input);
         }
+        local.generation += 1;
+        drop(local);
         self.wake.notify_one();
         Ok(id)
     }
 
     fn next(&self) -> Option<Claim> {
         loop {
-            if self.local().closed {
-                return None;
-            }
+            let seen = {
+                let local = self.local();
+                if local.closed {
+                    return None;
+                }
+                local.generation
+            };
             match self.claim() {
                 Ok(Some(claim)) => return Some(claim),
                 Ok(None) => {}
@@ -815,20 +981,29 @@ impl Jobs for Farm {
                     std::thread::sleep(HEARTBEAT);
                 }
             }
-            let local = self.local();
+            let mut local = self.local();
             if local.closed {
                 return None;
             }
-            let _ = self.wake.wait_timeout(local, POLL);
+            // A job accepted here while this worker looked: look again at once.
+            if local.generation != seen {
+                continue;
+            }
+            local.idle += 1;
+            let (mut local, _) = self
+                .wake
+                .wait_timeout(local, POLL)
+                .unwrap_or_else(|p| p.into_inner());
+            local.idle -= 1;
         }
     }
 
     fn finish(&self, id: &str, mut outcome: Outcome, took: Duration, peak: Option<u64>) {
-        let (token, progress) = {
+        let mine = {
             let mut local = self.local();
             local.mean_job_secs = 0.8 * local.mean_job_secs + 0.2 * took.as_secs_f64();
             match local.mine.remove(id) {
-                Some(m) => (m.token, m.control.progress.snapshot()),
+                Some(m) => m,
                 // Stopped here meanwhile (cancelled, taken elsewhere, or a shutdown that
                 // queued it again): nothing of this run is recorded.
                 None => return,
@@ -838,7 +1013,7 @@ impl Jobs for Farm {
             Outcome::Succeeded { result, .. } => result.kept.take(),
             _ => None,
         };
-        match self.conclude(id, &token, &mut outcome, progress, peak) {
+        match self.conclude(id, mine, &mut outcome, peak) {
             Ok(true) => {
                 if let Some(k) = kept {
                     self.keep(id, k);
@@ -902,7 +1077,7 @@ impl Jobs for Farm {
             local.mine.drain().collect()
         };
         self.wake.notify_all();
-        let Ok(mut session) = self.session() else {
+        let Ok(mut c) = self.conn() else {
             return;
         };
         for (id, m) in mine {
@@ -910,9 +1085,9 @@ impl Jobs for Farm {
             // Queued again at once for the other processes (a held relight cannot run
             // anywhere else: it fails as after a restart).
             let changed = self.change(
-                &mut session,
+                &mut c,
                 &id,
-                &format!("owner = '{}' AND state IN ('running', 'held')", m.token),
+                ("state IN ('running', 'held')", Some(&m.token)),
                 ", owner = NULL, owner_pid = NULL, lease_until = NULL, progress = NULL",
                 |rec| {
                     if rec.parent.is_some() {
@@ -1244,7 +1419,10 @@ mod tests {
         let state: String = farm
             .conn()
             .unwrap()
-            .query_one("SELECT state || ' ' || key FROM hemibake_jobs WHERE id = 'a'", &[])
+            .query_one(
+                "SELECT state || ' ' || key FROM hemibake_jobs WHERE id = 'a'",
+                &[],
+            )
             .unwrap()
             .get(0);
         assert_eq!(state, "running k");

@@ -355,12 +355,7 @@ impl Record {
             parent: None,
             key: Some(key),
             // The solve that made the result, also when a copy of it answered.
-            cached_from: Some(
-                source
-                    .cached_from
-                    .clone()
-                    .unwrap_or(source_id.to_string()),
-            ),
+            cached_from: Some(source.cached_from.clone().unwrap_or(source_id.to_string())),
             worker: None,
         }
     }
@@ -482,7 +477,7 @@ pub struct Claim {
 /// What a worker starts a claimed job from.
 pub enum Work {
     /// Its input, imported and meshed when it was accepted (or restored).
-    Ready(JobInput),
+    Ready(Box<JobInput>),
     /// Its upload, to import and mesh again first (a farm's job, accepted by any process).
     Upload { upload: Upload, given: Given },
 }
@@ -807,11 +802,7 @@ impl Jobs for JobStore {
 
     /// Queues a validated job and returns its id. With a durable store the job and its
     /// `upload` (what a restart solves again; `None` for a relight) are durable first.
-    fn submit(
-        &self,
-        input: JobInput,
-        upload: Option<&Upload<&[u8]>>,
-    ) -> Result<String, ApiError> {
+    fn submit(&self, input: JobInput, upload: Option<&Upload<&[u8]>>) -> Result<String, ApiError> {
         self.admissible()?;
         let id = uuid::Uuid::new_v4().simple().to_string();
         let rec = Record::queued(&input);
@@ -868,7 +859,7 @@ impl Jobs for JobStore {
                 self.persist(write.into_iter().collect());
                 return Some(Claim {
                     id,
-                    work: Work::Ready(input),
+                    work: Work::Ready(Box::new(input)),
                     control,
                 });
             }

@@ -14,6 +14,9 @@ mod web;
 mod worker;
 
 pub use auth::Token;
+#[doc(hidden)]
+pub use farm::{drop_test_database, test_database};
+pub use farm::{HEARTBEAT, LEASE};
 pub use jobs::JobState;
 pub use problem::ApiError;
 pub use routes::{app, routes};
@@ -21,8 +24,5 @@ pub use serve::{
     default_memory_budget, serve, shutdown_signal, Config, Service, StoreConfig, ADMISSION_WAIT,
     SOLVER_VERSION,
 };
-#[doc(hidden)]
-pub use farm::{drop_test_database, test_database};
-pub use farm::{HEARTBEAT, LEASE};
 pub use web::asset_names;
 pub use worker::JobHook;

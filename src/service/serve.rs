@@ -154,9 +154,10 @@ impl Service {
             }
         };
         let (store, local): (Arc<dyn Jobs>, _) = match &config.store {
-            StoreConfig::Postgres(url) => {
-                (Farm::open(url, limits).map_err(std::io::Error::other)?, None)
-            }
+            StoreConfig::Postgres(url) => (
+                Farm::open(url, limits).map_err(std::io::Error::other)?,
+                None,
+            ),
             _ => {
                 let local = Arc::new(JobStore::new(limits, durable));
                 (local.clone(), Some(local))

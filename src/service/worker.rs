@@ -52,7 +52,7 @@ fn work(
         let start = Instant::now();
         // A farm's job arrives as its upload: imported and meshed here first.
         let mut input = match work {
-            Work::Ready(input) => input,
+            Work::Ready(input) => *input,
             Work::Upload { upload, given } => {
                 match preparer.again(upload, &given, || !control.cancelled()) {
                     Ok(Some(input)) => input,
