@@ -590,23 +590,26 @@ impl Farm {
                     rec.interrupt();
                 }
             }
-            let runnable = match (&upload, &rec.parent) {
-                (_, Some(_)) => Err(RELIGHT_LOST.to_string()),
-                (None, None) => Err("its upload is missing from the store".to_string()),
-                (Some(_), None) => Ok(()),
+            let runnable = match (upload, &rec.parent) {
+                (_, Some(_)) => Err(RELIGHT_LOST),
+                (None, None) => Err("its upload is missing from the store"),
+                (Some(upload), None) => Ok(upload),
             };
-            if let Err(why) = runnable {
-                rec.fail(why);
-                let record = serde_json::to_string(&rec).unwrap_or_default();
-                tx.execute(
-                    "UPDATE hemibake_jobs SET state = 'failed', record = $2, owner = NULL,
+            let upload = match runnable {
+                Ok(upload) => upload,
+                Err(why) => {
+                    rec.fail(why.to_string());
+                    let record = serde_json::to_string(&rec).unwrap_or_default();
+                    tx.execute(
+                        "UPDATE hemibake_jobs SET state = 'failed', record = $2, owner = NULL,
                          upload = NULL, upload_type = NULL WHERE id = $1",
-                    &[&id, &record],
-                )
-                .and_then(|_| tx.commit())
-                .map_err(|e| self.error(e))?;
-                continue;
-            }
+                        &[&id, &record],
+                    )
+                    .and_then(|_| tx.commit())
+                    .map_err(|e| self.error(e))?;
+                    continue;
+                }
+            };
             rec.set(JobState::Running);
             rec.started_at = Some(SystemTime::now());
             rec.worker = Some(self.name.clone());
@@ -632,7 +635,6 @@ impl Farm {
                     record: rec,
                 },
             );
-            let upload = upload.expect("checked above");
             return Ok(Some(Claim {
                 id,
                 work: Work::Upload { upload, given },
