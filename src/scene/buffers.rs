@@ -39,18 +39,34 @@ pub fn check_external_uris(root: &Root, files: &Files) -> Result<(), ImportError
 }
 
 /// Decodes every buffer. `bin` is the GLB binary chunk, which only `buffers[0]` may use;
-/// files are read within `room` bytes in all.
+/// files are read, and the `fallback` buffers (`EXT_meshopt_compression`'s placeholders,
+/// which its decoded views fill) allocated, within `room` bytes in all.
 pub fn load(
     root: &Root,
     bin: Option<&[u8]>,
     files: &Files,
     mut room: usize,
+    fallback: &[usize],
 ) -> Result<Buffers, ImportError> {
     let mut out = Vec::with_capacity(root.buffers.len());
     for (i, buffer) in root.buffers.iter().enumerate() {
         let at = format!("buffers[{i}]");
         let declared = buffer.byte_length.0;
         let data = match (buffer.uri.as_deref(), i, bin) {
+            (None, _, _) if fallback.contains(&i) => {
+                let size = usize::try_from(declared).unwrap_or(usize::MAX);
+                if size > room {
+                    return Err(ImportError::invalid(
+                        at,
+                        format!(
+                            "its decompressed byteLength ({declared}) is more than the upload \
+                             may hold ({room} bytes left of the upload limit)"
+                        ),
+                    ));
+                }
+                room -= size;
+                vec![0; size]
+            }
             (Some(uri), _, _) if uri.starts_with("data:") => decode_data_uri(&at, uri)?,
             (Some(uri), _, _) => {
                 let data = files.read(&at, uri, room)?;

@@ -30,8 +30,10 @@ impl Default for ImportLimits {
     }
 }
 
-/// Required extensions that leave positions and diffuse factors readable as plain glTF.
+/// Required extensions that leave positions and diffuse factors readable as plain glTF (or,
+/// for `EXT_meshopt_compression`, that the importer decodes to plain glTF first).
 const HARMLESS_REQUIRED: &[&str] = &[
+    super::meshopt::EXT,
     "KHR_materials_emissive_strength",
     "KHR_mesh_quantization",
     "KHR_texture_transform",
@@ -72,6 +74,15 @@ pub fn import_with(
     };
     let mut root: Root =
         gltf::json::deserialize::from_slice(json).map_err(|e| ImportError::Json(e.to_string()))?;
+    let compressed = if root
+        .extensions_used
+        .iter()
+        .any(|e| e == super::meshopt::EXT)
+    {
+        super::meshopt::Layout::read(json)?
+    } else {
+        super::meshopt::Layout::default()
+    };
     let mut scene = Scene::default();
     check_required(
         std::mem::take(&mut root.extensions_required),
@@ -81,7 +92,8 @@ pub fn import_with(
     let doc = gltf::Document::from_json(root).map_err(validation_error)?;
     buffers::check_external_uris(doc.as_json(), files)?;
     let room = limits.max_bytes - bytes.len();
-    let buffers = buffers::load(doc.as_json(), bin, files, room)?;
+    let mut buffers = buffers::load(doc.as_json(), bin, files, room, &compressed.fallback)?;
+    super::meshopt::decode(&compressed, &mut buffers.0)?;
     let locals = nodes::local_transforms(json)?;
     scene.nodes = walk_scene(&doc, &locals, &mut scene.warnings)?;
     scene.materials = doc

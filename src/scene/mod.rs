@@ -10,6 +10,7 @@ mod glb;
 mod import;
 mod lights;
 mod material;
+mod meshopt;
 mod model;
 mod nodes;
 mod primitive;
