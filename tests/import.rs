@@ -358,11 +358,16 @@ fn gltf_with_embedded_data_uri_imports_like_the_glb() {
 #[test]
 fn unsupported_required_extensions_are_refused_by_name() {
     let mut b = triangle_doc();
-    b.json_mut()["extensionsRequired"] = json!(["KHR_draco_mesh_compression"]);
+    // Meshopt's successor, whose newer vertex codec the decoder here does not read.
+    b.json_mut()["extensionsRequired"] = json!(["KHR_meshopt_compression"]);
     assert_eq!(
         error_of(&b),
-        "extensionsRequired: KHR_draco_mesh_compression is not supported"
+        "extensionsRequired: KHR_meshopt_compression is not supported"
     );
+    // Decoded ones are accepted (a file that requires them without using them is plain).
+    b.json_mut()["extensionsRequired"] =
+        json!(["KHR_draco_mesh_compression", "EXT_meshopt_compression"]);
+    assert!(load_glb(&b).is_ok());
     b.json_mut()["extensionsRequired"] = json!(["KHR_texture_transform"]);
     assert!(load_glb(&b).is_ok());
 }

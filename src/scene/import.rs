@@ -31,9 +31,11 @@ impl Default for ImportLimits {
 }
 
 /// Required extensions that leave positions and diffuse factors readable as plain glTF (or,
-/// for `EXT_meshopt_compression`, that the importer decodes to plain glTF first).
+/// for `EXT_meshopt_compression` and `KHR_draco_mesh_compression`, that the importer decodes
+/// to plain glTF first).
 const HARMLESS_REQUIRED: &[&str] = &[
     super::meshopt::EXT,
+    super::draco::EXT,
     "KHR_materials_emissive_strength",
     "KHR_mesh_quantization",
     "KHR_texture_transform",
@@ -89,11 +91,26 @@ pub fn import_with(
         &mut scene.warnings,
     )?;
     check_position_references(&root)?;
-    let doc = gltf::Document::from_json(root).map_err(validation_error)?;
-    buffers::check_external_uris(doc.as_json(), files)?;
+    // Buffers are read (and compressed geometry decoded into them) before the document is
+    // validated: a Draco primitive's accessors have no data until it is decoded.
+    buffers::check_external_uris(&root, files)?;
     let room = limits.max_bytes - bytes.len();
-    let mut buffers = buffers::load(doc.as_json(), bin, files, room, &compressed.fallback)?;
+    let mut buffers = buffers::load(&root, bin, files, room, &compressed.fallback)?;
     super::meshopt::decode(&compressed, &mut buffers.0)?;
+    if root.extensions_used.iter().any(|e| e == super::draco::EXT) {
+        // Its primitives' accessors are pointed at their decoded geometry.
+        let loaded: usize = buffers.0.iter().map(Vec::len).sum();
+        let mut value =
+            serde_json::to_value(&root).map_err(|e| ImportError::Json(e.to_string()))?;
+        super::draco::decode(
+            json,
+            &mut value,
+            &mut buffers.0,
+            room.saturating_sub(loaded),
+        )?;
+        root = serde_json::from_value(value).map_err(|e| ImportError::Json(e.to_string()))?;
+    }
+    let doc = gltf::Document::from_json(root).map_err(validation_error)?;
     let locals = nodes::local_transforms(json)?;
     scene.nodes = walk_scene(&doc, &locals, &mut scene.warnings)?;
     scene.materials = doc

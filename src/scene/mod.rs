@@ -4,6 +4,7 @@
 mod accessor;
 mod buffers;
 mod cameras;
+mod draco;
 mod error;
 mod files;
 mod glb;
