@@ -152,8 +152,13 @@ pub fn decode(
                 ))
             })?;
         let (stride, data) = (att.byte_stride() as usize, att.buffer().data());
-        if att.num_components() != 3 || stride < 12 {
-            return Err(bad("its positions do not decode to three floats".into()));
+        let float = att.data_type() == draco_core::draco_types::DataType::Float32;
+        if !float || att.num_components() != 3 || stride < 12 {
+            return Err(bad(format!(
+                "its positions decode to {} components of {:?}, not three 32-bit floats",
+                att.num_components(),
+                att.data_type()
+            )));
         }
         let mut out = Vec::with_capacity(need);
         for i in 0..points {
