@@ -623,7 +623,11 @@ fn any_process_of_a_farm_answers_for_any_job() {
     } else {
         (a, b)
     };
-    assert!(stopped.terminate(Duration::from_secs(30)).success());
+    let exit = stopped.terminate(Duration::from_secs(30));
+    let lines = stopped.all_lines();
+    assert!(exit.success(), "{exit:?}: {lines:#?}");
+    // Handing the job back runs off the async runtime (the database client blocks).
+    assert!(!lines.iter().any(|l| l.contains("panicked")), "{lines:#?}");
     let s = succeeded(&c, &survivor, &long);
     assert_eq!(
         states(&s),

@@ -262,7 +262,11 @@ pub async fn serve(
         .with_graceful_shutdown(async move {
             shutdown.await;
             tracing::info!("shutting down: cancelling jobs, finishing requests");
-            stopping.stop_accepting();
+            // Off the async runtime: a farm's store hands its jobs back through blocking
+            // database calls, which must not run on a runtime thread.
+            if let Err(e) = tokio::task::spawn_blocking(move || stopping.stop_accepting()).await {
+                tracing::error!(error = %e, "stopping the jobs failed");
+            }
         })
         .await?;
     tokio::task::spawn_blocking(move || service.shutdown())
