@@ -7,7 +7,7 @@
 
 mod common;
 
-use common::{close, load};
+use common::{close, load, twin_triangles};
 use hemibake::scene::Scene;
 
 fn read(name: &str) -> Vec<u8> {
@@ -53,19 +53,7 @@ fn draco_files_decode_as_the_reference_decoder_decodes_them() {
         // And the geometry it was made from, within 14-bit quantization of each mesh.
         let original = load(&original()).unwrap();
         let tol = original.bounds().diagonal() * 2f64.powi(-12);
-        let mut used = vec![false; ours.triangles.len()];
-        assert_eq!(original.triangles.len(), ours.triangles.len(), "{name}");
-        for t in &original.triangles {
-            let twin = (0..ours.triangles.len()).find(|&j| {
-                !used[j]
-                    && (0..3).any(|r| {
-                        (0..3).all(|k| {
-                            close(t.vertices[k], ours.triangles[j].vertices[(k + r) % 3], tol)
-                        })
-                    })
-            });
-            used[twin.unwrap_or_else(|| panic!("{name}: {:?} has no twin", t.vertices))] = true;
-        }
+        twin_triangles(name, &original, &ours, tol);
     }
 }
 

@@ -9,7 +9,7 @@
 
 mod common;
 
-use common::{close, load};
+use common::{load, twin_triangles};
 use hemibake::scene::Scene;
 
 const FILES: &[&str] = &[
@@ -31,27 +31,6 @@ fn read(path: &str) -> Vec<u8> {
     std::fs::read(path).unwrap_or_else(|e| panic!("{path}: {e}"))
 }
 
-/// Every triangle of `a` has a twin in `b` within `tol`, corner for corner (as a multiset:
-/// gltfpack reorders triangles and vertices).
-fn same_triangles(name: &str, a: &Scene, b: &Scene, tol: f64) {
-    assert_eq!(
-        a.triangles.len(),
-        b.triangles.len(),
-        "{name}: triangle count"
-    );
-    let mut used = vec![false; b.triangles.len()];
-    for t in &a.triangles {
-        let twin = (0..b.triangles.len()).find(|&j| {
-            !used[j]
-                && (0..3).any(|r| {
-                    (0..3).all(|k| close(t.vertices[k], b.triangles[j].vertices[(k + r) % 3], tol))
-                })
-        });
-        let j = twin.unwrap_or_else(|| panic!("{name}: {:?} has no twin", t.vertices));
-        used[j] = true;
-    }
-}
-
 fn uses_meshopt(bytes: &[u8]) -> bool {
     let json = common::glb_chunks(bytes).0;
     let text = std::str::from_utf8(json).unwrap();
@@ -70,7 +49,7 @@ fn gltfpack_files_import_to_the_triangles_of_their_originals() {
             // gltfpack quantizes positions to 14 bits of each mesh's extent (floats keep
             // more): a corner moves by up to 2^-14 of its mesh's diagonal.
             let tol = original.bounds().diagonal() * 2f64.powi(-12);
-            same_triangles(&path, &original, &packed, tol);
+            twin_triangles(&path, &original, &packed, tol);
         }
     }
 }
@@ -82,7 +61,7 @@ fn an_unquantized_gltfpack_file_is_exact() {
     assert!(uses_meshopt(&bytes));
     let (a, b) = (load(&original).unwrap(), load(&bytes).unwrap());
     // f32 in, f32 out: the same corners to the last bit (as f64 from f32).
-    same_triangles("cornell_box.noq.glb", &a, &b, 0.0);
+    twin_triangles("cornell_box.noq.glb", &a, &b, 0.0);
     // The materials are kept (-km), with their names and factors.
     let materials = |s: &Scene| -> Vec<String> {
         let mut m: Vec<String> = s

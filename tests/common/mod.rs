@@ -290,3 +290,30 @@ pub fn separate(glb: &[u8], uri: &str) -> (Vec<u8>, Vec<u8>) {
     doc["buffers"][0]["uri"] = Value::from(uri);
     (serde_json::to_vec(&doc).unwrap(), bin.to_vec())
 }
+
+/// Every triangle of `a` has a twin in `b` within `tol`, corner for corner up to a rotation
+/// of its corners, each twin used once (a multiset match: packers reorder triangles and
+/// vertices).
+pub fn twin_triangles(
+    name: &str,
+    a: &hemibake::scene::Scene,
+    b: &hemibake::scene::Scene,
+    tol: f64,
+) {
+    assert_eq!(
+        a.triangles.len(),
+        b.triangles.len(),
+        "{name}: triangle count"
+    );
+    let mut used = vec![false; b.triangles.len()];
+    for t in &a.triangles {
+        let twin = (0..b.triangles.len()).find(|&j| {
+            !used[j]
+                && (0..3).any(|r| {
+                    (0..3).all(|k| close(t.vertices[k], b.triangles[j].vertices[(k + r) % 3], tol))
+                })
+        });
+        let j = twin.unwrap_or_else(|| panic!("{name}: {:?} has no twin", t.vertices));
+        used[j] = true;
+    }
+}
