@@ -112,9 +112,20 @@ pub fn analyse(scene: &Scene, force_full: bool) -> Plan {
                 .to_string(),
         );
     }
+    let textures_grey = |m: &crate::scene::Material| {
+        m.maps
+            .as_deref()
+            .is_none_or(|maps| maps.refs().all(|r| scene.textures[r.texture].grey))
+    };
+    let colors_grey = scene
+        .shading
+        .colors
+        .iter()
+        .all(|c| c[0] == c[1] && c[1] == c[2]);
     let all_grey = materials
         .iter()
-        .all(|m| grey(m.reflectance) && grey(m.emission))
+        .all(|m| grey(m.reflectance) && grey(m.emission) && textures_grey(m))
+        && colors_grey
         && scene.lights.iter().all(|l| grey(l.intensity));
     let colour = !all_grey || force_full;
     notes.push(match (all_grey, force_full) {

@@ -83,3 +83,67 @@ fn decoded_geometry_beyond_the_upload_limit_is_refused_before_decoding() {
         .to_string();
     assert!(e.contains("more than the upload may hold"), "{e}");
 }
+
+/// A textured Draco asset (Khronos' TextureCoordinateTest, made dielectric, packed by
+/// glTF-Transform): its texture coordinates are decoded with its positions, so each
+/// triangle's textured look is the one Google's decoder gives (its `gltf-transform copy`,
+/// triangle for triangle), and each node's mean look that of the uncompressed original
+/// within the 12-bit quantization of the coordinates.
+#[test]
+fn texture_coordinates_decode_with_the_geometry() {
+    let path = "tests/data/khronos/draco/TextureCoordinateTest.dielectric";
+    let packed = load(&std::fs::read(format!("{path}.glb")).unwrap()).unwrap();
+    let decoded = load(&std::fs::read(format!("{path}.decoded.glb")).unwrap()).unwrap();
+    assert!(
+        packed.warnings.iter().all(|w| !w.contains("TEXCOORD")),
+        "{:?}",
+        packed.warnings
+    );
+    same_triangles("TextureCoordinateTest", &packed, &decoded, 0.0);
+    let look = |s: &Scene, t: usize| s.look(t, &s.triangles[t].vertices).0;
+    for t in 0..packed.triangles.len() {
+        let (a, b) = (look(&packed, t), look(&decoded, t));
+        for c in 0..3 {
+            assert!((a[c] - b[c]).abs() < 1e-9, "triangle {t}: {a:?} vs {b:?}");
+        }
+    }
+    let original = {
+        let bytes = std::fs::read("tests/data/khronos/TextureCoordinateTest.gltf").unwrap();
+        let mut doc: serde_json::Value = serde_json::from_slice(&bytes).unwrap();
+        for m in doc["materials"].as_array_mut().unwrap() {
+            m["pbrMetallicRoughness"]["metallicFactor"] = serde_json::json!(0.0);
+        }
+        load(&serde_json::to_vec(&doc).unwrap()).unwrap()
+    };
+    let node_look = |s: &Scene, name: &str| {
+        let (mut sum, mut area) = ([0.0; 3], 0.0);
+        for (t, tri) in s.triangles.iter().enumerate() {
+            if s.surfaces[tri.surface as usize].node_name == name {
+                let a = hemibake::geometry::triangle_area(&tri.vertices);
+                let l = look(s, t);
+                for c in 0..3 {
+                    sum[c] += a * l[c];
+                }
+                area += a;
+            }
+        }
+        sum.map(|x| x / area)
+    };
+    let mut textured = 0;
+    for node in [
+        "TopLeftNode",
+        "TopRightNode",
+        "BottomLeftNode",
+        "BottomRightNode",
+    ] {
+        let (a, b) = (node_look(&packed, node), node_look(&original, node));
+        for c in 0..3 {
+            assert!(
+                (a[c] - b[c]).abs() <= 0.005 * b[c].max(0.01),
+                "{node}: {a:?} vs the original's {b:?}"
+            );
+        }
+        textured += usize::from(b.iter().any(|&x| x > 0.0));
+    }
+    assert_eq!(textured, 4);
+}

@@ -110,10 +110,10 @@ fn the_library_and_the_service_read_no_file() {
     let _ = std::fs::remove_dir_all(&dir);
 }
 
-/// Images are not read (textures are not used yet): a missing one is no error, but one that
-/// leaves the folder is refused like a buffer.
+/// An image file that is missing is no error (a material that uses it gets a warning and its
+/// factor alone), but an image URI that leaves the folder is refused like a buffer's.
 #[test]
-fn image_uris_are_checked_not_read() {
+fn image_uris_are_checked_like_buffers() {
     let dir = scratch("images");
     let path = split_box(&dir.join("asset"), "Box0.bin", "Box0.bin");
     for (uri, ok) in [

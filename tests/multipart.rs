@@ -136,3 +136,83 @@ fn what_a_multipart_upload_lacks_or_adds_is_named() {
     let b = problem(server.post(gltf, "model/gltf+json", QUICK), 422);
     assert_eq!(b["element"], "buffers[0]");
 }
+
+/// A Blender-style asset (`.gltf` + `.bin` + `.png`, textured) bakes through a multipart upload
+/// and from the command line (files beside the `.gltf`) to the same result as its `.glb`, and
+/// its texture is read (a bake without the image differs).
+#[test]
+fn a_textured_gltf_with_its_bin_and_png_bakes_as_its_glb_by_upload_and_from_the_cli() {
+    let server = Server::start(Config {
+        workers: 1,
+        ..Config::default()
+    });
+    let doc = common::glowing_texture_test();
+    let glb = common::embedded_to_glb(&doc);
+    let (gltf, files) =
+        common::embedded_to_separate(&doc, "tct.bin", |k| format!("textures/tct {k}.png"));
+    let whole = server.submit(glb.clone(), QUICK);
+    let mut form = Form::new().part("scene", part(&gltf, "tct.gltf"));
+    for (name, bytes) in &files {
+        form = form.part(name.clone(), part(bytes, name));
+    }
+    let r = upload(&server, form, QUICK);
+    assert_eq!(r.status(), 202, "{}", r.text().unwrap_or_default());
+    let id = r.json::<Value>().unwrap()["id"]
+        .as_str()
+        .unwrap()
+        .to_string();
+    let by_upload = baked(&server, &id);
+    assert_eq!(by_upload, baked(&server, &whole));
+    // Without its image the same asset bakes otherwise: the texture was read.
+    let mut plain = doc.clone();
+    plain["materials"]
+        .as_array_mut()
+        .unwrap()
+        .iter_mut()
+        .for_each(|m| {
+            let o = m.as_object_mut().unwrap();
+            o.remove("emissiveTexture");
+            o["pbrMetallicRoughness"]
+                .as_object_mut()
+                .unwrap()
+                .remove("baseColorTexture");
+        });
+    let untextured = server.submit(common::embedded_to_glb(&plain), QUICK);
+    assert_ne!(baked(&server, &untextured), by_upload);
+
+    // The command line, reading the files beside the .gltf.
+    let dir = std::env::temp_dir().join(format!("hemibake-textured-{}", std::process::id()));
+    std::fs::create_dir_all(dir.join("textures")).unwrap();
+    std::fs::write(dir.join("tct.gltf"), &gltf).unwrap();
+    for (name, bytes) in &files {
+        std::fs::write(dir.join(name), bytes).unwrap();
+    }
+    std::fs::write(dir.join("tct.glb"), &glb).unwrap();
+    let bake = |input: &str, output: &str| {
+        let out = std::process::Command::new(env!("CARGO_BIN_EXE_hemibake"))
+            .current_dir(&dir)
+            .args([
+                "bake",
+                input,
+                "-o",
+                output,
+                "--resolution",
+                "32",
+                "--element-size",
+                "0.1",
+            ])
+            .output()
+            .unwrap();
+        assert!(
+            out.status.success(),
+            "{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        let glb = std::fs::read(dir.join(output)).unwrap();
+        common::glb_chunks(&glb).1.to_vec()
+    };
+    let from_files = bake("tct.gltf", "a.glb");
+    assert_eq!(from_files, bake("tct.glb", "b.glb"));
+    assert_eq!(from_files, by_upload);
+    let _ = std::fs::remove_dir_all(&dir);
+}

@@ -45,7 +45,7 @@ pub fn element_records(scene: &Scene, mesh: &Mesh) -> Vec<ElementRecord> {
         .map(|(i, e)| {
             let t = &scene.triangles[e.triangle as usize];
             let s = &scene.surfaces[t.surface as usize];
-            let m = &scene.materials[s.material];
+            let (reflectance, emission) = mesh.element_look(scene, i);
             ElementRecord {
                 id: i,
                 node: s.node_name.clone(),
@@ -63,8 +63,8 @@ pub fn element_records(scene: &Scene, mesh: &Mesh) -> Vec<ElementRecord> {
                     .map(|p| p.to_array())
                     .collect(),
                 faces: (e.face_count > 1).then_some(e.face_count),
-                reflectance: m.reflectance,
-                emission: m.emission,
+                reflectance,
+                emission,
                 twin: e.twin,
             }
         })

@@ -132,6 +132,28 @@ impl Patch {
 }
 
 impl Mesh {
+    /// Element `i`'s reflectance and emission: its material's factors, or where textures or
+    /// vertex colours vary over it, the area-weighted mean of its faces' looks
+    /// ([`crate::scene::Scene::look`]).
+    pub fn element_look(&self, scene: &crate::scene::Scene, i: usize) -> ([f64; 3], [f64; 3]) {
+        let e = &self.elements[i];
+        if scene.is_plain(e.triangle as usize) {
+            let m = scene.material_of(&scene.triangles[e.triangle as usize]);
+            return (m.reflectance, m.emission);
+        }
+        let (mut rho, mut emit, mut area) = ([0.0; 3], [0.0; 3], 0.0);
+        for f in e.faces() {
+            let face = &self.faces[f];
+            let (r, l) = scene.look(face.triangle as usize, &self.face_corners(f));
+            for c in 0..3 {
+                rho[c] += face.area * r[c];
+                emit[c] += face.area * l[c];
+            }
+            area += face.area;
+        }
+        (rho.map(|r| r / area), emit.map(|l| l / area))
+    }
+
     /// The corner positions of face `f`.
     pub fn face_corners(&self, f: usize) -> [DVec3; 3] {
         self.faces[f].vertices.map(|v| self.positions[v as usize])

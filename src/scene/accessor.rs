@@ -17,6 +17,11 @@ pub enum Allowed {
     Positions,
     /// Triangle indices: unsigned byte, short or int, never normalized.
     Indices,
+    /// `TEXCOORD_n`: VEC2 of float, or of (normalized) byte/short as `KHR_mesh_quantization`
+    /// allows.
+    TexCoords,
+    /// `COLOR_n`: VEC3 or VEC4 of float, or of normalized unsigned byte/short.
+    Colors,
 }
 
 struct Layout {
@@ -141,6 +146,13 @@ fn check_layout(l: &Layout, allowed: Allowed, at: &str) -> Result<(), ImportErro
     let ok = match allowed {
         Allowed::Positions => l.dims == 3 && (l.component != ComponentType::U32),
         Allowed::Indices => l.dims == 1 && !l.normalized && l.component != ComponentType::F32,
+        Allowed::TexCoords => l.dims == 2 && l.component != ComponentType::U32,
+        Allowed::Colors => {
+            (l.dims == 3 || l.dims == 4)
+                && (l.component == ComponentType::F32
+                    || (l.normalized
+                        && matches!(l.component, ComponentType::U8 | ComponentType::U16)))
+        }
     };
     if ok {
         return Ok(());
@@ -148,6 +160,8 @@ fn check_layout(l: &Layout, allowed: Allowed, at: &str) -> Result<(), ImportErro
     let want = match allowed {
         Allowed::Positions => "VEC3 of float, or of (normalized) byte/short",
         Allowed::Indices => "SCALAR of unsigned byte, short or int, not normalized",
+        Allowed::TexCoords => "VEC2 of float, or of (normalized) byte/short",
+        Allowed::Colors => "VEC3 or VEC4 of float, or of normalized unsigned byte/short",
     };
     Err(ImportError::invalid(
         at,

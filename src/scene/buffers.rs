@@ -101,7 +101,7 @@ pub fn load(
     Ok(Buffers(out))
 }
 
-fn decode_data_uri(at: &str, uri: &str) -> Result<Vec<u8>, ImportError> {
+pub(super) fn decode_data_uri(at: &str, uri: &str) -> Result<Vec<u8>, ImportError> {
     let rest = &uri["data:".len()..];
     let (header, payload) = rest
         .split_once(',')

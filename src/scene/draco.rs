@@ -1,7 +1,8 @@
 //! `KHR_draco_mesh_compression`: a primitive's geometry stored as one Draco bitstream. Each
 //! such primitive is decoded (by `draco-core`, a Rust port of Google's decoder, which decodes
 //! the files glTF-Transform writes to the same positions and indices as Google's own: README)
-//! and its `POSITION` and `indices` accessors are pointed at the decoded data, appended as a
+//! and its accessors are pointed at the decoded data (positions and indices as they are,
+//! every other attribute as 32-bit floats, normalized values divided out), appended as a
 //! buffer of its own, so that the rest of the importer reads plain glTF. The decoded size is
 //! bounded by the accessors' declared counts, checked against the upload's memory bound
 //! before decoding, and the decoded counts must equal them.
@@ -27,6 +28,9 @@ struct Primitive {
     /// Its POSITION and indices accessors.
     position: usize,
     indices: usize,
+    /// Its other attributes that the bitstream holds (`NORMAL`, `TEXCOORD_n`, `COLOR_0`, …):
+    /// name, Draco id and accessor.
+    others: Vec<(String, u32, usize)>,
 }
 
 fn primitives(doc: &Value) -> Result<Vec<Primitive>, ImportError> {
@@ -63,11 +67,27 @@ fn primitives(doc: &Value) -> Result<Vec<Primitive>, ImportError> {
                     "the primitive's POSITION",
                 )? as usize,
                 indices: index(prim.get("indices"), "the primitive's indices")? as usize,
+                others: other_attributes(ext, prim),
                 at,
             });
         }
     }
     Ok(out)
+}
+
+/// The attributes other than `POSITION` that both the primitive and its bitstream name.
+fn other_attributes(ext: &Value, prim: &Value) -> Vec<(String, u32, usize)> {
+    let Some(ids) = ext.get("attributes").and_then(Value::as_object) else {
+        return Vec::new();
+    };
+    ids.iter()
+        .filter(|(name, _)| name.as_str() != "POSITION")
+        .filter_map(|(name, id)| {
+            let id = u32::try_from(id.as_u64()?).ok()?;
+            let accessor = prim.pointer(&format!("/attributes/{name}"))?.as_u64()? as usize;
+            Some((name.clone(), id, accessor))
+        })
+        .collect()
 }
 
 /// Decodes the Draco primitives that the file's JSON (`json`: the `gltf` crate does not keep
@@ -178,10 +198,39 @@ pub fn decode(
                 out.extend_from_slice(&corner.0.to_le_bytes());
             }
         }
+        // The other attributes follow, each as floats (the importer reads only texture
+        // coordinates and colours among them, but every accessor must have data).
+        let mut others = Vec::new();
+        for (name, id, accessor) in &prim.others {
+            if !rewritten.insert(*accessor) {
+                return Err(bad(format!(
+                    "accessors[{accessor}] ({name}) is shared with another Draco primitive"
+                )));
+            }
+            let normalized = root
+                .pointer(&format!("/accessors/{accessor}/normalized"))
+                .and_then(Value::as_bool)
+                .unwrap_or(false);
+            let (components, bytes) = mesh
+                .attribute_by_unique_id(*id)
+                .ok_or_else(|| format!("the bitstream has no attribute {id}"))
+                .and_then(|att| floats(att, points, normalized))
+                .map_err(|why| bad(format!("its {name} does not decode: {why}")))?;
+            if bytes.len() > room {
+                return Err(bad(format!(
+                    "its decoded {name} is more than the upload may hold ({room} bytes left of \
+                     the upload limit)"
+                )));
+            }
+            room -= bytes.len();
+            others.push((*accessor, components, out.len(), bytes.len()));
+            out.extend_from_slice(&bytes);
+        }
         // The decoded data as a buffer of its own, and the two accessors read from it.
         let buffer = buffers.len();
+        let total = out.len();
         buffers.push(out);
-        push(root, "buffers", json!({"byteLength": need}));
+        push(root, "buffers", json!({"byteLength": total}));
         let positions = push(
             root,
             "bufferViews",
@@ -192,10 +241,32 @@ pub fn decode(
             "bufferViews",
             json!({"buffer": buffer, "byteOffset": points * 12, "byteLength": corners * 4}),
         );
-        for (a, view, component) in [
+        let mut rewrites = vec![
             (prim.position, positions, 5126),
             (prim.indices, indices, 5125),
-        ] {
+        ];
+        for (a, components, offset, len) in others {
+            let view = push(
+                root,
+                "bufferViews",
+                json!({"buffer": buffer, "byteOffset": offset, "byteLength": len}),
+            );
+            let kind = if components == 4 {
+                "VEC4"
+            } else if components == 3 {
+                "VEC3"
+            } else {
+                "VEC2"
+            };
+            if let Some(acc) = root
+                .pointer_mut(&format!("/accessors/{a}"))
+                .and_then(Value::as_object_mut)
+            {
+                acc.insert("type".into(), json!(kind));
+            }
+            rewrites.push((a, view, 5126));
+        }
+        for (a, view, component) in rewrites {
             let acc = root
                 .pointer_mut(&format!("/accessors/{a}"))
                 .and_then(Value::as_object_mut)
@@ -208,6 +279,56 @@ pub fn decode(
         }
     }
     Ok(())
+}
+
+/// A decoded attribute's values at each of `points` points as little-endian 32-bit floats
+/// (integers divided by their type's largest value where the accessor is `normalized`, as
+/// glTF's accessor table says): its component count (1 to 4) and the bytes.
+fn floats(
+    att: &draco_core::geometry_attribute::PointAttribute,
+    points: usize,
+    normalized: bool,
+) -> Result<(usize, Vec<u8>), String> {
+    use draco_core::draco_types::DataType as T;
+    let n = att.num_components() as usize;
+    if !(1..=4).contains(&n) {
+        return Err(format!("it decodes to {n} components"));
+    }
+    let (size, read): (usize, fn(&[u8]) -> f64) = match att.data_type() {
+        T::Float32 => (4, |b| f32::from_le_bytes([b[0], b[1], b[2], b[3]]) as f64),
+        T::Uint8 => (1, |b| b[0] as f64),
+        T::Int8 => (1, |b| b[0] as i8 as f64),
+        T::Uint16 => (2, |b| u16::from_le_bytes([b[0], b[1]]) as f64),
+        T::Int16 => (2, |b| i16::from_le_bytes([b[0], b[1]]) as f64),
+        other => return Err(format!("it decodes to {other:?} values")),
+    };
+    let scale = match (normalized, att.data_type()) {
+        (true, T::Uint8) => 255.0,
+        (true, T::Int8) => 127.0,
+        (true, T::Uint16) => 65535.0,
+        (true, T::Int16) => 32767.0,
+        _ => 1.0,
+    };
+    let stride = att.byte_stride() as usize;
+    if stride < n * size {
+        return Err(format!("its stride {stride} is shorter than its values"));
+    }
+    let data = att.buffer().data();
+    let mut out = Vec::with_capacity(points * n * 4);
+    for i in 0..points {
+        let v = att.mapped_index(PointIndex(i as u32)).0 as usize;
+        let value = v
+            .checked_mul(stride)
+            .and_then(|s| data.get(s..s + n * size))
+            .ok_or_else(|| format!("point {i}'s value lies outside the decoded data"))?;
+        for k in 0..n {
+            // Normalized signed values bottom out at −1 (the table's max(c / 127, −1)).
+            let x = read(&value[k * size..]) / scale;
+            let x = if scale > 1.0 { x.max(-1.0) } else { x };
+            out.extend_from_slice(&(x as f32).to_le_bytes());
+        }
+    }
+    Ok((n, out))
 }
 
 /// Appends `item` to `root[key]` (made if absent); its index.

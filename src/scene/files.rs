@@ -43,7 +43,7 @@ impl Files {
         Ok(Files::Folder(dir.canonicalize()?))
     }
 
-    /// Checks a URI that is not read (an image: textures are not used yet): refused as
+    /// Checks an image URI before anything is read: refused as
     /// [`path`](Self::path) refuses, but a file that is missing is no error.
     pub fn check(&self, at: &str, uri: &str) -> Result<(), ImportError> {
         let found = match self {

@@ -6,6 +6,7 @@ use gltf::mesh::Semantic;
 
 use super::accessor::{self, Allowed};
 use super::buffers::{self, Buffers};
+use super::images;
 use super::material;
 use super::nodes;
 use super::primitive::{assemble, triangle_count};
@@ -19,6 +20,10 @@ pub struct ImportLimits {
     pub max_bytes: usize,
     /// Most triangles, counted over every placed primitive before any is read.
     pub max_triangles: usize,
+    /// Most texels the decoded textures may hold, over all of them and their pyramids
+    /// (12 bytes each): a texture beyond its share is read at a coarser level, with a
+    /// warning.
+    pub max_texels: usize,
 }
 
 impl Default for ImportLimits {
@@ -26,6 +31,7 @@ impl Default for ImportLimits {
         ImportLimits {
             max_bytes: 256 << 20,
             max_triangles: 4_000_000,
+            max_texels: 1 << 23,
         }
     }
 }
@@ -113,10 +119,38 @@ pub fn import_with(
     let doc = gltf::Document::from_json(root).map_err(validation_error)?;
     let locals = nodes::local_transforms(json)?;
     scene.nodes = walk_scene(&doc, &locals, &mut scene.warnings)?;
+    let loaded: usize = buffers.0.iter().map(Vec::len).sum();
+    let mut loader = images::Loader::new(
+        &doc,
+        &buffers,
+        files,
+        room.saturating_sub(loaded),
+        limits.max_texels,
+    );
     scene.materials = doc
         .materials()
-        .map(|m| material::convert(&m, &mut scene.warnings))
+        .map(|m| material::convert(&m, &mut loader, &mut scene.warnings))
         .collect::<Result<_, _>>()?;
+    scene.textures = std::mem::take(&mut loader.textures);
+    // Sets beyond the highest TEXCOORD_n of any primitive are never read: not kept either.
+    let present = doc
+        .meshes()
+        .flat_map(|m| m.primitives())
+        .flat_map(|p| p.attributes().map(|(s, _)| s).collect::<Vec<_>>())
+        .filter_map(|s| match s {
+            Semantic::TexCoords(n) => Some(n as usize + 1),
+            _ => None,
+        })
+        .max()
+        .unwrap_or(0);
+    let needed = scene
+        .materials
+        .iter()
+        .filter_map(|m| m.maps.as_deref())
+        .flat_map(|m| m.refs().map(|r| r.set + 1).collect::<Vec<_>>())
+        .max()
+        .unwrap_or(0);
+    scene.shading.sets = needed.min(present);
     scene.lights = super::lights::placed_lights(&doc, &scene.nodes)?;
     scene.cameras = super::cameras::placed_cameras(&doc, &scene.nodes, &mut scene.warnings);
     note_ignored_features(&doc, &mut scene.warnings);
@@ -239,6 +273,36 @@ fn note_ignored_features(doc: &gltf::Document, warnings: &mut Vec<String>) {
     }
 }
 
+/// A primitive's per-vertex shading data, pushed per kept triangle corner.
+struct Corners {
+    sets: usize,
+    /// The material's maps can be read (the primitive has their sets).
+    mapped: bool,
+    /// `uv[vertex × sets + set]`, empty unless `mapped`.
+    uv: Vec<[f32; 2]>,
+    /// Per vertex; empty without `COLOR_0`.
+    colors: Vec<[f32; 3]>,
+}
+
+impl Corners {
+    fn push(&self, shading: &mut super::model::Shading, k: [usize; 3]) {
+        for &v in &k {
+            if self.mapped {
+                shading
+                    .uv
+                    .extend_from_slice(&self.uv[v * self.sets..(v + 1) * self.sets]);
+            } else {
+                shading.uv.extend(std::iter::repeat_n([0.0; 2], self.sets));
+            }
+            if !self.colors.is_empty() {
+                shading.colors.push(self.colors[v]);
+            } else if !shading.colors.is_empty() {
+                shading.colors.push([1.0; 3]);
+            }
+        }
+    }
+}
+
 struct Builder<'a> {
     root: &'a Root,
     buffers: &'a Buffers,
@@ -290,14 +354,17 @@ impl Builder<'_> {
             .map(|&p| node.world.transform_point3(p))
             .collect();
         let before = self.scene.triangles.len();
+        let corners = self.read_corners(prim, material, verts.len(), &at)?;
         for (ti, [a, b, c]) in tris.into_iter().enumerate() {
             if a == b || b == c || a == c {
                 self.scene.dropped.repeated_index += 1;
                 continue;
             }
             let mut v = [world[a as usize], world[b as usize], world[c as usize]];
+            let mut k = [a as usize, b as usize, c as usize];
             if mirrored {
                 v.swap(1, 2);
+                k.swap(1, 2);
             }
             if triangle_normal(&v).is_none() {
                 self.scene.dropped.zero_area += 1;
@@ -308,6 +375,7 @@ impl Builder<'_> {
                 surface,
                 index: ti as u32,
             });
+            corners.push(&mut self.scene.shading, k);
         }
         if self.scene.triangles.len() > before {
             self.scene.surfaces.push(Surface {
@@ -318,8 +386,109 @@ impl Builder<'_> {
                 material,
                 mirrored,
             });
+            self.scene.shading.mapped.push(corners.mapped);
         }
         Ok(())
+    }
+
+    /// The texture coordinates and colours of a primitive's vertices, as far as the scene's
+    /// shading keeps them.
+    fn read_corners(
+        &mut self,
+        prim: &gltf::Primitive<'_>,
+        material: usize,
+        vertices: usize,
+        at: &str,
+    ) -> Result<Corners, ImportError> {
+        let sets = self.scene.shading.sets;
+        let needs: Vec<usize> = self.scene.materials[material]
+            .maps
+            .as_deref()
+            .map(|m| m.refs().map(|r| r.set).collect())
+            .unwrap_or_default();
+        let lacking: Vec<usize> = needs
+            .iter()
+            .copied()
+            .filter(|&s| prim.get(&Semantic::TexCoords(s as u32)).is_none())
+            .collect();
+        if let Some(&s) = lacking.first() {
+            self.scene.warnings.push(format!(
+                "{at}: its material's textures read TEXCOORD_{s}, which it does not have: its \
+                 factors alone are used"
+            ));
+        }
+        let mapped = !needs.is_empty() && lacking.is_empty();
+        let mut uv = vec![[0.0f32; 2]; if mapped { vertices * sets } else { 0 }];
+        if mapped {
+            for s in 0..sets {
+                let Some(a) = prim.get(&Semantic::TexCoords(s as u32)) else {
+                    continue;
+                };
+                let user = format!("{at}.attributes.TEXCOORD_{s}");
+                let v = self.read_attribute(a.index(), Allowed::TexCoords, vertices, &user)?;
+                for (i, c) in v.chunks_exact(2).enumerate() {
+                    uv[i * sets + s] = [c[0] as f32, c[1] as f32];
+                }
+            }
+        }
+        let colors = match prim.get(&Semantic::Colors(0)) {
+            Some(a) => {
+                let user = format!("{at}.attributes.COLOR_0");
+                let dims = if a.dimensions() == gltf::accessor::Dimensions::Vec4 {
+                    4
+                } else {
+                    3
+                };
+                let v = self.read_attribute(a.index(), Allowed::Colors, vertices, &user)?;
+                if self.scene.shading.colors.is_empty() {
+                    // The first primitive with colours: those before it are white.
+                    let n = 3 * self.scene.triangles.len();
+                    self.scene.shading.colors = vec![[1.0; 3]; n];
+                }
+                v.chunks_exact(dims)
+                    .map(|c| [c[0] as f32, c[1] as f32, c[2] as f32])
+                    .collect()
+            }
+            None => Vec::new(),
+        };
+        Ok(Corners {
+            sets,
+            mapped,
+            uv,
+            colors,
+        })
+    }
+
+    /// An attribute accessor's components, checked to give one finite value per vertex.
+    fn read_attribute(
+        &self,
+        index: usize,
+        allowed: Allowed,
+        vertices: usize,
+        user: &str,
+    ) -> Result<Vec<f64>, ImportError> {
+        let v = accessor::read(
+            self.root,
+            self.buffers,
+            index,
+            allowed,
+            self.max_vertices(),
+            user,
+        )?;
+        let count = self.root.accessors[index].count.0;
+        if count as usize != vertices {
+            return Err(ImportError::invalid(
+                format!("accessors[{index}] ({user})"),
+                format!("count {count} differs from the {vertices} positions"),
+            ));
+        }
+        if let Some(bad) = v.iter().position(|x| !x.is_finite()) {
+            return Err(ImportError::invalid(
+                format!("accessors[{index}] ({user})"),
+                format!("component {bad} is not finite"),
+            ));
+        }
+        Ok(v)
     }
 
     fn max_vertices(&self) -> u64 {

@@ -1,12 +1,16 @@
 //! glTF PBR materials to diffuse radiosity materials.
 
+use super::images::Loader;
+use super::texture::Maps;
 use super::{ImportError, Material};
 
 /// Converts `materials[index]`: reflectance = `baseColorFactor.rgb × (1 − metallicFactor)`,
-/// emission = `emissiveFactor × KHR_materials_emissive_strength`. Refuses factors that are not
+/// emission = `emissiveFactor × KHR_materials_emissive_strength`, each multiplied by its
+/// textures (decoded through `loader`; see `texture`). Refuses factors that are not
 /// finite, reflectance outside [0, 1] and negative emission, naming the field.
 pub fn convert(
     m: &gltf::Material<'_>,
+    loader: &mut Loader<'_>,
     warnings: &mut Vec<String>,
 ) -> Result<Material, ImportError> {
     let index = m.index().unwrap_or(0);
@@ -42,11 +46,50 @@ pub fn convert(
              diffuse light"
         ));
     }
-    if pbr.base_color_texture().is_some() || m.emissive_texture().is_some() {
-        warnings.push(format!(
-            "{at}{label} has textures; only the constant factors are used"
-        ));
-    }
+    let base_color = match pbr.base_color_texture() {
+        Some(t) => loader.texture_ref(
+            &t.texture(),
+            t.tex_coord(),
+            t.texture_transform(),
+            true,
+            &format!("{at}.pbrMetallicRoughness.baseColorTexture"),
+            warnings,
+        )?,
+        None => None,
+    };
+    let metallic_roughness = match pbr.metallic_roughness_texture() {
+        Some(t) if metallic > 0.0 => loader.texture_ref(
+            &t.texture(),
+            t.tex_coord(),
+            t.texture_transform(),
+            false,
+            &format!("{at}.pbrMetallicRoughness.metallicRoughnessTexture"),
+            warnings,
+        )?,
+        // With metallicFactor 0 the texture scales nothing.
+        _ => None,
+    };
+    let emissive = match m.emissive_texture() {
+        Some(t) if ef.iter().any(|&e| e > 0.0) && strength > 0.0 => loader.texture_ref(
+            &t.texture(),
+            t.tex_coord(),
+            t.texture_transform(),
+            true,
+            &format!("{at}.emissiveTexture"),
+            warnings,
+        )?,
+        _ => None,
+    };
+    let maps =
+        (base_color.is_some() || metallic_roughness.is_some() || emissive.is_some()).then(|| {
+            Box::new(Maps {
+                base_color,
+                metallic_roughness,
+                emissive,
+                base_factor: [0, 1, 2].map(|k| base[k] as f64),
+                metallic: metallic as f64,
+            })
+        });
     let diffuse = 1.0 - metallic as f64;
     Ok(Material {
         gltf_index: m.index(),
@@ -54,6 +97,7 @@ pub fn convert(
         reflectance: [0, 1, 2].map(|k| base[k] as f64 * diffuse),
         emission: ef.map(|e| e as f64 * strength as f64),
         double_sided: m.double_sided(),
+        maps,
     })
 }
 

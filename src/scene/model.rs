@@ -24,6 +24,25 @@ pub struct Scene {
     pub dropped: Dropped,
     /// Things the importer skipped or could not honour; the import still succeeded.
     pub warnings: Vec<String>,
+    /// The decoded images materials' maps sample.
+    pub textures: Vec<super::texture::Texture>,
+    /// Texture coordinates and vertex colours at the triangles' corners.
+    pub shading: Shading,
+}
+
+/// What the triangles' corners carry for their materials: the `TEXCOORD_n` sets the maps read
+/// and `COLOR_0`, in the triangles' own corner order (after a mirrored node's flip).
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct Shading {
+    /// Sets kept per corner: one more than the highest set a map reads (0: none).
+    pub sets: usize,
+    /// `uv[(3 × triangle + corner) × sets + set]`; empty when `sets` is 0.
+    pub uv: Vec<[f32; 2]>,
+    /// Linear RGB per corner, `colors[3 × triangle + corner]` (alpha ignored); empty when no
+    /// primitive has `COLOR_0` (white where one lacks it).
+    pub colors: Vec<[f32; 3]>,
+    /// Per surface: it has the sets its material's maps read (else the factors alone apply).
+    pub mapped: Vec<bool>,
 }
 
 /// One world-space triangle, wound counter-clockwise seen from its front.
@@ -66,6 +85,11 @@ pub struct Material {
     pub emission: [f64; 3],
     /// Both faces receive and emit.
     pub double_sided: bool,
+    /// Its textures, where it has any that were decoded: then `reflectance` and `emission`
+    /// are what its factors give, and the textures multiply them point by point
+    /// ([`Scene::look`]).
+    #[serde(skip)]
+    pub maps: Option<Box<super::texture::Maps>>,
 }
 
 impl Material {
@@ -81,6 +105,7 @@ impl Material {
             reflectance: [0.0; 3],
             emission: [0.0; 3],
             double_sided: false,
+            maps: None,
         }
     }
 

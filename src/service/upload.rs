@@ -11,7 +11,7 @@ use super::jobs::{job_key, Given, JobInput};
 use super::problem::ApiError;
 use crate::mesh::{self, subdivide};
 use crate::params::{ParamError, RawParams, SolveParams};
-use crate::scene::{import_with, Files, ImportLimits, Triangle};
+use crate::scene::{import_with, texture, Files, ImportLimits, Triangle};
 use crate::solver::estimate_memory;
 
 /// The encodings of a glTF scene the service accepts: API.md's two, and a multipart upload.
@@ -163,9 +163,21 @@ const GLB_MAGIC: &[u8] = b"glTF";
 /// Heap the importer may hold beyond the upload itself, as a bound from the upload's size:
 /// at most one triangle per byte (a strip of u8 indices), each a [`Triangle`] of the scene;
 /// positions read as f64 (at most twice the bytes of f32 data); 1 MiB for the JSON document.
-fn import_bound(bytes: usize, max_triangles: usize) -> u64 {
-    let triangles = bytes.min(max_triangles) as u64;
-    triangles * std::mem::size_of::<Triangle>() as u64 + 2 * bytes as u64 + (1 << 20)
+/// An upload that names images or vertex attributes a material can read (the JSON key
+/// `"images"`, `"COLOR_0"` or `"TEXCOORD_`) may also hold its textures
+/// ([`texture::memory_bound`]) and two texture coordinate sets and a colour per corner.
+fn import_bound(bytes: &[u8], limits: &ImportLimits) -> u64 {
+    let n = bytes.len();
+    let triangles = n.min(limits.max_triangles) as u64;
+    let mut bound = triangles * std::mem::size_of::<Triangle>() as u64 + 2 * n as u64 + (1 << 20);
+    let names = |key: &[u8]| bytes.windows(key.len()).any(|w| w == key);
+    if names(b"\"COLOR_0\"") || names(b"\"TEXCOORD_") {
+        bound += triangles * 3 * (2 * 8 + 12);
+    }
+    if names(b"\"images\"") {
+        bound += texture::memory_bound(limits.max_texels);
+    }
+    bound
 }
 
 /// The result cache as an upload sees it: the solver version that goes into the key, and
@@ -314,7 +326,7 @@ pub fn prepare(
         ..ImportLimits::default()
     };
     let held = bytes.len() as u64;
-    let importing = held + import_bound(bytes.len(), limits.max_triangles);
+    let importing = held + import_bound(&bytes, &limits);
     reservation.hold(importing, "this job's import", retry_after)?;
     let (scene_bytes, files) = match &format {
         SceneFormat::Multipart { boundary } => split_parts(&bytes, boundary)?,

@@ -37,20 +37,16 @@ impl<'a> Problem<'a> {
         direct: Vec<[f64; 3]>,
         spans: Vec<(u32, u32)>,
     ) -> Problem<'a> {
-        let material =
-            |e: &crate::mesh::Element| scene.material_of(&scene.triangles[e.triangle as usize]);
-        let reflectance: Vec<[f64; 3]> = mesh
-            .elements
-            .iter()
-            .map(|e| material(e).reflectance)
+        use rayon::prelude::*;
+        let looks: Vec<([f64; 3], [f64; 3])> = (0..mesh.elements.len())
+            .into_par_iter()
+            .map(|i| mesh.element_look(scene, i))
             .collect();
-        let emission = mesh
-            .elements
+        let reflectance: Vec<[f64; 3]> = looks.iter().map(|l| l.0).collect();
+        let emission = looks
             .iter()
-            .zip(&reflectance)
             .zip(&direct)
-            .map(|((e, rho), d)| {
-                let own = material(e).emission;
+            .map(|((rho, own), d)| {
                 std::array::from_fn(|c| own[c] + rho[c] * d[c] / std::f64::consts::PI)
             })
             .collect();

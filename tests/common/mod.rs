@@ -317,3 +317,89 @@ pub fn twin_triangles(
         used[j] = true;
     }
 }
+
+/// Khronos' TextureCoordinateTest (embedded `data:` URIs) made dielectric, with its top-left
+/// quad emitting its texture (so that a bake shows whether the image was read).
+pub fn glowing_texture_test() -> serde_json::Value {
+    let bytes = std::fs::read("tests/data/khronos/TextureCoordinateTest.gltf").unwrap();
+    let mut doc: serde_json::Value = serde_json::from_slice(&bytes).unwrap();
+    for m in doc["materials"].as_array_mut().unwrap() {
+        m["pbrMetallicRoughness"]["metallicFactor"] = json!(0.0);
+        if m["name"] == "TopLeftMaterial" {
+            m["emissiveFactor"] = json!([1.0, 1.0, 1.0]);
+            m["emissiveTexture"] = json!({"index": 0});
+        }
+    }
+    doc
+}
+
+fn data_uri(uri: &str) -> Vec<u8> {
+    use base64::Engine;
+    base64::engine::general_purpose::STANDARD
+        .decode(uri.split_once(',').unwrap().1)
+        .unwrap()
+}
+
+/// A `.gltf` whose one buffer and images are `data:` URIs as a `.glb`: the buffer becomes the
+/// binary chunk and each image a buffer view appended to it.
+pub fn embedded_to_glb(doc: &serde_json::Value) -> Vec<u8> {
+    let mut doc = doc.clone();
+    let mut bin = data_uri(doc["buffers"][0]["uri"].as_str().unwrap());
+    doc["buffers"][0].as_object_mut().unwrap().remove("uri");
+    let images: Vec<Vec<u8>> = doc["images"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|i| data_uri(i["uri"].as_str().unwrap()))
+        .collect();
+    for (k, image) in images.iter().enumerate() {
+        while !bin.len().is_multiple_of(4) {
+            bin.push(0);
+        }
+        let views = doc["bufferViews"].as_array_mut().unwrap();
+        views.push(json!({"buffer": 0, "byteOffset": bin.len(), "byteLength": image.len()}));
+        let view = views.len() - 1;
+        bin.extend_from_slice(image);
+        doc["images"][k] = json!({"bufferView": view, "mimeType": "image/png"});
+    }
+    doc["buffers"][0]["byteLength"] = json!(bin.len());
+    let mut json = serde_json::to_vec(&doc).unwrap();
+    while !json.len().is_multiple_of(4) {
+        json.push(b' ');
+    }
+    while !bin.len().is_multiple_of(4) {
+        bin.push(0);
+    }
+    let total = 12 + 8 + json.len() + 8 + bin.len();
+    let mut out = Vec::with_capacity(total);
+    out.extend_from_slice(b"glTF");
+    out.extend_from_slice(&2u32.to_le_bytes());
+    out.extend_from_slice(&(total as u32).to_le_bytes());
+    out.extend_from_slice(&(json.len() as u32).to_le_bytes());
+    out.extend_from_slice(b"JSON");
+    out.extend_from_slice(&json);
+    out.extend_from_slice(&(bin.len() as u32).to_le_bytes());
+    out.extend_from_slice(b"BIN\0");
+    out.extend_from_slice(&bin);
+    out
+}
+
+/// A `.gltf` whose one buffer and images are `data:` URIs as Blender's "glTF Separate" writes
+/// it: the `.gltf` naming `bin` and `images[i]` by `image(i)`, and those files' bytes.
+pub fn embedded_to_separate(
+    doc: &serde_json::Value,
+    bin: &str,
+    image: impl Fn(usize) -> String,
+) -> (Vec<u8>, Vec<(String, Vec<u8>)>) {
+    let mut doc = doc.clone();
+    let mut files = vec![(
+        bin.to_string(),
+        data_uri(doc["buffers"][0]["uri"].as_str().unwrap()),
+    )];
+    doc["buffers"][0]["uri"] = json!(bin);
+    for (k, i) in doc["images"].as_array_mut().unwrap().iter_mut().enumerate() {
+        files.push((image(k), data_uri(i["uri"].as_str().unwrap())));
+        i["uri"] = json!(image(k));
+    }
+    (serde_json::to_vec(&doc).unwrap(), files)
+}
