@@ -216,3 +216,37 @@ fn a_textured_gltf_with_its_bin_and_png_bakes_as_its_glb_by_upload_and_from_the_
     assert_eq!(from_files, by_upload);
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// A server with a small memory budget still takes a textured asset (its texture limits shrink
+/// to fit the budget instead of refusing every upload that names an image), and refuses,
+/// naming the image, one whose header claims more texels than that budget decodes.
+#[test]
+fn texture_limits_follow_the_memory_budget() {
+    let server = Server::start(Config {
+        workers: 1,
+        memory_budget_bytes: 256 << 20,
+        ..Config::default()
+    });
+    let doc = common::glowing_texture_test();
+    let id = server.submit(common::embedded_to_glb(&doc), QUICK);
+    server.wait_for(&id, "succeeded", Duration::from_secs(60));
+    // 2000 × 2000 texels (2^22) is more than a quarter of 256 MiB decodes at 23 bytes each.
+    let mut big = doc.clone();
+    let png = {
+        use base64::Engine;
+        let uri = doc["images"][0]["uri"].as_str().unwrap();
+        let mut png = base64::engine::general_purpose::STANDARD
+            .decode(uri.split_once(',').unwrap().1)
+            .unwrap();
+        png[16..20].copy_from_slice(&2000u32.to_be_bytes());
+        png[20..24].copy_from_slice(&2000u32.to_be_bytes());
+        let crc = common::crc32(&png[12..29]);
+        png[29..33].copy_from_slice(&crc.to_be_bytes());
+        base64::engine::general_purpose::STANDARD.encode(png)
+    };
+    big["images"][0]["uri"] = serde_json::json!(format!("data:image/png;base64,{png}"));
+    let r = server.post(common::embedded_to_glb(&big), "model/gltf-binary", QUICK);
+    let body = problem(r, 422);
+    let detail = body["detail"].as_str().unwrap();
+    assert!(detail.contains("images[0]: 2000 × 2000 texels"), "{detail}");
+}

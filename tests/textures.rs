@@ -600,7 +600,7 @@ fn what_cannot_be_decoded_warns_and_keeps_the_factor_but_a_broken_image_is_named
     png[16..20].copy_from_slice(&100_000u32.to_be_bytes());
     png[20..24].copy_from_slice(&100_000u32.to_be_bytes());
     // IHDR's CRC covers its type and data (bytes 12..29), stored at 29..33.
-    let crc = crc32(&png[12..29]);
+    let crc = common::crc32(&png[12..29]);
     png[29..33].copy_from_slice(&crc.to_be_bytes());
     let e = hemibake::scene::import(
         &one_quad(&[(png, "image/png")], json!({}), material, uv),
@@ -609,22 +609,6 @@ fn what_cannot_be_decoded_warns_and_keeps_the_factor_but_a_broken_image_is_named
     .unwrap_err()
     .to_string();
     assert!(e.starts_with("images[0]: 100000 × 100000 texels"), "{e}");
-}
-
-/// CRC-32 (ISO-HDLC, as PNG uses), bit by bit.
-fn crc32(bytes: &[u8]) -> u32 {
-    let mut c = !0u32;
-    for &b in bytes {
-        c ^= b as u32;
-        for _ in 0..8 {
-            c = if c & 1 != 0 {
-                0xEDB8_8320 ^ (c >> 1)
-            } else {
-                c >> 1
-            };
-        }
-    }
-    !c
 }
 
 /// Khronos' TextureCoordinateTest (its materials made dielectric: as published they keep

@@ -17,6 +17,8 @@ pub struct Loader<'a> {
     room: usize,
     /// Texels the scene's textures may still hold.
     texels_left: usize,
+    /// Most texels one image may have.
+    max_image_texels: u64,
     /// Images not decoded yet, to share `texels_left` among.
     pending: usize,
     /// By (image, sRGB): the index into `textures`, or `None` where it could not be used.
@@ -25,13 +27,13 @@ pub struct Loader<'a> {
 }
 
 impl<'a> Loader<'a> {
-    /// A loader for `doc`'s images, holding at most `max_texels` texels in all.
+    /// A loader for `doc`'s images, within `limits`' texels.
     pub fn new(
         doc: &'a gltf::Document,
         buffers: &'a Buffers,
         files: &'a Files,
         room: usize,
-        max_texels: usize,
+        limits: &super::ImportLimits,
     ) -> Self {
         // Every (image, colour space) a material uses, so that the budget is shared fairly.
         let mut uses = std::collections::HashSet::new();
@@ -54,7 +56,8 @@ impl<'a> Loader<'a> {
             buffers,
             files,
             room,
-            texels_left: max_texels,
+            texels_left: limits.max_texels,
+            max_image_texels: limits.max_image_texels,
             pending: uses.len(),
             decoded: HashMap::new(),
             textures: Vec::new(),
@@ -125,7 +128,7 @@ impl<'a> Loader<'a> {
         let Some(bytes) = self.bytes(image, &at, warnings)? else {
             return Ok(None);
         };
-        let level: Level = match decode_image(&bytes, srgb, &at)? {
+        let level: Level = match decode_image(&bytes, srgb, self.max_image_texels, &at)? {
             Ok(level) => level,
             Err(why) => {
                 warnings.push(why);

@@ -24,6 +24,8 @@ pub struct ImportLimits {
     /// (12 bytes each): a texture beyond its share is read at a coarser level, with a
     /// warning.
     pub max_texels: usize,
+    /// Most texels one image may have (its header is read first): more is refused naming it.
+    pub max_image_texels: u64,
 }
 
 impl Default for ImportLimits {
@@ -32,6 +34,7 @@ impl Default for ImportLimits {
             max_bytes: 256 << 20,
             max_triangles: 4_000_000,
             max_texels: 1 << 23,
+            max_image_texels: super::texture::MAX_DECODED_TEXELS,
         }
     }
 }
@@ -120,18 +123,13 @@ pub fn import_with(
     let locals = nodes::local_transforms(json)?;
     scene.nodes = walk_scene(&doc, &locals, &mut scene.warnings)?;
     let loaded: usize = buffers.0.iter().map(Vec::len).sum();
-    let mut loader = images::Loader::new(
-        &doc,
-        &buffers,
-        files,
-        room.saturating_sub(loaded),
-        limits.max_texels,
-    );
+    let mut loader =
+        images::Loader::new(&doc, &buffers, files, room.saturating_sub(loaded), limits);
     scene.materials = doc
         .materials()
         .map(|m| material::convert(&m, &mut loader, &mut scene.warnings))
         .collect::<Result<_, _>>()?;
-    scene.textures = std::mem::take(&mut loader.textures);
+    scene.textures = std::sync::Arc::new(std::mem::take(&mut loader.textures));
     // Sets beyond the highest TEXCOORD_n of any primitive are never read: not kept either.
     let present = doc
         .meshes()
@@ -150,7 +148,7 @@ pub fn import_with(
         .flat_map(|m| m.refs().map(|r| r.set + 1).collect::<Vec<_>>())
         .max()
         .unwrap_or(0);
-    scene.shading.sets = needed.min(present);
+    std::sync::Arc::make_mut(&mut scene.shading).sets = needed.min(present);
     scene.lights = super::lights::placed_lights(&doc, &scene.nodes)?;
     scene.cameras = super::cameras::placed_cameras(&doc, &scene.nodes, &mut scene.warnings);
     note_ignored_features(&doc, &mut scene.warnings);
@@ -375,7 +373,7 @@ impl Builder<'_> {
                 surface,
                 index: ti as u32,
             });
-            corners.push(&mut self.scene.shading, k);
+            corners.push(std::sync::Arc::make_mut(&mut self.scene.shading), k);
         }
         if self.scene.triangles.len() > before {
             self.scene.surfaces.push(Surface {
@@ -386,7 +384,9 @@ impl Builder<'_> {
                 material,
                 mirrored,
             });
-            self.scene.shading.mapped.push(corners.mapped);
+            std::sync::Arc::make_mut(&mut self.scene.shading)
+                .mapped
+                .push(corners.mapped);
         }
         Ok(())
     }
@@ -443,7 +443,7 @@ impl Builder<'_> {
                 if self.scene.shading.colors.is_empty() {
                     // The first primitive with colours: those before it are white.
                     let n = 3 * self.scene.triangles.len();
-                    self.scene.shading.colors = vec![[1.0; 3]; n];
+                    std::sync::Arc::make_mut(&mut self.scene.shading).colors = vec![[1.0; 3]; n];
                 }
                 v.chunks_exact(dims)
                     .map(|c| [c[0] as f32, c[1] as f32, c[2] as f32])

@@ -24,10 +24,11 @@ pub struct Scene {
     pub dropped: Dropped,
     /// Things the importer skipped or could not honour; the import still succeeded.
     pub warnings: Vec<String>,
-    /// The decoded images materials' maps sample.
-    pub textures: Vec<super::texture::Texture>,
-    /// Texture coordinates and vertex colours at the triangles' corners.
-    pub shading: Shading,
+    /// The decoded images materials' maps sample (shared: a relight's copy of the scene does
+    /// not copy them).
+    pub textures: std::sync::Arc<Vec<super::texture::Texture>>,
+    /// Texture coordinates and vertex colours at the triangles' corners (shared likewise).
+    pub shading: std::sync::Arc<Shading>,
 }
 
 /// What the triangles' corners carry for their materials: the `TEXCOORD_n` sets the maps read

@@ -402,15 +402,16 @@ pub fn barycentric(t: &[DVec3; 3], p: DVec3) -> [f64; 3] {
     [1.0 - s.x - s.y, s.x, s.y]
 }
 
-/// Most texels an image may have (8192 × 4096, or 5792²): decoding holds the decoded image
-/// (at most 4 bytes a texel at 8 bits, 8 at 16) and its linear level (12) at once.
+/// Most texels an image may have by default (8192 × 4096, or 5792²;
+/// [`super::ImportLimits::max_image_texels`]): decoding holds the decoded image (at most 4
+/// bytes a texel at 8 bits, 8 at 16) and its linear level (12) at once.
 pub const MAX_DECODED_TEXELS: u64 = 1 << 25;
 
 /// Heap a textured import may hold for its textures: the pyramids within `max_texels`
 /// (12 bytes a texel), and the decoding of the largest image allowed (the decoded image, its
 /// linear level and that level's first halving: 8 + 12 + 3 bytes a texel).
-pub fn memory_bound(max_texels: usize) -> u64 {
-    12 * max_texels as u64 + 23 * MAX_DECODED_TEXELS
+pub fn memory_bound(max_texels: usize, max_image_texels: u64) -> u64 {
+    (12 * max_texels as u64).saturating_add(max_image_texels.saturating_mul(23))
 }
 
 /// Decodes a PNG or JPEG into linear RGB (`srgb`: through the sRGB transfer function);
@@ -418,6 +419,7 @@ pub fn memory_bound(max_texels: usize) -> u64 {
 pub fn decode_image(
     bytes: &[u8],
     srgb: bool,
+    max_texels: u64,
     at: &str,
 ) -> Result<Result<Level, String>, ImportError> {
     use image::ImageFormat;
@@ -437,19 +439,17 @@ pub fn decode_image(
     let reader = || {
         let mut r = image::ImageReader::with_format(std::io::Cursor::new(bytes), format);
         let mut limits = image::Limits::default();
-        limits.max_alloc = Some(MAX_DECODED_TEXELS * 8);
+        limits.max_alloc = Some(max_texels.saturating_mul(8));
         r.limits(limits);
         r
     };
     let (w, h) = reader()
         .into_dimensions()
         .map_err(|e| ImportError::invalid(at, format!("cannot read its {format:?} header: {e}")))?;
-    if w == 0 || h == 0 || w as u64 * h as u64 > MAX_DECODED_TEXELS {
+    if w == 0 || h == 0 || w as u64 * h as u64 > max_texels {
         return Err(ImportError::invalid(
             at,
-            format!(
-                "{w} × {h} texels: hemibake decodes images of 1 to {MAX_DECODED_TEXELS} texels"
-            ),
+            format!("{w} × {h} texels: hemibake decodes images of 1 to {max_texels} texels here"),
         ));
     }
     let img = reader()
@@ -509,6 +509,13 @@ pub fn wrap_of(texture: &gltf::Texture<'_>) -> [Wrap; 2] {
 }
 
 impl super::Scene {
+    /// Heap held by the scene's textures and the corner data its materials read.
+    pub fn appearance_bytes(&self) -> u64 {
+        let texels: usize = self.textures.iter().map(Texture::texel_count).sum();
+        let sh = &self.shading;
+        (12 * texels + 8 * sh.uv.len() + 12 * sh.colors.len() + sh.mapped.len()) as u64
+    }
+
     /// Whether triangle `t`'s look is its material's factors everywhere: no maps are read on
     /// its surface and no primitive has vertex colours.
     pub fn is_plain(&self, t: usize) -> bool {

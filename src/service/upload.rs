@@ -175,7 +175,7 @@ fn import_bound(bytes: &[u8], limits: &ImportLimits) -> u64 {
         bound += triangles * 3 * (2 * 8 + 12);
     }
     if names(b"\"images\"") {
-        bound += texture::memory_bound(limits.max_texels);
+        bound += texture::memory_bound(limits.max_texels, limits.max_image_texels);
     }
     bound
 }
@@ -321,9 +321,15 @@ pub fn prepare(
         budget,
         cache,
     } = admission;
+    // Textures take at most half the memory budget (a quarter for the decoded pyramids, a
+    // quarter for decoding the largest image), so a textured upload always fits an idle server.
+    let quarter = budget.limit() / 4;
+    let defaults = ImportLimits::default();
     let limits = ImportLimits {
         max_bytes,
-        ..ImportLimits::default()
+        max_texels: defaults.max_texels.min((quarter / 12) as usize),
+        max_image_texels: defaults.max_image_texels.min(quarter / 23),
+        ..defaults
     };
     let held = bytes.len() as u64;
     let importing = held + import_bound(&bytes, &limits);
@@ -346,13 +352,15 @@ pub fn prepare(
         });
     }
     let count = mesh::count(&scene, &params.mesh).map_err(ParamError::from)?;
-    let estimate = estimate_memory(
+    let mut estimate = estimate_memory(
         scene.triangles.len(),
         scene.lights.len(),
         &count,
         &params,
         threads,
     );
+    // A queued job holds its scene's textures and corner data too.
+    estimate.input = estimate.input.saturating_add(scene.appearance_bytes());
     if estimate.total() > budget.limit() {
         let name = estimate.dominant_parameter();
         return Err(ApiError::BadParameter(ParamError::Refused {

@@ -403,3 +403,19 @@ pub fn embedded_to_separate(
     }
     (serde_json::to_vec(&doc).unwrap(), files)
 }
+
+/// CRC-32 (ISO-HDLC, as PNG's chunks use), bit by bit.
+pub fn crc32(bytes: &[u8]) -> u32 {
+    let mut c = !0u32;
+    for &b in bytes {
+        c ^= b as u32;
+        for _ in 0..8 {
+            c = if c & 1 != 0 {
+                0xEDB8_8320 ^ (c >> 1)
+            } else {
+                c >> 1
+            };
+        }
+    }
+    !c
+}
