@@ -61,6 +61,42 @@ pub struct MaterialReport {
     pub emission: [f64; 3],
     pub double_sided: bool,
     pub triangles: usize,
+    /// The textures that multiply its factors, as decoded (absent when it has none).
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub maps: Vec<MapReport>,
+}
+
+/// One texture a material reads.
+#[derive(Clone, Debug, Serialize)]
+pub struct MapReport {
+    /// `baseColorTexture`, `metallicRoughnessTexture` or `emissiveTexture`.
+    pub map: &'static str,
+    /// Width and height held (after any reduction to the import's texture budget).
+    pub texels: [usize; 2],
+    /// The `TEXCOORD_n` set it reads.
+    pub tex_coord: usize,
+}
+
+fn map_reports(scene: &Scene, m: &crate::scene::Material) -> Vec<MapReport> {
+    let Some(maps) = m.maps.as_deref() else {
+        return Vec::new();
+    };
+    [
+        ("baseColorTexture", &maps.base_color),
+        ("metallicRoughnessTexture", &maps.metallic_roughness),
+        ("emissiveTexture", &maps.emissive),
+    ]
+    .into_iter()
+    .filter_map(|(map, r)| {
+        let r = r.as_ref()?;
+        let top = &scene.textures[r.texture].levels[0];
+        Some(MapReport {
+            map,
+            texels: [top.width, top.height],
+            tex_coord: r.set,
+        })
+    })
+    .collect()
 }
 
 /// Builds the report of `scene` meshed as `mesh`, with the plan (`force_full` as given).
@@ -123,6 +159,7 @@ pub fn report(scene: &Scene, mesh: &Mesh, force_full: bool) -> Report {
                     emission: m.emission,
                     double_sided: m.double_sided,
                     triangles,
+                    maps: map_reports(scene, m),
                 })
                 .collect(),
             lights: scene.lights.clone(),
@@ -192,6 +229,13 @@ impl fmt::Display for Report {
                 if m.double_sided { " double-sided" } else { "" },
                 m.triangles
             )?;
+            for t in &m.maps {
+                writeln!(
+                    f,
+                    "          × {} {}×{} on TEXCOORD_{}",
+                    t.map, t.texels[0], t.texels[1], t.tex_coord
+                )?;
+            }
         }
         for l in &s.lights {
             writeln!(

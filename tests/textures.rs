@@ -714,3 +714,33 @@ fn the_khronos_texture_coordinate_test_reads_as_an_independent_sampler_reads_it(
     }
     assert!(checked >= 8, "{checked} textured triangles");
 }
+
+/// `inspect` lists the textures each material reads, as decoded.
+#[test]
+fn inspect_reports_the_maps_of_each_material() {
+    let glb = one_quad(
+        &[uniform([10, 20, 30])],
+        json!({}),
+        json!({"pbrMetallicRoughness": {
+        "baseColorTexture": {"index": 0, "texCoord": 1}, "metallicFactor": 0.0}}),
+        |b| {
+            let uv = add_vec2(b, &[[0., 0.], [1., 0.], [1., 1.], [0., 1.]]);
+            vec![("TEXCOORD_0", uv), ("TEXCOORD_1", uv)]
+        },
+    );
+    let scene = import(&glb);
+    let params = hemibake::params::RawParams::default()
+        .validate(scene.bounds().diagonal())
+        .unwrap();
+    let mesh = hemibake::mesh::subdivide(&scene, &params.mesh).unwrap();
+    let report = serde_json::to_value(hemibake::inspect::report(&scene, &mesh, false)).unwrap();
+    assert_eq!(
+        report["scene"]["materials"][0]["maps"],
+        json!([{"map": "baseColorTexture", "texels": [8, 8], "tex_coord": 1}])
+    );
+    let text = hemibake::inspect::report(&scene, &mesh, false).to_string();
+    assert!(
+        text.contains("× baseColorTexture 8×8 on TEXCOORD_1"),
+        "{text}"
+    );
+}
