@@ -744,3 +744,123 @@ fn inspect_reports_the_maps_of_each_material() {
         "{text}"
     );
 }
+
+/// The baked file keeps a textured surface's texture: its primitive carries `TEXCOORD_0` under
+/// an unlit material with the base colour factor and texture, and `COLOR_0` the light alone,
+/// so that what a viewer shows (factor × texture × `COLOR_0`) is the radiosity × exposure:
+/// over the floor, its mean is the mean of `_RADIOSITY` × exposure within 1%, and it shows
+/// the checker (light squares brighter than dark ones by about their reflectances' ratio).
+#[test]
+fn the_baked_file_keeps_the_texture_and_colour_carries_the_light() {
+    let glb = textured_room(json!({"magFilter": 9728}));
+    let scene = import(&glb);
+    let params = hemibake::params::RawParams::from_pairs([("quality", "draft")])
+        .unwrap()
+        .validate(scene.bounds().diagonal())
+        .unwrap();
+    let solved = hemibake::solver::solve(&scene, &params, &Default::default()).unwrap();
+    let baked = hemibake::bake::bake_glb(&scene, &params, &solved);
+    let (json, bin) = common::glb_chunks(&baked);
+    let doc: Value = serde_json::from_slice(json).unwrap();
+    let exposure = doc["asset"]["extras"]["hemibake"]["exposure"]
+        .as_f64()
+        .unwrap();
+    let view = |v: usize| {
+        let v = &doc["bufferViews"][v];
+        let at = v["byteOffset"].as_u64().unwrap_or(0) as usize;
+        &bin[at..at + v["byteLength"].as_u64().unwrap() as usize]
+    };
+    let floats = |a: usize| -> Vec<f32> {
+        let acc = &doc["accessors"][a];
+        assert_eq!(acc["componentType"], 5126);
+        view(acc["bufferView"].as_u64().unwrap() as usize)
+            .chunks_exact(4)
+            .map(|b| f32::from_le_bytes(b.try_into().unwrap()))
+            .collect()
+    };
+    let floor = doc["nodes"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .find(|n| n["name"] == "floor")
+        .unwrap();
+    let prim = &doc["meshes"][floor["mesh"].as_u64().unwrap() as usize]["primitives"][0];
+    let attr = |name: &str| prim["attributes"][name].as_u64().unwrap() as usize;
+    let (colour, uv, raw) = (
+        floats(attr("COLOR_0")),
+        floats(attr("TEXCOORD_0")),
+        floats(attr("_RADIOSITY")),
+    );
+    let pos = floats(attr("POSITION"));
+    let idx_acc = &doc["accessors"][prim["indices"].as_u64().unwrap() as usize];
+    let idx: Vec<u32> = view(idx_acc["bufferView"].as_u64().unwrap() as usize)
+        .chunks_exact(4)
+        .map(|b| u32::from_le_bytes(b.try_into().unwrap()))
+        .collect();
+    let material = &doc["materials"][prim["material"].as_u64().unwrap() as usize];
+    assert!(material["extensions"]["KHR_materials_unlit"].is_object());
+    let pbr = &material["pbrMetallicRoughness"];
+    let factor = pbr["baseColorFactor"][0].as_f64().unwrap();
+    let texture = &doc["textures"][pbr["baseColorTexture"]["index"].as_u64().unwrap() as usize];
+    let image = &doc["images"][texture["source"].as_u64().unwrap() as usize];
+    assert_eq!(image["mimeType"], "image/png");
+    let png = image::load_from_memory(view(image["bufferView"].as_u64().unwrap() as usize))
+        .unwrap()
+        .to_rgb8();
+    let (w, h) = png.dimensions();
+    assert_eq!((w, h), (TEXELS as u32, TEXELS as u32));
+    // Over each baked triangle, point by point: factor × texture × colour / exposure against
+    // the interpolated radiosity, area-weighted.
+    let (mut shown, mut radiance, mut area) = (0.0, 0.0, 0.0);
+    let (mut light_sq, mut dark_sq) = ((0.0, 0.0), (0.0, 0.0));
+    for t in idx.chunks_exact(3) {
+        let v = |k: usize, data: &[f32], n: usize| -> Vec<f64> {
+            (0..n).map(|c| data[t[k] as usize * n + c] as f64).collect()
+        };
+        let p: Vec<Vec<f64>> = (0..3).map(|k| v(k, &pos, 3)).collect();
+        let e1 = [p[1][0] - p[0][0], p[1][2] - p[0][2]];
+        let e2 = [p[2][0] - p[0][0], p[2][2] - p[0][2]];
+        let a = 0.5 * (e1[0] * e2[1] - e1[1] * e2[0]).abs();
+        let n = 6;
+        for i in 0..n {
+            for j in 0..n - i {
+                let (wb, wc) = (
+                    (i as f64 + 1.0 / 3.0) / n as f64,
+                    (j as f64 + 1.0 / 3.0) / n as f64,
+                );
+                let wt = [1.0 - wb - wc, wb, wc];
+                let lerp = |data: &[f32], n: usize, c: usize| -> f64 {
+                    (0..3).map(|k| wt[k] * v(k, data, n)[c]).sum()
+                };
+                let (u, vv) = (lerp(&uv, 2, 0), lerp(&uv, 2, 1));
+                let x = ((u * w as f64).floor() as i64).rem_euclid(w as i64) as u32;
+                let y = ((vv * h as f64).floor() as i64).rem_euclid(h as i64) as u32;
+                let tex = srgb_to_linear(png.get_pixel(x, y).0[0] as f64 / 255.0);
+                let s = factor * tex * lerp(&colour, 3, 0) / exposure;
+                let weight = a / (n * (n + 1) / 2) as f64;
+                shown += weight * s;
+                radiance += weight * lerp(&raw, 3, 0);
+                area += weight;
+                let sq = if (tex - linear(LIGHT)).abs() < 0.01 {
+                    &mut light_sq
+                } else {
+                    &mut dark_sq
+                };
+                sq.0 += weight * s;
+                sq.1 += weight;
+            }
+        }
+    }
+    let (shown, radiance) = (shown / area, radiance / area);
+    eprintln!("floor: shown {shown:.5}, radiosity {radiance:.5}");
+    assert!(
+        (shown - radiance).abs() < 0.01 * radiance,
+        "shown {shown} vs radiosity {radiance}"
+    );
+    let contrast = (light_sq.0 / light_sq.1) / (dark_sq.0 / dark_sq.1);
+    let want = linear(LIGHT) / linear(DARK);
+    assert!(
+        (contrast / want - 1.0).abs() < 0.2,
+        "contrast {contrast} vs {want}"
+    );
+}

@@ -14,14 +14,17 @@ pub use gltf::write_glb;
 pub use json::{
     element_records, surface_means, write_json, Document, ElementRecord, Stats, SurfaceMean,
 };
-pub use vertex::{bake_vertices, BakedPrimitive};
+pub use vertex::{bake_vertices, BakedPrimitive, ElementValues};
 
 use crate::mesh::Mesh;
 use crate::params::Exposure;
 use crate::scene::Scene;
 
 /// The scale that maps radiosity to `COLOR_0`: fixed, or (auto) the one that maps the
-/// brightest channel of the brightest non-emitting element to 1 (1 when nothing is lit).
+/// brightest channel of the brightest non-emitting element to 1 (1 when nothing is lit); where
+/// a surface keeps its texture, the brightest of its elements' `COLOR_0` values (the light
+/// alone, which exceeds the radiosity where the texture is dark) counts too, so that nothing
+/// a viewer shows is clipped.
 pub fn exposure_scale(
     exposure: Exposure,
     scene: &Scene,
@@ -31,16 +34,27 @@ pub fn exposure_scale(
     match exposure {
         Exposure::Fixed(k) => k,
         Exposure::Auto => {
+            let surfaces = element_surfaces(scene, mesh);
+            let textured = (0..scene.surfaces.len()).any(|s| scene.kept_map(s).is_some());
+            let colours = if textured {
+                element_colours(scene, mesh, &surfaces, radiosity)
+            } else {
+                Vec::new()
+            };
             let brightest = mesh
                 .elements
                 .iter()
-                .zip(radiosity)
-                .filter(|(e, _)| {
+                .enumerate()
+                .filter(|(_, e)| {
                     !scene
                         .material_of(&scene.triangles[e.triangle as usize])
                         .is_emitter()
                 })
-                .map(|(_, l)| l[0].max(l[1]).max(l[2]))
+                .map(|(i, _)| {
+                    let l = colours.get(i).unwrap_or(&radiosity[i]);
+                    let r = &radiosity[i];
+                    l[0].max(l[1]).max(l[2]).max(r[0]).max(r[1]).max(r[2])
+                })
                 .fold(0.0, f64::max);
             if brightest > 0.0 {
                 1.0 / brightest
@@ -49,6 +63,35 @@ pub fn exposure_scale(
             }
         }
     }
+}
+
+/// What each element's `COLOR_0` carries: its radiosity; on a surface that keeps its base
+/// colour texture, its radiosity over the mean of `baseColorFactor × baseColorTexture` under
+/// it, so that the unlit material's base colour times `COLOR_0` gives the radiosity back
+/// (0 where that mean is 0: nothing shows there).
+pub fn element_colours(
+    scene: &Scene,
+    mesh: &Mesh,
+    surfaces: &[usize],
+    radiosity: &[[f64; 3]],
+) -> Vec<[f64; 3]> {
+    use rayon::prelude::*;
+    (0..mesh.elements.len())
+        .into_par_iter()
+        .map(|i| {
+            if scene.kept_map(surfaces[i]).is_none() {
+                return radiosity[i];
+            }
+            let albedo = mesh.element_mean(i, |t, piece| scene.base_albedo(t, piece));
+            std::array::from_fn(|c| {
+                if albedo[c] > 0.0 {
+                    radiosity[i][c] / albedo[c]
+                } else {
+                    0.0
+                }
+            })
+        })
+        .collect()
 }
 
 /// Each element's surface index.
@@ -83,11 +126,22 @@ pub fn run_summary(params: &SolveParams, solved: &Solved, exposure: f64) -> serd
 pub fn bake_glb(scene: &Scene, params: &SolveParams, solved: &Solved) -> Vec<u8> {
     let radiosity = &solved.solution.radiosity;
     let exposure = exposure_scale(params.exposure, scene, &solved.mesh, radiosity);
+    let surfaces = element_surfaces(scene, &solved.mesh);
+    let colour = element_colours(scene, &solved.mesh, &surfaces, radiosity);
+    let texcoord = |t: u32, p: glam::DVec3| {
+        let t = t as usize;
+        let r = scene.kept_map(scene.triangles[t].surface as usize)?;
+        Some(scene.texcoord_at(t, r, p).to_array())
+    };
     let prims = bake_vertices(
         scene.surfaces.len(),
-        &element_surfaces(scene, &solved.mesh),
+        &surfaces,
         &solved.mesh,
-        radiosity,
+        &ElementValues {
+            radiosity,
+            colour: &colour,
+        },
+        &texcoord,
     );
     write_glb(
         scene,

@@ -165,10 +165,40 @@ fn triangles(glb: &[u8]) -> Result<Vec<Tri>, PreviewError> {
             let pos: Vec<DVec3> = positions
                 .map(|p| world.transform_point3(DVec3::from(p.map(f64::from))))
                 .collect();
-            let col: Vec<[f32; 3]> = match r.read_colors(0) {
+            let mut col: Vec<[f32; 3]> = match r.read_colors(0) {
                 Some(c) => c.into_rgb_f32().collect(),
                 None => vec![[1.0; 3]; pos.len()],
             };
+            // What an unlit material shows: base colour factor × texture × COLOR_0 (the
+            // texture read at the vertices: a preview's resolution).
+            let pbr = prim.material().pbr_metallic_roughness();
+            let factor = pbr.base_color_factor();
+            let texture = pbr.base_color_texture().and_then(|info| {
+                let uv: Vec<[f32; 2]> = r.read_tex_coords(info.tex_coord())?.into_f32().collect();
+                let image = match info.texture().source()?.source() {
+                    gltf::image::Source::View { view, .. } => {
+                        let at = view.offset();
+                        blob.get(at..at + view.length())?
+                    }
+                    gltf::image::Source::Uri { .. } => return None,
+                };
+                Some((uv, image::load_from_memory(image).ok()?.to_rgb8()))
+            });
+            for (k, c) in col.iter_mut().enumerate() {
+                let t =
+                    texture.as_ref().and_then(|(uv, img)| {
+                        let [u, v] = *uv.get(k)?;
+                        let (w, h) = img.dimensions();
+                        let x = ((u as f64 * w as f64).floor() as i64).rem_euclid(w as i64) as u32;
+                        let y = ((v as f64 * h as f64).floor() as i64).rem_euclid(h as i64) as u32;
+                        Some(img.get_pixel(x, y).0.map(|b| {
+                            crate::scene::texture::srgb_to_linear(b as f64 / 255.0) as f32
+                        }))
+                    });
+                for ch in 0..3 {
+                    c[ch] *= factor[ch] * t.map_or(1.0, |t| t[ch]);
+                }
+            }
             let idx: Vec<u32> = match r.read_indices() {
                 Some(i) => i.into_u32().collect(),
                 None => (0..pos.len() as u32).collect(),

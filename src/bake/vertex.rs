@@ -25,16 +25,34 @@ pub struct BakedPrimitive {
     /// World-space positions.
     pub positions: Vec<DVec3>,
     pub radiosity: Vec<[f64; 3]>,
+    /// What `COLOR_0` carries (before exposure): the radiosity, or on a textured surface the
+    /// light alone, which its texture multiplies back into radiosity.
+    pub colour: Vec<[f64; 3]>,
+    /// Texture coordinates per vertex, where the surface's texture is kept; else empty.
+    pub texcoords: Vec<[f64; 2]>,
     /// Triangles, wound counter-clockwise seen from the face's front.
     pub indices: Vec<u32>,
 }
 
-/// The baked primitives of every surface, in surface order (front before back).
+/// Per element, what the baked vertices average: radiosity and the `COLOR_0` value (equal on
+/// an untextured surface).
+pub struct ElementValues<'a> {
+    pub radiosity: &'a [[f64; 3]],
+    pub colour: &'a [[f64; 3]],
+}
+
+/// The texture coordinates of a point of a face's source triangle (`None`: the surface keeps
+/// no texture).
+pub type Texcoord<'a> = &'a dyn Fn(u32, DVec3) -> Option<[f64; 2]>;
+
+/// The baked primitives of every surface, in surface order (front before back). Where
+/// `texcoord` gives coordinates, vertices that differ in them (a seam) are not shared.
 pub fn bake_vertices(
     surfaces: usize,
     element_surface: &[usize],
     mesh: &Mesh,
-    radiosity: &[[f64; 3]],
+    values: &ElementValues<'_>,
+    texcoord: Texcoord<'_>,
 ) -> Vec<BakedPrimitive> {
     // Elements of each (surface, side), in element order.
     let mut groups: Vec<Vec<usize>> = vec![Vec::new(); 2 * surfaces];
@@ -46,7 +64,7 @@ pub fn bake_vertices(
         .into_iter()
         .enumerate()
         .filter(|(_, g)| !g.is_empty())
-        .map(|(k, g)| bake_group(k / 2, k % 2 == 1, &g, mesh, radiosity))
+        .map(|(k, g)| bake_group(k / 2, k % 2 == 1, &g, mesh, values, texcoord))
         .collect()
 }
 
@@ -55,42 +73,58 @@ fn bake_group(
     back: bool,
     elements: &[usize],
     mesh: &Mesh,
-    radiosity: &[[f64; 3]],
+    values: &ElementValues<'_>,
+    texcoord: Texcoord<'_>,
 ) -> BakedPrimitive {
-    // Per welded vertex: the baked vertices made for it so far, with their normals.
-    let mut made: HashMap<u32, Vec<(DVec3, u32)>> = HashMap::new();
+    // Per welded vertex: the baked vertices made for it so far, with their normals and
+    // texture coordinates.
+    type Slot = (DVec3, Option<[f64; 2]>, u32);
+    let mut made: HashMap<u32, Vec<Slot>> = HashMap::new();
     let mut positions = Vec::new();
-    let mut sums: Vec<([f64; 3], f64)> = Vec::new();
+    let mut texcoords = Vec::new();
+    let mut sums: Vec<([f64; 3], [f64; 3], f64)> = Vec::new();
     let mut indices = Vec::with_capacity(elements.len() * 3);
     for &i in elements {
         for face in mesh.faces_of(i) {
             for &w in &face.vertices {
+                let p = mesh.positions[w as usize];
+                let uv = texcoord(face.triangle, p);
                 let slots = made.entry(w).or_default();
-                let local = match slots.iter().find(|(n, _)| n.dot(face.normal) >= CREASE_COS) {
-                    Some(&(_, v)) => v,
+                let found = slots
+                    .iter()
+                    .find(|(n, t, _)| n.dot(face.normal) >= CREASE_COS && *t == uv);
+                let local = match found {
+                    Some(&(_, _, v)) => v,
                     None => {
                         let v = positions.len() as u32;
-                        positions.push(mesh.positions[w as usize]);
-                        sums.push(([0.0; 3], 0.0));
-                        slots.push((face.normal, v));
+                        positions.push(p);
+                        texcoords.extend(uv);
+                        sums.push(([0.0; 3], [0.0; 3], 0.0));
+                        slots.push((face.normal, uv, v));
                         v
                     }
                 };
-                let (sum, weight) = &mut sums[local as usize];
-                for c in 0..3 {
-                    sum[c] += face.area * radiosity[i][c];
+                let (l, c, weight) = &mut sums[local as usize];
+                for k in 0..3 {
+                    l[k] += face.area * values.radiosity[i][k];
+                    c[k] += face.area * values.colour[i][k];
                 }
                 *weight += face.area;
                 indices.push(local);
             }
         }
     }
-    let radiosity = sums.iter().map(|(s, w)| s.map(|x| x / w)).collect();
+    // A surface keeps its texture at all its vertices or none.
+    if texcoords.len() != positions.len() {
+        texcoords.clear();
+    }
     BakedPrimitive {
         surface,
         back,
+        radiosity: sums.iter().map(|(l, _, w)| l.map(|x| x / w)).collect(),
+        colour: sums.iter().map(|(_, c, w)| c.map(|x| x / w)).collect(),
         positions,
-        radiosity,
+        texcoords,
         indices,
     }
 }
@@ -129,11 +163,18 @@ mod tests {
         (scene, mesh)
     }
 
+    fn values(radiosity: &[[f64; 3]]) -> ElementValues<'_> {
+        ElementValues {
+            radiosity,
+            colour: radiosity,
+        }
+    }
+
     #[test]
     fn coplanar_elements_share_vertices_and_average_by_area() {
         let (_, mesh) = folded(0.0);
         let radiosity = [[1.0; 3], [3.0; 3]];
-        let p = &bake_vertices(1, &[0, 0], &mesh, &radiosity)[0];
+        let p = &bake_vertices(1, &[0, 0], &mesh, &values(&radiosity), &|_, _| None)[0];
         assert_eq!(p.positions.len(), 4);
         // The two shared vertices get the area-weighted mean (equal areas: 2).
         let shared: Vec<f64> = p
@@ -150,7 +191,7 @@ mod tests {
     fn a_crease_is_never_blended_across() {
         let (_, mesh) = folded(std::f64::consts::FRAC_PI_2);
         let radiosity = [[1.0; 3], [3.0; 3]];
-        let p = &bake_vertices(1, &[0, 0], &mesh, &radiosity)[0];
+        let p = &bake_vertices(1, &[0, 0], &mesh, &values(&radiosity), &|_, _| None)[0];
         assert_eq!(p.positions.len(), 6);
         assert!(
             p.radiosity[..3].iter().all(|l| l[0] == 1.0)
@@ -159,7 +200,7 @@ mod tests {
         // A gentle fold (10°) still blends.
         let (_, mesh) = folded(10f64.to_radians());
         assert_eq!(
-            bake_vertices(1, &[0, 0], &mesh, &radiosity)[0]
+            bake_vertices(1, &[0, 0], &mesh, &values(&radiosity), &|_, _| None)[0]
                 .positions
                 .len(),
             4

@@ -141,17 +141,29 @@ impl Mesh {
             let m = scene.material_of(&scene.triangles[e.triangle as usize]);
             return (m.reflectance, m.emission);
         }
-        let (mut rho, mut emit, mut area) = ([0.0; 3], [0.0; 3], 0.0);
-        for f in e.faces() {
-            let face = &self.faces[f];
-            let (r, l) = scene.look(face.triangle as usize, &self.face_corners(f));
-            for c in 0..3 {
-                rho[c] += face.area * r[c];
-                emit[c] += face.area * l[c];
+        let mean = self.element_mean(i, |t, piece| {
+            let (r, l) = scene.look(t, piece);
+            [r[0], r[1], r[2], l[0], l[1], l[2]]
+        });
+        ([mean[0], mean[1], mean[2]], [mean[3], mean[4], mean[5]])
+    }
+
+    /// The area-weighted mean over element `i`'s faces of `f(source triangle, face corners)`.
+    pub fn element_mean<const N: usize>(
+        &self,
+        i: usize,
+        f: impl Fn(usize, &[DVec3; 3]) -> [f64; N],
+    ) -> [f64; N] {
+        let (mut sum, mut area) = ([0.0; N], 0.0);
+        for k in self.elements[i].faces() {
+            let face = &self.faces[k];
+            let v = f(face.triangle as usize, &self.face_corners(k));
+            for c in 0..N {
+                sum[c] += face.area * v[c];
             }
             area += face.area;
         }
-        (rho.map(|r| r / area), emit.map(|l| l / area))
+        sum.map(|x| x / area)
     }
 
     /// The corner positions of face `f`.

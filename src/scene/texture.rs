@@ -109,6 +109,16 @@ impl Maps {
     }
 }
 
+/// Linear light to the sRGB transfer function (IEC 61966-2-1), for values in [0, 1].
+pub fn linear_to_srgb(c: f64) -> f64 {
+    let c = c.clamp(0.0, 1.0);
+    if c <= 0.003_130_8 {
+        c * 12.92
+    } else {
+        1.055 * c.powf(1.0 / 2.4) - 0.055
+    }
+}
+
 /// sRGB transfer function to linear light (IEC 61966-2-1).
 pub fn srgb_to_linear(c: f64) -> f64 {
     if c <= 0.04045 {
@@ -516,6 +526,72 @@ impl super::Scene {
         (12 * texels + 8 * sh.uv.len() + 12 * sh.colors.len() + sh.mapped.len()) as u64
     }
 
+    /// The base colour map a baked file keeps on surface `s`: its material's, where the
+    /// surface has its coordinates and the material does not emit (a texture cannot carry
+    /// an emitter's light under an unlit material).
+    pub fn kept_map(&self, s: usize) -> Option<&TextureRef> {
+        let m = &self.materials[self.surfaces[s].material];
+        let maps = m.maps.as_deref()?;
+        let mapped = self.shading.mapped.get(s).copied().unwrap_or(false);
+        (mapped && !m.is_emitter())
+            .then_some(maps.base_color.as_ref())
+            .flatten()
+    }
+
+    /// The coordinates `r` reads (its transform applied) at point `p` of triangle `t`.
+    pub fn texcoord_at(&self, t: usize, r: &TextureRef, p: DVec3) -> DVec2 {
+        let w = barycentric(&self.triangles[t].vertices, p);
+        r.at(self.uv_at(t, r.set, &w))
+    }
+
+    /// Set `set`'s coordinates at barycentric weights `w` of triangle `t`.
+    fn uv_at(&self, t: usize, set: usize, w: &[f64; 3]) -> DVec2 {
+        let sets = self.shading.sets;
+        (0..3)
+            .map(|corner| {
+                let [u, v] = self.shading.uv[(3 * t + corner) * sets + set];
+                DVec2::new(u as f64, v as f64) * w[corner]
+            })
+            .sum()
+    }
+
+    /// Every set's coordinates at the corners (barycentric weights `w`) of a piece of
+    /// triangle `t`.
+    fn piece_uvs(&self, t: usize, w: &[[f64; 3]; 3]) -> [Vec<DVec2>; 3] {
+        std::array::from_fn(|c| {
+            (0..self.shading.sets)
+                .map(|s| self.uv_at(t, s, &w[c]))
+                .collect()
+        })
+    }
+
+    /// The mean over the piece `piece` of triangle `t` of `baseColorFactor × baseColorTexture`
+    /// (the factor alone where its surface keeps no map): what a baked file's unlit material
+    /// shows before `COLOR_0` multiplies it.
+    pub fn base_albedo(&self, t: usize, piece: &[DVec3; 3]) -> [f64; 3] {
+        let surface = self.triangles[t].surface as usize;
+        let m = &self.materials[self.surfaces[surface].material];
+        let (Some(r), Some(maps)) = (self.kept_map(surface), m.maps.as_deref()) else {
+            return m.reflectance;
+        };
+        let alone = Maps {
+            base_color: Some(r.clone()),
+            metallic_roughness: None,
+            emissive: None,
+            base_factor: maps.base_factor,
+            metallic: 0.0,
+        };
+        let uvs = self.piece_uvs(
+            t,
+            &piece.map(|p| barycentric(&self.triangles[t].vertices, p)),
+        );
+        let corners = [0, 1, 2].map(|c| Corner {
+            uv: &uvs[c],
+            color: [1.0; 3],
+        });
+        mean_over(&alone, &self.textures, [0.0; 3], corners).0
+    }
+
     /// Whether triangle `t`'s look is its material's factors everywhere: no maps are read on
     /// its surface and no primitive has vertex colours.
     pub fn is_plain(&self, t: usize) -> bool {
@@ -559,16 +635,7 @@ impl super::Scene {
                 m.emission,
             );
         };
-        let sets = self.shading.sets;
-        let uv = |corner: usize, set: usize| {
-            let [u, v] = self.shading.uv[(3 * t + corner) * sets + set];
-            DVec2::new(u as f64, v as f64)
-        };
-        let uvs: [Vec<DVec2>; 3] = std::array::from_fn(|c| {
-            (0..sets)
-                .map(|s| uv(0, s) * w[c][0] + uv(1, s) * w[c][1] + uv(2, s) * w[c][2])
-                .collect()
-        });
+        let uvs = self.piece_uvs(t, &w);
         let corners = [0, 1, 2].map(|c| Corner {
             uv: &uvs[c],
             color: color(&w[c]),
