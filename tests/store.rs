@@ -558,8 +558,14 @@ fn a_farm_of_three_workers_solves_a_hundred_jobs_each_once_though_one_is_killed(
         lines.extend(own);
     }
     let mut server = server;
-    assert!(server.terminate(Duration::from_secs(30)).success());
-    lines.extend(server.all_lines());
+    let status = server.terminate(Duration::from_secs(30));
+    let own = server.all_lines();
+    assert!(
+        status.success(),
+        "serve ended {status} on SIGTERM: {:#?}",
+        &own[own.len().saturating_sub(30)..]
+    );
+    lines.extend(own);
     let done = completed(&lines);
     for (id, _) in &ids {
         assert_eq!(done.get(id), Some(&1), "job {id}");

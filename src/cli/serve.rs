@@ -238,7 +238,11 @@ pub fn run(args: &ServeArgs) -> Result<(), CliError> {
         .enable_all()
         .build()
         .map_err(|e| CliError::Other(format!("cannot start the async runtime: {e}")))?;
-    runtime.block_on(async {
+    // A reference kept outside the runtime, so that the service (and a farm's database
+    // clients, which run a runtime of their own and must not be dropped inside another) is
+    // dropped last, here, after the runtime and every task that held it are gone.
+    let held = service.clone();
+    let served = runtime.block_on(async {
         let listener = tokio::net::TcpListener::bind(args.addr)
             .await
             .map_err(|e| CliError::Other(format!("cannot listen on {}: {e}", args.addr)))?;
@@ -253,5 +257,8 @@ pub fn run(args: &ServeArgs) -> Result<(), CliError> {
         serve(listener, service, shutdown_signal())
             .await
             .map_err(|e| CliError::Other(format!("server error: {e}")))
-    })
+    });
+    drop(runtime);
+    drop(held);
+    served
 }
