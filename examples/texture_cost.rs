@@ -125,8 +125,8 @@ fn main() {
         original.materials.len(),
         pairs
     );
-    println!("| materials | import | bake | of which element looks | total | elements | shots |");
-    println!("|---|---|---|---|---|---|---|");
+    println!("| materials | import | solve + baked file | of which element looks | of which baked file | total | elements | shots |");
+    println!("|---|---|---|---|---|---|---|---|");
     let mut totals = Vec::new();
     for (label, texture) in [("plain", None), ("textured", Some(png.as_slice()))] {
         let glb = rebuild(&original, texture);
@@ -138,7 +138,13 @@ fn main() {
             .expect("valid parameters");
         let t = Instant::now();
         let solved = solve(&scene, &params, &Default::default()).expect("the bake");
-        let baked = t.elapsed().as_secs_f64();
+        let solved_in = t.elapsed().as_secs_f64();
+        // The baked file (with a textured surface's light values and texture).
+        let t = Instant::now();
+        let glb_out = hemibake::bake::bake_glb(&scene, &params, &solved);
+        let written = t.elapsed().as_secs_f64();
+        assert!(!glb_out.is_empty());
+        let baked = solved_in + written;
         // What the solve spent on the elements' means (as Problem takes them, in parallel).
         let t = Instant::now();
         let looks: Vec<_> = {
@@ -151,8 +157,9 @@ fn main() {
         let looked = t.elapsed().as_secs_f64();
         assert_eq!(looks.len(), solved.mesh.elements.len());
         println!(
-            "| {label} | {imported:.3} s | {baked:.2} s | {:.1} ms | {:.2} s | {} | {} |",
+            "| {label} | {imported:.3} s | {baked:.2} s | {:.1} ms | {:.1} ms | {:.2} s | {} | {} |",
             1e3 * looked,
+            1e3 * written,
             imported + baked,
             solved.mesh.elements.len(),
             solved.solution.shots

@@ -39,6 +39,11 @@ fn checker_png() -> Vec<u8> {
 
 /// An accessor of VEC2 floats.
 fn add_vec2(b: &mut GltfBuilder, data: &[[f32; 2]]) -> usize {
+    add_floats(b, data, "VEC2")
+}
+
+/// An accessor of `N`-component floats of glTF type `kind`.
+fn add_floats<const N: usize>(b: &mut GltfBuilder, data: &[[f32; N]], kind: &str) -> usize {
     let bytes: Vec<u8> = data
         .iter()
         .flat_map(|p| p.iter().flat_map(|c| c.to_le_bytes()))
@@ -46,7 +51,7 @@ fn add_vec2(b: &mut GltfBuilder, data: &[[f32; 2]]) -> usize {
     let view = b.add_view(&bytes, Some(34962));
     b.push(
         "accessors",
-        json!({"bufferView": view, "componentType": 5126, "count": data.len(), "type": "VEC2"}),
+        json!({"bufferView": view, "componentType": 5126, "count": data.len(), "type": kind}),
     )
 }
 
@@ -356,18 +361,6 @@ fn uniform(rgb: [u8; 3]) -> (Vec<u8>, &'static str) {
     (halves(rgb, rgb, image::ImageFormat::Png), "image/png")
 }
 
-fn add_vec4(b: &mut GltfBuilder, data: &[[f32; 4]]) -> usize {
-    let bytes: Vec<u8> = data
-        .iter()
-        .flat_map(|p| p.iter().flat_map(|c| c.to_le_bytes()))
-        .collect();
-    let view = b.add_view(&bytes, Some(34962));
-    b.push(
-        "accessors",
-        json!({"bufferView": view, "componentType": 5126, "count": data.len(), "type": "VEC4"}),
-    )
-}
-
 /// One unit quad facing +z (corners (0,0), (1,0), (1,1), (0,1)), with `images` (bytes,
 /// mimeType) as textures 0, 1, … sampled by `sampler`, `material` as materials[0], and the
 /// attributes `attributes` adds.
@@ -427,7 +420,7 @@ fn base_colour_times_vertex_colour_times_one_minus_metallic_on_the_texcoord_set_
         // Set 1 puts the quad on the left half; set 0, which must not be read, on the right.
         let uv0 = add_vec2(b, &[[0.5, 0.], [1., 0.], [1., 1.], [0.5, 1.]]);
         let uv1 = add_vec2(b, &[[0., 0.], [0.5, 0.], [0.5, 1.], [0., 1.]]);
-        let color = add_vec4(b, &[[1.0, 0.5, 0.25, 0.3]; 4]);
+        let color = add_floats(b, &[[1.0, 0.5, 0.25, 0.3]; 4], "VEC4");
         vec![("TEXCOORD_0", uv0), ("TEXCOORD_1", uv1), ("COLOR_0", color)]
     });
     let scene = import(&glb);

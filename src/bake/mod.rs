@@ -34,34 +34,39 @@ pub fn exposure_scale(
     match exposure {
         Exposure::Fixed(k) => k,
         Exposure::Auto => {
-            let surfaces = element_surfaces(scene, mesh);
             let textured = (0..scene.surfaces.len()).any(|s| scene.kept_map(s).is_some());
             let colours = if textured {
-                element_colours(scene, mesh, &surfaces, radiosity)
+                element_colours(scene, mesh, &element_surfaces(scene, mesh), radiosity)
             } else {
                 Vec::new()
             };
-            let brightest = mesh
-                .elements
-                .iter()
-                .enumerate()
-                .filter(|(_, e)| {
-                    !scene
-                        .material_of(&scene.triangles[e.triangle as usize])
-                        .is_emitter()
-                })
-                .map(|(i, _)| {
-                    let l = colours.get(i).unwrap_or(&radiosity[i]);
-                    let r = &radiosity[i];
-                    l[0].max(l[1]).max(l[2]).max(r[0]).max(r[1]).max(r[2])
-                })
-                .fold(0.0, f64::max);
-            if brightest > 0.0 {
-                1.0 / brightest
-            } else {
-                1.0
-            }
+            auto_exposure(scene, mesh, radiosity, &colours)
         }
+    }
+}
+
+/// The automatic exposure of [`exposure_scale`], given each element's `COLOR_0` value
+/// (`colours`; empty where they are the radiosities).
+fn auto_exposure(scene: &Scene, mesh: &Mesh, radiosity: &[[f64; 3]], colours: &[[f64; 3]]) -> f64 {
+    let brightest = mesh
+        .elements
+        .iter()
+        .enumerate()
+        .filter(|(_, e)| {
+            !scene
+                .material_of(&scene.triangles[e.triangle as usize])
+                .is_emitter()
+        })
+        .map(|(i, _)| {
+            let l = colours.get(i).unwrap_or(&radiosity[i]);
+            let r = &radiosity[i];
+            l[0].max(l[1]).max(l[2]).max(r[0]).max(r[1]).max(r[2])
+        })
+        .fold(0.0, f64::max);
+    if brightest > 0.0 {
+        1.0 / brightest
+    } else {
+        1.0
     }
 }
 
@@ -125,9 +130,12 @@ pub fn run_summary(params: &SolveParams, solved: &Solved, exposure: f64) -> serd
 /// The baked `.glb` of a solve.
 pub fn bake_glb(scene: &Scene, params: &SolveParams, solved: &Solved) -> Vec<u8> {
     let radiosity = &solved.solution.radiosity;
-    let exposure = exposure_scale(params.exposure, scene, &solved.mesh, radiosity);
     let surfaces = element_surfaces(scene, &solved.mesh);
     let colour = element_colours(scene, &solved.mesh, &surfaces, radiosity);
+    let exposure = match params.exposure {
+        Exposure::Fixed(k) => k,
+        Exposure::Auto => auto_exposure(scene, &solved.mesh, radiosity, &colour),
+    };
     let texcoord = |t: u32, p: glam::DVec3| {
         let t = t as usize;
         let r = scene.kept_map(scene.triangles[t].surface as usize)?;

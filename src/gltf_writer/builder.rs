@@ -123,29 +123,7 @@ impl GltfBuilder {
 
     /// A binary glTF (`.glb`).
     pub fn to_glb(&self) -> Vec<u8> {
-        let mut json = serde_json::to_vec(&self.finished(None)).expect("JSON values serialize");
-        while !json.len().is_multiple_of(4) {
-            json.push(b' ');
-        }
-        let mut bin = self.bin.clone();
-        while !bin.len().is_multiple_of(4) {
-            bin.push(0);
-        }
-        let bin_chunk = if bin.is_empty() { 0 } else { 8 + bin.len() };
-        let total = 12 + 8 + json.len() + bin_chunk;
-        let mut out = Vec::with_capacity(total);
-        out.extend_from_slice(b"glTF");
-        out.extend_from_slice(&2u32.to_le_bytes());
-        out.extend_from_slice(&(total as u32).to_le_bytes());
-        out.extend_from_slice(&(json.len() as u32).to_le_bytes());
-        out.extend_from_slice(b"JSON");
-        out.extend_from_slice(&json);
-        if !bin.is_empty() {
-            out.extend_from_slice(&(bin.len() as u32).to_le_bytes());
-            out.extend_from_slice(b"BIN\0");
-            out.extend_from_slice(&bin);
-        }
-        out
+        glb(&self.finished(None), &self.bin)
     }
 
     /// A JSON glTF (`.gltf`) with its buffer embedded as a base64 `data:` URI.
@@ -154,6 +132,34 @@ impl GltfBuilder {
         let uri = format!("data:application/octet-stream;base64,{b64}");
         serde_json::to_vec_pretty(&self.finished(Some(uri))).expect("JSON values serialize")
     }
+}
+
+/// A binary glTF (`.glb`) of a document and its binary chunk (none when `bin` is empty),
+/// each padded to 4 bytes.
+pub fn glb(doc: &Value, bin: &[u8]) -> Vec<u8> {
+    let mut json = serde_json::to_vec(doc).expect("JSON values serialize");
+    while !json.len().is_multiple_of(4) {
+        json.push(b' ');
+    }
+    let mut bin = bin.to_vec();
+    while !bin.len().is_multiple_of(4) {
+        bin.push(0);
+    }
+    let bin_chunk = if bin.is_empty() { 0 } else { 8 + bin.len() };
+    let total = 12 + 8 + json.len() + bin_chunk;
+    let mut out = Vec::with_capacity(total);
+    out.extend_from_slice(b"glTF");
+    out.extend_from_slice(&2u32.to_le_bytes());
+    out.extend_from_slice(&(total as u32).to_le_bytes());
+    out.extend_from_slice(&(json.len() as u32).to_le_bytes());
+    out.extend_from_slice(b"JSON");
+    out.extend_from_slice(&json);
+    if !bin.is_empty() {
+        out.extend_from_slice(&(bin.len() as u32).to_le_bytes());
+        out.extend_from_slice(b"BIN\0");
+        out.extend_from_slice(&bin);
+    }
+    out
 }
 
 #[cfg(test)]

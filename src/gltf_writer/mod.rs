@@ -4,5 +4,5 @@
 mod builder;
 mod material;
 
-pub use builder::GltfBuilder;
+pub use builder::{glb, GltfBuilder};
 pub use material::add_material;

@@ -363,25 +363,7 @@ pub fn embedded_to_glb(doc: &serde_json::Value) -> Vec<u8> {
         doc["images"][k] = json!({"bufferView": view, "mimeType": "image/png"});
     }
     doc["buffers"][0]["byteLength"] = json!(bin.len());
-    let mut json = serde_json::to_vec(&doc).unwrap();
-    while !json.len().is_multiple_of(4) {
-        json.push(b' ');
-    }
-    while !bin.len().is_multiple_of(4) {
-        bin.push(0);
-    }
-    let total = 12 + 8 + json.len() + 8 + bin.len();
-    let mut out = Vec::with_capacity(total);
-    out.extend_from_slice(b"glTF");
-    out.extend_from_slice(&2u32.to_le_bytes());
-    out.extend_from_slice(&(total as u32).to_le_bytes());
-    out.extend_from_slice(&(json.len() as u32).to_le_bytes());
-    out.extend_from_slice(b"JSON");
-    out.extend_from_slice(&json);
-    out.extend_from_slice(&(bin.len() as u32).to_le_bytes());
-    out.extend_from_slice(b"BIN\0");
-    out.extend_from_slice(&bin);
-    out
+    hemibake::gltf_writer::glb(&doc, &bin)
 }
 
 /// A `.gltf` whose one buffer and images are `data:` URIs as Blender's "glTF Separate" writes
