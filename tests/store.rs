@@ -728,6 +728,13 @@ fn retention(place: &Place) {
             200
         );
     };
+    // The last job's record is written before its process applies the limits (a farm's
+    // retention is a pass right after each job ends): wait for that pass.
+    let start = std::time::Instant::now();
+    while server.get("/v1/jobs").json::<Vec<Value>>().unwrap().len() > 3 {
+        assert!(start.elapsed() < wait, "retention never ran");
+        std::thread::sleep(Duration::from_millis(20));
+    }
     check(&server);
     server.stop().unwrap();
     check(&Server::start(config()));
