@@ -57,8 +57,9 @@ fn the_bake_keeps_names_hierarchy_and_transforms() {
     let solved = solve(&scene, &p, &Default::default()).unwrap();
     let glb = bake_glb(&scene, &p, &solved);
     let out = gltf::Gltf::from_slice(&glb).expect("the gltf crate reads the bake");
+    // The input's nodes, at their own indices.
     let names: Vec<_> = out.nodes().map(|n| n.name().unwrap().to_string()).collect();
-    assert_eq!(names, vec!["root", "arm", "lamp"]);
+    assert_eq!(names, vec!["arm", "lamp", "root"]);
     let root = out.nodes().find(|n| n.name() == Some("root")).unwrap();
     let children: Vec<_> = root
         .children()
@@ -256,7 +257,10 @@ fn a_double_sided_surface_bakes_both_faces() {
         2,
         "front and back"
     );
-    for m in out.materials() {
-        assert!(!m.double_sided(), "each face is its own primitive");
+    for p in blocker.mesh().unwrap().primitives() {
+        assert!(
+            !p.material().double_sided(),
+            "each face is its own primitive"
+        );
     }
 }

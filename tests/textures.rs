@@ -793,7 +793,8 @@ fn the_baked_file_keeps_the_texture_and_colour_carries_the_light() {
     let material = &doc["materials"][prim["material"].as_u64().unwrap() as usize];
     assert!(material["extensions"]["KHR_materials_unlit"].is_object());
     let pbr = &material["pbrMetallicRoughness"];
-    let factor = pbr["baseColorFactor"][0].as_f64().unwrap();
+    // The input's own material (its factor by default white), made unlit.
+    let factor = pbr["baseColorFactor"][0].as_f64().unwrap_or(1.0);
     let texture = &doc["textures"][pbr["baseColorTexture"]["index"].as_u64().unwrap() as usize];
     let image = &doc["images"][texture["source"].as_u64().unwrap() as usize];
     assert_eq!(image["mimeType"], "image/png");

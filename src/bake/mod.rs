@@ -1,11 +1,13 @@
 //! Outputs of a solve: the baked glTF (vertex radiosity) and the JSON documents of API.md.
 
+mod asset;
 mod form_factors;
 mod gltf;
 mod json;
 pub mod preview;
 mod vertex;
 
+pub use asset::{element_light, write_asset, Light};
 pub use form_factors::{
     form_factor_bytes, form_factor_media_type, write_form_factor_file, write_form_factor_json,
     FfData, FfWriteError,
@@ -34,6 +36,10 @@ pub fn exposure_scale(
     match exposure {
         Exposure::Fixed(k) => k,
         Exposure::Auto => {
+            if let Some(source) = &scene.source {
+                let light = element_light(scene, source, mesh, radiosity);
+                return auto_exposure(scene, mesh, radiosity, &light);
+            }
             let textured = (0..scene.surfaces.len()).any(|s| scene.kept_map(s).is_some());
             let colours = if textured {
                 element_colours(scene, mesh, &element_surfaces(scene, mesh), radiosity)
@@ -127,9 +133,28 @@ pub fn run_summary(params: &SolveParams, solved: &Solved, exposure: f64) -> serd
     })
 }
 
-/// The baked `.glb` of a solve.
+/// The baked `.glb` of a solve: the input asset plus the light ([`write_asset`]) where the
+/// scene keeps its source, else a file of the scene's surfaces alone ([`write_glb`]).
 pub fn bake_glb(scene: &Scene, params: &SolveParams, solved: &Solved) -> Vec<u8> {
     let radiosity = &solved.solution.radiosity;
+    if let Some(source) = &scene.source {
+        let light = element_light(scene, source, &solved.mesh, radiosity);
+        let exposure = match params.exposure {
+            Exposure::Fixed(k) => k,
+            Exposure::Auto => auto_exposure(scene, &solved.mesh, radiosity, &light),
+        };
+        let values = Light {
+            radiosity,
+            light: &light,
+        };
+        let extras = run_summary(params, solved, exposure);
+        match write_asset(scene, source, &solved.mesh, &values, exposure, extras) {
+            Ok(glb) => return glb,
+            Err(e) => {
+                tracing::warn!(error = %e, "the asset could not be kept: baking the scene alone")
+            }
+        }
+    }
     let surfaces = element_surfaces(scene, &solved.mesh);
     let colour = element_colours(scene, &solved.mesh, &surfaces, radiosity);
     let exposure = match params.exposure {

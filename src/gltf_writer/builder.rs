@@ -23,6 +23,51 @@ impl GltfBuilder {
         }
     }
 
+    /// A builder that goes on from a document and the bytes of its one buffer (the document's
+    /// `buffers` are replaced by that one when it is written).
+    pub fn from_parts(root: Value, bin: Vec<u8>) -> Self {
+        GltfBuilder { root, bin }
+    }
+
+    /// The bytes of the buffer so far.
+    pub fn bin_len(&self) -> usize {
+        self.bin.len()
+    }
+
+    /// A float accessor of `dims` components per element (`type` SCALAR, VEC2, VEC3 or
+    /// VEC4), with `min`/`max` where `bounds` asks for them (POSITION requires them).
+    pub fn add_floats(&mut self, data: &[f32], dims: usize, bounds: bool) -> usize {
+        let bytes: Vec<u8> = data.iter().flat_map(|f| f.to_le_bytes()).collect();
+        let view = self.add_view(&bytes, Some(ARRAY_BUFFER));
+        let count = data.len() / dims;
+        let mut a = json!({"bufferView": view, "componentType": FLOAT, "count": count,
+                           "type": vector_type(dims)});
+        if bounds {
+            let mut min = vec![f32::INFINITY; dims];
+            let mut max = vec![f32::NEG_INFINITY; dims];
+            for e in data.chunks_exact(dims) {
+                for k in 0..dims {
+                    min[k] = min[k].min(e[k]);
+                    max[k] = max[k].max(e[k]);
+                }
+            }
+            a["min"] = json!(min);
+            a["max"] = json!(max);
+        }
+        self.push("accessors", a)
+    }
+
+    /// An unsigned-short accessor of `dims` components per element (as `JOINTS_n` needs).
+    pub fn add_u16s(&mut self, data: &[u16], dims: usize) -> usize {
+        let bytes: Vec<u8> = data.iter().flat_map(|f| f.to_le_bytes()).collect();
+        let view = self.add_view(&bytes, Some(ARRAY_BUFFER));
+        self.push(
+            "accessors",
+            json!({"bufferView": view, "componentType": 5123, "count": data.len() / dims,
+                   "type": vector_type(dims)}),
+        )
+    }
+
     /// The JSON document, for additions the builder has no method for (or, in tests, damage).
     pub fn json_mut(&mut self) -> &mut Value {
         &mut self.root
@@ -131,6 +176,15 @@ impl GltfBuilder {
         let b64 = base64::engine::general_purpose::STANDARD.encode(&self.bin);
         let uri = format!("data:application/octet-stream;base64,{b64}");
         serde_json::to_vec_pretty(&self.finished(Some(uri))).expect("JSON values serialize")
+    }
+}
+
+fn vector_type(dims: usize) -> &'static str {
+    match dims {
+        1 => "SCALAR",
+        2 => "VEC2",
+        3 => "VEC3",
+        _ => "VEC4",
     }
 }
 

@@ -22,6 +22,8 @@ pub enum Allowed {
     TexCoords,
     /// `COLOR_n`: VEC3 or VEC4 of float, or of normalized unsigned byte/short.
     Colors,
+    /// Any attribute a baked file carries over: every layout.
+    Any,
 }
 
 struct Layout {
@@ -153,6 +155,7 @@ fn check_layout(l: &Layout, allowed: Allowed, at: &str) -> Result<(), ImportErro
                     || (l.normalized
                         && matches!(l.component, ComponentType::U8 | ComponentType::U16)))
         }
+        Allowed::Any => true,
     };
     if ok {
         return Ok(());
@@ -162,6 +165,7 @@ fn check_layout(l: &Layout, allowed: Allowed, at: &str) -> Result<(), ImportErro
         Allowed::Indices => "SCALAR of unsigned byte, short or int, not normalized",
         Allowed::TexCoords => "VEC2 of float, or of (normalized) byte/short",
         Allowed::Colors => "VEC3 or VEC4 of float, or of normalized unsigned byte/short",
+        Allowed::Any => unreachable!("every layout is allowed"),
     };
     Err(ImportError::invalid(
         at,

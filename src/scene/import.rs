@@ -169,7 +169,42 @@ pub fn import_with(
             builder.add_primitive(node, mesh, &prim)?;
         }
     }
-    Ok(builder.scene)
+    let mut scene = builder.scene;
+    // A compressed document's geometry is not where its JSON says until decoded: such a
+    // file is baked from the scene alone (`bake::write_glb`).
+    let compressed = doc
+        .as_json()
+        .extensions_used
+        .iter()
+        .any(|e| e == super::meshopt::EXT || e == super::draco::EXT);
+    if !compressed {
+        let json: serde_json::Value =
+            serde_json::from_slice(json).map_err(|e| ImportError::Json(e.to_string()))?;
+        let mut room = room.saturating_sub(buffers.0.iter().map(Vec::len).sum());
+        let images = doc
+            .images()
+            .map(|image| match image.source() {
+                gltf::image::Source::Uri { uri, .. } => {
+                    let at = format!("images[{}]", image.index());
+                    let bytes = if uri.starts_with("data:") {
+                        buffers::decode_data_uri(&at, uri).ok()?
+                    } else {
+                        files.read(&at, uri, room).ok()?
+                    };
+                    room = room.checked_sub(bytes.len())?;
+                    Some(bytes)
+                }
+                gltf::image::Source::View { .. } => None,
+            })
+            .collect();
+        scene.source = Some(std::sync::Arc::new(super::Source {
+            json,
+            root: doc.into_json(),
+            buffers,
+            images,
+        }));
+    }
+    Ok(scene)
 }
 
 fn check_required(required: Vec<String>, warnings: &mut Vec<String>) -> Result<(), ImportError> {

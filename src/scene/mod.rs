@@ -17,6 +17,7 @@ mod model;
 mod nodes;
 mod primitive;
 mod relight;
+mod source;
 pub mod texture;
 
 pub use cameras::Camera;
@@ -26,3 +27,4 @@ pub use import::{import, import_with, ImportLimits};
 pub use lights::{Light, LightKind};
 pub use model::{Dropped, LocalTransform, Material, NodeInfo, Scene, Shading, Surface, Triangle};
 pub use relight::{apply_changes, ChangeError};
+pub use source::Source;

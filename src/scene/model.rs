@@ -29,6 +29,9 @@ pub struct Scene {
     pub textures: std::sync::Arc<Vec<super::texture::Texture>>,
     /// Texture coordinates and vertex colours at the triangles' corners (shared likewise).
     pub shading: std::sync::Arc<Shading>,
+    /// The input document itself, where a baked file can keep it (not for compressed
+    /// geometry): see `bake::write_asset`.
+    pub source: Option<std::sync::Arc<super::Source>>,
 }
 
 /// What the triangles' corners carry for their materials: the `TEXCOORD_n` sets the maps read

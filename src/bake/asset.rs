@@ -1,0 +1,795 @@
+//! The baked file as the input asset itself plus the light.
+//!
+//! Every object of the input document is kept at its index with its JSON as written (nodes,
+//! meshes, materials, textures, samplers, images, cameras, skins, animations, scenes,
+//! extensions, extras), and every accessor with its bytes; the buffers become the one GLB
+//! buffer (each buffer view moved with its buffer) and an image read from a file is
+//! embedded. The light is added:
+//!
+//! - Each placed mesh primitive gets `COLOR_0` (the light × exposure, clamped to [0, 1], times
+//!   the input's own `COLOR_0` where it had one, which moves to `_INPUT_COLOR_0`) and
+//!   `_RADIOSITY` (the unclamped linear exitant radiance), and a baked copy of its material
+//!   with `KHR_materials_unlit` (appended; the input material stays), so that base colour
+//!   factor × texture × `COLOR_0` shows the radiosity × exposure. An emitter's copy has a
+//!   white base colour and no base colour texture (its light is in `COLOR_0` whole).
+//! - Where the input is as fine as the elements (each of its triangles one element, or
+//!   clustered into one), the primitive keeps its own vertices and indices and the light is
+//!   the area-weighted mean of the elements around each vertex. Where it is coarser, the
+//!   primitive is the elements' faces: new vertices with every attribute interpolated from
+//!   the input triangle they lie in (`NORMAL` renormalised; `JOINTS_n`/`WEIGHTS_n` blended
+//!   per joint; morph targets likewise), the input's own vertex values exactly at its corners.
+//! - A double-sided material's surfaces get a second primitive for the back (reversed
+//!   triangles, negated normals) and their baked material is single-sided: each side shows
+//!   its own light.
+//! - A mesh placed by several nodes is baked per node: the first keeps the mesh's index, the
+//!   others get baked copies (their light differs).
+
+use std::collections::HashMap;
+
+use glam::DVec3;
+use serde_json::{json, Value};
+
+use crate::gltf_writer::GltfBuilder;
+use crate::mesh::Mesh;
+use crate::scene::texture::barycentric;
+use crate::scene::{ImportError, Material, Scene, Source};
+
+/// Barycentric weights below this are a point on the opposite edge or corner: they are
+/// ratios of areas, so the tolerance is scale-free, and 1e-9 is far above the ~1e-15
+/// rounding of a point computed on that edge and far below any real interior offset.
+const ON_EDGE: f64 = 1e-9;
+
+/// What `COLOR_0` multiplies in a viewer, per element: the light, the element's radiosity
+/// over the mean of what its baked material shows without `COLOR_0` (base colour factor ×
+/// base colour texture × the input's `COLOR_0`; white × `COLOR_0` for an emitter), 0 where
+/// that is 0.
+pub fn element_light(
+    scene: &Scene,
+    source: &Source,
+    mesh: &Mesh,
+    radiosity: &[[f64; 3]],
+) -> Vec<[f64; 3]> {
+    use rayon::prelude::*;
+    (0..mesh.elements.len())
+        .into_par_iter()
+        .map(|i| {
+            let base = mesh.element_mean(i, |t, piece| shown_base(scene, source, t, piece));
+            std::array::from_fn(|c| {
+                if base[c] > 0.0 {
+                    radiosity[i][c] / base[c]
+                } else {
+                    0.0
+                }
+            })
+        })
+        .collect()
+}
+
+/// The mean over a piece of triangle `t` of what its baked material shows before `COLOR_0`.
+fn shown_base(scene: &Scene, source: &Source, t: usize, piece: &[DVec3; 3]) -> [f64; 3] {
+    let tri = &scene.triangles[t];
+    let surface = tri.surface as usize;
+    let material = scene.material_of(tri);
+    let factor = if material.is_emitter() {
+        [1.0; 3]
+    } else if scene.kept_map(surface).is_some() {
+        scene.base_albedo(t, piece)
+    } else {
+        base_factor(source, material)
+    };
+    let colors = &scene.shading.colors;
+    if colors.is_empty() {
+        return factor;
+    }
+    // Vertex colours are linear over the triangle: their mean over the piece is their value at
+    // its centroid.
+    let centroid = (piece[0] + piece[1] + piece[2]) / 3.0;
+    let w = barycentric(&tri.vertices, centroid);
+    std::array::from_fn(|k| {
+        let c: f64 = (0..3).map(|j| w[j] * colors[3 * t + j][k] as f64).sum();
+        factor[k] * c
+    })
+}
+
+/// `baseColorFactor`'s RGB as the input wrote it (white by default).
+fn base_factor(source: &Source, material: &Material) -> [f64; 3] {
+    let factor = material.gltf_index.and_then(|m| {
+        source.json["materials"][m]["pbrMetallicRoughness"]["baseColorFactor"].as_array()
+    });
+    match factor {
+        Some(f) => std::array::from_fn(|k| f.get(k).and_then(Value::as_f64).unwrap_or(1.0)),
+        None => [1.0; 3],
+    }
+}
+
+/// Per element: radiosity, and the light [`element_light`] gives.
+pub struct Light<'a> {
+    pub radiosity: &'a [[f64; 3]],
+    pub light: &'a [[f64; 3]],
+}
+
+/// Writes the baked asset. `extras` becomes `asset.extras.hemibake`.
+pub fn write_asset(
+    scene: &Scene,
+    source: &Source,
+    mesh: &Mesh,
+    values: &Light<'_>,
+    exposure: f64,
+    extras: Value,
+) -> Result<Vec<u8>, ImportError> {
+    let mut doc = source.json.clone();
+    let bin = merged_buffers(source, &mut doc);
+    if let Some(o) = doc.as_object_mut() {
+        o.remove("buffers");
+    }
+    // `byteStride` on an accessor is a glTF 1.0 leftover that 2.0 does not define (the
+    // validator warns of it): dropped.
+    if let Some(accessors) = doc["accessors"].as_array_mut() {
+        for a in accessors.iter_mut().filter_map(Value::as_object_mut) {
+            a.remove("byteStride");
+        }
+    }
+    let mut b = GltfBuilder::from_parts(doc, bin);
+    embed_images(source, &mut b);
+    b.use_extension("KHR_materials_unlit");
+    let asset = &mut b.json_mut()["asset"];
+    if asset["extras"].is_null() {
+        asset["extras"] = json!({});
+    }
+    if let Some(e) = asset["extras"].as_object_mut() {
+        e.insert("hemibake".into(), extras);
+    }
+
+    // The faces of each surface, by side.
+    let mut faces: Vec<[Vec<(usize, usize)>; 2]> = vec![Default::default(); scene.surfaces.len()];
+    for (i, e) in mesh.elements.iter().enumerate() {
+        let back = e.twin.is_some_and(|t| (t as usize) < i);
+        let s = scene.triangles[e.triangle as usize].surface as usize;
+        for f in e.faces() {
+            faces[s][back as usize].push((f, i));
+        }
+    }
+    let mut triangles_of: Vec<Vec<usize>> = vec![Vec::new(); scene.surfaces.len()];
+    for (t, tri) in scene.triangles.iter().enumerate() {
+        triangles_of[tri.surface as usize].push(t);
+    }
+    let by_instance: HashMap<(usize, usize), usize> = scene
+        .surfaces
+        .iter()
+        .enumerate()
+        .map(|(k, s)| ((s.node, s.primitive), k))
+        .collect();
+
+    let mut materials = HashMap::new();
+    let mut claimed = std::collections::HashSet::new();
+    for node in &scene.nodes {
+        let Some(m) = source.json["nodes"][node.index]["mesh"].as_u64() else {
+            continue;
+        };
+        let m = m as usize;
+        let input = &source.json["meshes"][m];
+        let mut baked = input.clone();
+        let Some(prims) = input["primitives"].as_array() else {
+            continue;
+        };
+        let mut out = Vec::new();
+        for (p, prim) in prims.iter().enumerate() {
+            let Some(&s) = by_instance.get(&(node.index, p)) else {
+                out.push(prim.clone());
+                continue;
+            };
+            let surface = &scene.surfaces[s];
+            let material = &scene.materials[surface.material];
+            let double = !faces[s][1].is_empty();
+            let baked_material = *materials
+                .entry(surface.material)
+                .or_insert_with(|| baked_material(&mut b, source, material, double));
+            let job = Primitive {
+                scene,
+                source,
+                mesh,
+                values,
+                exposure,
+                surface: s,
+                json: prim,
+                material: baked_material,
+            };
+            let sides = if double { 2 } else { 1 };
+            let per_triangle = count_faces(&faces[s][0], mesh, scene.triangles.len());
+            let fine = triangles_of[s].iter().all(|&t| per_triangle[t] == 1);
+            for side in 0..sides {
+                let baked = if fine {
+                    job.own_vertices(&mut b, &faces[s][side], side == 1)?
+                } else {
+                    job.faces(&mut b, &faces[s][side], side == 1)?
+                };
+                out.push(baked);
+            }
+        }
+        baked["primitives"] = Value::Array(out);
+        if claimed.insert(m) {
+            b.json_mut()["meshes"][m] = baked;
+        } else {
+            let copy = b.push("meshes", baked);
+            b.json_mut()["nodes"][node.index]["mesh"] = json!(copy);
+        }
+    }
+    Ok(b.to_glb())
+}
+
+/// The faces per scene triangle among `faces`.
+fn count_faces(faces: &[(usize, usize)], mesh: &Mesh, triangles: usize) -> Vec<u32> {
+    let mut n = vec![0u32; triangles];
+    for &(f, _) in faces {
+        n[mesh.faces[f].triangle as usize] += 1;
+    }
+    n
+}
+
+/// Every buffer's bytes in one, each at an offset aligned to 16 bytes (so every accessor
+/// keeps its alignment); the buffer views are pointed at their data there.
+fn merged_buffers(source: &Source, doc: &mut Value) -> Vec<u8> {
+    let mut bin = Vec::new();
+    let mut offsets = Vec::new();
+    for (i, data) in source.buffers.0.iter().enumerate() {
+        while !bin.len().is_multiple_of(16) {
+            bin.push(0);
+        }
+        offsets.push(bin.len());
+        let declared = source.json["buffers"][i]["byteLength"]
+            .as_u64()
+            .map_or(data.len(), |n| (n as usize).min(data.len()));
+        bin.extend_from_slice(&data[..declared]);
+    }
+    if let Some(views) = doc["bufferViews"].as_array_mut() {
+        for view in views {
+            let buffer = view["buffer"].as_u64().unwrap_or(0) as usize;
+            let offset = view["byteOffset"].as_u64().unwrap_or(0) as usize;
+            view["buffer"] = json!(0);
+            view["byteOffset"] = json!(offsets.get(buffer).copied().unwrap_or(0) + offset);
+        }
+    }
+    bin
+}
+
+/// Images the input named by a URI (a file or `data:`) go into the buffer as views of their
+/// own (a GLB should not carry data URIs); images in buffer views stay as they are, and so
+/// does a URI whose bytes are no image format this knows (PNG, JPEG, KTX2, WebP).
+fn embed_images(source: &Source, b: &mut GltfBuilder) {
+    for (i, bytes) in source.images.iter().enumerate() {
+        let Some(bytes) = bytes.as_deref() else {
+            continue;
+        };
+        let Some(mime) = sniff(bytes) else {
+            continue;
+        };
+        let view = b.add_view(bytes, None);
+        let image = &mut b.json_mut()["images"][i];
+        if let Some(o) = image.as_object_mut() {
+            o.remove("uri");
+        }
+        image["bufferView"] = json!(view);
+        image["mimeType"] = json!(mime);
+    }
+}
+
+/// The media type of image bytes, from their signature.
+fn sniff(bytes: &[u8]) -> Option<&'static str> {
+    if bytes.starts_with(b"\x89PNG\r\n\x1a\n") {
+        Some("image/png")
+    } else if bytes.starts_with(&[0xFF, 0xD8, 0xFF]) {
+        Some("image/jpeg")
+    } else if bytes.starts_with(b"\xABKTX 20\xBB") {
+        Some("image/ktx2")
+    } else if bytes.len() >= 12 && &bytes[..4] == b"RIFF" && &bytes[8..12] == b"WEBP" {
+        Some("image/webp")
+    } else {
+        None
+    }
+}
+
+/// The baked copy of `material`, appended: its JSON with `KHR_materials_unlit` (an emitter's
+/// with a white base colour and no base colour texture; single-sided where its sides are
+/// baked as two primitives).
+fn baked_material(
+    b: &mut GltfBuilder,
+    source: &Source,
+    material: &Material,
+    sides_apart: bool,
+) -> usize {
+    let mut m = material
+        .gltf_index
+        .map(|i| source.json["materials"][i].clone())
+        .filter(Value::is_object)
+        .unwrap_or_else(|| json!({}));
+    if material.is_emitter() {
+        if !m["pbrMetallicRoughness"].is_object() {
+            m["pbrMetallicRoughness"] = json!({});
+        }
+        let pbr = &mut m["pbrMetallicRoughness"];
+        let alpha = pbr["baseColorFactor"][3].as_f64().unwrap_or(1.0);
+        pbr["baseColorFactor"] = json!([1.0, 1.0, 1.0, alpha]);
+        if let Some(o) = pbr.as_object_mut() {
+            o.remove("baseColorTexture");
+        }
+    }
+    if sides_apart {
+        if let Some(o) = m.as_object_mut() {
+            o.remove("doubleSided");
+        }
+    }
+    if !m["extensions"].is_object() {
+        m["extensions"] = json!({});
+    }
+    m["extensions"]["KHR_materials_unlit"] = json!({});
+    b.push("materials", m)
+}
+
+/// One placed primitive being baked.
+struct Primitive<'a> {
+    scene: &'a Scene,
+    source: &'a Source,
+    mesh: &'a Mesh,
+    values: &'a Light<'a>,
+    exposure: f64,
+    surface: usize,
+    /// The input primitive's JSON.
+    json: &'a Value,
+    /// The baked material's index.
+    material: usize,
+}
+
+/// Per output vertex: area-weighted sums of radiosity and light, and the area.
+type Sums = ([f64; 3], [f64; 3], f64);
+
+impl Primitive<'_> {
+    fn at(&self) -> String {
+        let s = &self.scene.surfaces[self.surface];
+        format!("meshes[{}].primitives[{}]", s.mesh, s.primitive)
+    }
+
+    /// The input's attributes, by name.
+    fn attributes(&self) -> Vec<(String, usize)> {
+        self.json["attributes"]
+            .as_object()
+            .map(|o| {
+                o.iter()
+                    .filter_map(|(k, v)| Some((k.clone(), v.as_u64()? as usize)))
+                    .collect()
+            })
+            .unwrap_or_default()
+    }
+
+    /// Accessor `index` as `vertices` elements; an accessor of another count is an error
+    /// naming it.
+    fn read(
+        &self,
+        index: usize,
+        vertices: usize,
+        what: &str,
+    ) -> Result<(Vec<f64>, usize), ImportError> {
+        let at = format!("{}.{what}", self.at());
+        let (data, dims) = self.source.read(index, vertices as u64, &at)?;
+        if data.len() != vertices * dims {
+            return Err(ImportError::invalid(
+                at,
+                format!(
+                    "accessors[{index}] has {} elements for {vertices} vertices",
+                    data.len() / dims.max(1)
+                ),
+            ));
+        }
+        Ok((data, dims))
+    }
+
+    /// The input vertices at scene triangle `t`'s corners, in its corner order.
+    fn corners(&self, tris: &[[u32; 3]], t: usize) -> [u32; 3] {
+        let [a, b, c] = tris[self.scene.triangles[t].index as usize];
+        if self.scene.surfaces[self.surface].mirrored {
+            [a, c, b]
+        } else {
+            [a, b, c]
+        }
+    }
+
+    fn add(&self, sums: &mut Sums, area: f64, e: usize) {
+        for k in 0..3 {
+            sums.0[k] += area * self.values.radiosity[e][k];
+            sums.1[k] += area * self.values.light[e][k];
+        }
+        sums.2 += area;
+    }
+
+    /// `COLOR_0` (light × exposure × the input's colour, clamped) and `_RADIOSITY`, added to
+    /// `prim`'s attributes; the input's `COLOR_0` (as `colour`: its values per output vertex
+    /// and their component count) moves to `_INPUT_COLOR_0` when `input` names its accessor.
+    fn add_light(
+        &self,
+        b: &mut GltfBuilder,
+        prim: &mut Value,
+        sums: &[Sums],
+        colour: Option<(&[f64], usize)>,
+        input: Option<Value>,
+    ) {
+        let dims = colour.map_or(3, |(_, d)| d);
+        let mut out = Vec::with_capacity(sums.len() * dims);
+        let mut raw = Vec::with_capacity(sums.len() * 3);
+        for (v, (r, l, w)) in sums.iter().enumerate() {
+            let of = |x: f64| if *w > 0.0 { x / w } else { 0.0 };
+            for k in 0..dims {
+                let c = colour.map_or(1.0, |(c, d)| c[v * d + k]);
+                out.push(if k < 3 {
+                    (of(l[k]) * self.exposure * c).clamp(0.0, 1.0) as f32
+                } else {
+                    c as f32
+                });
+            }
+            raw.extend(r.iter().map(|&x| of(x) as f32));
+        }
+        let colour = b.add_floats(&out, dims, false);
+        let raw = b.add_floats(&raw, 3, false);
+        let attributes = &mut prim["attributes"];
+        if let Some(old) = input {
+            attributes["_INPUT_COLOR_0"] = old;
+        }
+        attributes["COLOR_0"] = json!(colour);
+        attributes["_RADIOSITY"] = json!(raw);
+        prim["material"] = json!(self.material);
+    }
+
+    /// The input's own vertices and triangles, with the light of the faces around each
+    /// vertex; for the back (`back`), the triangles reversed and the normals negated.
+    fn own_vertices(
+        &self,
+        b: &mut GltfBuilder,
+        faces: &[(usize, usize)],
+        back: bool,
+    ) -> Result<Value, ImportError> {
+        let s = &self.scene.surfaces[self.surface];
+        let (n, tris) = self.source.triangles(s.mesh, s.primitive)?;
+        let mut sums: Vec<Sums> = vec![([0.0; 3], [0.0; 3], 0.0); n];
+        for &(f, e) in faces {
+            let face = &self.mesh.faces[f];
+            let t = face.triangle as usize;
+            let k = self.corners(&tris, t);
+            for &v in &face.vertices {
+                let w = barycentric(
+                    &self.scene.triangles[t].vertices,
+                    self.mesh.positions[v as usize],
+                );
+                let j = argmax(&w);
+                self.add(&mut sums[k[j] as usize], face.area, e);
+            }
+        }
+        let mut prim = self.json.clone();
+        let attributes = self.attributes();
+        let input = attributes
+            .iter()
+            .find(|(k, _)| k == "COLOR_0")
+            .map(|&(_, a)| a);
+        let colour = input
+            .map(|a| self.read(a, n, "attributes.COLOR_0"))
+            .transpose()?;
+        self.add_light(
+            b,
+            &mut prim,
+            &sums,
+            colour.as_ref().map(|(c, d)| (c.as_slice(), *d)),
+            input.map(|a| json!(a)),
+        );
+        if back {
+            let reversed: Vec<u32> = tris.iter().flat_map(|&[a, b, c]| [a, c, b]).collect();
+            prim["indices"] = json!(b.add_indices(&reversed));
+            if let Some(o) = prim.as_object_mut() {
+                o.remove("mode");
+            }
+            for (name, a) in &attributes {
+                if name == "NORMAL" {
+                    let (mut data, _) = self.read(*a, n, "attributes.NORMAL")?;
+                    data.iter_mut().for_each(|x| *x = -*x);
+                    prim["attributes"]["NORMAL"] = json!(b.add_floats(&to_f32(&data), 3, false));
+                }
+            }
+            if let Some(targets) = self.json["targets"].as_array() {
+                for (i, target) in targets.iter().enumerate() {
+                    if let Some(a) = target["NORMAL"].as_u64() {
+                        let (mut data, _) = self.read(a as usize, n, "targets.NORMAL")?;
+                        data.iter_mut().for_each(|x| *x = -*x);
+                        prim["targets"][i]["NORMAL"] =
+                            json!(b.add_floats(&to_f32(&data), 3, false));
+                    }
+                }
+            }
+        }
+        Ok(prim)
+    }
+
+    /// The elements' faces as the primitive: vertices where faces meet in one input triangle,
+    /// edge or corner, every attribute interpolated there from the input triangle.
+    fn faces(
+        &self,
+        b: &mut GltfBuilder,
+        faces: &[(usize, usize)],
+        back: bool,
+    ) -> Result<Value, ImportError> {
+        let s = &self.scene.surfaces[self.surface];
+        let (n, tris) = self.source.triangles(s.mesh, s.primitive)?;
+        // Per output vertex: its input corners and their weights.
+        let mut verts: Vec<([u32; 3], [f64; 3])> = Vec::new();
+        let mut keys: HashMap<(u32, [u32; 3]), u32> = HashMap::new();
+        let mut sums: Vec<Sums> = Vec::new();
+        let mut indices = Vec::with_capacity(3 * faces.len());
+        for &(f, e) in faces {
+            let face = &self.mesh.faces[f];
+            let t = face.triangle as usize;
+            let k = self.corners(&tris, t);
+            let mut local = [0u32; 3];
+            for (c, &v) in face.vertices.iter().enumerate() {
+                let p = self.mesh.positions[v as usize];
+                let w = clean(barycentric(&self.scene.triangles[t].vertices, p));
+                let mut support = [u32::MAX; 3];
+                for j in 0..3 {
+                    if w[j] > 0.0 {
+                        support[j] = k[j];
+                    }
+                }
+                support.sort_unstable();
+                let next = verts.len() as u32;
+                let id = *keys.entry((v, support)).or_insert_with(|| {
+                    verts.push((k, w));
+                    sums.push(([0.0; 3], [0.0; 3], 0.0));
+                    next
+                });
+                self.add(&mut sums[id as usize], face.area, e);
+                local[c] = id;
+            }
+            if s.mirrored {
+                local.swap(1, 2);
+            }
+            indices.extend(local);
+        }
+        let mut prim = self.json.clone();
+        let mut attributes = serde_json::Map::new();
+        let mut colour = None;
+        let mut skin: Vec<SkinSet> = Vec::new();
+        for (name, a) in self.attributes() {
+            let what = format!("attributes.{name}");
+            if let Some(set) = name
+                .strip_prefix("JOINTS_")
+                .or(name.strip_prefix("WEIGHTS_"))
+            {
+                let Ok(set) = set.parse::<u32>() else {
+                    continue;
+                };
+                let (data, dims) = self.read(a, n, &what)?;
+                if dims != 4 {
+                    return Err(ImportError::invalid(
+                        format!("{}.{what}", self.at()),
+                        "is not VEC4",
+                    ));
+                }
+                let k = match skin.iter().position(|(s, _)| *s == set) {
+                    Some(k) => k,
+                    None => {
+                        skin.push((set, Default::default()));
+                        skin.len() - 1
+                    }
+                };
+                if name.starts_with("JOINTS_") {
+                    skin[k].1 .0 = data;
+                } else {
+                    skin[k].1 .1 = data;
+                }
+                continue;
+            }
+            let (data, dims) = self.read(a, n, &what)?;
+            let smooth = name == "POSITION"
+                || !name.starts_with('_')
+                || self.source.root.accessors[a].normalized
+                || matches!(
+                    self.source.root.accessors[a].component_type,
+                    gltf::json::validation::Checked::Valid(
+                        gltf::json::accessor::GenericComponentType(
+                            gltf::json::accessor::ComponentType::F32
+                        )
+                    )
+                );
+            let mut out = interpolate(&verts, &data, dims, smooth);
+            match name.as_str() {
+                "NORMAL" => unit_vectors(&mut out, 3, 3, if back { -1.0 } else { 1.0 }),
+                "TANGENT" => {
+                    // xyz renormalised; the handedness w is the nearest corner's.
+                    let nearest = interpolate(&verts, &data, dims, false);
+                    unit_vectors(&mut out, 4, 3, 1.0);
+                    for (o, w) in out.chunks_exact_mut(4).zip(nearest.chunks_exact(4)) {
+                        o[3] = w[3];
+                    }
+                }
+                "COLOR_0" => {
+                    attributes.insert(
+                        "_INPUT_COLOR_0".into(),
+                        json!(b.add_floats(&to_f32(&out), dims, false)),
+                    );
+                    colour = Some((out, dims));
+                    continue;
+                }
+                _ => {}
+            }
+            attributes.insert(
+                name.clone(),
+                json!(b.add_floats(&to_f32(&out), dims, name == "POSITION")),
+            );
+        }
+        for (set, (joints, weights)) in &skin {
+            if joints.len() != 4 * n || weights.len() != 4 * n {
+                return Err(ImportError::invalid(
+                    format!("{}.attributes.JOINTS_{set}", self.at()),
+                    "has no WEIGHTS_n of the same set (or the other way round)",
+                ));
+            }
+        }
+        if !skin.is_empty() {
+            let (j, w) = blend_skin(&verts, &skin);
+            let sets = skin.len();
+            for (k, (set, _)) in skin.iter().enumerate() {
+                let joints: Vec<u16> = (0..verts.len())
+                    .flat_map(|v| j[(v * sets + k) * 4..(v * sets + k) * 4 + 4].to_vec())
+                    .collect();
+                let weights: Vec<f32> = (0..verts.len())
+                    .flat_map(|v| w[(v * sets + k) * 4..(v * sets + k) * 4 + 4].to_vec())
+                    .collect();
+                attributes.insert(format!("JOINTS_{set}"), json!(b.add_u16s(&joints, 4)));
+                attributes.insert(
+                    format!("WEIGHTS_{set}"),
+                    json!(b.add_floats(&weights, 4, false)),
+                );
+            }
+        }
+        prim["attributes"] = Value::Object(attributes);
+        if let Some(targets) = self.json["targets"].as_array() {
+            let mut out = Vec::new();
+            for target in targets {
+                let mut t = serde_json::Map::new();
+                for (name, a) in target.as_object().into_iter().flatten() {
+                    let Some(a) = a.as_u64() else { continue };
+                    let (data, dims) = self.read(a as usize, n, &format!("targets.{name}"))?;
+                    let mut d = interpolate(&verts, &data, dims, true);
+                    if name == "NORMAL" && back {
+                        d.iter_mut().for_each(|x| *x = -*x);
+                    }
+                    t.insert(
+                        name.clone(),
+                        json!(b.add_floats(&to_f32(&d), dims, name == "POSITION")),
+                    );
+                }
+                out.push(Value::Object(t));
+            }
+            prim["targets"] = Value::Array(out);
+        }
+        prim["indices"] = json!(b.add_indices(&indices));
+        if let Some(o) = prim.as_object_mut() {
+            o.remove("mode");
+        }
+        let input = colour
+            .is_some()
+            .then(|| prim["attributes"]["_INPUT_COLOR_0"].clone());
+        if let Some(o) = prim["attributes"].as_object_mut() {
+            o.remove("_INPUT_COLOR_0");
+        }
+        self.add_light(
+            b,
+            &mut prim,
+            &sums,
+            colour.as_ref().map(|(c, d)| (c.as_slice(), *d)),
+            input,
+        );
+        Ok(prim)
+    }
+}
+
+fn argmax(w: &[f64; 3]) -> usize {
+    (0..3).fold(0, |best, j| if w[j] > w[best] { j } else { best })
+}
+
+/// Weights below [`ON_EDGE`] set to 0, the rest renormalised (and clamped into [0, 1]).
+fn clean(w: [f64; 3]) -> [f64; 3] {
+    let w = w.map(|x| if x < ON_EDGE { 0.0 } else { x.min(1.0) });
+    let sum: f64 = w.iter().sum();
+    if sum > 0.0 {
+        w.map(|x| x / sum)
+    } else {
+        [1.0, 0.0, 0.0]
+    }
+}
+
+/// Per output vertex, its corners' values weighted (`smooth`) or the nearest corner's.
+fn interpolate(
+    verts: &[([u32; 3], [f64; 3])],
+    data: &[f64],
+    dims: usize,
+    smooth: bool,
+) -> Vec<f64> {
+    let mut out = Vec::with_capacity(verts.len() * dims);
+    for (k, w) in verts {
+        let nearest = argmax(w);
+        for d in 0..dims {
+            let at = |j: usize| data[k[j] as usize * dims + d];
+            out.push(if smooth && w[nearest] < 1.0 {
+                (0..3).filter(|&j| w[j] > 0.0).map(|j| w[j] * at(j)).sum()
+            } else {
+                at(nearest)
+            });
+        }
+    }
+    out
+}
+
+/// Normalises the first `n` components of each `stride`-wide element, times `sign`.
+fn unit_vectors(data: &mut [f64], stride: usize, n: usize, sign: f64) {
+    for e in data.chunks_exact_mut(stride) {
+        let len = e[..n].iter().map(|x| x * x).sum::<f64>().sqrt();
+        if len > 0.0 {
+            e[..n].iter_mut().for_each(|x| *x *= sign / len);
+        }
+    }
+}
+
+/// One skin set of an input primitive: `n` of `JOINTS_n`/`WEIGHTS_n`, and their values per
+/// input vertex (4 each).
+type SkinSet = (u32, (Vec<f64>, Vec<f64>));
+
+/// Joints and weights per output vertex for the skin sets given (`(set, (joints, weights))`
+/// per input vertex): a vertex at an input corner keeps that corner's; elsewhere each joint's
+/// weight is the barycentric blend of its weights at the corners, the heaviest `4 × sets`
+/// kept and renormalised. Laid out `[(vertex × sets + set) × 4 + slot]`.
+fn blend_skin(
+    verts: &[([u32; 3], [f64; 3])],
+    skin: &[SkinSet],
+) -> (Vec<u16>, Vec<f32>) {
+    let sets = skin.len();
+    let mut joints = Vec::with_capacity(verts.len() * sets * 4);
+    let mut weights = Vec::with_capacity(verts.len() * sets * 4);
+    for (k, w) in verts {
+        let nearest = argmax(w);
+        if w[nearest] >= 1.0 {
+            let v = k[nearest] as usize;
+            for (_, (j, wt)) in skin {
+                joints.extend(j[4 * v..4 * v + 4].iter().map(|&x| x as u16));
+                weights.extend(wt[4 * v..4 * v + 4].iter().map(|&x| x as f32));
+            }
+            continue;
+        }
+        let mut total: Vec<(u16, f64)> = Vec::new();
+        for c in 0..3 {
+            if w[c] <= 0.0 {
+                continue;
+            }
+            let v = k[c] as usize;
+            for (_, (j, wt)) in skin {
+                for slot in 0..4 {
+                    let (joint, weight) = (j[4 * v + slot] as u16, wt[4 * v + slot] * w[c]);
+                    if weight <= 0.0 {
+                        continue;
+                    }
+                    match total.iter_mut().find(|(x, _)| *x == joint) {
+                        Some(t) => t.1 += weight,
+                        None => total.push((joint, weight)),
+                    }
+                }
+            }
+        }
+        total.sort_by(|a, b| b.1.total_cmp(&a.1));
+        total.truncate(4 * sets);
+        let sum: f64 = total.iter().map(|t| t.1).sum();
+        for slot in 0..4 * sets {
+            let (j, wt) = total.get(slot).copied().unwrap_or((0, 0.0));
+            joints.push(j);
+            weights.push(if sum > 0.0 { (wt / sum) as f32 } else { 0.0 });
+        }
+    }
+    (joints, weights)
+}
+
+fn to_f32(data: &[f64]) -> Vec<f32> {
+    data.iter().map(|&x| x as f32).collect()
+}
