@@ -288,7 +288,8 @@ fn sniff(bytes: &[u8]) -> Option<&'static str> {
     }
 }
 
-/// The baked copy of `material`, appended: its JSON with `KHR_materials_unlit` (an emitter's
+/// The baked copy of `material`, appended: its JSON with `KHR_materials_unlit` as its only
+/// extension (an emitter's
 /// with a white base colour and no base colour texture; single-sided where its sides are
 /// baked as two primitives).
 fn baked_material(
@@ -318,10 +319,9 @@ fn baked_material(
             o.remove("doubleSided");
         }
     }
-    if !m["extensions"].is_object() {
-        m["extensions"] = json!({});
-    }
-    m["extensions"]["KHR_materials_unlit"] = json!({});
+    // Unlit alone: the light already holds what other material extensions would add
+    // (emission strength, sheen, …), and the validator warns of any beside it.
+    m["extensions"] = json!({"KHR_materials_unlit": {}});
     b.push("materials", m)
 }
 
@@ -596,11 +596,11 @@ impl Primitive<'_> {
                 );
             let mut out = interpolate(&verts, &data, dims, smooth);
             match name.as_str() {
-                "NORMAL" => unit_vectors(&mut out, 3, 3, if back { -1.0 } else { 1.0 }),
+                "NORMAL" => unit_vectors(&verts, &mut out, 3, if back { -1.0 } else { 1.0 }),
                 "TANGENT" => {
                     // xyz renormalised; the handedness w is the nearest corner's.
                     let nearest = interpolate(&verts, &data, dims, false);
-                    unit_vectors(&mut out, 4, 3, 1.0);
+                    unit_vectors(&verts, &mut out, 4, 1.0);
                     for (o, w) in out.chunks_exact_mut(4).zip(nearest.chunks_exact(4)) {
                         o[3] = w[3];
                     }
@@ -724,13 +724,17 @@ fn interpolate(
     out
 }
 
-/// Normalises the first `n` components of each `stride`-wide element, times `sign`.
-fn unit_vectors(data: &mut [f64], stride: usize, n: usize, sign: f64) {
-    for e in data.chunks_exact_mut(stride) {
-        let len = e[..n].iter().map(|x| x * x).sum::<f64>().sqrt();
-        if len > 0.0 {
-            e[..n].iter_mut().for_each(|x| *x *= sign / len);
-        }
+/// Normalises the xyz of each `stride`-wide element that was interpolated (a vertex at an
+/// input corner keeps that corner's value as written), then multiplies it by `sign`.
+fn unit_vectors(verts: &[([u32; 3], [f64; 3])], data: &mut [f64], stride: usize, sign: f64) {
+    for (e, (_, w)) in data.chunks_exact_mut(stride).zip(verts) {
+        let len = e[..3].iter().map(|x| x * x).sum::<f64>().sqrt();
+        let scale = if w[argmax(w)] < 1.0 && len > 0.0 {
+            1.0 / len
+        } else {
+            1.0
+        };
+        e[..3].iter_mut().for_each(|x| *x *= sign * scale);
     }
 }
 
@@ -742,10 +746,7 @@ type SkinSet = (u32, (Vec<f64>, Vec<f64>));
 /// per input vertex): a vertex at an input corner keeps that corner's; elsewhere each joint's
 /// weight is the barycentric blend of its weights at the corners, the heaviest `4 × sets`
 /// kept and renormalised. Laid out `[(vertex × sets + set) × 4 + slot]`.
-fn blend_skin(
-    verts: &[([u32; 3], [f64; 3])],
-    skin: &[SkinSet],
-) -> (Vec<u16>, Vec<f32>) {
+fn blend_skin(verts: &[([u32; 3], [f64; 3])], skin: &[SkinSet]) -> (Vec<u16>, Vec<f32>) {
     let sets = skin.len();
     let mut joints = Vec::with_capacity(verts.len() * sets * 4);
     let mut weights = Vec::with_capacity(verts.len() * sets * 4);

@@ -34,8 +34,8 @@ impl GltfBuilder {
         self.bin.len()
     }
 
-    /// A float accessor of `dims` components per element (`type` SCALAR, VEC2, VEC3 or
-    /// VEC4), with `min`/`max` where `bounds` asks for them (POSITION requires them).
+    /// A float accessor of `dims` components per element (`type` SCALAR, VEC2, VEC3, VEC4,
+    /// MAT3 for 9 or MAT4 for 16), with `min`/`max` where `bounds` asks for them (POSITION requires them).
     pub fn add_floats(&mut self, data: &[f32], dims: usize, bounds: bool) -> usize {
         let bytes: Vec<u8> = data.iter().flat_map(|f| f.to_le_bytes()).collect();
         let view = self.add_view(&bytes, Some(ARRAY_BUFFER));
@@ -184,7 +184,9 @@ fn vector_type(dims: usize) -> &'static str {
         1 => "SCALAR",
         2 => "VEC2",
         3 => "VEC3",
-        _ => "VEC4",
+        4 => "VEC4",
+        9 => "MAT3",
+        _ => "MAT4",
     }
 }
 
