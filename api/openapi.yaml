@@ -244,6 +244,16 @@ paths:
       tags: [jobs]
       operationId: getResult
       summary: The baked .glb (output=gltf) or the solution JSON (output=json).
+      description: >-
+        The baked .glb is the uploaded asset itself plus the light: every object of the input
+        at its index with its JSON as written and every accessor with its data (buffers merged
+        into the GLB buffer, images embedded); each placed primitive gains COLOR_0 (light ×
+        exposure, clamped to [0, 1]) and _RADIOSITY (linear exitant radiance) under a baked
+        KHR_materials_unlit copy of its material (appended), so that base colour factor ×
+        texture × COLOR_0 shows the radiosity × exposure; on the input's own vertices where it
+        is as fine as the elements, else on the elements' faces with the input's attributes
+        interpolated. An input with compressed geometry (meshopt, Draco) is baked from its
+        scene alone. See the README's Baking section.
       responses:
         "200":
           description: The result.

@@ -142,9 +142,9 @@ impl Doc {
             for s in 0..n {
                 let at = ioff + s * isize;
                 let target = decode(&ibytes[at..at + isize], ic) as usize;
-                for k in 0..dims {
+                for (k, x) in out[target].iter_mut().enumerate() {
                     let at = voff + (s * dims + k) * size;
-                    out[target][k] = decode(&vbytes[at..at + size], component);
+                    *x = decode(&vbytes[at..at + size], component);
                 }
             }
         }

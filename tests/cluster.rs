@@ -99,6 +99,7 @@ fn a_dense_bake_comes_back_on_its_own_triangles() {
         }
     }
     assert_eq!(triangles, scene.triangles.len());
-    // Two squares of 25 × 25 grid vertices each: nothing re-tessellated.
-    assert_eq!(vertices, 2 * 25 * 25);
+    // The input's own vertices (four per grid cell, as `gridded` writes them): nothing
+    // re-tessellated, nothing welded.
+    assert_eq!(vertices, 2 * 24 * 24 * 4);
 }

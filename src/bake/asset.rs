@@ -149,6 +149,13 @@ pub fn write_asset(
             faces[s][back as usize].push((f, i));
         }
     }
+    // Front faces per scene triangle: 1 where the input triangle is one element's face.
+    let mut per_triangle = vec![0u32; scene.triangles.len()];
+    for side in &faces {
+        for &(f, _) in &side[0] {
+            per_triangle[mesh.faces[f].triangle as usize] += 1;
+        }
+    }
     let mut triangles_of: Vec<Vec<usize>> = vec![Vec::new(); scene.surfaces.len()];
     for (t, tri) in scene.triangles.iter().enumerate() {
         triangles_of[tri.surface as usize].push(t);
@@ -195,7 +202,6 @@ pub fn write_asset(
                 material: baked_material,
             };
             let sides = if double { 2 } else { 1 };
-            let per_triangle = count_faces(&faces[s][0], mesh, scene.triangles.len());
             let fine = triangles_of[s].iter().all(|&t| per_triangle[t] == 1);
             for side in 0..sides {
                 let baked = if fine {
@@ -215,15 +221,6 @@ pub fn write_asset(
         }
     }
     Ok(b.to_glb())
-}
-
-/// The faces per scene triangle among `faces`.
-fn count_faces(faces: &[(usize, usize)], mesh: &Mesh, triangles: usize) -> Vec<u32> {
-    let mut n = vec![0u32; triangles];
-    for &(f, _) in faces {
-        n[mesh.faces[f].triangle as usize] += 1;
-    }
-    n
 }
 
 /// Every buffer's bytes in one, each at an offset aligned to 16 bytes (so every accessor

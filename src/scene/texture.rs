@@ -519,11 +519,13 @@ pub fn wrap_of(texture: &gltf::Texture<'_>) -> [Wrap; 2] {
 }
 
 impl super::Scene {
-    /// Heap held by the scene's textures and the corner data its materials read.
+    /// Heap held by the scene's textures, the corner data its materials read, and the input
+    /// document it keeps for the baked file.
     pub fn appearance_bytes(&self) -> u64 {
         let texels: usize = self.textures.iter().map(Texture::texel_count).sum();
         let sh = &self.shading;
-        (12 * texels + 8 * sh.uv.len() + 12 * sh.colors.len() + sh.mapped.len()) as u64
+        let source = self.source.as_ref().map_or(0, |s| s.bytes());
+        (12 * texels + 8 * sh.uv.len() + 12 * sh.colors.len() + sh.mapped.len()) as u64 + source
     }
 
     /// The base colour map a baked file keeps on surface `s`: its material's, where the
