@@ -39,20 +39,38 @@ use crate::scene::{ImportError, Material, Scene, Source};
 /// rounding of a point computed on that edge and far below any real interior offset.
 const ON_EDGE: f64 = 1e-9;
 
-/// What `COLOR_0` multiplies in a viewer, per element: the light, the element's radiosity
-/// over the mean of what its baked material shows without `COLOR_0` (base colour factor ×
-/// base colour texture × the input's `COLOR_0`; white × `COLOR_0` for an emitter), 0 where
-/// that is 0.
+/// What `COLOR_0` multiplies in a viewer, per element: the light, such that the baked
+/// material's base (base colour factor × base colour texture × the input's `COLOR_0`; white ×
+/// `COLOR_0` for an emitter) times it is the radiosity.
+///
+/// Where a non-emitter's metallic factor is constant over it (no metallic-roughness texture),
+/// radiosity is `base × (1 − metallic) × E / π`, so the light is `(1 − metallic) E / π` exactly,
+/// from the element's irradiance `E`, point by point and without sampling its textures again.
+/// Otherwise it is the element's radiosity over the mean of the base under it (0 where that
+/// is 0).
 pub fn element_light(
     scene: &Scene,
     source: &Source,
     mesh: &Mesh,
     radiosity: &[[f64; 3]],
+    irradiance: &[[f64; 3]],
 ) -> Vec<[f64; 3]> {
     use rayon::prelude::*;
     (0..mesh.elements.len())
         .into_par_iter()
         .map(|i| {
+            let tri = &scene.triangles[mesh.elements[i].triangle as usize];
+            let surface = tri.surface as usize;
+            let material = scene.material_of(tri);
+            let metal_map = material
+                .maps
+                .as_deref()
+                .is_some_and(|m| m.metallic_roughness.is_some())
+                && scene.shading.mapped.get(surface).copied().unwrap_or(false);
+            if !material.is_emitter() && !metal_map {
+                let diffuse = 1.0 - metallic(source, material);
+                return irradiance[i].map(|e| diffuse * e / std::f64::consts::PI);
+            }
             let base = mesh.element_mean(i, |t, piece| shown_base(scene, source, t, piece));
             std::array::from_fn(|c| {
                 if base[c] > 0.0 {
@@ -63,6 +81,20 @@ pub fn element_light(
             })
         })
         .collect()
+}
+
+/// `metallicFactor` as the importer read it (1 by default, and for the default material).
+fn metallic(source: &Source, material: &Material) -> f64 {
+    if let Some(maps) = material.maps.as_deref() {
+        return maps.metallic;
+    }
+    material
+        .gltf_index
+        .and_then(|m| {
+            source.json["materials"][m]["pbrMetallicRoughness"]["metallicFactor"].as_f64()
+        })
+        .unwrap_or(1.0)
+        .clamp(0.0, 1.0)
 }
 
 /// The mean over a piece of triangle `t` of what its baked material shows before `COLOR_0`.

@@ -32,12 +32,13 @@ pub fn exposure_scale(
     scene: &Scene,
     mesh: &Mesh,
     radiosity: &[[f64; 3]],
+    irradiance: &[[f64; 3]],
 ) -> f64 {
     match exposure {
         Exposure::Fixed(k) => k,
         Exposure::Auto => {
             if let Some(source) = &scene.source {
-                let light = element_light(scene, source, mesh, radiosity);
+                let light = element_light(scene, source, mesh, radiosity, irradiance);
                 return auto_exposure(scene, mesh, radiosity, &light);
             }
             let textured = (0..scene.surfaces.len()).any(|s| scene.kept_map(s).is_some());
@@ -138,7 +139,8 @@ pub fn run_summary(params: &SolveParams, solved: &Solved, exposure: f64) -> serd
 pub fn bake_glb(scene: &Scene, params: &SolveParams, solved: &Solved) -> Vec<u8> {
     let radiosity = &solved.solution.radiosity;
     if let Some(source) = &scene.source {
-        let light = element_light(scene, source, &solved.mesh, radiosity);
+        let irradiance = &solved.solution.irradiance;
+        let light = element_light(scene, source, &solved.mesh, radiosity, irradiance);
         let exposure = match params.exposure {
             Exposure::Fixed(k) => k,
             Exposure::Auto => auto_exposure(scene, &solved.mesh, radiosity, &light),
@@ -195,7 +197,13 @@ pub fn write_solution_json(
     let s = &solved.solution;
     let records = element_records(scene, &solved.mesh);
     let surfaces = surface_means(scene, &solved.mesh, &s.radiosity, &s.irradiance);
-    let exposure = exposure_scale(params.exposure, scene, &solved.mesh, &s.radiosity);
+    let exposure = exposure_scale(
+        params.exposure,
+        scene,
+        &solved.mesh,
+        &s.radiosity,
+        &s.irradiance,
+    );
     let doc = Document {
         method: params.method,
         resolution: params.resolution,
