@@ -203,12 +203,18 @@ fn triangles(glb: &[u8]) -> Result<Vec<Tri>, PreviewError> {
                 Some(i) => i.into_u32().collect(),
                 None => (0..pos.len() as u32).collect(),
             };
+            // Strips and fans as glTF assembles them; points and lines are not drawn.
+            let tris = crate::scene::assemble(
+                prim.mode(),
+                Some(idx),
+                pos.len().min(col.len()),
+                "a baked primitive",
+                &mut Vec::new(),
+            )
+            .map_err(|e| bad(&e))?;
             let double_sided = prim.material().double_sided();
-            for t in idx.chunks_exact(3) {
-                let v = [0, 1, 2].map(|k| t[k] as usize);
-                if v.iter().any(|&i| i >= pos.len() || i >= col.len()) {
-                    return Err(PreviewError::Baked("an index beyond its positions".into()));
-                }
+            for t in tris {
+                let v = t.map(|k| k as usize);
                 out.push(Tri {
                     p: v.map(|i| pos[i]),
                     c: v.map(|i| col[i]),

@@ -26,5 +26,6 @@ pub use files::Files;
 pub use import::{import, import_with, ImportLimits};
 pub use lights::{Light, LightKind};
 pub use model::{Dropped, LocalTransform, Material, NodeInfo, Scene, Shading, Surface, Triangle};
+pub(crate) use primitive::assemble;
 pub use relight::{apply_changes, ChangeError};
 pub use source::Source;
