@@ -252,8 +252,8 @@ paths:
         KHR_materials_unlit copy of its material (appended), so that base colour factor ×
         texture × COLOR_0 shows the radiosity × exposure; on the input's own vertices where it
         is as fine as the elements, else on the elements' faces with the input's attributes
-        interpolated. An input with compressed geometry (meshopt, Draco) is baked from its
-        scene alone. See the README's Baking section.
+        interpolated. Compressed geometry (meshopt, Draco) comes back decoded. See the
+        README's Baking section.
       responses:
         "200":
           description: The result.

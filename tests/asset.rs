@@ -219,7 +219,7 @@ fn assert_keeps_the_asset(name: &str, input: &Doc, output: &Doc) -> Vec<(usize, 
         "extras",
         "extensionsRequired",
     ] {
-        assert_eq!(i[key], o[key], "{name}: {key}");
+        assert_eq!(i.get(key), o.get(key), "{name}: {key}");
     }
     assert_eq!(
         without(&i["asset"], &["extras"]),
@@ -682,4 +682,71 @@ fn an_instanced_mesh_is_baked_per_placement() {
     };
     let (near, far) = (mean(tile), mean(copy));
     assert!(near > 3.0 * far && far > 0.0, "near {near}, far {far}");
+}
+
+/// A compressed asset (meshopt from gltfpack and glTF-Transform, Draco from glTF-Transform)
+/// comes back whole and plain: no view, primitive or list names a compression extension any
+/// more, every accessor holds the values the importer decoded, and every other object is
+/// kept as written.
+#[test]
+fn a_compressed_asset_comes_back_decoded() {
+    let data = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data");
+    let mut files = Vec::new();
+    for dir in ["khronos/meshopt", "khronos/draco", "meshopt", "draco"] {
+        for e in std::fs::read_dir(data.join(dir)).unwrap() {
+            let p = e.unwrap().path();
+            let name = p.file_name().unwrap().to_str().unwrap().to_string();
+            if name.ends_with(".glb") && !name.contains(".decoded") {
+                files.push((format!("{}-{name}", dir.replace('/', "-")), p));
+            }
+        }
+    }
+    files.sort();
+    assert!(files.len() >= 28, "{} files", files.len());
+    for (name, path) in files {
+        let bytes = std::fs::read(&path).unwrap();
+        let (glb, scene, _) = bake(&bytes, &[("quality", "draft")]);
+        let source = scene.source.as_ref().unwrap();
+        keep_for_validation(name.trim_end_matches(".glb"), &glb);
+        let (i, o) = (Doc::read(&bytes), Doc::read(&glb));
+        let text = serde_json::to_string(&o.json).unwrap();
+        assert!(
+            !text.contains("EXT_meshopt_compression") && !text.contains("KHR_draco_mesh"),
+            "{name}: still compressed"
+        );
+        for key in [
+            "scene",
+            "scenes",
+            "cameras",
+            "skins",
+            "animations",
+            "textures",
+        ] {
+            assert_eq!(i.json.get(key), o.json.get(key), "{name}: {key}");
+        }
+        let materials = i.array("materials");
+        assert_eq!(
+            &o.array("materials")[..materials.len()],
+            materials,
+            "{name}"
+        );
+        for (k, n) in i.array("nodes").iter().enumerate() {
+            assert_eq!(
+                without(n, &["mesh"]),
+                without(&o.json["nodes"][k], &["mesh"])
+            );
+        }
+        for k in 0..i.array("accessors").len() {
+            let (decoded, dims) = source.read(k, u32::MAX as u64, &name).unwrap();
+            let want: Vec<Vec<f64>> = decoded.chunks(dims).map(<[f64]>::to_vec).collect();
+            assert_eq!(o.elements(k), want, "{name}: accessors[{k}]");
+        }
+        let baked = o
+            .array("meshes")
+            .iter()
+            .flat_map(|m| m["primitives"].as_array().unwrap())
+            .filter(|p| !p["attributes"]["_RADIOSITY"].is_null())
+            .count();
+        assert!(baked > 0, "{name}: something is baked");
+    }
 }

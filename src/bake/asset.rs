@@ -156,7 +156,7 @@ pub fn write_asset(
     }
     // `byteStride` on an accessor is a glTF 1.0 leftover that 2.0 does not define (the
     // validator warns of it): dropped.
-    if let Some(accessors) = doc["accessors"].as_array_mut() {
+    if let Some(accessors) = doc.get_mut("accessors").and_then(Value::as_array_mut) {
         for a in accessors.iter_mut().filter_map(Value::as_object_mut) {
             a.remove("byteStride");
         }
@@ -256,11 +256,22 @@ pub fn write_asset(
 }
 
 /// Every buffer's bytes in one, each at an offset aligned to 16 bytes (so every accessor
-/// keeps its alignment); the buffer views are pointed at their data there.
+/// keeps its alignment); the buffer views are pointed at their data there. A buffer no view
+/// uses (a compressed payload, once decoded) is left out.
 fn merged_buffers(source: &Source, doc: &mut Value) -> Vec<u8> {
+    let used: std::collections::HashSet<u64> = doc["bufferViews"]
+        .as_array()
+        .into_iter()
+        .flatten()
+        .map(|v| v["buffer"].as_u64().unwrap_or(0))
+        .collect();
     let mut bin = Vec::new();
     let mut offsets = Vec::new();
     for (i, data) in source.buffers.0.iter().enumerate() {
+        if !used.contains(&(i as u64)) {
+            offsets.push(0);
+            continue;
+        }
         while !bin.len().is_multiple_of(16) {
             bin.push(0);
         }
@@ -270,7 +281,7 @@ fn merged_buffers(source: &Source, doc: &mut Value) -> Vec<u8> {
             .map_or(data.len(), |n| (n as usize).min(data.len()));
         bin.extend_from_slice(&data[..declared]);
     }
-    if let Some(views) = doc["bufferViews"].as_array_mut() {
+    if let Some(views) = doc.get_mut("bufferViews").and_then(Value::as_array_mut) {
         for view in views {
             let buffer = view["buffer"].as_u64().unwrap_or(0) as usize;
             let offset = view["byteOffset"].as_u64().unwrap_or(0) as usize;

@@ -106,17 +106,18 @@ pub fn import_with(
     let room = limits.max_bytes - bytes.len();
     let mut buffers = buffers::load(&root, bin, files, room, &compressed.fallback)?;
     super::meshopt::decode(&compressed, &mut buffers.0)?;
+    // The document as written, for the baked file: every member kept, unknown ones too.
+    let mut kept: serde_json::Value =
+        serde_json::from_slice(json).map_err(|e| ImportError::Json(e.to_string()))?;
     if root.extensions_used.iter().any(|e| e == super::draco::EXT) {
-        // Its primitives' accessors are pointed at their decoded geometry.
+        // Its primitives' accessors are pointed at their decoded geometry, in the document as
+        // written (so that the baked file keeps it); the typed root is read from that.
         let loaded: usize = buffers.0.iter().map(Vec::len).sum();
-        let mut value =
-            serde_json::to_value(&root).map_err(|e| ImportError::Json(e.to_string()))?;
-        super::draco::decode(
-            json,
-            &mut value,
-            &mut buffers.0,
-            room.saturating_sub(loaded),
-        )?;
+        super::draco::decode(json, &mut kept, &mut buffers.0, room.saturating_sub(loaded))?;
+        let mut value = kept.clone();
+        if let Some(o) = value.as_object_mut() {
+            o.remove("extensionsRequired");
+        }
         root = serde_json::from_value(value).map_err(|e| ImportError::Json(e.to_string()))?;
     }
     let doc = gltf::Document::from_json(root).map_err(validation_error)?;
@@ -170,16 +171,10 @@ pub fn import_with(
         }
     }
     let mut scene = builder.scene;
-    // A compressed document's geometry is not where its JSON says until decoded: such a
-    // file is baked from the scene alone (`bake::write_glb`).
-    let compressed = doc
-        .as_json()
-        .extensions_used
-        .iter()
-        .any(|e| e == super::meshopt::EXT || e == super::draco::EXT);
-    if !compressed {
-        let json: serde_json::Value =
-            serde_json::from_slice(json).map_err(|e| ImportError::Json(e.to_string()))?;
+    {
+        // Compressed geometry is kept decoded: the views and primitives lose their extension.
+        let decoded = super::source::decompressed(&mut kept);
+        let json = kept;
         let mut room = room.saturating_sub(buffers.0.iter().map(Vec::len).sum());
         let images = doc
             .images()
@@ -197,12 +192,14 @@ pub fn import_with(
                 gltf::image::Source::View { .. } => None,
             })
             .collect();
-        scene.source = Some(std::sync::Arc::new(super::Source {
+        let mut source = super::Source {
             json,
             root: doc.into_json(),
             buffers,
             images,
-        }));
+        };
+        source.refresh_bounds(&decoded);
+        scene.source = Some(std::sync::Arc::new(source));
     }
     Ok(scene)
 }

@@ -118,3 +118,103 @@ impl Source {
         Ok((vertices, tris))
     }
 }
+
+/// The document as written once its compressed geometry is decoded into its buffers: each
+/// buffer view loses `EXT_meshopt_compression` (its fallback buffer holds the decoded data,
+/// at the view's own offset) and each primitive `KHR_draco_mesh_compression` (its accessors
+/// already point at the decoded geometry), and neither extension is used or required any
+/// more. Returns the float accessors whose values came out of a decoder (their `min`/`max`,
+/// if any, describe the values before quantisation: see [`Source::refresh_bounds`]).
+pub(super) fn decompressed(doc: &mut serde_json::Value) -> Vec<usize> {
+    use serde_json::Value;
+    // Removes `ext` from `v.extensions`, returning what it held.
+    fn take_ext(v: &mut Value, ext: &str) -> Option<Value> {
+        let o = v.as_object_mut()?;
+        let e = o.get_mut("extensions")?.as_object_mut()?;
+        let taken = e.remove(ext);
+        if e.is_empty() {
+            o.remove("extensions");
+        }
+        taken
+    }
+    let mut views = std::collections::HashSet::new();
+    if let Some(list) = doc.get_mut("bufferViews").and_then(Value::as_array_mut) {
+        for (k, v) in list.iter_mut().enumerate() {
+            if take_ext(v, super::meshopt::EXT).is_some() {
+                views.insert(k as u64);
+            }
+        }
+    }
+    if let Some(list) = doc.get_mut("buffers").and_then(Value::as_array_mut) {
+        for b in list {
+            take_ext(b, super::meshopt::EXT);
+        }
+    }
+    let mut decoded: Vec<usize> = Vec::new();
+    if let Some(meshes) = doc.get_mut("meshes").and_then(Value::as_array_mut) {
+        for prim in meshes
+            .iter_mut()
+            .filter_map(|m| m.get_mut("primitives").and_then(Value::as_array_mut))
+            .flatten()
+        {
+            if take_ext(prim, super::draco::EXT).is_some() {
+                let attributes = prim["attributes"].as_object().into_iter().flatten();
+                decoded.extend(
+                    attributes
+                        .filter_map(|(_, a)| a.as_u64())
+                        .map(|a| a as usize),
+                );
+            }
+        }
+    }
+    if let Some(accessors) = doc.get("accessors").and_then(Value::as_array) {
+        for (k, a) in accessors.iter().enumerate() {
+            let from_view = a["bufferView"].as_u64().is_some_and(|v| views.contains(&v));
+            if from_view && a["componentType"] == 5126 {
+                decoded.push(k);
+            }
+        }
+    }
+    if let Some(o) = doc.as_object_mut() {
+        for key in ["extensionsUsed", "extensionsRequired"] {
+            if let Some(list) = o.get_mut(key).and_then(Value::as_array_mut) {
+                list.retain(|e| e != super::meshopt::EXT && e != super::draco::EXT);
+                if list.is_empty() {
+                    o.remove(key);
+                }
+            }
+        }
+    }
+    decoded.sort_unstable();
+    decoded.dedup();
+    decoded
+}
+
+impl Source {
+    /// Sets `min`/`max` of each of `accessors` that has them to its values' own (decoded
+    /// geometry is quantised: the bounds written before encoding no longer hold exactly).
+    pub(super) fn refresh_bounds(&mut self, accessors: &[usize]) {
+        for &k in accessors {
+            if self.json["accessors"][k].get("min").is_none() {
+                continue;
+            }
+            let Ok((data, dims)) = self.read(k, u32::MAX as u64, "a decoded accessor") else {
+                continue;
+            };
+            let mut min = vec![f64::INFINITY; dims];
+            let mut max = vec![f64::NEG_INFINITY; dims];
+            for e in data.chunks_exact(dims) {
+                for c in 0..dims {
+                    min[c] = min[c].min(e[c]);
+                    max[c] = max[c].max(e[c]);
+                }
+            }
+            if data.is_empty() {
+                continue;
+            }
+            let a = &mut self.json["accessors"][k];
+            a["min"] = serde_json::json!(min);
+            a["max"] = serde_json::json!(max);
+        }
+    }
+}
