@@ -226,7 +226,7 @@ fn assert_keeps_the_asset(name: &str, input: &Doc, output: &Doc) -> Vec<(usize, 
         without(&o["asset"], &["extras"]),
         "{name}: asset"
     );
-    assert!(o["asset"]["extras"]["hemibake"].is_object(), "{name}");
+    assert_eq!(o["asset"]["extras"]["hemibake"]["asset"], "kept", "{name}");
     for e in input.array("extensionsUsed") {
         assert!(output.array("extensionsUsed").contains(e), "{name}: {e}");
     }
@@ -749,4 +749,45 @@ fn a_compressed_asset_comes_back_decoded() {
             .count();
         assert!(baked > 0, "{name}: something is baked");
     }
+}
+
+/// An attribute the importer never reads can still be broken (here a `NORMAL` with fewer
+/// elements than `POSITION`): the bake still succeeds, as the scene's surfaces alone, and its
+/// `asset.extras.hemibake` says that the asset was not kept and why, naming the accessor.
+#[test]
+fn an_asset_that_cannot_be_kept_is_baked_alone_and_says_why() {
+    let mut b = GltfBuilder::new("hemibake test");
+    let grey = add_material(&mut b, "grey", [0.5; 3], [0.0; 3], false);
+    let lamp = add_material(&mut b, "lamp", [0.0; 3], [4.0; 3], false);
+    let p = b.add_vec3(&[[0.0, 0.0, 0.0], [1.0, 0.0, 0.0], [1.0, 1.0, 0.0]]);
+    let n = b.add_floats(&[0.0, 0.0, 1.0, 0.0, 0.0, 1.0], 3, false);
+    let q = b.add_vec3(&[[0.0, 0.0, 1.0], [1.0, 1.0, 1.0], [1.0, 0.0, 1.0]]);
+    let tile = b.push(
+        "meshes",
+        json!({"primitives": [{"attributes": {"POSITION": p, "NORMAL": n}, "material": grey}]}),
+    );
+    let light = b.push(
+        "meshes",
+        json!({"primitives": [{"attributes": {"POSITION": q}, "material": lamp}]}),
+    );
+    b.push("nodes", json!({"name": "tile", "mesh": tile}));
+    b.push("nodes", json!({"name": "lamp", "mesh": light}));
+    b.set_scene(&[0, 1]);
+    let (glb, _, _) = bake(&b.to_glb(), &[("quality", "draft")]);
+    keep_for_validation("not-kept", &glb);
+    let o = Doc::read(&glb);
+    let extras = &o.json["asset"]["extras"]["hemibake"];
+    assert_eq!(extras["asset"], "rebuilt");
+    let why = extras["asset_not_kept"].as_str().unwrap();
+    assert!(
+        why.contains("attributes.NORMAL") && why.contains("accessors[1]"),
+        "{why}"
+    );
+    let tile = o
+        .array("nodes")
+        .iter()
+        .find(|n| n["name"] == "tile")
+        .unwrap();
+    let prim = &o.json["meshes"][tile["mesh"].as_u64().unwrap() as usize]["primitives"][0];
+    assert!(!prim["attributes"]["_RADIOSITY"].is_null());
 }

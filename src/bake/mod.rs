@@ -149,14 +149,31 @@ pub fn bake_glb(scene: &Scene, params: &SolveParams, solved: &Solved) -> Vec<u8>
             radiosity,
             light: &light,
         };
-        let extras = run_summary(params, solved, exposure);
+        let mut extras = run_summary(params, solved, exposure);
+        extras["asset"] = serde_json::json!("kept");
         match write_asset(scene, source, &solved.mesh, &values, exposure, extras) {
             Ok(glb) => return glb,
             Err(e) => {
-                tracing::warn!(error = %e, "the asset could not be kept: baking the scene alone")
+                // The importer reads only what the light needs; an attribute it never read can
+                // still be unreadable (a NORMAL of another count than POSITION): then the file
+                // is the scene's surfaces alone, and says why.
+                tracing::warn!(error = %e, "the asset could not be kept: baking the scene alone");
+                return write_scene_glb(scene, params, solved, Some(e.to_string()));
             }
         }
     }
+    write_scene_glb(scene, params, solved, None)
+}
+
+/// The baked file of the scene's surfaces alone ([`write_glb`]); `why` says why the asset was
+/// not kept (`asset.extras.hemibake.asset` is `"rebuilt"` and `asset_not_kept` the reason).
+fn write_scene_glb(
+    scene: &Scene,
+    params: &SolveParams,
+    solved: &Solved,
+    why: Option<String>,
+) -> Vec<u8> {
+    let radiosity = &solved.solution.radiosity;
     let surfaces = element_surfaces(scene, &solved.mesh);
     let colour = element_colours(scene, &solved.mesh, &surfaces, radiosity);
     let exposure = match params.exposure {
@@ -178,12 +195,12 @@ pub fn bake_glb(scene: &Scene, params: &SolveParams, solved: &Solved) -> Vec<u8>
         },
         &texcoord,
     );
-    write_glb(
-        scene,
-        &prims,
-        exposure,
-        run_summary(params, solved, exposure),
-    )
+    let mut extras = run_summary(params, solved, exposure);
+    extras["asset"] = serde_json::json!("rebuilt");
+    if let Some(why) = why {
+        extras["asset_not_kept"] = serde_json::json!(why);
+    }
+    write_glb(scene, &prims, exposure, extras)
 }
 
 /// The solution JSON of a solve (radiosity, irradiance, surface means; form factors when the
