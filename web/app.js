@@ -522,7 +522,7 @@ async function view(id) {
     api(`/v1/jobs/${id}/camera?width=${Math.round(width)}&height=${Math.round(height)}`).then((r) => r.json()),
     api(`/v1/jobs/${id}/result`).then((r) => r.arrayBuffer()),
   ]);
-  const scene = parseGlb(glb);
+  const scene = await parseGlb(glb);
   viewer.show(scene, framing);
   viewing = id;
   const from = framing.gltf_camera === null ? "a framed view" : `glTF camera ${framing.gltf_camera}`;

@@ -1,5 +1,6 @@
-// A small WebGL view of a baked .glb: its triangles in world space with their COLOR_0 (linear,
-// shown in sRGB as glTF viewers do), single-sided materials' back faces culled, orbiting
+// A small WebGL view of a baked .glb: its triangles in world space with what an unlit glTF
+// viewer shows at their vertices (base colour factor × texture × COLOR_0, linear, shown in
+// sRGB), single-sided materials' back faces culled, orbiting
 // around the point the preview camera looks at. No library: a baked file is positions,
 // colours and indices, and the page must not fetch anything from another host.
 
@@ -98,13 +99,60 @@ function determinant3(m) {
     + m[8] * (m[1] * m[6] - m[5] * m[2]);
 }
 
+/** Vertex-index triples of a primitive in `mode` (4 triangles, 5 strip, 6 fan), as glTF
+ * assembles them; `null` for points and lines. */
+function assemble(mode, idx) {
+  const out = [];
+  if (mode === 4) {
+    for (let t = 0; t + 2 < idx.length; t += 3) out.push([idx[t], idx[t + 1], idx[t + 2]]);
+  } else if (mode === 5) {
+    for (let t = 0; t + 2 < idx.length; t++) {
+      out.push(t % 2 === 0 ? [idx[t], idx[t + 1], idx[t + 2]] : [idx[t], idx[t + 2], idx[t + 1]]);
+    }
+  } else if (mode === 6) {
+    for (let t = 1; t + 1 < idx.length; t++) out.push([idx[t], idx[t + 1], idx[0]]);
+  } else {
+    return null;
+  }
+  return out;
+}
+
+const toLinear = (c) => (c <= 0.04045 ? c / 12.92 : Math.pow((c + 0.055) / 1.055, 2.4));
+
+/** The decoded pixels (RGBA bytes, width, height) of every image a material's base colour
+ * texture uses, by image index; an image that does not decode is left out. */
+async function baseColorImages(doc, bin) {
+  const out = new Map();
+  for (const m of doc.materials || []) {
+    const info = (m.pbrMetallicRoughness || {}).baseColorTexture;
+    const texture = info && (doc.textures || [])[info.index];
+    const index = texture ? texture.source : undefined;
+    const image = index !== undefined ? doc.images[index] : undefined;
+    if (!image || image.bufferView === undefined || out.has(index)) continue;
+    const bv = doc.bufferViews[image.bufferView];
+    const bytes = new Uint8Array(bin.buffer, bin.byteOffset + (bv.byteOffset || 0), bv.byteLength);
+    try {
+      const bitmap = await createImageBitmap(new Blob([bytes], { type: image.mimeType }));
+      const canvas = new OffscreenCanvas(bitmap.width, bitmap.height);
+      const g = canvas.getContext("2d");
+      g.drawImage(bitmap, 0, 0);
+      out.set(index, { pixels: g.getImageData(0, 0, bitmap.width, bitmap.height).data, width: bitmap.width, height: bitmap.height });
+    } catch (_) {
+      // Not an image the browser decodes: the factor alone shows.
+    }
+  }
+  return out;
+}
+
 /**
  * The triangles of a baked .glb in world space, de-indexed: `{single, double}`, each
  * `{positions, colors}` (Float32Array, 3 per vertex), split by whether the material is
- * double-sided; and the number of triangles.
+ * double-sided; and the number of triangles. A vertex's colour is what an unlit glTF viewer
+ * shows: base colour factor × base colour texture (read at the vertex) × COLOR_0.
  */
-export function parseGlb(buffer) {
+export async function parseGlb(buffer) {
   const { json: doc, bin } = chunks(buffer);
+  const images = await baseColorImages(doc, bin);
   const batches = { single: { p: [], c: [] }, double: { p: [], c: [] } };
   let triangles = 0;
   const scene = (doc.scenes || [])[doc.scene || 0] || { nodes: [] };
@@ -116,7 +164,7 @@ export function parseGlb(buffer) {
     const flip = determinant3(world) < 0;
     const mesh = node.mesh !== undefined ? doc.meshes[node.mesh] : null;
     for (const prim of mesh ? mesh.primitives : []) {
-      if ((prim.mode ?? 4) !== 4 || prim.attributes.POSITION === undefined) continue;
+      if (prim.attributes.POSITION === undefined) continue;
       const pos = readAccessor(doc, bin, prim.attributes.POSITION);
       const col = prim.attributes.COLOR_0 !== undefined
         ? readAccessor(doc, bin, prim.attributes.COLOR_0) : null;
@@ -124,10 +172,30 @@ export function parseGlb(buffer) {
       const idx = prim.indices !== undefined
         ? readAccessor(doc, bin, prim.indices).values
         : Float64Array.from({ length: count }, (_, i) => i);
+      const tris = assemble(prim.mode ?? 4, idx);
+      if (!tris) continue;
       const material = prim.material !== undefined ? doc.materials[prim.material] : {};
+      const pbr = material.pbrMetallicRoughness || {};
+      const factor = pbr.baseColorFactor || [1, 1, 1, 1];
+      const info = pbr.baseColorTexture;
+      const texture = info && (doc.textures || [])[info.index];
+      const image = texture ? images.get(texture.source) : undefined;
+      const uvName = `TEXCOORD_${info ? info.texCoord || 0 : 0}`;
+      const uv = image && prim.attributes[uvName] !== undefined
+        ? readAccessor(doc, bin, prim.attributes[uvName]) : null;
+      const shown = (v, k) => {
+        let c = factor[k] * (col ? col.values[v * col.n + k] : 1);
+        if (uv) {
+          const wrap = (x, n) => ((Math.floor(x * n) % n) + n) % n;
+          const x = wrap(uv.values[v * 2], image.width);
+          const y = wrap(uv.values[v * 2 + 1], image.height);
+          c *= toLinear(image.pixels[(y * image.width + x) * 4 + k] / 255);
+        }
+        return c;
+      };
       const batch = material.doubleSided ? batches.double : batches.single;
-      for (let t = 0; t + 2 < idx.length; t += 3) {
-        const corners = flip ? [idx[t], idx[t + 2], idx[t + 1]] : [idx[t], idx[t + 1], idx[t + 2]];
+      for (const t of tris) {
+        const corners = flip ? [t[0], t[2], t[1]] : t;
         if (corners.some((v) => v >= count)) throw new Error("an index beyond its positions");
         for (const v of corners) {
           const x = pos.values[v * 3];
@@ -138,8 +206,7 @@ export function parseGlb(buffer) {
             world[1] * x + world[5] * y + world[9] * z + world[13],
             world[2] * x + world[6] * y + world[10] * z + world[14],
           );
-          if (col) batch.c.push(col.values[v * col.n], col.values[v * col.n + 1], col.values[v * col.n + 2]);
-          else batch.c.push(1, 1, 1);
+          batch.c.push(shown(v, 0), shown(v, 1), shown(v, 2));
         }
         triangles++;
       }
