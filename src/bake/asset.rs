@@ -834,3 +834,75 @@ fn blend_skin(verts: &[([u32; 3], [f64; 3])], skin: &[SkinSet]) -> (Vec<u16>, Ve
 fn to_f32(data: &[f64]) -> Vec<f32> {
     data.iter().map(|&x| x as f32).collect()
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn weights_at_an_edge_or_corner_are_cleaned_scale_free() {
+        assert_eq!(clean([1.0, 1e-12, -1e-13]), [1.0, 0.0, 0.0]);
+        let w = clean([0.5, 0.5 - 1e-12, 1e-12]);
+        assert_eq!(w[2], 0.0);
+        assert!((w[0] + w[1] - 1.0).abs() < 1e-15);
+        // A real interior point keeps all three.
+        assert!(clean([0.2, 0.3, 0.5]).iter().all(|&x| x > 0.0));
+    }
+
+    /// Two input vertices (0: all on joint 3; 1: half joint 3, half joint 5) and a vertex
+    /// between them, plus one at vertex 1 itself.
+    #[test]
+    fn skin_weights_blend_per_joint_and_are_exact_at_corners() {
+        let skin = vec![(
+            0,
+            (
+                vec![3.0, 0.0, 0.0, 0.0, 3.0, 5.0, 0.0, 0.0],
+                vec![1.0, 0.0, 0.0, 0.0, 0.5, 0.5, 0.0, 0.0],
+            ),
+        )];
+        let verts = [([0, 1, 0], [0.5, 0.5, 0.0]), ([0, 1, 0], [0.0, 1.0, 0.0])];
+        let (j, w) = blend_skin(&verts, &skin);
+        // Between: joint 3 weighs 0.75, joint 5 0.25, heaviest first, the rest empty.
+        assert_eq!(&j[..4], &[3, 5, 0, 0]);
+        assert_eq!(&w[..4], &[0.75, 0.25, 0.0, 0.0]);
+        // At vertex 1: its own values as written.
+        assert_eq!(&j[4..], &[3, 5, 0, 0]);
+        assert_eq!(&w[4..], &[0.5, 0.5, 0.0, 0.0]);
+    }
+
+    #[test]
+    fn more_joints_than_slots_keep_the_heaviest_renormalised() {
+        // Three corners of four distinct joints each (twelve joints in all, one set).
+        let joints: Vec<f64> = (0..12).map(f64::from).collect();
+        let weights = [0.4, 0.3, 0.2, 0.1].repeat(3);
+        let skin = vec![(0, (joints, weights))];
+        let third = 1.0 / 3.0;
+        let (j, w) = blend_skin(&[([0, 1, 2], [third; 3])], &skin);
+        assert_eq!(j.len(), 4);
+        let sum: f32 = w.iter().sum();
+        assert!((sum - 1.0).abs() < 1e-6, "{w:?}");
+        // The heaviest are each corner's 0.4 joints (0, 4, 8), then a 0.3 one.
+        assert_eq!(&j[..3], &[0, 4, 8]);
+        assert!((w[0] - 0.4 / 1.5).abs() < 1e-6);
+    }
+
+    #[test]
+    fn images_are_known_by_their_signature() {
+        assert_eq!(sniff(b"\x89PNG\r\n\x1a\n...."), Some("image/png"));
+        assert_eq!(sniff(&[0xFF, 0xD8, 0xFF, 0xE0]), Some("image/jpeg"));
+        assert_eq!(sniff(b"RIFF\0\0\0\0WEBPVP8 "), Some("image/webp"));
+        assert_eq!(sniff(b"\xABKTX 20\xBB\r\n\x1a\n"), Some("image/ktx2"));
+        assert_eq!(sniff(b"GIF89a"), None);
+    }
+
+    #[test]
+    fn interpolation_is_exact_at_corners_and_linear_between() {
+        let data = [0.0, 10.0, 1.0, 20.0, 2.0, 30.0];
+        let verts = [([0, 1, 2], [1.0, 0.0, 0.0]), ([0, 1, 2], [0.25, 0.25, 0.5])];
+        let smooth = interpolate(&verts, &data, 2, true);
+        assert_eq!(&smooth[..2], &[0.0, 10.0]);
+        assert!((smooth[2] - 1.25).abs() < 1e-12 && (smooth[3] - 22.5).abs() < 1e-12);
+        // Not smooth: the nearest corner's values.
+        assert_eq!(&interpolate(&verts, &data, 2, false)[2..], &[2.0, 30.0]);
+    }
+}

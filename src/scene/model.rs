@@ -29,8 +29,8 @@ pub struct Scene {
     pub textures: std::sync::Arc<Vec<super::texture::Texture>>,
     /// Texture coordinates and vertex colours at the triangles' corners (shared likewise).
     pub shading: std::sync::Arc<Shading>,
-    /// The input document itself, where a baked file can keep it (not for compressed
-    /// geometry): see `bake::write_asset`.
+    /// The input document itself (compressed geometry decoded), which the baked file keeps:
+    /// see `bake::write_asset`. `None` for a scene not imported from a file.
     pub source: Option<std::sync::Arc<super::Source>>,
 }
 

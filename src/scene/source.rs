@@ -1,6 +1,7 @@
 //! The input document as it was given, kept beside the scene so that a baked file can be the
 //! asset itself plus the light: its JSON (every field, unknown ones and extras included), its
-//! buffers' bytes and the bytes of images it named by a file URI.
+//! buffers' bytes (compressed geometry decoded into them) and the bytes of images it named by
+//! a URI.
 
 use gltf::json::Root;
 
