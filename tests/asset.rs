@@ -202,12 +202,11 @@ fn used_vertices(doc: &Doc, prim: &Value) -> BTreeSet<usize> {
     }
 }
 
-/// Everything of `input` is in `output` as the module's documentation says, and every placed
-/// primitive carries the light. Returns the baked primitives seen (input mesh, output JSON).
-fn assert_keeps_the_asset(name: &str, input: &Doc, output: &Doc) -> Vec<(usize, Value)> {
-    let (i, o) = (&input.json, &output.json);
-    // Objects kept as written.
-    for key in [
+/// The top-level members a bake keeps as written (present or absent alike), whatever the
+/// input: `extensionsUsed`/`Required` lose a decoded compression extension, and the lists
+/// the light adds to are checked element by element.
+fn assert_kept_as_written(name: &str, input: &Doc, output: &Doc) {
+    let keys = [
         "scene",
         "scenes",
         "cameras",
@@ -217,10 +216,22 @@ fn assert_keeps_the_asset(name: &str, input: &Doc, output: &Doc) -> Vec<(usize, 
         "textures",
         "extensions",
         "extras",
-        "extensionsRequired",
-    ] {
-        assert_eq!(i.get(key), o.get(key), "{name}: {key}");
+    ];
+    for key in keys {
+        assert_eq!(input.json.get(key), output.json.get(key), "{name}: {key}");
     }
+}
+
+/// Everything of `input` is in `output` as the module's documentation says, and every placed
+/// primitive carries the light. Returns the baked primitives seen (input mesh, output JSON).
+fn assert_keeps_the_asset(name: &str, input: &Doc, output: &Doc) -> Vec<(usize, Value)> {
+    let (i, o) = (&input.json, &output.json);
+    assert_kept_as_written(name, input, output);
+    assert_eq!(
+        i.get("extensionsRequired"),
+        o.get("extensionsRequired"),
+        "{name}"
+    );
     assert_eq!(
         without(&i["asset"], &["extras"]),
         without(&o["asset"], &["extras"]),
@@ -714,16 +725,7 @@ fn a_compressed_asset_comes_back_decoded() {
             !text.contains("EXT_meshopt_compression") && !text.contains("KHR_draco_mesh"),
             "{name}: still compressed"
         );
-        for key in [
-            "scene",
-            "scenes",
-            "cameras",
-            "skins",
-            "animations",
-            "textures",
-        ] {
-            assert_eq!(i.json.get(key), o.json.get(key), "{name}: {key}");
-        }
+        assert_kept_as_written(&name, &i, &o);
         let materials = i.array("materials");
         assert_eq!(
             &o.array("materials")[..materials.len()],

@@ -72,13 +72,7 @@ pub fn element_light(
                 return irradiance[i].map(|e| diffuse * e / std::f64::consts::PI);
             }
             let base = mesh.element_mean(i, |t, piece| shown_base(scene, source, t, piece));
-            std::array::from_fn(|c| {
-                if base[c] > 0.0 {
-                    radiosity[i][c] / base[c]
-                } else {
-                    0.0
-                }
-            })
+            super::light_over(radiosity[i], base)
         })
         .collect()
 }
@@ -223,6 +217,7 @@ pub fn write_asset(
             let baked_material = *materials
                 .entry(surface.material)
                 .or_insert_with(|| baked_material(&mut b, source, material, double));
+            let (vertices, tris) = source.triangles(surface.mesh, surface.primitive)?;
             let job = Primitive {
                 scene,
                 source,
@@ -232,6 +227,8 @@ pub fn write_asset(
                 surface: s,
                 json: prim,
                 material: baked_material,
+                vertices,
+                tris,
             };
             let sides = if double { 2 } else { 1 };
             let fine = triangles_of[s].iter().all(|&t| per_triangle[t] == 1);
@@ -377,6 +374,9 @@ struct Primitive<'a> {
     json: &'a Value,
     /// The baked material's index.
     material: usize,
+    /// The input's vertex count and its triangles' vertex indices (glTF's order).
+    vertices: usize,
+    tris: Vec<[u32; 3]>,
 }
 
 /// Per output vertex: area-weighted sums of radiosity and light, and the area.
@@ -423,8 +423,8 @@ impl Primitive<'_> {
     }
 
     /// The input vertices at scene triangle `t`'s corners, in its corner order.
-    fn corners(&self, tris: &[[u32; 3]], t: usize) -> [u32; 3] {
-        let [a, b, c] = tris[self.scene.triangles[t].index as usize];
+    fn corners(&self, t: usize) -> [u32; 3] {
+        let [a, b, c] = self.tris[self.scene.triangles[t].index as usize];
         if self.scene.surfaces[self.surface].mirrored {
             [a, c, b]
         } else {
@@ -485,13 +485,12 @@ impl Primitive<'_> {
         faces: &[(usize, usize)],
         back: bool,
     ) -> Result<Value, ImportError> {
-        let s = &self.scene.surfaces[self.surface];
-        let (n, tris) = self.source.triangles(s.mesh, s.primitive)?;
+        let n = self.vertices;
         let mut sums: Vec<Sums> = vec![([0.0; 3], [0.0; 3], 0.0); n];
         for &(f, e) in faces {
             let face = &self.mesh.faces[f];
             let t = face.triangle as usize;
-            let k = self.corners(&tris, t);
+            let k = self.corners(t);
             for &v in &face.vertices {
                 let w = barycentric(
                     &self.scene.triangles[t].vertices,
@@ -518,26 +517,26 @@ impl Primitive<'_> {
             input.map(|a| json!(a)),
         );
         if back {
-            let reversed: Vec<u32> = tris.iter().flat_map(|&[a, b, c]| [a, c, b]).collect();
+            let reversed: Vec<u32> = self.tris.iter().flat_map(|&[a, b, c]| [a, c, b]).collect();
             prim["indices"] = json!(b.add_indices(&reversed));
             if let Some(o) = prim.as_object_mut() {
                 o.remove("mode");
             }
-            for (name, a) in &attributes {
-                if name == "NORMAL" {
-                    let (mut data, _) = self.read(*a, n, "attributes.NORMAL")?;
-                    data.iter_mut().for_each(|x| *x = -*x);
-                    prim["attributes"]["NORMAL"] = json!(b.add_floats(&to_f32(&data), 3, false));
-                }
+            let mut negated = |a: &Value, what: &str| -> Result<Option<usize>, ImportError> {
+                let Some(a) = a.as_u64() else {
+                    return Ok(None);
+                };
+                let (data, _) = self.read(a as usize, n, what)?;
+                let flipped: Vec<f32> = data.iter().map(|&x| -x as f32).collect();
+                Ok(Some(b.add_floats(&flipped, 3, false)))
+            };
+            if let Some(a) = negated(&self.json["attributes"]["NORMAL"], "attributes.NORMAL")? {
+                prim["attributes"]["NORMAL"] = json!(a);
             }
-            if let Some(targets) = self.json["targets"].as_array() {
-                for (i, target) in targets.iter().enumerate() {
-                    if let Some(a) = target["NORMAL"].as_u64() {
-                        let (mut data, _) = self.read(a as usize, n, "targets.NORMAL")?;
-                        data.iter_mut().for_each(|x| *x = -*x);
-                        prim["targets"][i]["NORMAL"] =
-                            json!(b.add_floats(&to_f32(&data), 3, false));
-                    }
+            let targets = self.json["targets"].as_array().into_iter().flatten();
+            for (i, target) in targets.enumerate() {
+                if let Some(a) = negated(&target["NORMAL"], "targets.NORMAL")? {
+                    prim["targets"][i]["NORMAL"] = json!(a);
                 }
             }
         }
@@ -552,8 +551,7 @@ impl Primitive<'_> {
         faces: &[(usize, usize)],
         back: bool,
     ) -> Result<Value, ImportError> {
-        let s = &self.scene.surfaces[self.surface];
-        let (n, tris) = self.source.triangles(s.mesh, s.primitive)?;
+        let (n, s) = (self.vertices, &self.scene.surfaces[self.surface]);
         // Per output vertex: its input corners and their weights.
         let mut verts: Vec<([u32; 3], [f64; 3])> = Vec::new();
         let mut keys: HashMap<(u32, [u32; 3]), u32> = HashMap::new();
@@ -562,7 +560,7 @@ impl Primitive<'_> {
         for &(f, e) in faces {
             let face = &self.mesh.faces[f];
             let t = face.triangle as usize;
-            let k = self.corners(&tris, t);
+            let k = self.corners(t);
             let mut local = [0u32; 3];
             for (c, &v) in face.vertices.iter().enumerate() {
                 let p = self.mesh.positions[v as usize];
@@ -590,7 +588,8 @@ impl Primitive<'_> {
         }
         let mut prim = self.json.clone();
         let mut attributes = serde_json::Map::new();
-        let mut colour = None;
+        // The input's COLOR_0 interpolated: its values, and the accessor written of them.
+        let (mut colour, mut input) = (None, None);
         let mut skin: Vec<SkinSet> = Vec::new();
         for (name, a) in self.attributes() {
             let what = format!("attributes.{name}");
@@ -646,10 +645,7 @@ impl Primitive<'_> {
                     }
                 }
                 "COLOR_0" => {
-                    attributes.insert(
-                        "_INPUT_COLOR_0".into(),
-                        json!(b.add_floats(&to_f32(&out), dims, false)),
-                    );
+                    input = Some(json!(b.add_floats(&to_f32(&out), dims, false)));
                     colour = Some((out, dims));
                     continue;
                 }
@@ -709,12 +705,6 @@ impl Primitive<'_> {
         prim["indices"] = json!(b.add_indices(&indices));
         if let Some(o) = prim.as_object_mut() {
             o.remove("mode");
-        }
-        let input = colour
-            .is_some()
-            .then(|| prim["attributes"]["_INPUT_COLOR_0"].clone());
-        if let Some(o) = prim["attributes"].as_object_mut() {
-            o.remove("_INPUT_COLOR_0");
         }
         self.add_light(
             b,

@@ -95,15 +95,21 @@ pub fn element_colours(
                 return radiosity[i];
             }
             let albedo = mesh.element_mean(i, |t, piece| scene.base_albedo(t, piece));
-            std::array::from_fn(|c| {
-                if albedo[c] > 0.0 {
-                    radiosity[i][c] / albedo[c]
-                } else {
-                    0.0
-                }
-            })
+            light_over(radiosity[i], albedo)
         })
         .collect()
+}
+
+/// The light that `base` (what a material shows before `COLOR_0`) turns into `radiosity`,
+/// per channel; 0 where the base is 0 (nothing shows there whatever the light).
+fn light_over(radiosity: [f64; 3], base: [f64; 3]) -> [f64; 3] {
+    std::array::from_fn(|c| {
+        if base[c] > 0.0 {
+            radiosity[c] / base[c]
+        } else {
+            0.0
+        }
+    })
 }
 
 /// Each element's surface index.
