@@ -29,6 +29,10 @@ use std::collections::HashMap;
 use glam::DVec3;
 use serde_json::{json, Value};
 
+use glam::DVec2;
+
+use super::lightmap::{self, Chart, Page, Rect};
+use crate::geometry::triangle_area;
 use crate::gltf_writer::GltfBuilder;
 use crate::mesh::Mesh;
 use crate::scene::texture::barycentric;
@@ -128,10 +132,21 @@ fn base_factor(source: &Source, material: &Material) -> [f64; 3] {
     }
 }
 
-/// Per element: radiosity, and the light [`element_light`] gives.
+/// Per element: radiosity, the light [`element_light`] gives, and irradiance.
 pub struct Light<'a> {
     pub radiosity: &'a [[f64; 3]],
     pub light: &'a [[f64; 3]],
+    pub irradiance: &'a [[f64; 3]],
+}
+
+/// How the light goes into the asset.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Carrier {
+    /// `COLOR_0` and `_RADIOSITY` per vertex, under unlit copies of the materials.
+    VertexColours,
+    /// Lightmaps at `texels` per scene unit (`None`: [`lightmap::density`]'s default),
+    /// through `MOZ_lightmap` on lit copies of the materials; the input's triangles kept.
+    Lightmap { texels: Option<f64> },
 }
 
 /// Writes the baked asset. `extras` becomes `asset.extras.hemibake`.
@@ -142,6 +157,7 @@ pub fn write_asset(
     values: &Light<'_>,
     exposure: f64,
     extras: Value,
+    carrier: Carrier,
 ) -> Result<Vec<u8>, ImportError> {
     let mut doc = source.json.clone();
     let bin = merged_buffers(source, &mut doc);
@@ -157,7 +173,6 @@ pub fn write_asset(
     }
     let mut b = GltfBuilder::from_parts(doc, bin);
     embed_images(source, &mut b);
-    b.use_extension("KHR_materials_unlit");
     let asset = &mut b.json_mut()["asset"];
     if asset["extras"].is_null() {
         asset["extras"] = json!({});
@@ -193,6 +208,23 @@ pub fn write_asset(
         .map(|(k, s)| ((s.node, s.primitive), k))
         .collect();
 
+    let mut layout = match carrier {
+        Carrier::VertexColours => None,
+        Carrier::Lightmap { texels } => {
+            match Layout::new(scene, source, &faces, &triangles_of, texels) {
+                Ok(l) => Some(l),
+                Err(why) => {
+                    // The vertex colours still carry the light; the file says why.
+                    tracing::warn!(%why, "no lightmap: baking vertex colours");
+                    let note = &mut b.json_mut()["asset"]["extras"]["hemibake"];
+                    note["lightmap_not_made"] = json!(why);
+                    None
+                }
+            }
+        }
+    };
+    let textures = layout.as_mut().map(|l| l.textures(&mut b));
+
     let mut materials = HashMap::new();
     let mut claimed = std::collections::HashSet::new();
     for node in &scene.nodes {
@@ -214,10 +246,38 @@ pub fn write_asset(
             let surface = &scene.surfaces[s];
             let material = &scene.materials[surface.material];
             let double = !faces[s][1].is_empty();
-            let baked_material = *materials
-                .entry(surface.material)
-                .or_insert_with(|| baked_material(&mut b, source, material, double));
             let (vertices, tris) = source.triangles(surface.mesh, surface.primitive)?;
+            if let (Some(layout), Some(textures)) = (layout.as_mut(), textures.as_ref()) {
+                let job = Primitive {
+                    scene,
+                    source,
+                    mesh,
+                    values,
+                    exposure,
+                    surface: s,
+                    json: prim,
+                    material: usize::MAX,
+                    vertices,
+                    tris,
+                };
+                for side in 0..if double { 2 } else { 1 } {
+                    layout.fill(&job, &faces[s][side], side);
+                    for (page, set, mut baked) in layout.primitives(&job, &mut b, side)? {
+                        let m = *materials
+                            .entry((surface.material, page, set))
+                            .or_insert_with(|| {
+                                let texture = textures[page];
+                                lightmap_material(&mut b, source, material, double, texture, set)
+                            });
+                        baked["material"] = json!(m);
+                        out.push(baked);
+                    }
+                }
+                continue;
+            }
+            let baked_material = *materials
+                .entry((surface.material, usize::MAX, 0))
+                .or_insert_with(|| baked_material(&mut b, source, material, double));
             let job = Primitive {
                 scene,
                 source,
@@ -248,6 +308,9 @@ pub fn write_asset(
             let copy = b.push("meshes", baked);
             b.json_mut()["nodes"][node.index]["mesh"] = json!(copy);
         }
+    }
+    if let Some(layout) = layout {
+        layout.write(&mut b, exposure);
     }
     Ok(b.to_glb())
 }
@@ -359,7 +422,464 @@ fn baked_material(
     // Unlit alone: the light already holds what other material extensions would add
     // (emission strength, sheen, …), and the validator warns of any beside it.
     m["extensions"] = json!({"KHR_materials_unlit": {}});
+    b.use_extension("KHR_materials_unlit");
     b.push("materials", m)
+}
+
+/// The lightmapped copy of `material`, appended: its JSON as written (lit, its extensions
+/// kept) with `MOZ_lightmap` naming `texture` on `TEXCOORD_<set>` at intensity π (the texels are
+/// `E / π` × exposure: three.js adds texel × intensity to the irradiance, and shows it times
+/// the diffuse colour over π); single-sided where its sides are baked as two primitives.
+fn lightmap_material(
+    b: &mut GltfBuilder,
+    source: &Source,
+    material: &Material,
+    sides_apart: bool,
+    texture: usize,
+    set: usize,
+) -> usize {
+    let mut m = material
+        .gltf_index
+        .map(|i| source.json["materials"][i].clone())
+        .filter(Value::is_object)
+        .unwrap_or_else(|| json!({}));
+    if sides_apart {
+        if let Some(o) = m.as_object_mut() {
+            o.remove("doubleSided");
+        }
+    }
+    if !m["extensions"].is_object() {
+        m["extensions"] = json!({});
+    }
+    m["extensions"]["MOZ_lightmap"] = json!({
+        "index": texture,
+        "texCoord": set,
+        "intensity": std::f64::consts::PI,
+    });
+    b.use_extension("MOZ_lightmap");
+    b.push("materials", m)
+}
+
+/// Where each surface's sides lie in the lightmap pages, and the pages being filled.
+struct Layout {
+    /// Texels per scene unit.
+    density: f64,
+    pages: Vec<Page>,
+    /// Per page: its sRGB image's index.
+    images: Vec<usize>,
+    /// Per page: the rectangles written into (each chart's; an own page's whole).
+    rects: Vec<Vec<Rect>>,
+    /// Per surface and side.
+    maps: Vec<[SideMap; 2]>,
+    /// Per surface: its charts (none where it has its own `TEXCOORD_1`).
+    charts: Vec<Vec<Chart>>,
+    /// Per scene triangle: its chart among its surface's.
+    chart_of: Vec<u32>,
+}
+
+enum SideMap {
+    Unused,
+    /// The input's own `TEXCOORD_1` (2 values per input vertex), on a page of its own.
+    Own {
+        page: usize,
+        uv: Vec<f64>,
+    },
+    /// Per chart of the surface: its rectangle and density.
+    Charts(Vec<(Rect, f64)>),
+}
+
+impl Layout {
+    /// Charts every surface side (or takes its own `TEXCOORD_1`) and packs the pages; an
+    /// error says why no lightmap is made (too many texels).
+    fn new(
+        scene: &Scene,
+        source: &Source,
+        faces: &[[Vec<(usize, usize)>; 2]],
+        triangles_of: &[Vec<usize>],
+        texels: Option<f64>,
+    ) -> Result<Layout, String> {
+        let sides = |s: usize| {
+            (0..2)
+                .filter(|&side| !faces[s][side].is_empty())
+                .collect::<Vec<_>>()
+        };
+        let area: f64 = (0..scene.surfaces.len())
+            .map(|s| {
+                let a: f64 = triangles_of[s]
+                    .iter()
+                    .map(|&t| triangle_area(&scene.triangles[t].vertices))
+                    .sum();
+                a * sides(s).len() as f64
+            })
+            .sum();
+        let mut charts = vec![Vec::new(); scene.surfaces.len()];
+        let mut chart_of = vec![u32::MAX; scene.triangles.len()];
+        // Surfaces with their own TEXCOORD_1: (surface, its UVs, world area over UV area).
+        let mut own = Vec::new();
+        for s in 0..scene.surfaces.len() {
+            let surface = &scene.surfaces[s];
+            let prim = &source.json["meshes"][surface.mesh]["primitives"][surface.primitive];
+            if let Some(a) = prim["attributes"]["TEXCOORD_1"].as_u64() {
+                let at = format!(
+                    "meshes[{}].primitives[{}].attributes.TEXCOORD_1",
+                    surface.mesh, surface.primitive
+                );
+                let (n, tris) = source
+                    .triangles(surface.mesh, surface.primitive)
+                    .map_err(|e| e.to_string())?;
+                let (uv, dims) = source
+                    .read(a as usize, n as u64, &at)
+                    .map_err(|e| e.to_string())?;
+                if dims != 2 || uv.len() != 2 * n {
+                    return Err(format!("{at} is not one VEC2 per vertex"));
+                }
+                let (mut world, mut mapped) = (0.0, 0.0);
+                for &t in &triangles_of[s] {
+                    let tri = &scene.triangles[t];
+                    let k = tris[tri.index as usize];
+                    let q = k.map(|v| DVec2::new(uv[2 * v as usize], uv[2 * v as usize + 1]));
+                    mapped += 0.5 * (q[1] - q[0]).perp_dot(q[2] - q[0]).abs();
+                    world += triangle_area(&tri.vertices);
+                }
+                let stretch = if mapped > 0.0 { world / mapped } else { 0.0 };
+                own.push((s, uv, stretch));
+                continue;
+            }
+            let list: Vec<(usize, [DVec3; 3])> = triangles_of[s]
+                .iter()
+                .map(|&t| (t, scene.triangles[t].vertices))
+                .collect();
+            let c = lightmap::charts(&list);
+            for (k, chart) in c.iter().enumerate() {
+                for &t in &chart.triangles {
+                    chart_of[t] = k as u32;
+                }
+            }
+            charts[s] = c;
+        }
+
+        // At a density: each chart's rectangle per side, packed; an own page per side.
+        let arrange = |density: f64| {
+            let mut requests = Vec::new();
+            let mut who = Vec::new();
+            for (s, list) in charts.iter().enumerate() {
+                for side in sides(s) {
+                    for (k, chart) in list.iter().enumerate() {
+                        let (size, d) = lightmap::chart_rect(chart.size, density);
+                        requests.push(size);
+                        who.push((s, side, k, d));
+                    }
+                }
+            }
+            let own_sides: Vec<u32> = own
+                .iter()
+                .map(|(_, _, stretch)| {
+                    // The page that gives the surface `density` texels per unit on average.
+                    let side = (density * stretch.sqrt()).ceil();
+                    (side.min(lightmap::MAX_PAGE as f64) as u32)
+                        .next_power_of_two()
+                        .clamp(16, lightmap::MAX_PAGE)
+                })
+                .collect();
+            let wanted: u64 = requests.iter().map(|&(w, h)| w as u64 * h as u64).sum();
+            let (pages, placed) = if requests.is_empty() || wanted > lightmap::MAX_TEXELS {
+                (Vec::new(), Vec::new())
+            } else {
+                lightmap::pack(&requests)
+            };
+            let total: u64 = pages
+                .iter()
+                .map(|&p| p as u64 * p as u64)
+                .sum::<u64>()
+                .max(wanted)
+                + own
+                    .iter()
+                    .zip(&own_sides)
+                    .map(|((s, ..), &p)| sides(*s).len() as u64 * p as u64 * p as u64)
+                    .sum::<u64>();
+            (total, pages, placed, who, own_sides)
+        };
+        let mut density = lightmap::density(texels, area);
+        let mut plan = arrange(density);
+        if texels.is_none() {
+            // The default aims at DEFAULT_TEXELS; where borders, packing or an input's own
+            // TEXCOORD_1 (a small part of its square) take more than 4× that, it goes lower.
+            for _ in 0..8 {
+                let budget = 4.0 * lightmap::DEFAULT_TEXELS;
+                if (plan.0 as f64) <= budget {
+                    break;
+                }
+                density *= 0.9 * (budget / plan.0 as f64).sqrt();
+                plan = arrange(density);
+            }
+        }
+        let (total, page_sides, placed, who, own_sides) = plan;
+        if total > lightmap::MAX_TEXELS {
+            return Err(format!(
+                "the lightmaps would take {total} texels at {density:.4} texels per unit, more \
+                 than {} (set lightmap_texels lower)",
+                lightmap::MAX_TEXELS
+            ));
+        }
+        let mut sides_all = page_sides.clone();
+        let mut own_pages = Vec::new();
+        for ((s, _, _), &side_len) in own.iter().zip(&own_sides) {
+            for side in sides(*s) {
+                own_pages.push((*s, side, sides_all.len()));
+                sides_all.push(side_len);
+            }
+        }
+        let mut rects = vec![Vec::new(); sides_all.len()];
+        let mut maps: Vec<[SideMap; 2]> = (0..scene.surfaces.len())
+            .map(|_| [SideMap::Unused, SideMap::Unused])
+            .collect();
+        for (&(s, side, k, d), &rect) in who.iter().zip(&placed) {
+            if let SideMap::Unused = maps[s][side] {
+                maps[s][side] = SideMap::Charts(vec![(Rect::default(), 0.0); charts[s].len()]);
+            }
+            if let SideMap::Charts(list) = &mut maps[s][side] {
+                list[k] = (rect, d);
+            }
+            rects[rect.page as usize].push(rect);
+        }
+        let mut uvs: HashMap<usize, Vec<f64>> = own.into_iter().map(|(s, uv, _)| (s, uv)).collect();
+        for (s, side, page) in own_pages {
+            let size = sides_all[page];
+            rects[page].push(Rect {
+                page: page as u32,
+                x: 0,
+                y: 0,
+                w: size,
+                h: size,
+            });
+            let uv = if sides(s).last() == Some(&side) {
+                uvs.remove(&s).unwrap_or_default()
+            } else {
+                uvs[&s].clone()
+            };
+            maps[s][side] = SideMap::Own { page, uv };
+        }
+        Ok(Layout {
+            density,
+            pages: sides_all.into_iter().map(Page::new).collect(),
+            images: Vec::new(),
+            rects,
+            maps,
+            charts,
+            chart_of,
+        })
+    }
+
+    /// One texture per page (its image written by [`write`](Self::write)), sampled linearly
+    /// without mipmaps (a mip level would mix charts) and clamped at the edges.
+    fn textures(&mut self, b: &mut GltfBuilder) -> Vec<usize> {
+        const LINEAR: u32 = 9729;
+        const CLAMP_TO_EDGE: u32 = 33071;
+        if self.pages.is_empty() {
+            return Vec::new();
+        }
+        let sampler = b.push(
+            "samplers",
+            json!({"magFilter": LINEAR, "minFilter": LINEAR,
+                   "wrapS": CLAMP_TO_EDGE, "wrapT": CLAMP_TO_EDGE}),
+        );
+        let mut textures = Vec::new();
+        for i in 0..self.pages.len() {
+            let image = b.push(
+                "images",
+                json!({"name": format!("hemibake lightmap {i}"), "mimeType": "image/png"}),
+            );
+            self.images.push(image);
+            textures.push(b.push("textures", json!({"sampler": sampler, "source": image})));
+        }
+        textures
+    }
+
+    /// The page, texel position (texel units) and rectangle of point `p` of scene triangle
+    /// `t` on side `side` of `job`'s surface.
+    fn texel(&self, job: &Primitive<'_>, t: usize, side: usize, p: DVec3) -> (usize, DVec2, Rect) {
+        match &self.maps[job.surface][side] {
+            SideMap::Own { page, uv } => {
+                let w = barycentric(&job.scene.triangles[t].vertices, p);
+                let k = job.corners(t);
+                let at = |c: usize| DVec2::new(uv[2 * k[c] as usize], uv[2 * k[c] as usize + 1]);
+                let q = at(0) * w[0] + at(1) * w[1] + at(2) * w[2];
+                let side = self.pages[*page].side as f64;
+                (*page, q * side, self.rects[*page][0])
+            }
+            SideMap::Charts(list) => {
+                let k = self.chart_of[t] as usize;
+                let (rect, d) = list[k];
+                let corner = DVec2::new(
+                    (rect.x + lightmap::BORDER) as f64,
+                    (rect.y + lightmap::BORDER) as f64,
+                );
+                let q = corner + self.charts[job.surface][k].project(p) * d;
+                (rect.page as usize, q, rect)
+            }
+            SideMap::Unused => unreachable!("a side without faces is never filled"),
+        }
+    }
+
+    /// Writes the light of `faces` (one side of `job`'s surface) into the pages: `E / π` per
+    /// element, welded to vertices as the vertex bake welds them, linear over each face.
+    fn fill(&mut self, job: &Primitive<'_>, faces: &[(usize, usize)], side: usize) {
+        let (verts, ids) = job.weld(faces);
+        let mut sums = vec![([0.0f64; 3], 0.0f64); verts.len()];
+        let irradiance = job.values.irradiance;
+        for (&(f, e), id) in faces.iter().zip(&ids) {
+            let area = job.mesh.faces[f].area;
+            for &i in id {
+                let s = &mut sums[i as usize];
+                for k in 0..3 {
+                    s.0[k] += area * irradiance[e][k];
+                }
+                s.1 += area;
+            }
+        }
+        let value = |i: u32| {
+            let (v, a) = sums[i as usize];
+            v.map(|x| {
+                if a > 0.0 {
+                    x / a / std::f64::consts::PI
+                } else {
+                    0.0
+                }
+            })
+        };
+        for (&(f, _), id) in faces.iter().zip(&ids) {
+            let face = &job.mesh.faces[f];
+            let t = face.triangle as usize;
+            let mut page = 0;
+            let mut rect = Rect::default();
+            let q = std::array::from_fn(|c| {
+                let p = job.mesh.positions[face.vertices[c] as usize];
+                let (pg, q, r) = self.texel(job, t, side, p);
+                (page, rect) = (pg, r);
+                q
+            });
+            self.pages[page].triangle(q, id.map(value), rect);
+        }
+    }
+
+    /// The baked primitives of one side of `job`'s surface with the page each shows and the
+    /// UV set it reads: the input's own (reversed for the back) where it has `TEXCOORD_1`;
+    /// else one per page its charts lie on, the input's triangles with a vertex per (chart,
+    /// input vertex) and the charts' UVs as its next UV set (`TEXCOORD_1` after a
+    /// `TEXCOORD_0`; `TEXCOORD_0` where it has none, as sets must be numbered from 0).
+    fn primitives(
+        &self,
+        job: &Primitive<'_>,
+        b: &mut GltfBuilder,
+        side: usize,
+    ) -> Result<Vec<(usize, usize, Value)>, ImportError> {
+        let back = side == 1;
+        let list = match &self.maps[job.surface][side] {
+            SideMap::Own { page, .. } => {
+                let mut prim = job.json.clone();
+                if back {
+                    job.turn(b, &mut prim)?;
+                }
+                return Ok(vec![(*page, 1, prim)]);
+            }
+            SideMap::Charts(list) => list,
+            SideMap::Unused => return Ok(Vec::new()),
+        };
+        let mut scene_tri = vec![usize::MAX; job.tris.len()];
+        for chart in &self.charts[job.surface] {
+            for &t in &chart.triangles {
+                scene_tri[job.scene.triangles[t].index as usize] = t;
+            }
+        }
+        // Per page: vertices, their UVs, the vertex of each (chart, input vertex), indices.
+        type Group = (Vec<Corners>, Vec<f32>, HashMap<(u32, u32), u32>, Vec<u32>);
+        let mut groups: Vec<(usize, Group)> = Vec::new();
+        for (i, corners) in job.tris.iter().enumerate() {
+            let t = scene_tri[i];
+            // A triangle the importer dropped (degenerate) goes with the first chart, at the
+            // first texel of its rectangle.
+            let chart = if t == usize::MAX { 0 } else { self.chart_of[t] };
+            let Some(&(rect, _)) = list.get(chart as usize) else {
+                continue;
+            };
+            let page = rect.page as usize;
+            let g = match groups.iter().position(|(p, _)| *p == page) {
+                Some(g) => g,
+                None => {
+                    groups.push((page, Default::default()));
+                    groups.len() - 1
+                }
+            };
+            let side_len = self.pages[page].side as f64;
+            let (verts, uvs, keys, indices) = &mut groups[g].1;
+            let order = if back {
+                [corners[0], corners[2], corners[1]]
+            } else {
+                *corners
+            };
+            for v in order {
+                let next = verts.len() as u32;
+                let id = *keys.entry((chart, v)).or_insert_with(|| {
+                    verts.push(([v; 3], [1.0, 0.0, 0.0]));
+                    let q = if t == usize::MAX {
+                        DVec2::new(rect.x as f64 + 0.5, rect.y as f64 + 0.5)
+                    } else {
+                        let j = job.corners(t).iter().position(|&c| c == v).unwrap_or(0);
+                        self.texel(job, t, side, job.scene.triangles[t].vertices[j])
+                            .1
+                    };
+                    uvs.extend([(q.x / side_len) as f32, (q.y / side_len) as f32]);
+                    next
+                });
+                indices.push(id);
+            }
+        }
+        let set = (0..)
+            .find(|k| job.json["attributes"][format!("TEXCOORD_{k}")].is_null())
+            .unwrap_or(0);
+        let mut out = Vec::new();
+        for (page, (verts, uvs, _, indices)) in groups {
+            let (mut prim, _) = job.gathered(b, &verts, &indices, back, false)?;
+            prim["attributes"][format!("TEXCOORD_{set}")] = json!(b.add_floats(&uvs, 2, false));
+            out.push((page, set, prim));
+        }
+        Ok(out)
+    }
+
+    /// Finishes the pages (means, padding), writes each as an sRGB PNG (× `exposure`) and a
+    /// linear 16-bit PNG, and says what was made in `asset.extras.hemibake.lightmap`.
+    fn write(mut self, b: &mut GltfBuilder, exposure: f64) {
+        let mut pages = Vec::new();
+        for (i, page) in self.pages.iter_mut().enumerate() {
+            for &rect in &self.rects[i] {
+                page.finish(rect);
+            }
+            let view = b.add_view(&page.png_srgb(exposure), None);
+            let image = self.images[i];
+            b.json_mut()["images"][image]["bufferView"] = json!(view);
+            let scale = page.peak();
+            let view = b.add_view(&page.png_linear(scale), None);
+            let linear = b.push(
+                "images",
+                json!({"name": format!("hemibake lightmap {i}, linear"), "bufferView": view,
+                       "mimeType": "image/png",
+                       "extras": {"hemibake": {"linear_lightmap_of": image, "scale": scale}}}),
+            );
+            pages.push(json!({
+                "size": page.side,
+                "image": image,
+                "linear_image": linear,
+                "scale": scale,
+                "rectangles": self.rects[i].len(),
+            }));
+        }
+        b.json_mut()["asset"]["extras"]["hemibake"]["lightmap"] = json!({
+            "texels_per_unit": self.density,
+            "texel_value": "E / pi x exposure (sRGB); linear image: E / pi = value / 65535 x scale",
+            "intensity": std::f64::consts::PI,
+            "pages": pages,
+        });
+    }
 }
 
 /// One placed primitive being baked.
@@ -517,6 +1037,16 @@ impl Primitive<'_> {
             input.map(|a| json!(a)),
         );
         if back {
+            self.turn(b, &mut prim)?;
+        }
+        Ok(prim)
+    }
+
+    /// `prim` (the input's own vertices) turned into its back: the triangles reversed and the
+    /// normals (also of morph targets) negated.
+    fn turn(&self, b: &mut GltfBuilder, prim: &mut Value) -> Result<(), ImportError> {
+        let n = self.vertices;
+        {
             let reversed: Vec<u32> = self.tris.iter().flat_map(|&[a, b, c]| [a, c, b]).collect();
             prim["indices"] = json!(b.add_indices(&reversed));
             if let Some(o) = prim.as_object_mut() {
@@ -540,24 +1070,17 @@ impl Primitive<'_> {
                 }
             }
         }
-        Ok(prim)
+        Ok(())
     }
 
-    /// The elements' faces as the primitive: vertices where faces meet in one input triangle,
-    /// edge or corner, every attribute interpolated there from the input triangle.
-    fn faces(
-        &self,
-        b: &mut GltfBuilder,
-        faces: &[(usize, usize)],
-        back: bool,
-    ) -> Result<Value, ImportError> {
-        let (n, s) = (self.vertices, &self.scene.surfaces[self.surface]);
-        // Per output vertex: its input corners and their weights.
-        let mut verts: Vec<([u32; 3], [f64; 3])> = Vec::new();
+    /// Welds the corners of `faces`: one output vertex per (mesh vertex, the input corners of
+    /// the input triangle, edge or corner it lies on), with its input corners and weights.
+    /// Returns the vertices and each face's three vertex ids.
+    fn weld(&self, faces: &[(usize, usize)]) -> (Vec<Corners>, Vec<[u32; 3]>) {
+        let mut verts: Vec<Corners> = Vec::new();
         let mut keys: HashMap<(u32, [u32; 3]), u32> = HashMap::new();
-        let mut sums: Vec<Sums> = Vec::new();
-        let mut indices = Vec::with_capacity(3 * faces.len());
-        for &(f, e) in faces {
+        let mut ids = Vec::with_capacity(faces.len());
+        for &(f, _) in faces {
             let face = &self.mesh.faces[f];
             let t = face.triangle as usize;
             let k = self.corners(t);
@@ -573,23 +1096,71 @@ impl Primitive<'_> {
                 }
                 support.sort_unstable();
                 let next = verts.len() as u32;
-                let id = *keys.entry((v, support)).or_insert_with(|| {
+                local[c] = *keys.entry((v, support)).or_insert_with(|| {
                     verts.push((k, w));
-                    sums.push(([0.0; 3], [0.0; 3], 0.0));
                     next
                 });
-                self.add(&mut sums[id as usize], face.area, e);
-                local[c] = id;
+            }
+            ids.push(local);
+        }
+        (verts, ids)
+    }
+
+    /// The elements' faces as the primitive: vertices where faces meet in one input triangle,
+    /// edge or corner, every attribute interpolated there from the input triangle.
+    fn faces(
+        &self,
+        b: &mut GltfBuilder,
+        faces: &[(usize, usize)],
+        back: bool,
+    ) -> Result<Value, ImportError> {
+        let s = &self.scene.surfaces[self.surface];
+        let (verts, ids) = self.weld(faces);
+        let mut sums: Vec<Sums> = vec![([0.0; 3], [0.0; 3], 0.0); verts.len()];
+        let mut indices = Vec::with_capacity(3 * faces.len());
+        for (&(f, e), local) in faces.iter().zip(&ids) {
+            let mut local = *local;
+            for &id in &local {
+                self.add(&mut sums[id as usize], self.mesh.faces[f].area, e);
             }
             if s.mirrored {
                 local.swap(1, 2);
             }
             indices.extend(local);
         }
+        let (mut prim, colour) = self.gathered(b, &verts, &indices, back, true)?;
+        let (colour, input) = match colour {
+            Some((c, d, a)) => (Some((c, d)), Some(json!(a))),
+            None => (None, None),
+        };
+        self.add_light(
+            b,
+            &mut prim,
+            &sums,
+            colour.as_ref().map(|(c, d)| (c.as_slice(), *d)),
+            input,
+        );
+        Ok(prim)
+    }
+
+    /// The primitive with every input attribute (and morph target) gathered at `verts` and
+    /// `indices` as its triangles; for the back, normals negated. Where `colour_apart`, the
+    /// input's `COLOR_0` is not among the attributes but returned (values, components, the
+    /// accessor written of them).
+    #[allow(clippy::type_complexity)]
+    fn gathered(
+        &self,
+        b: &mut GltfBuilder,
+        verts: &[Corners],
+        indices: &[u32],
+        back: bool,
+        colour_apart: bool,
+    ) -> Result<(Value, Option<(Vec<f64>, usize, usize)>), ImportError> {
+        let n = self.vertices;
         let mut prim = self.json.clone();
         let mut attributes = serde_json::Map::new();
         // The input's COLOR_0 interpolated: its values, and the accessor written of them.
-        let (mut colour, mut input) = (None, None);
+        let mut colour = None;
         let mut skin: Vec<SkinSet> = Vec::new();
         for (name, a) in self.attributes() {
             let what = format!("attributes.{name}");
@@ -633,20 +1204,20 @@ impl Primitive<'_> {
                         )
                     )
                 );
-            let mut out = interpolate(&verts, &data, dims, smooth);
+            let mut out = interpolate(verts, &data, dims, smooth);
             match name.as_str() {
-                "NORMAL" => unit_vectors(&verts, &mut out, 3, if back { -1.0 } else { 1.0 }),
+                "NORMAL" => unit_vectors(verts, &mut out, 3, if back { -1.0 } else { 1.0 }),
                 "TANGENT" => {
                     // xyz renormalised; the handedness w is the nearest corner's.
-                    let nearest = interpolate(&verts, &data, dims, false);
-                    unit_vectors(&verts, &mut out, 4, 1.0);
+                    let nearest = interpolate(verts, &data, dims, false);
+                    unit_vectors(verts, &mut out, 4, 1.0);
                     for (o, w) in out.chunks_exact_mut(4).zip(nearest.chunks_exact(4)) {
                         o[3] = w[3];
                     }
                 }
-                "COLOR_0" => {
-                    input = Some(json!(b.add_floats(&to_f32(&out), dims, false)));
-                    colour = Some((out, dims));
+                "COLOR_0" if colour_apart => {
+                    let a = b.add_floats(&to_f32(&out), dims, false);
+                    colour = Some((out, dims, a));
                     continue;
                 }
                 _ => {}
@@ -665,7 +1236,7 @@ impl Primitive<'_> {
             }
         }
         if !skin.is_empty() {
-            let (j, w) = blend_skin(&verts, &skin);
+            let (j, w) = blend_skin(verts, &skin);
             let sets = skin.len();
             for (k, (set, _)) in skin.iter().enumerate() {
                 let joints: Vec<u16> = (0..verts.len())
@@ -689,7 +1260,7 @@ impl Primitive<'_> {
                 for (name, a) in target.as_object().into_iter().flatten() {
                     let Some(a) = a.as_u64() else { continue };
                     let (data, dims) = self.read(a as usize, n, &format!("targets.{name}"))?;
-                    let mut d = interpolate(&verts, &data, dims, true);
+                    let mut d = interpolate(verts, &data, dims, true);
                     if name == "NORMAL" && back {
                         d.iter_mut().for_each(|x| *x = -*x);
                     }
@@ -702,20 +1273,17 @@ impl Primitive<'_> {
             }
             prim["targets"] = Value::Array(out);
         }
-        prim["indices"] = json!(b.add_indices(&indices));
+        prim["indices"] = json!(b.add_indices(indices));
         if let Some(o) = prim.as_object_mut() {
             o.remove("mode");
         }
-        self.add_light(
-            b,
-            &mut prim,
-            &sums,
-            colour.as_ref().map(|(c, d)| (c.as_slice(), *d)),
-            input,
-        );
-        Ok(prim)
+        Ok((prim, colour))
     }
 }
+
+/// An output vertex: the input vertices at the corners of the input triangle it lies in, and
+/// its weights there.
+type Corners = ([u32; 3], [f64; 3]);
 
 fn argmax(w: &[f64; 3]) -> usize {
     (0..3).fold(0, |best, j| if w[j] > w[best] { j } else { best })
@@ -733,12 +1301,7 @@ fn clean(w: [f64; 3]) -> [f64; 3] {
 }
 
 /// Per output vertex, its corners' values weighted (`smooth`) or the nearest corner's.
-fn interpolate(
-    verts: &[([u32; 3], [f64; 3])],
-    data: &[f64],
-    dims: usize,
-    smooth: bool,
-) -> Vec<f64> {
+fn interpolate(verts: &[Corners], data: &[f64], dims: usize, smooth: bool) -> Vec<f64> {
     let mut out = Vec::with_capacity(verts.len() * dims);
     for (k, w) in verts {
         let nearest = argmax(w);
@@ -756,7 +1319,7 @@ fn interpolate(
 
 /// Normalises the xyz of each `stride`-wide element that was interpolated (a vertex at an
 /// input corner keeps that corner's value as written), then multiplies it by `sign`.
-fn unit_vectors(verts: &[([u32; 3], [f64; 3])], data: &mut [f64], stride: usize, sign: f64) {
+fn unit_vectors(verts: &[Corners], data: &mut [f64], stride: usize, sign: f64) {
     for (e, (_, w)) in data.chunks_exact_mut(stride).zip(verts) {
         let len = e[..3].iter().map(|x| x * x).sum::<f64>().sqrt();
         let scale = if w[argmax(w)] < 1.0 && len > 0.0 {
@@ -776,7 +1339,7 @@ type SkinSet = (u32, (Vec<f64>, Vec<f64>));
 /// per input vertex): a vertex at an input corner keeps that corner's; elsewhere each joint's
 /// weight is the barycentric blend of its weights at the corners, the heaviest `4 × sets`
 /// kept and renormalised. Laid out `[(vertex × sets + set) × 4 + slot]`.
-fn blend_skin(verts: &[([u32; 3], [f64; 3])], skin: &[SkinSet]) -> (Vec<u16>, Vec<f32>) {
+fn blend_skin(verts: &[Corners], skin: &[SkinSet]) -> (Vec<u16>, Vec<f32>) {
     let sets = skin.len();
     let mut joints = Vec::with_capacity(verts.len() * sets * 4);
     let mut weights = Vec::with_capacity(verts.len() * sets * 4);

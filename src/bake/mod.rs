@@ -4,10 +4,11 @@ mod asset;
 mod form_factors;
 mod gltf;
 mod json;
+pub mod lightmap;
 pub mod preview;
 mod vertex;
 
-pub use asset::{element_light, write_asset, Light};
+pub use asset::{element_light, write_asset, Carrier, Light};
 pub use form_factors::{
     form_factor_bytes, form_factor_media_type, write_form_factor_file, write_form_factor_json,
     FfData, FfWriteError,
@@ -19,7 +20,7 @@ pub use json::{
 pub use vertex::{bake_vertices, BakedPrimitive, ElementValues};
 
 use crate::mesh::Mesh;
-use crate::params::Exposure;
+use crate::params::{Exposure, Output};
 use crate::scene::Scene;
 
 /// The scale that maps radiosity to `COLOR_0`: fixed, or (auto) the one that maps the
@@ -69,6 +70,28 @@ fn auto_exposure(scene: &Scene, mesh: &Mesh, radiosity: &[[f64; 3]], colours: &[
             let r = &radiosity[i];
             l[0].max(l[1]).max(l[2]).max(r[0]).max(r[1]).max(r[2])
         })
+        .fold(0.0, f64::max);
+    if brightest > 0.0 {
+        1.0 / brightest
+    } else {
+        1.0
+    }
+}
+
+/// The automatic exposure of a lightmap: the one that maps the brightest channel of the
+/// brightest non-emitting element's `E / π` (what its texels hold) to 1, so that a viewer's
+/// diffuse colour × texel (the radiosity × exposure) is never clipped; 1 when nothing is lit.
+fn lightmap_exposure(scene: &Scene, mesh: &Mesh, irradiance: &[[f64; 3]]) -> f64 {
+    let brightest = mesh
+        .elements
+        .iter()
+        .zip(irradiance)
+        .filter(|(e, _)| {
+            !scene
+                .material_of(&scene.triangles[e.triangle as usize])
+                .is_emitter()
+        })
+        .map(|(_, e)| e[0].max(e[1]).max(e[2]) / std::f64::consts::PI)
         .fold(0.0, f64::max);
     if brightest > 0.0 {
         1.0 / brightest
@@ -147,17 +170,37 @@ pub fn bake_glb(scene: &Scene, params: &SolveParams, solved: &Solved) -> Vec<u8>
     if let Some(source) = &scene.source {
         let irradiance = &solved.solution.irradiance;
         let light = element_light(scene, source, &solved.mesh, radiosity, irradiance);
-        let exposure = match params.exposure {
-            Exposure::Fixed(k) => k,
-            Exposure::Auto => auto_exposure(scene, &solved.mesh, radiosity, &light),
+        let carrier = match params.output {
+            Output::Lightmap => Carrier::Lightmap {
+                texels: params.lightmap_texels,
+            },
+            _ => Carrier::VertexColours,
+        };
+        let exposure = match (params.exposure, carrier) {
+            (Exposure::Fixed(k), _) => k,
+            (Exposure::Auto, Carrier::VertexColours) => {
+                auto_exposure(scene, &solved.mesh, radiosity, &light)
+            }
+            (Exposure::Auto, Carrier::Lightmap { .. }) => {
+                lightmap_exposure(scene, &solved.mesh, irradiance)
+            }
         };
         let values = Light {
             radiosity,
             light: &light,
+            irradiance,
         };
         let mut extras = run_summary(params, solved, exposure);
         extras["asset"] = serde_json::json!("kept");
-        match write_asset(scene, source, &solved.mesh, &values, exposure, extras) {
+        match write_asset(
+            scene,
+            source,
+            &solved.mesh,
+            &values,
+            exposure,
+            extras,
+            carrier,
+        ) {
             Ok(glb) => return glb,
             Err(e) => {
                 // The importer reads only what the light needs; an attribute it never read can

@@ -117,6 +117,12 @@ pub struct SolveArgs {
     /// reference; explicit parameters override it
     #[arg(long)]
     pub quality: Option<String>,
+    /// Bake the light into lightmaps (MOZ_lightmap on TEXCOORD_1) instead of vertex colours
+    #[arg(long)]
+    pub lightmap: bool,
+    /// Lightmap texels per scene unit [default: about 2^20 texels over the scene]
+    #[arg(long, allow_hyphen_values = true)]
+    pub lightmap_texels: Option<String>,
 }
 
 impl SolveArgs {
@@ -138,12 +144,13 @@ impl SolveArgs {
             transfer: self.transfer.clone(),
             form_factors: flag(self.form_factors),
             exposure: self.exposure.clone(),
-            output: None,
+            output: self.lightmap.then(|| "lightmap".to_string()),
             aggregate: self.aggregate.clone(),
             ff_format: self.ff_format.clone(),
             force_full: flag(self.force_full),
             quality: self.quality.clone(),
             keep_transport: None,
+            lightmap_texels: self.lightmap_texels.clone(),
         }
     }
 

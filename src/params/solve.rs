@@ -38,6 +38,7 @@ pub const NAMES: &[&str] = &[
     "force_full",
     "quality",
     "keep_transport",
+    "lightmap_texels",
 ];
 
 /// Parameters as they arrive: text, unvalidated; `None` means "the default".
@@ -64,6 +65,7 @@ pub struct RawParams {
     pub force_full: Option<String>,
     pub quality: Option<String>,
     pub keep_transport: Option<String>,
+    pub lightmap_texels: Option<String>,
 }
 
 /// How radiosity maps to the clamped `COLOR_0` of the baked file.
@@ -96,6 +98,8 @@ pub enum Output {
     #[default]
     Gltf,
     Json,
+    /// The baked asset with the light in lightmaps (`MOZ_lightmap`) instead of vertex colours.
+    Lightmap,
 }
 
 /// How form factors are reported.
@@ -156,6 +160,9 @@ pub struct SolveParams {
     /// Keep the transport (every patch's row, each light's factors) for relighting
     /// (`solver::Transport`); the solve then uses the kept rows.
     pub keep_transport: bool,
+    /// Lightmap texels per scene unit (`output = lightmap`); `None`: about 2²⁰ texels over the
+    /// scene, shared out by area.
+    pub lightmap_texels: Option<f64>,
     /// The preset the unset parameters came from, if any.
     pub quality: Option<super::Quality>,
 }
@@ -210,6 +217,7 @@ impl RawParams {
             "force_full" => &mut self.force_full,
             "quality" => &mut self.quality,
             "keep_transport" => &mut self.keep_transport,
+            "lightmap_texels" => &mut self.lightmap_texels,
             _ => return None,
         })
     }
@@ -340,7 +348,19 @@ impl RawParams {
         let output = match self.output.as_deref().map(str::trim) {
             None | Some("gltf") => Output::Gltf,
             Some("json") => Output::Json,
-            Some(o) => return Err(ParamError::new("output", o, "gltf or json")),
+            Some("lightmap") => Output::Lightmap,
+            Some(o) => return Err(ParamError::new("output", o, "gltf, json or lightmap")),
+        };
+        let lightmap_texels = match self.lightmap_texels.as_deref() {
+            None => None,
+            Some(s) => {
+                let want = "a number > 0 of texels per scene unit, with output = lightmap";
+                let v = number("lightmap_texels", s, want)?;
+                if v <= 0.0 || output != Output::Lightmap {
+                    return Err(ParamError::new("lightmap_texels", s, want));
+                }
+                Some(v)
+            }
         };
         let aggregate = match self.aggregate.as_deref().map(str::trim) {
             None | Some("none") => Aggregate::None,
@@ -390,6 +410,7 @@ impl RawParams {
             ff_format,
             force_full,
             keep_transport,
+            lightmap_texels,
             quality,
         })
     }

@@ -555,7 +555,7 @@ pub(super) fn stored_result(result: &JobResult) -> StoredResult<&[u8]> {
 /// The media type of a job's download, from its parameters.
 pub fn result_media_type(params: &SolveParams) -> &'static str {
     match params.output {
-        Output::Gltf => "model/gltf-binary",
+        Output::Gltf | Output::Lightmap => "model/gltf-binary",
         Output::Json => "application/json",
     }
 }

@@ -190,8 +190,8 @@ async fn submit(State(service): State<AppState>, req: Request) -> Result<Respons
         else {
             return Ok(Err(first));
         };
-        match svc.store.submit_cached(&source, key, params, given)? {
-            Some(id) => Ok(Ok((id, params))),
+        match svc.store.submit_cached(&source, key, *params, given)? {
+            Some(id) => Ok(Ok((id, *params))),
             // The result looked up went (expired, deleted) before it was copied: solve.
             None => {
                 let admission = svc.admission(svc.budget.empty(), retry_after, None);

@@ -199,7 +199,7 @@ pub enum Prepared {
     Hit {
         source: String,
         key: String,
-        params: SolveParams,
+        params: Box<SolveParams>,
         given: Given,
     },
 }
@@ -347,7 +347,7 @@ pub fn prepare(
         return Ok(Prepared::Hit {
             source,
             key,
-            params,
+            params: Box::new(params),
             given,
         });
     }

@@ -179,7 +179,9 @@ fn execute(
     control.progress.set_stage(Stage::Encoding);
     let encode = || -> Result<JobResult, String> {
         let (body, content_type) = match params.output {
-            Output::Gltf => (bake_glb(&scene, &params, &solved), "model/gltf-binary"),
+            Output::Gltf | Output::Lightmap => {
+                (bake_glb(&scene, &params, &solved), "model/gltf-binary")
+            }
             Output::Json => {
                 let mut out = Vec::new();
                 write_solution_json(&scene, &params, &solved, &mut out)

@@ -248,6 +248,8 @@ pub fn node_mean(scene: &Scene, solved: &hemibake::solver::Solved, name: &str) -
     sum.map(|s| s / area)
 }
 
+pub mod doc;
+
 #[cfg(feature = "server")]
 pub mod binary;
 pub mod server;

@@ -1,0 +1,515 @@
+//! Lightmaps: charts of a surface's triangles, packed into square pages, whose texels hold the
+//! light sampled from the elements.
+//!
+//! A chart is a connected set of triangles (edges shared by welded positions) whose normals lie
+//! within [`CHART_CONE_DEG`] of its first triangle's, projected onto that triangle's plane at
+//! `texels` per scene unit. Each chart gets a rectangle of its own with [`BORDER`] texels around
+//! its triangles; rectangles never overlap. A texel whose square touches a triangle of the chart
+//! is *covered*; covered texels are then grown by [`DILATE`] rings inside the chart's rectangle,
+//! so that bilinear filtering anywhere on a triangle reads only its chart's texels (a sample
+//! reads the texels within one of it on each axis: the covered texel it lies in and its
+//! neighbours, all within the first ring).
+
+use std::collections::HashMap;
+
+use glam::{DVec2, DVec3};
+
+/// Texels between a chart's triangles and the edge of its rectangle: [`DILATE`] rings of
+/// padding, and one texel more that neither of two neighbouring charts writes.
+pub const BORDER: u32 = 3;
+/// Rings of padding grown around a chart's covered texels (1 is what bilinear filtering reads;
+/// the second keeps a texture's rounding of UVs on the safe side).
+pub const DILATE: u32 = 2;
+/// The largest page, texels on a side (what every WebGL implementation takes).
+pub const MAX_PAGE: u32 = 4096;
+/// The texels a scene's lightmaps aim at when `lightmap_texels` is not given: a 1024² page's
+/// worth, shared out by area.
+pub const DEFAULT_TEXELS: f64 = (1u64 << 20) as f64;
+/// At most this many texels in all of a scene's pages (16 Mi: four 2048² pages, about 400 MiB
+/// while they are filled and encoded).
+pub const MAX_TEXELS: u64 = 1 << 24;
+/// Bytes held per texel while pages are filled and encoded (value, weight and state, 8- and
+/// 16-bit copies, the PNG encoders' rows): for memory estimates.
+pub const BYTES_PER_TEXEL: u64 = 32;
+/// Triangles whose normals are within this angle of a chart's first triangle's join it: the
+/// planar projection then shrinks no triangle by more than cos 30° ≈ 0.87, and cannot fold.
+pub const CHART_CONE_DEG: f64 = 30.0;
+
+/// Texels per scene unit for `texels` total over `area` (both sides counted), given, or from
+/// [`DEFAULT_TEXELS`] when `None`.
+pub fn density(given: Option<f64>, area: f64) -> f64 {
+    match given {
+        Some(t) => t,
+        // 60% of the texels on the triangles: the rest is borders and packing.
+        None if area > 0.0 => (0.6 * DEFAULT_TEXELS / area).sqrt(),
+        None => 1.0,
+    }
+}
+
+/// An upper estimate of the texels of a scene of `area` (both sides counted) at `texels` per
+/// unit, `triangles` bounding its chart count: for admission, before anything is allocated.
+pub fn estimate_texels(area: f64, texels: f64, charts: u64) -> u64 {
+    let body = area * texels * texels / 0.8;
+    let borders = (charts as f64) * ((2 * BORDER + 1) as f64).powi(2);
+    (body + borders).min(u64::MAX as f64 / 2.0) as u64
+}
+
+/// One chart: its scene triangles and its projection.
+#[derive(Clone, Debug)]
+pub struct Chart {
+    pub triangles: Vec<usize>,
+    origin: DVec3,
+    u: DVec3,
+    v: DVec3,
+    /// Extent of the projected triangles, in scene units.
+    pub size: DVec2,
+}
+
+impl Chart {
+    /// Position `p` in the chart's plane, in scene units from its lower corner.
+    pub fn project(&self, p: DVec3) -> DVec2 {
+        let d = p - self.origin;
+        DVec2::new(d.dot(self.u), d.dot(self.v))
+    }
+}
+
+/// The charts of triangles `tris` (each with its three world-space corners).
+pub fn charts(tris: &[(usize, [DVec3; 3])]) -> Vec<Chart> {
+    let key = |p: DVec3| [p.x.to_bits(), p.y.to_bits(), p.z.to_bits()];
+    let mut edges: HashMap<([u64; 3], [u64; 3]), Vec<u32>> = HashMap::new();
+    let normals: Vec<DVec3> = tris
+        .iter()
+        .map(|(_, v)| (v[1] - v[0]).cross(v[2] - v[0]).normalize_or_zero())
+        .collect();
+    for (i, (_, v)) in tris.iter().enumerate() {
+        for j in 0..3 {
+            let (a, b) = (key(v[j]), key(v[(j + 1) % 3]));
+            edges
+                .entry(if a < b { (a, b) } else { (b, a) })
+                .or_default()
+                .push(i as u32);
+        }
+    }
+    let cone = CHART_CONE_DEG.to_radians().cos();
+    let mut chart_of = vec![u32::MAX; tris.len()];
+    let mut out = Vec::new();
+    for seed in 0..tris.len() {
+        if chart_of[seed] != u32::MAX {
+            continue;
+        }
+        let c = out.len() as u32;
+        let n = normals[seed];
+        let mut members = vec![seed];
+        chart_of[seed] = c;
+        let mut next = 0;
+        while next < members.len() {
+            let i = members[next];
+            next += 1;
+            let v = &tris[i].1;
+            for j in 0..3 {
+                let (a, b) = (key(v[j]), key(v[(j + 1) % 3]));
+                let e = if a < b { (a, b) } else { (b, a) };
+                for &k in &edges[&e] {
+                    let k = k as usize;
+                    if chart_of[k] == u32::MAX && normals[k].dot(n) >= cone {
+                        chart_of[k] = c;
+                        members.push(k);
+                    }
+                }
+            }
+        }
+        // A degenerate first triangle has no normal: its chart is itself, in any plane.
+        let n = if n == DVec3::ZERO { DVec3::Z } else { n };
+        let u = n.any_orthonormal_vector();
+        let v = n.cross(u);
+        let mut lo = DVec2::splat(f64::INFINITY);
+        let mut hi = DVec2::splat(f64::NEG_INFINITY);
+        for &i in &members {
+            for p in tris[i].1 {
+                let q = DVec2::new(p.dot(u), p.dot(v));
+                lo = lo.min(q);
+                hi = hi.max(q);
+            }
+        }
+        out.push(Chart {
+            triangles: members.iter().map(|&i| tris[i].0).collect(),
+            origin: u * lo.x + v * lo.y,
+            u,
+            v,
+            size: hi - lo,
+        });
+    }
+    out
+}
+
+/// A rectangle of a page.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct Rect {
+    pub page: u32,
+    pub x: u32,
+    pub y: u32,
+    pub w: u32,
+    pub h: u32,
+}
+
+/// The rectangle a chart of `size` scene units needs at `texels` per unit, borders included,
+/// and the density it gets (lower than `texels` where the chart would not fit a page).
+pub fn chart_rect(size: DVec2, texels: f64) -> ((u32, u32), f64) {
+    let room = (MAX_PAGE - 2 * BORDER - 1) as f64;
+    let longest = size.x.max(size.y) * texels;
+    let texels = if longest > room {
+        texels * room / longest
+    } else {
+        texels
+    };
+    let side = |s: f64| ((s * texels).ceil() as u32).max(1) + 2 * BORDER;
+    ((side(size.x), side(size.y)), texels)
+}
+
+/// Packs rectangles of `sizes` into square pages: returns the side of each page and each
+/// rectangle's place. Shelves, tallest first; a page is the smallest power of two that takes
+/// everything up to [`MAX_PAGE`], then more pages of that side.
+pub fn pack(sizes: &[(u32, u32)]) -> (Vec<u32>, Vec<Rect>) {
+    let total: u64 = sizes.iter().map(|&(w, h)| w as u64 * h as u64).sum();
+    let widest = sizes.iter().map(|&(w, h)| w.max(h)).max().unwrap_or(1);
+    let mut side = ((total as f64).sqrt().ceil() as u32)
+        .max(widest)
+        .next_power_of_two()
+        .clamp(16, MAX_PAGE);
+    let mut order: Vec<usize> = (0..sizes.len()).collect();
+    order.sort_by_key(|&i| (std::cmp::Reverse(sizes[i].1), std::cmp::Reverse(sizes[i].0)));
+    loop {
+        let mut rects = vec![Rect::default(); sizes.len()];
+        let (mut page, mut x, mut y, mut shelf) = (0u32, 0u32, 0u32, 0u32);
+        for &i in &order {
+            let (w, h) = sizes[i];
+            if x + w > side {
+                x = 0;
+                y += shelf;
+                shelf = 0;
+            }
+            if y + h > side {
+                page += 1;
+                x = 0;
+                y = 0;
+                shelf = 0;
+            }
+            rects[i] = Rect { page, x, y, w, h };
+            x += w;
+            shelf = shelf.max(h);
+        }
+        if page == 0 || side >= MAX_PAGE {
+            return (vec![side; page as usize + 1], rects);
+        }
+        side *= 2;
+    }
+}
+
+/// Texel state: nothing written, covered by a triangle's edge only, centre inside a triangle.
+const EMPTY: u8 = 0;
+const EDGE: u8 = 1;
+const INSIDE: u8 = 2;
+
+/// A page being filled: linear values per texel.
+pub struct Page {
+    pub side: u32,
+    pub value: Vec<[f32; 3]>,
+    weight: Vec<f32>,
+    state: Vec<u8>,
+}
+
+impl Page {
+    pub fn new(side: u32) -> Self {
+        let n = side as usize * side as usize;
+        Page {
+            side,
+            value: vec![[0.0; 3]; n],
+            weight: vec![0.0; n],
+            state: vec![EMPTY; n],
+        }
+    }
+
+    /// Writes a triangle with corners `q` (texel units) and corner values `c`, linear between
+    /// them, into the texels of `clip` it covers. A texel whose centre is inside takes the value
+    /// there; one the triangle only touches (its centre within half a texel's diagonal of it)
+    /// takes the value at the nearest point, unless a triangle covers its centre.
+    pub fn triangle(&mut self, q: [DVec2; 3], c: [[f64; 3]; 3], clip: Rect) {
+        let area = (q[1] - q[0]).perp_dot(q[2] - q[0]);
+        if area.abs() <= f64::EPSILON * q[0].abs().max_element().max(1.0) {
+            return;
+        }
+        // Half a texel's diagonal: a texel's square touches the triangle only if its centre is
+        // that close to it.
+        const REACH: f64 = std::f64::consts::FRAC_1_SQRT_2;
+        let lo = q[0].min(q[1]).min(q[2]) - REACH;
+        let hi = q[0].max(q[1]).max(q[2]) + REACH;
+        let x0 = (lo.x.floor().max(clip.x as f64)) as u32;
+        let y0 = (lo.y.floor().max(clip.y as f64)) as u32;
+        let x1 = (hi.x.ceil().min((clip.x + clip.w) as f64)) as u32;
+        let y1 = (hi.y.ceil().min((clip.y + clip.h) as f64)) as u32;
+        let lengths = [0, 1, 2].map(|k| (q[(k + 2) % 3] - q[(k + 1) % 3]).length());
+        for y in y0..y1 {
+            for x in x0..x1 {
+                let p = DVec2::new(x as f64 + 0.5, y as f64 + 0.5);
+                // Barycentrics: λ_k is the signed area opposite corner k over the whole.
+                let l = [0, 1, 2]
+                    .map(|k| (q[(k + 2) % 3] - q[(k + 1) % 3]).perp_dot(p - q[(k + 1) % 3]) / area);
+                let at = (y * self.side + x) as usize;
+                if l.iter().all(|&w| w >= 0.0) {
+                    if self.state[at] != INSIDE {
+                        self.state[at] = INSIDE;
+                        self.weight[at] = 0.0;
+                        self.value[at] = [0.0; 3];
+                    }
+                    let v = blend(&c, l);
+                    add(&mut self.value[at], v, &mut self.weight[at]);
+                    continue;
+                }
+                if self.state[at] == INSIDE {
+                    continue;
+                }
+                // Distance outside each edge: λ_k × (twice the area) / the edge's length.
+                let near = (0..3).all(|k| l[k] * area.abs() / lengths[k] >= -REACH);
+                if !near {
+                    continue;
+                }
+                let clamped = l.map(|w| w.max(0.0));
+                let sum: f64 = clamped.iter().sum();
+                let v = blend(&c, clamped.map(|w| w / sum));
+                self.state[at] = EDGE;
+                add(&mut self.value[at], v, &mut self.weight[at]);
+            }
+        }
+    }
+
+    /// Turns sums into means and grows the covered texels of `rect` by [`DILATE`] rings, each
+    /// texel of a ring the mean of its written neighbours (8-connected) inside `rect`.
+    pub fn finish(&mut self, rect: Rect) {
+        let side = self.side as usize;
+        for y in rect.y..rect.y + rect.h {
+            for x in rect.x..rect.x + rect.w {
+                let at = y as usize * side + x as usize;
+                if self.weight[at] > 0.0 {
+                    let w = self.weight[at];
+                    self.value[at] = self.value[at].map(|v| v / w);
+                    self.weight[at] = 1.0;
+                }
+            }
+        }
+        for _ in 0..DILATE {
+            let mut grown = Vec::new();
+            for y in rect.y..rect.y + rect.h {
+                for x in rect.x..rect.x + rect.w {
+                    let at = y as usize * side + x as usize;
+                    if self.state[at] != EMPTY {
+                        continue;
+                    }
+                    let mut sum = [0.0f32; 3];
+                    let mut n = 0.0f32;
+                    for (dx, dy) in NEIGHBOURS {
+                        let (nx, ny) = (x as i64 + dx, y as i64 + dy);
+                        if nx < rect.x as i64
+                            || ny < rect.y as i64
+                            || nx >= (rect.x + rect.w) as i64
+                            || ny >= (rect.y + rect.h) as i64
+                        {
+                            continue;
+                        }
+                        let n_at = ny as usize * side + nx as usize;
+                        if self.state[n_at] != EMPTY {
+                            for k in 0..3 {
+                                sum[k] += self.value[n_at][k];
+                            }
+                            n += 1.0;
+                        }
+                    }
+                    if n > 0.0 {
+                        grown.push((at, sum.map(|s| s / n)));
+                    }
+                }
+            }
+            for (at, v) in grown {
+                self.value[at] = v;
+                self.state[at] = EDGE;
+            }
+        }
+    }
+
+    /// The largest channel value of the page (at least the smallest positive normal f32).
+    pub fn peak(&self) -> f32 {
+        self.value
+            .iter()
+            .flatten()
+            .fold(f32::MIN_POSITIVE, |m, &v| m.max(v))
+    }
+
+    /// An sRGB 8-bit PNG of the values × `exposure` (clamped).
+    pub fn png_srgb(&self, exposure: f64) -> Vec<u8> {
+        let bytes: Vec<u8> = self
+            .value
+            .iter()
+            .flatten()
+            .map(|&v| (srgb_encode((v as f64 * exposure).clamp(0.0, 1.0)) * 255.0).round() as u8)
+            .collect();
+        encode(
+            &bytes,
+            self.side,
+            image::ExtendedColorType::Rgb8,
+            "the lightmap",
+        )
+    }
+
+    /// A linear 16-bit PNG of the values over `scale` (value = texel / 65535 × scale).
+    pub fn png_linear(&self, scale: f32) -> Vec<u8> {
+        let bytes: Vec<u8> = self
+            .value
+            .iter()
+            .flatten()
+            .flat_map(|&v| (((v / scale).clamp(0.0, 1.0) * 65535.0).round() as u16).to_ne_bytes())
+            .collect();
+        encode(
+            &bytes,
+            self.side,
+            image::ExtendedColorType::Rgb16,
+            "the linear lightmap",
+        )
+    }
+}
+
+const NEIGHBOURS: [(i64, i64); 8] = [
+    (-1, -1),
+    (0, -1),
+    (1, -1),
+    (-1, 0),
+    (1, 0),
+    (-1, 1),
+    (0, 1),
+    (1, 1),
+];
+
+fn blend(c: &[[f64; 3]; 3], l: [f64; 3]) -> [f64; 3] {
+    std::array::from_fn(|k| l[0] * c[0][k] + l[1] * c[1][k] + l[2] * c[2][k])
+}
+
+fn add(sum: &mut [f32; 3], v: [f64; 3], weight: &mut f32) {
+    for k in 0..3 {
+        sum[k] += v[k] as f32;
+    }
+    *weight += 1.0;
+}
+
+/// The sRGB transfer function (IEC 61966-2-1) of a linear value in [0, 1].
+pub fn srgb_encode(c: f64) -> f64 {
+    if c <= 0.003_130_8 {
+        12.92 * c
+    } else {
+        1.055 * c.powf(1.0 / 2.4) - 0.055
+    }
+}
+
+/// PNG bytes of a square image; 16-bit samples in native byte order (the encoder writes
+/// them big-endian, as PNG stores them).
+fn encode(bytes: &[u8], side: u32, color: image::ExtendedColorType, what: &str) -> Vec<u8> {
+    use image::ImageEncoder;
+    let mut out = Vec::new();
+    // Encoding into memory fails only on a size mismatch, which the callers rule out.
+    image::codecs::png::PngEncoder::new(&mut out)
+        .write_image(bytes, side, side, color)
+        .unwrap_or_else(|e| panic!("{what}: {e}"));
+    out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn quad(z: f64, x0: f64) -> [(usize, [DVec3; 3]); 2] {
+        let p = |x: f64, y: f64| DVec3::new(x0 + x, y, z);
+        [
+            (0, [p(0.0, 0.0), p(1.0, 0.0), p(1.0, 1.0)]),
+            (1, [p(0.0, 0.0), p(1.0, 1.0), p(0.0, 1.0)]),
+        ]
+    }
+
+    #[test]
+    fn coplanar_neighbours_share_a_chart_and_a_fold_does_not() {
+        let flat = charts(&quad(0.0, 0.0));
+        assert_eq!(flat.len(), 1);
+        assert!((flat[0].size - DVec2::ONE).abs().max_element() < 1e-12);
+        // Two squares sharing an edge at a right angle: two charts.
+        let p = DVec3::new;
+        let l = [
+            (0, [p(0., 0., 0.), p(1., 0., 0.), p(1., 1., 0.)]),
+            (1, [p(1., 0., 0.), p(1., 0., 1.), p(1., 1., 0.)]),
+        ];
+        assert_eq!(charts(&l).len(), 2);
+        // Apart (no shared edge): two charts even when coplanar.
+        let mut apart = quad(0.0, 0.0).to_vec();
+        apart.extend(quad(0.0, 5.0).map(|(i, v)| (i + 2, v)));
+        assert_eq!(charts(&apart).len(), 2);
+    }
+
+    #[test]
+    fn packing_never_overlaps_and_fits_the_page() {
+        let sizes: Vec<(u32, u32)> = (0..200).map(|i| (7 + i % 37, 7 + (i * 13) % 29)).collect();
+        let (pages, rects) = pack(&sizes);
+        for (i, a) in rects.iter().enumerate() {
+            assert_eq!((a.w, a.h), sizes[i]);
+            assert!(a.x + a.w <= pages[a.page as usize] && a.y + a.h <= pages[a.page as usize]);
+            for b in &rects[i + 1..] {
+                let apart = a.page != b.page
+                    || a.x + a.w <= b.x
+                    || b.x + b.w <= a.x
+                    || a.y + a.h <= b.y
+                    || b.y + b.h <= a.y;
+                assert!(apart, "{a:?} overlaps {b:?}");
+            }
+        }
+    }
+
+    #[test]
+    fn a_triangle_covers_its_texels_and_dilation_stays_in_its_rect() {
+        let mut page = Page::new(16);
+        let rect = Rect {
+            page: 0,
+            x: 0,
+            y: 0,
+            w: 10,
+            h: 10,
+        };
+        let q = [
+            DVec2::new(3.0, 3.0),
+            DVec2::new(7.0, 3.0),
+            DVec2::new(3.0, 7.0),
+        ];
+        page.triangle(q, [[1.0; 3], [3.0; 3], [1.0; 3]], rect);
+        page.finish(rect);
+        // Inside: linear in x (1 at x = 3, 3 at x = 7).
+        let v = page.value[(4 * 16 + 4) as usize][0];
+        assert!((v - 1.75).abs() < 1e-6, "{v}");
+        // Nothing written outside the rect.
+        for y in 0..16 {
+            for x in 0..16 {
+                if x >= 10 || y >= 10 {
+                    assert_eq!(page.state[y * 16 + x], EMPTY);
+                }
+            }
+        }
+        // Every texel within two rings of the triangle is written.
+        assert_ne!(page.state[16 + 1], EMPTY);
+        assert!(page.state.iter().filter(|&&s| s != EMPTY).count() > 20);
+    }
+
+    #[test]
+    fn encodings_round_trip() {
+        let mut page = Page::new(16);
+        page.value[5] = [0.5, 0.25, 2.0];
+        let png = page.png_linear(page.peak());
+        let img = image::load_from_memory(&png).unwrap().to_rgb16();
+        assert_eq!(img.get_pixel(5, 0).0, [16384, 8192, 65535]);
+        let png = page.png_srgb(1.0);
+        let img = image::load_from_memory(&png).unwrap().to_rgb8();
+        assert_eq!(img.get_pixel(5, 0).0[0], 188);
+        assert!((srgb_encode(0.5) - 0.7354).abs() < 1e-4);
+    }
+}
