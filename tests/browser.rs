@@ -171,7 +171,7 @@ fn the_page_works_in_a_real_browser() {
     // Runs for minutes at quality=high: long enough to be seen running and cancelled.
     std::fs::write(scenes_dir.join("long.glb"), scenes::hall(1).to_glb()).unwrap();
 
-    let mut child = Command::new("node")
+    let child = Command::new("node")
         .arg(dir.join("page.mjs"))
         .arg(&server.base)
         .arg(&scenes_dir)
@@ -184,6 +184,14 @@ fn the_page_works_in_a_real_browser() {
         .stderr(std::process::Stdio::piped())
         .spawn()
         .unwrap();
+    let stdout = run_to_end(child);
+    assert!(stdout.contains("browser test passed"));
+    assert!(out.join("page.png").exists());
+}
+
+/// Waits for a node script (its waits are two minutes each) and returns what it printed;
+/// panics with its output if it fails or takes more than 10 minutes.
+fn run_to_end(mut child: std::process::Child) -> String {
     // Read both pipes while it runs, so that neither can fill and stall it.
     let drain = |pipe: Option<Box<dyn std::io::Read + Send>>| {
         std::thread::spawn(move || {
@@ -196,7 +204,6 @@ fn the_page_works_in_a_real_browser() {
     };
     let stdout = drain(child.stdout.take().map(|p| Box::new(p) as _));
     let stderr = drain(child.stderr.take().map(|p| Box::new(p) as _));
-    // The script's own waits are two minutes each; the whole run takes under a minute here.
     let deadline = Instant::now() + Duration::from_secs(600);
     let status = loop {
         if let Some(status) = child.try_wait().unwrap() {
@@ -214,6 +221,67 @@ fn the_page_works_in_a_real_browser() {
         status.success(),
         "the browser test failed:\n{stdout}\n{stderr}"
     );
-    assert!(stdout.contains("browser test passed"));
-    assert!(out.join("page.png").exists());
+    stdout
+}
+
+/// A lightmapped bake of the Cornell box opens in three.js (GLTFLoader with a MOZ_lightmap
+/// plugin, `tests/browser/lightmap.mjs`) lit by its lightmaps alone: red wall left, green
+/// right, the view dark without them. Writes `target/browser/lightmap.png`.
+#[test]
+fn a_lightmapped_bake_opens_in_three_js() {
+    let (chromium, dir) = match browser_setup() {
+        Ok(found) if dir_has_three(&found.1) => found,
+        Ok(_) | Err(_) if std::env::var("HEMIBAKE_BROWSER_TEST").as_deref() == Ok("1") => {
+            panic!(
+                "HEMIBAKE_BROWSER_TEST=1 but chromium, node, playwright-core or three is missing"
+            )
+        }
+        _ => {
+            eprintln!("skipped: the three.js lightmap test (.ci/run installs what it needs)");
+            return;
+        }
+    };
+    let out = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("target/browser");
+    std::fs::create_dir_all(&out).unwrap();
+    let (scene, solved) = common::solve_glb(
+        &scenes::cornell_box().to_glb(),
+        &[("quality", "medium"), ("output", "lightmap")],
+    );
+    let params =
+        hemibake::params::RawParams::from_pairs([("quality", "medium"), ("output", "lightmap")])
+            .unwrap()
+            .validate(scene.bounds().diagonal())
+            .unwrap();
+    let glb = hemibake::bake::bake_glb(&scene, &params, &solved);
+    let framing = hemibake::bake::preview::framing(
+        &glb,
+        &scene.cameras,
+        hemibake::bake::preview::View::Auto,
+        512,
+        512,
+    )
+    .unwrap();
+    let glb_path = out.join("cornell_lightmap.glb");
+    let framing_path = out.join("cornell_lightmap_framing.json");
+    std::fs::write(&glb_path, &glb).unwrap();
+    std::fs::write(&framing_path, serde_json::to_vec(&framing).unwrap()).unwrap();
+    let child = Command::new("node")
+        .arg(dir.join("lightmap.mjs"))
+        .arg(&glb_path)
+        .arg(&framing_path)
+        .arg(&out)
+        .env("HEMIBAKE_CHROMIUM", &chromium)
+        .current_dir(&dir)
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    let stdout = run_to_end(child);
+    assert!(stdout.contains("ok: the lightmaps light the view"));
+    assert!(out.join("lightmap.png").exists());
+}
+
+fn dir_has_three(dir: &Path) -> bool {
+    dir.join("node_modules/three/build/three.module.js")
+        .exists()
 }

@@ -476,3 +476,46 @@ fn lightmap_texels_set_the_density_and_are_refused_without_a_lightmap() {
         assert!(e.contains("lightmap_texels"), "{bad}: {e}");
     }
 }
+
+#[cfg(feature = "server")]
+#[test]
+fn the_service_bakes_lightmaps_and_refuses_what_it_cannot_hold() {
+    use common::server::{problem, Server};
+    use std::time::Duration;
+    let server = Server::start(hemibake::service::Config::default());
+    let input = scenes::cornell_box().to_glb();
+    let id = server.submit(input.clone(), "quality=draft&output=lightmap");
+    server.wait_for(&id, "succeeded", Duration::from_secs(120));
+    let r = server.get(&format!("/v1/jobs/{id}/result"));
+    assert_eq!(r.status(), 200);
+    assert_eq!(r.headers()["content-type"], "model/gltf-binary");
+    let glb = r.bytes().unwrap().to_vec();
+    assert!(hemibake::bake::lightmap::is_lightmapped(&glb));
+    assert!(lightmap_means(&Doc::read(&glb)).len() == 8);
+    // A preview draws vertex colours, which a lightmapped file does not have.
+    let p = problem(server.get(&format!("/v1/jobs/{id}/preview.png")), 409);
+    assert!(
+        p["detail"].as_str().unwrap().contains("output=lightmap"),
+        "{p}"
+    );
+
+    // lightmap_texels without a lightmap, and more texels than a bake may hold: 400s naming it.
+    let r = server.post(input.clone(), "model/gltf-binary", "lightmap_texels=10");
+    let p = problem(r, 400);
+    assert!(
+        p["detail"].as_str().unwrap().contains("lightmap_texels"),
+        "{p}"
+    );
+    let r = server.post(
+        input,
+        "model/gltf-binary",
+        "output=lightmap&lightmap_texels=100000",
+    );
+    let p = problem(r, 400);
+    let detail = p["detail"].as_str().unwrap();
+    assert!(
+        detail.contains("lightmap_texels") && detail.contains("texels"),
+        "{p}"
+    );
+    server.stop().unwrap();
+}

@@ -54,6 +54,19 @@ pub fn estimate_texels(area: f64, texels: f64, charts: u64) -> u64 {
     (body + borders).min(u64::MAX as f64 / 2.0) as u64
 }
 
+/// Whether a baked `.glb` carries its light in lightmaps (`asset.extras.hemibake.lightmap`,
+/// which [`super::bake_glb`] writes for `output = lightmap`): such a file has no vertex
+/// colours for a preview to draw.
+pub fn is_lightmapped(glb: &[u8]) -> bool {
+    let Some(len) = glb.get(12..16) else {
+        return false;
+    };
+    let len = u32::from_le_bytes([len[0], len[1], len[2], len[3]]) as usize;
+    glb.get(20..20usize.saturating_add(len))
+        .and_then(|json| serde_json::from_slice::<serde_json::Value>(json).ok())
+        .is_some_and(|doc| doc["asset"]["extras"]["hemibake"]["lightmap"].is_object())
+}
+
 /// One chart: its scene triangles and its projection.
 #[derive(Clone, Debug)]
 pub struct Chart {

@@ -70,9 +70,10 @@ pub enum ApiError {
     /// The durable job store could not be read or written (an accepted job not recorded).
     #[error("the job store failed: {0}")]
     Store(String),
-    /// A preview of a job whose result is not a baked .glb.
-    #[error("job {0} was submitted with output=json: a preview draws the baked .glb (submit with output=gltf)")]
-    NoPreview(String),
+    /// A preview of a job whose result is not a baked .glb with vertex colours (its id, and
+    /// the output it was submitted with).
+    #[error("job {0} was submitted with output={1}: a preview draws the baked .glb's vertex colours (submit with output=gltf)")]
+    NoPreview(String, &'static str),
     /// A relight body that does not parse, or names what the scene does not have.
     #[error("{0}")]
     BadChange(crate::scene::ChangeError),
@@ -140,7 +141,7 @@ impl ApiError {
                 "store-unavailable",
                 "Job store unavailable",
             ),
-            NoPreview(_) => (
+            NoPreview(..) => (
                 StatusCode::CONFLICT,
                 "no-preview",
                 "No baked glTF to preview",

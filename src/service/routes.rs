@@ -567,7 +567,10 @@ async fn with_baked<T: Send + 'static>(
         on_store(service, move |s| s.result(&id)).await?
     };
     if result.content_type != "model/gltf-binary" {
-        return Err(ApiError::NoPreview(id.to_string()));
+        return Err(ApiError::NoPreview(id.to_string(), "json"));
+    }
+    if crate::bake::lightmap::is_lightmapped(&result.body) {
+        return Err(ApiError::NoPreview(id.to_string(), "lightmap"));
     }
     let mut reservation = service.budget.empty();
     let retry_after = service.store.retry_after();

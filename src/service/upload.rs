@@ -9,8 +9,9 @@ use http_body_util::{BodyExt, LengthLimitError, Limited};
 use super::budget::{Budget, Reservation};
 use super::jobs::{job_key, Given, JobInput};
 use super::problem::ApiError;
+use crate::bake::lightmap;
 use crate::mesh::{self, subdivide};
-use crate::params::{ParamError, RawParams, SolveParams};
+use crate::params::{Output, ParamError, RawParams, SolveParams};
 use crate::scene::{import_with, texture, Files, ImportLimits, Triangle};
 use crate::solver::estimate_memory;
 
@@ -361,6 +362,38 @@ pub fn prepare(
     );
     // A queued job holds its scene's textures and corner data too.
     estimate.input = estimate.input.saturating_add(scene.appearance_bytes());
+    if params.output == Output::Lightmap {
+        // The pages are filled and encoded after the solve: their texels, estimated from the
+        // area (both sides where a material is double-sided) at the density asked for.
+        let area: f64 = scene
+            .triangles
+            .iter()
+            .map(|t| {
+                let sides = if scene.material_of(t).double_sided {
+                    2.0
+                } else {
+                    1.0
+                };
+                sides * crate::geometry::triangle_area(&t.vertices)
+            })
+            .sum();
+        let density = lightmap::density(params.lightmap_texels, area);
+        let texels = lightmap::estimate_texels(area, density, 0);
+        if texels > lightmap::MAX_TEXELS {
+            return Err(ApiError::BadParameter(ParamError::Refused {
+                name: "lightmap_texels",
+                why: format!(
+                    "the lightmaps would take about {texels} texels at {density} texels per \
+                     scene unit over this scene's area of {area:.4} square units, more than \
+                     {}; lower lightmap_texels",
+                    lightmap::MAX_TEXELS
+                ),
+            }));
+        }
+        estimate.input = estimate
+            .input
+            .saturating_add(texels.saturating_mul(lightmap::BYTES_PER_TEXEL));
+    }
     if estimate.total() > budget.limit() {
         let name = estimate.dominant_parameter();
         return Err(ApiError::BadParameter(ParamError::Refused {
