@@ -9,7 +9,9 @@
 //! parameters (`quality=medium` by default) and prints the times (import, bake, and of the
 //! bake what the elements' textured means took), the shots, and the overhead. The textured
 //! copy reflects less (the checker's mean is below 1), so its shot count may differ: the
-//! element-look column is the cost of the texture averaging itself.
+//! element-look column is the cost of the texture averaging itself. Each is also written as
+//! a lightmapped file (`output = lightmap`, from the same solve): the lightmap column is what
+//! that file takes instead of the vertex-coloured one.
 
 use std::time::Instant;
 
@@ -125,8 +127,8 @@ fn main() {
         original.materials.len(),
         pairs
     );
-    println!("| materials | import | solve + baked file | of which element looks | of which baked file | total | elements | shots |");
-    println!("|---|---|---|---|---|---|---|---|");
+    println!("| materials | import | solve + baked file | of which element looks | of which baked file | lightmapped file instead | total | total, lightmapped | elements | shots |");
+    println!("|---|---|---|---|---|---|---|---|---|---|");
     let mut totals = Vec::new();
     for (label, texture) in [("plain", None), ("textured", Some(png.as_slice()))] {
         let glb = rebuild(&original, texture);
@@ -145,6 +147,12 @@ fn main() {
         let written = t.elapsed().as_secs_f64();
         assert!(!glb_out.is_empty());
         let baked = solved_in + written;
+        let mut lightmapped = params;
+        lightmapped.output = hemibake::params::Output::Lightmap;
+        let t = Instant::now();
+        let lightmap_out = hemibake::bake::bake_glb(&scene, &lightmapped, &solved);
+        let lightmap_written = t.elapsed().as_secs_f64();
+        assert!(hemibake::bake::lightmap::is_lightmapped(&lightmap_out));
         // What the solve spent on the elements' means (as Problem takes them, in parallel).
         let t = Instant::now();
         let looks: Vec<_> = {
@@ -156,18 +164,24 @@ fn main() {
         };
         let looked = t.elapsed().as_secs_f64();
         assert_eq!(looks.len(), solved.mesh.elements.len());
+        let with_lightmap = imported + solved_in + lightmap_written;
         println!(
-            "| {label} | {imported:.3} s | {baked:.2} s | {:.1} ms | {:.1} ms | {:.2} s | {} | {} |",
+            "| {label} | {imported:.3} s | {baked:.2} s | {:.1} ms | {:.1} ms | {:.1} ms | {:.2} s | {with_lightmap:.2} s | {} | {} |",
             1e3 * looked,
             1e3 * written,
+            1e3 * lightmap_written,
             imported + baked,
             solved.mesh.elements.len(),
             solved.solution.shots
         );
-        totals.push(imported + baked);
+        totals.push((imported + baked, with_lightmap));
     }
     println!(
-        "textures add {:.1}% to the bake's time",
-        100.0 * (totals[1] / totals[0] - 1.0)
+        "textures add {:.1}% to the bake's time; a lightmap instead of vertex colours adds \
+         {:.1}% (plain) and {:.1}% (textured); textures and a lightmap together {:.1}%",
+        100.0 * (totals[1].0 / totals[0].0 - 1.0),
+        100.0 * (totals[0].1 / totals[0].0 - 1.0),
+        100.0 * (totals[1].1 / totals[1].0 - 1.0),
+        100.0 * (totals[1].1 / totals[0].0 - 1.0),
     );
 }

@@ -854,11 +854,12 @@ impl Layout {
             for &rect in &self.rects[i] {
                 page.finish(rect);
             }
-            let view = b.add_view(&page.png_srgb(exposure), None);
+            let scale = page.peak();
+            let (srgb, linear) = rayon::join(|| page.png_srgb(exposure), || page.png_linear(scale));
+            let view = b.add_view(&srgb, None);
             let image = self.images[i];
             b.json_mut()["images"][image]["bufferView"] = json!(view);
-            let scale = page.peak();
-            let view = b.add_view(&page.png_linear(scale), None);
+            let view = b.add_view(&linear, None);
             let linear = b.push(
                 "images",
                 json!({"name": format!("hemibake lightmap {i}, linear"), "bufferView": view,

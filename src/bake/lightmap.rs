@@ -425,8 +425,11 @@ pub fn srgb_encode(c: f64) -> f64 {
 fn encode(bytes: &[u8], side: u32, color: image::ExtendedColorType, what: &str) -> Vec<u8> {
     use image::ImageEncoder;
     let mut out = Vec::new();
-    // Encoding into memory fails only on a size mismatch, which the callers rule out.
-    image::codecs::png::PngEncoder::new(&mut out)
+    // Fast deflate: a lightmap is smooth, and the default level takes several times longer
+    // for a few percent less. Encoding into memory fails only on a size mismatch, which the
+    // callers rule out.
+    use image::codecs::png::{CompressionType, FilterType, PngEncoder};
+    PngEncoder::new_with_quality(&mut out, CompressionType::Fast, FilterType::Adaptive)
         .write_image(bytes, side, side, color)
         .unwrap_or_else(|e| panic!("{what}: {e}"));
     out
