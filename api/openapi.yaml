@@ -119,6 +119,7 @@ paths:
         - {$ref: "#/components/parameters/form_factors"}
         - {$ref: "#/components/parameters/exposure"}
         - {$ref: "#/components/parameters/output"}
+        - {$ref: "#/components/parameters/lightmap_texels"}
         - {$ref: "#/components/parameters/aggregate"}
         - {$ref: "#/components/parameters/ff_format"}
         - {$ref: "#/components/parameters/force_full"}
@@ -243,7 +244,7 @@ paths:
     get:
       tags: [jobs]
       operationId: getResult
-      summary: The baked .glb (output=gltf) or the solution JSON (output=json).
+      summary: The baked .glb (output=gltf or lightmap) or the solution JSON (output=json).
       description: >-
         The baked .glb is the uploaded asset itself plus the light: every object of the input
         at its index with its JSON as written and every accessor with its data (buffers merged
@@ -368,7 +369,7 @@ paths:
         "404": {$ref: "#/components/responses/NotFound"}
         "503": {$ref: "#/components/responses/Unavailable"}
         "409":
-          description: The job has not succeeded, or its output is json (a preview draws the baked .glb).
+          description: The job has not succeeded, or its output is json or lightmap (a preview draws the baked .glb's vertex colours).
           content:
             application/problem+json:
               schema: {$ref: "#/components/schemas/Problem"}
@@ -616,8 +617,13 @@ components:
     output:
       name: output
       in: query
-      description: what /result returns
-      schema: {enum: [gltf, json], default: gltf}
+      description: "what /result returns: gltf, the input asset with the light in vertex colours (COLOR_0, _RADIOSITY) under unlit copies of its materials; json, the solution document; lightmap, the input asset with its triangles kept and the light in lightmaps (MOZ_lightmap on lit copies of its materials, texels E/π × exposure as sRGB PNG pages plus linear 16-bit PNGs; README: Lightmaps)"
+      schema: {enum: [gltf, json, lightmap], default: gltf}
+    lightmap_texels:
+      name: lightmap_texels
+      in: query
+      description: "lightmap texels per scene unit, with output=lightmap only; default about 2^20 texels shared out by area; more than 16 Mi texels in all is a 400 naming this parameter"
+      schema: {type: number, exclusiveMinimum: 0}
     aggregate:
       name: aggregate
       in: query

@@ -569,7 +569,7 @@ mod tests {
             (
                 "output",
                 "png",
-                "output = png is out of range: expected gltf or json",
+                "output = png is out of range: expected gltf, json or lightmap",
             ),
             ("element_size", "NaN", "element_size = NaN is out of range"),
             ("patch_size", "-1", "patch_size = -1 is out of range"),
