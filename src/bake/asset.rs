@@ -26,10 +26,8 @@
 
 use std::collections::HashMap;
 
-use glam::DVec3;
+use glam::{DVec2, DVec3};
 use serde_json::{json, Value};
-
-use glam::DVec2;
 
 use super::lightmap::{self, Chart, Page, Rect};
 use crate::geometry::triangle_area;
