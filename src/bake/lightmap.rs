@@ -20,7 +20,8 @@ pub const BORDER: u32 = 3;
 /// Rings of padding grown around a chart's covered texels (1 is what bilinear filtering reads;
 /// the second keeps a texture's rounding of UVs on the safe side).
 pub const DILATE: u32 = 2;
-/// The largest page, texels on a side (what every WebGL implementation takes).
+/// The largest page, texels on a side (what every WebGL implementation takes; a multiple of
+/// 16, as every packed page's side is).
 pub const MAX_PAGE: u32 = 4096;
 /// The texels a scene's lightmaps aim at when `lightmap_texels` is not given: a 1024² page's
 /// worth, shared out by area.
@@ -180,14 +181,16 @@ pub fn chart_rect(size: DVec2, texels: f64) -> ((u32, u32), f64) {
 }
 
 /// Packs rectangles of `sizes` into square pages: returns the side of each page and each
-/// rectangle's place. Shelves, tallest first; a page is the smallest power of two that takes
-/// everything up to [`MAX_PAGE`], then more pages of that side.
+/// rectangle's place. Shelves, tallest first; a page's side is a multiple of 16 texels, the
+/// smallest (in steps of about 6%) that takes everything up to [`MAX_PAGE`], then more pages of
+/// that side. Not a power of two: the sampler clamps and has no mipmaps, which is what WebGL 1
+/// asks of such textures, and a power of two would leave up to three quarters of a page empty.
 pub fn pack(sizes: &[(u32, u32)]) -> (Vec<u32>, Vec<Rect>) {
     let total: u64 = sizes.iter().map(|&(w, h)| w as u64 * h as u64).sum();
     let widest = sizes.iter().map(|&(w, h)| w.max(h)).max().unwrap_or(1);
-    let mut side = ((total as f64).sqrt().ceil() as u32)
-        .max(widest)
-        .next_power_of_two()
+    let round = |s: u32| s.div_ceil(16) * 16;
+    let mut side = round((total as f64).sqrt().ceil() as u32)
+        .max(round(widest))
         .clamp(16, MAX_PAGE);
     let mut order: Vec<usize> = (0..sizes.len()).collect();
     order.sort_by_key(|&i| (std::cmp::Reverse(sizes[i].1), std::cmp::Reverse(sizes[i].0)));
@@ -214,7 +217,7 @@ pub fn pack(sizes: &[(u32, u32)]) -> (Vec<u32>, Vec<Rect>) {
         if page == 0 || side >= MAX_PAGE {
             return (vec![side; page as usize + 1], rects);
         }
-        side *= 2;
+        side = round(side + side / 16).min(MAX_PAGE);
     }
 }
 
@@ -358,12 +361,23 @@ impl Page {
 
     /// An sRGB 8-bit PNG of the values × `exposure` (clamped).
     pub fn png_srgb(&self, exposure: f64) -> Vec<u8> {
-        let bytes: Vec<u8> = self
-            .value
-            .iter()
-            .flatten()
-            .map(|&v| (srgb_encode((v as f64 * exposure).clamp(0.0, 1.0)) * 255.0).round() as u8)
+        use rayon::prelude::*;
+        // The transfer function through a table of 2¹⁶ linear steps: a step is 1/65535, under
+        // a tenth of an 8-bit sRGB step even at the steepest (darkest) end (12.92 / 65535 ×
+        // 255 ≈ 0.05), so the bytes are those of the exact function but at ties; powf per
+        // channel would take most of the encoding's time.
+        let table: Vec<u8> = (0..=u16::MAX)
+            .map(|i| (srgb_encode(i as f64 / 65535.0) * 255.0).round() as u8)
             .collect();
+        let mut bytes = vec![0u8; 3 * self.value.len()];
+        bytes
+            .par_chunks_mut(3 * self.side as usize)
+            .zip(self.value.par_chunks(self.side as usize))
+            .for_each(|(out, row)| {
+                for (o, c) in out.iter_mut().zip(row.iter().flatten()) {
+                    *o = table[((*c as f64 * exposure).clamp(0.0, 1.0) * 65535.0).round() as usize];
+                }
+            });
         encode(
             &bytes,
             self.side,
@@ -374,12 +388,17 @@ impl Page {
 
     /// A linear 16-bit PNG of the values over `scale` (value = texel / 65535 × scale).
     pub fn png_linear(&self, scale: f32) -> Vec<u8> {
-        let bytes: Vec<u8> = self
-            .value
-            .iter()
-            .flatten()
-            .flat_map(|&v| (((v / scale).clamp(0.0, 1.0) * 65535.0).round() as u16).to_ne_bytes())
-            .collect();
+        use rayon::prelude::*;
+        let mut bytes = vec![0u8; 6 * self.value.len()];
+        bytes
+            .par_chunks_mut(6 * self.side as usize)
+            .zip(self.value.par_chunks(self.side as usize))
+            .for_each(|(out, row)| {
+                for (o, c) in out.chunks_exact_mut(2).zip(row.iter().flatten()) {
+                    let v = ((c / scale).clamp(0.0, 1.0) * 65535.0).round() as u16;
+                    o.copy_from_slice(&v.to_ne_bytes());
+                }
+            });
         encode(
             &bytes,
             self.side,
