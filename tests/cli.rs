@@ -412,3 +412,49 @@ fn relight_of_a_kept_bake_equals_a_fresh_bake_of_the_changed_scene() {
     assert_eq!(o.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&o.stderr).contains("--keep-transport"));
 }
+
+#[test]
+fn bake_lightmap_writes_a_lightmapped_file_and_refuses_a_preview() {
+    let dir = scratch("lightmap");
+    let input = dir.join("cornell_box.glb");
+    std::fs::write(&input, scenes::cornell_box().to_glb()).unwrap();
+    let (i, out) = (input.to_str().unwrap(), dir.join("baked.glb"));
+    let o = out.to_str().unwrap();
+    let run = hemibake(&[
+        "bake",
+        i,
+        "-o",
+        o,
+        "--quality",
+        "draft",
+        "--lightmap",
+        "--lightmap-texels",
+        "100",
+    ]);
+    assert!(
+        run.status.success(),
+        "{}",
+        String::from_utf8_lossy(&run.stderr)
+    );
+    let glb = std::fs::read(&out).unwrap();
+    assert!(hemibake::bake::lightmap::is_lightmapped(&glb));
+    let refused = hemibake(&[
+        "bake",
+        i,
+        "-o",
+        o,
+        "--lightmap",
+        "--preview",
+        dir.join("p.png").to_str().unwrap(),
+    ]);
+    assert_eq!(refused.status.code(), Some(2));
+    let stderr = String::from_utf8_lossy(&refused.stderr);
+    assert!(
+        stderr.contains("--preview") && stderr.contains("--lightmap"),
+        "{stderr}"
+    );
+    // lightmap_texels without a lightmap is refused, naming it.
+    let refused = hemibake(&["bake", i, "-o", o, "--lightmap-texels", "100"]);
+    assert_eq!(refused.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&refused.stderr).contains("lightmap_texels"));
+}

@@ -76,6 +76,13 @@ pub fn run(args: &BakeArgs) -> Result<(), CliError> {
     let params = raw
         .validate(scene.bounds().diagonal())
         .map_err(|e| CliError::BadArguments(e.to_string()))?;
+    if args.solve.lightmap && args.outputs.preview.is_some() {
+        return Err(CliError::BadArguments(
+            "--preview draws the baked file's vertex colours, and a --lightmap bake has none: \
+             bake without --lightmap for a preview"
+                .into(),
+        ));
+    }
     let (solved, peak) = solve_with_progress(|control| solve(&scene, &params, control))?;
     if let (Some(path), Some(transport)) = (&args.keep_transport, &solved.transport) {
         let kept = super::relight::Kept::file(&file, &raw, transport);
