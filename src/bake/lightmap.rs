@@ -33,7 +33,7 @@ pub const MAX_TEXELS: u64 = 1 << 24;
 /// 16-bit copies, the PNG encoders' rows): for memory estimates.
 pub const BYTES_PER_TEXEL: u64 = 32;
 /// Triangles whose normals are within this angle of a chart's first triangle's join it: the
-/// planar projection then shrinks no triangle by more than cos 30° ≈ 0.87, and cannot fold.
+/// planar projection then shrinks no triangle by more than cos 30° ≈ 0.87, and turns none over.
 pub const CHART_CONE_DEG: f64 = 30.0;
 
 /// Texels per scene unit for `texels` total over `area` (both sides counted), given, or from
@@ -47,8 +47,9 @@ pub fn density(given: Option<f64>, area: f64) -> f64 {
     }
 }
 
-/// An upper estimate of the texels of a scene of `area` (both sides counted) at `texels` per
-/// unit, `triangles` bounding its chart count: for admission, before anything is allocated.
+/// An estimate of the texels of a scene of `area` (both sides counted) at `texels` per unit
+/// with `charts` charts (their borders; admission passes 0, as the charts are not known before
+/// the bake): for admission, before anything is allocated.
 pub fn estimate_texels(area: f64, texels: f64, charts: u64) -> u64 {
     let body = area * texels * texels / 0.8;
     let borders = (charts as f64) * ((2 * BORDER + 1) as f64).powi(2);
