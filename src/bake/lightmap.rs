@@ -354,10 +354,11 @@ impl Page {
 
     /// The largest channel value of the page (at least the smallest positive normal f32).
     pub fn peak(&self) -> f32 {
+        use rayon::prelude::*;
         self.value
-            .iter()
-            .flatten()
-            .fold(f32::MIN_POSITIVE, |m, &v| m.max(v))
+            .par_iter()
+            .map(|v| v[0].max(v[1]).max(v[2]))
+            .reduce(|| f32::MIN_POSITIVE, f32::max)
     }
 
     /// An sRGB 8-bit PNG of the values × `exposure` (clamped).
@@ -376,7 +377,8 @@ impl Page {
             .zip(self.value.par_chunks(self.side as usize))
             .for_each(|(out, row)| {
                 for (o, c) in out.iter_mut().zip(row.iter().flatten()) {
-                    *o = table[((*c as f64 * exposure).clamp(0.0, 1.0) * 65535.0).round() as usize];
+                    // Non-negative after the clamp: + 0.5 and truncation round it.
+                    *o = table[((*c as f64 * exposure).clamp(0.0, 1.0) * 65535.0 + 0.5) as usize];
                 }
             });
         encode(
@@ -396,7 +398,7 @@ impl Page {
             .zip(self.value.par_chunks(self.side as usize))
             .for_each(|(out, row)| {
                 for (o, c) in out.chunks_exact_mut(2).zip(row.iter().flatten()) {
-                    let v = ((c / scale).clamp(0.0, 1.0) * 65535.0).round() as u16;
+                    let v = ((c / scale).clamp(0.0, 1.0) * 65535.0 + 0.5) as u16;
                     o.copy_from_slice(&v.to_ne_bytes());
                 }
             });
