@@ -171,27 +171,37 @@ fn the_page_works_in_a_real_browser() {
     // Runs for minutes at quality=high: long enough to be seen running and cancelled.
     std::fs::write(scenes_dir.join("long.glb"), scenes::hall(1).to_glb()).unwrap();
 
-    let child = Command::new("node")
-        .arg(dir.join("page.mjs"))
-        .arg(&server.base)
-        .arg(&scenes_dir)
-        .arg(&out)
-        .arg(&guarded.base)
-        .arg(TOKEN)
-        .env("HEMIBAKE_CHROMIUM", &chromium)
-        .current_dir(&dir)
-        .stdout(std::process::Stdio::piped())
-        .stderr(std::process::Stdio::piped())
-        .spawn()
-        .unwrap();
-    let stdout = run_to_end(child);
+    let base = std::ffi::OsStr::new(&server.base);
+    let guarded_base = std::ffi::OsStr::new(&guarded.base);
+    let stdout = run_script(
+        &dir,
+        &chromium,
+        "page.mjs",
+        &[
+            base,
+            scenes_dir.as_os_str(),
+            out.as_os_str(),
+            guarded_base,
+            TOKEN.as_ref(),
+        ],
+    );
     assert!(stdout.contains("browser test passed"));
     assert!(out.join("page.png").exists());
 }
 
-/// Waits for a node script (its waits are two minutes each) and returns what it printed;
-/// panics with its output if it fails or takes more than 10 minutes.
-fn run_to_end(mut child: std::process::Child) -> String {
+/// Runs node script `script` of `dir` with `args`, driving `chromium`, and returns what it
+/// printed; panics with its output if it fails or takes more than 10 minutes (its own waits
+/// are two minutes each).
+fn run_script(dir: &Path, chromium: &Path, script: &str, args: &[&std::ffi::OsStr]) -> String {
+    let mut child = Command::new("node")
+        .arg(dir.join(script))
+        .args(args)
+        .env("HEMIBAKE_CHROMIUM", chromium)
+        .current_dir(dir)
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
     // Read both pipes while it runs, so that neither can fill and stall it.
     let drain = |pipe: Option<Box<dyn std::io::Read + Send>>| {
         std::thread::spawn(move || {
@@ -265,18 +275,16 @@ fn a_lightmapped_bake_opens_in_three_js() {
     let framing_path = out.join("cornell_lightmap_framing.json");
     std::fs::write(&glb_path, &glb).unwrap();
     std::fs::write(&framing_path, serde_json::to_vec(&framing).unwrap()).unwrap();
-    let child = Command::new("node")
-        .arg(dir.join("lightmap.mjs"))
-        .arg(&glb_path)
-        .arg(&framing_path)
-        .arg(&out)
-        .env("HEMIBAKE_CHROMIUM", &chromium)
-        .current_dir(&dir)
-        .stdout(std::process::Stdio::piped())
-        .stderr(std::process::Stdio::piped())
-        .spawn()
-        .unwrap();
-    let stdout = run_to_end(child);
+    let stdout = run_script(
+        &dir,
+        &chromium,
+        "lightmap.mjs",
+        &[
+            glb_path.as_os_str(),
+            framing_path.as_os_str(),
+            out.as_os_str(),
+        ],
+    );
     assert!(stdout.contains("ok: the lightmaps light the view"));
     assert!(out.join("lightmap.png").exists());
 }

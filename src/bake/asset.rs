@@ -245,19 +245,18 @@ pub fn write_asset(
             let material = &scene.materials[surface.material];
             let double = !faces[s][1].is_empty();
             let (vertices, tris) = source.triangles(surface.mesh, surface.primitive)?;
+            let job = Primitive {
+                scene,
+                source,
+                mesh,
+                values,
+                exposure,
+                surface: s,
+                json: prim,
+                vertices,
+                tris,
+            };
             if let (Some(layout), Some(textures)) = (layout.as_mut(), textures.as_ref()) {
-                let job = Primitive {
-                    scene,
-                    source,
-                    mesh,
-                    values,
-                    exposure,
-                    surface: s,
-                    json: prim,
-                    material: usize::MAX,
-                    vertices,
-                    tris,
-                };
                 for side in 0..if double { 2 } else { 1 } {
                     layout.fill(&job, &faces[s][side], side);
                     for (page, set, mut baked) in layout.primitives(&job, &mut b, side)? {
@@ -276,26 +275,15 @@ pub fn write_asset(
             let baked_material = *materials
                 .entry((surface.material, usize::MAX, 0))
                 .or_insert_with(|| baked_material(&mut b, source, material, double));
-            let job = Primitive {
-                scene,
-                source,
-                mesh,
-                values,
-                exposure,
-                surface: s,
-                json: prim,
-                material: baked_material,
-                vertices,
-                tris,
-            };
             let sides = if double { 2 } else { 1 };
             let fine = triangles_of[s].iter().all(|&t| per_triangle[t] == 1);
             for side in 0..sides {
-                let baked = if fine {
+                let mut baked = if fine {
                     job.own_vertices(&mut b, &faces[s][side], side == 1)?
                 } else {
                     job.faces(&mut b, &faces[s][side], side == 1)?
                 };
+                baked["material"] = json!(baked_material);
                 out.push(baked);
             }
         }
@@ -891,8 +879,6 @@ struct Primitive<'a> {
     surface: usize,
     /// The input primitive's JSON.
     json: &'a Value,
-    /// The baked material's index.
-    material: usize,
     /// The input's vertex count and its triangles' vertex indices (glTF's order).
     vertices: usize,
     tris: Vec<[u32; 3]>,
@@ -993,7 +979,6 @@ impl Primitive<'_> {
         }
         attributes["COLOR_0"] = json!(colour);
         attributes["_RADIOSITY"] = json!(raw);
-        prim["material"] = json!(self.material);
     }
 
     /// The input's own vertices and triangles, with the light of the faces around each

@@ -12,7 +12,7 @@
 // Everything is served to the page through playwright's request routing from this folder's
 // node_modules and the file given: the page reaches no network.
 
-import { chromium } from "playwright-core";
+import { launch } from "./launch.mjs";
 import { readFileSync, mkdirSync, writeFileSync } from "node:fs";
 import { join, dirname } from "node:path";
 import { fileURLToPath } from "node:url";
@@ -105,19 +105,7 @@ stats();
 window.result = { materials: lightmaps.length, lit, dark };
 </script></body></html>`;
 
-const browser = await chromium.launch({
-  executablePath: process.env.HEMIBAKE_CHROMIUM || "/usr/bin/chromium",
-  args: [
-    "--no-sandbox",
-    "--use-angle=swiftshader",
-    "--enable-unsafe-swiftshader",
-    "--ignore-gpu-blocklist",
-    "--disable-background-networking",
-    "--disable-component-update",
-    "--disable-sync",
-    "--no-first-run",
-  ],
-});
+const browser = await launch();
 const errors = [];
 let failure = null;
 try {

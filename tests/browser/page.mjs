@@ -14,7 +14,7 @@
 // token, then submits and shows a preview fetched with it. tests/browser.rs runs it against
 // servers of its own.
 
-import { chromium } from "playwright-core";
+import { launch } from "./launch.mjs";
 import { readFileSync, mkdirSync, writeFileSync } from "node:fs";
 import { join } from "node:path";
 
@@ -31,22 +31,7 @@ function check(condition, what) {
   console.log(`ok: ${what}`);
 }
 
-const browser = await chromium.launch({
-  executablePath: process.env.HEMIBAKE_CHROMIUM || "/usr/bin/chromium",
-  args: [
-    "--no-sandbox",
-    // WebGL without a GPU: SwiftShader, which recent Chromium only allows when asked.
-    "--use-angle=swiftshader",
-    "--enable-unsafe-swiftshader",
-    "--ignore-gpu-blocklist",
-    // This machine's network is closed: no background connections, no lookups.
-    "--disable-background-networking",
-    "--disable-component-update",
-    "--disable-sync",
-    "--no-first-run",
-    "--disable-quic",
-  ],
-});
+const browser = await launch();
 
 const errors = [];
 // The one console error the test provokes on purpose: Chromium logs the 422 answer to the
