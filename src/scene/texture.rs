@@ -189,16 +189,53 @@ impl Texture {
                 continue;
             }
             let (x0, x1) = row.x_range();
-            for i in (x0.floor() as i64)..(x1.ceil() as i64) {
-                let a = row
-                    .clip(0, i as f64, true)
+            let (first, end) = (x0.floor() as i64, x1.ceil() as i64);
+            // Texels whose four corners lie in the (convex) triangle are wholly inside it:
+            // they weigh 1 without clipping, and only the row's ends are clipped.
+            let (inner_first, inner_end) =
+                match (span_at(&p, j as f64), span_at(&p, j as f64 + 1.0)) {
+                    (Some((a0, b0)), Some((a1, b1))) => {
+                        let (a, b) = (a0.max(a1).ceil() as i64, b0.min(b1).floor() as i64);
+                        (
+                            a.clamp(first, end),
+                            b.clamp(first, end).max(a.clamp(first, end)),
+                        )
+                    }
+                    _ => (end, end),
+                };
+            let clipped = |i: i64| {
+                row.clip(0, i as f64, true)
                     .clip(0, i as f64 + 1.0, false)
-                    .area();
+                    .area()
+            };
+            for i in (first..inner_first).chain(inner_end..end) {
+                let a = clipped(i);
                 if a > 0.0 {
                     let t = texel(i, j);
                     for k in 0..3 {
                         sum[k] += a * t[k];
                     }
+                }
+            }
+            if inner_first < inner_end {
+                // The row's interior read in order (a wrapped index per texel would cost an
+                // integer division each).
+                let base = r.wrap[1].index(j, l.height) * l.width;
+                let mut run = [0.0; 3];
+                let mut k = r.wrap[0].index(inner_first, l.width);
+                for i in inner_first..inner_end {
+                    let t = l.texels[base + k];
+                    for c in 0..3 {
+                        run[c] += t[c] as f64;
+                    }
+                    k = if r.wrap[0] == Wrap::Repeat && k + 1 < l.width {
+                        k + 1
+                    } else {
+                        r.wrap[0].index(i + 1, l.width)
+                    };
+                }
+                for c in 0..3 {
+                    sum[c] += run[c];
                 }
             }
         }
@@ -224,6 +261,26 @@ impl Texture {
         }
         (level, cost(level))
     }
+}
+
+/// The span `[left, right]` of the line `y` inside the triangle `p`; `None` where the line
+/// misses it.
+fn span_at(p: &[DVec2; 3], y: f64) -> Option<(f64, f64)> {
+    let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
+    for k in 0..3 {
+        let (a, b) = (p[k], p[(k + 1) % 3]);
+        if (a.y <= y && y <= b.y) || (b.y <= y && y <= a.y) {
+            let x = if a.y == b.y {
+                lo = lo.min(a.x.min(b.x));
+                a.x.max(b.x)
+            } else {
+                a.x + (b.x - a.x) * ((y - a.y) / (b.y - a.y))
+            };
+            lo = lo.min(x);
+            hi = hi.max(x);
+        }
+    }
+    (lo <= hi).then_some((lo, hi))
 }
 
 fn halve(l: &Level) -> Level {
@@ -752,6 +809,47 @@ mod tests {
         // No area at all: the texel under it.
         let v = mean(&tex, plain_ref(), [o, o, o]);
         assert_eq!(v, 0.75);
+    }
+
+    proptest::proptest! {
+        /// The row-end clipping with whole interior texels gives what clipping the triangle
+        /// by every texel of its bounding box gives.
+        #[test]
+        fn box_mean_matches_clipping_every_texel(
+            c in proptest::collection::vec(-3.0f64..11.0, 6),
+            wrap in proptest::collection::vec(0usize..3, 2),
+        ) {
+            let wrap = [0, 1].map(|k| [Wrap::Repeat, Wrap::Clamp, Wrap::Mirror][wrap[k]]);
+            let n = 8;
+            let texels = (0..n * n)
+                .map(|i| [(i * 37 % 11) as f32 / 10.0, (i % 5) as f32, 1.0])
+                .collect();
+            let (tex, _) = Texture::new(Level { width: n, height: n, texels }, usize::MAX);
+            let p = [0, 1, 2].map(|k| DVec2::new(c[2 * k], c[2 * k + 1]));
+            let area = 0.5 * (p[1] - p[0]).perp_dot(p[2] - p[0]).abs();
+            proptest::prop_assume!(area > 0.01);
+            let r = TextureRef { wrap, ..plain_ref() };
+            let got = tex.box_mean(&r, 0, &p.map(|q| q / n as f64));
+            let whole = Poly::triangle(p);
+            let mut want = [0.0; 3];
+            for j in -4..12 {
+                for i in -4..12 {
+                    let a = whole
+                        .clip(1, j as f64, true)
+                        .clip(1, j as f64 + 1.0, false)
+                        .clip(0, i as f64, true)
+                        .clip(0, i as f64 + 1.0, false)
+                        .area();
+                    let t = tex.levels[0].texels[wrap[1].index(j, n) * n + wrap[0].index(i, n)];
+                    for k in 0..3 {
+                        want[k] += a * t[k] as f64 / area;
+                    }
+                }
+            }
+            for k in 0..3 {
+                proptest::prop_assert!((got[k] - want[k]).abs() < 1e-9, "{got:?} {want:?}");
+            }
+        }
     }
 
     #[test]
