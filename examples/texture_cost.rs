@@ -7,7 +7,8 @@
 //! furthest from) and, in the textured copy, a `texels × texels` checker (512 by default,
 //! REPEAT) as every material's `baseColorTexture`, then imports and bakes both with the given
 //! parameters (`quality=medium` by default) and prints the times (import, bake, and of the
-//! bake what the elements' textured means took), the shots, and the overhead. The textured
+//! bake what the elements' textured means took), the shots, and the overhead, each the best of
+//! three runs. The textured
 //! copy reflects less (the checker's mean is below 1), so its shot count may differ: the
 //! element-look column is the cost of the texture averaging itself. Each is also written as
 //! a lightmapped file (`output = lightmap`, from the same solve): the lightmap column is what
@@ -99,6 +100,9 @@ fn rebuild(scene: &Scene, texture: Option<&[u8]>) -> Vec<u8> {
     b.to_glb()
 }
 
+/// Each figure is the best of this many runs (this shared machine's timings vary by a third).
+const RUNS: usize = 3;
+
 fn main() {
     let args: Vec<String> = std::env::args().skip(1).collect();
     let name = args.first().map(String::as_str).unwrap_or("cornell");
@@ -127,61 +131,88 @@ fn main() {
         original.materials.len(),
         pairs
     );
-    println!("| materials | import | solve + baked file | of which element looks | of which baked file | lightmapped file instead | total | total, lightmapped | elements | shots |");
-    println!("|---|---|---|---|---|---|---|---|---|---|");
-    let mut totals = Vec::new();
+    println!(
+        "best of {RUNS} runs each: | materials | import | solve | of which element looks | \
+         vertex-coloured file | lightmapped file instead | elements | shots |"
+    );
+    println!("|---|---|---|---|---|---|---|---|");
+    let mut rows = Vec::new();
     for (label, texture) in [("plain", None), ("textured", Some(png.as_slice()))] {
         let glb = rebuild(&original, texture);
-        let t = Instant::now();
-        let scene = import(&glb, &ImportLimits::default()).expect("the rebuilt scene imports");
-        let imported = t.elapsed().as_secs_f64();
+        let best = |f: &mut dyn FnMut() -> f64| (0..RUNS).map(|_| f()).fold(f64::MAX, f64::min);
+        let mut scene = None;
+        let imported = best(&mut || {
+            let t = Instant::now();
+            scene = Some(import(&glb, &ImportLimits::default()).expect("the scene imports"));
+            t.elapsed().as_secs_f64()
+        });
+        let scene = scene.expect("imported");
         let params = RawParams::from_pairs(pairs.iter().map(|(k, v)| (k.as_str(), v.as_str())))
             .and_then(|r| r.validate(scene.bounds().diagonal()))
             .expect("valid parameters");
-        let t = Instant::now();
-        let solved = solve(&scene, &params, &Default::default()).expect("the bake");
-        let solved_in = t.elapsed().as_secs_f64();
+        let mut solved = None;
+        let solved_in = best(&mut || {
+            let t = Instant::now();
+            solved = Some(solve(&scene, &params, &Default::default()).expect("the bake"));
+            t.elapsed().as_secs_f64()
+        });
+        let solved = solved.expect("solved");
         // The baked file (with a textured surface's light values and texture).
-        let t = Instant::now();
-        let glb_out = hemibake::bake::bake_glb(&scene, &params, &solved);
-        let written = t.elapsed().as_secs_f64();
-        assert!(!glb_out.is_empty());
-        let baked = solved_in + written;
+        let written = best(&mut || {
+            let t = Instant::now();
+            let out = hemibake::bake::bake_glb(&scene, &params, &solved);
+            assert!(!out.is_empty());
+            t.elapsed().as_secs_f64()
+        });
         let mut lightmapped = params;
         lightmapped.output = hemibake::params::Output::Lightmap;
-        let t = Instant::now();
-        let lightmap_out = hemibake::bake::bake_glb(&scene, &lightmapped, &solved);
-        let lightmap_written = t.elapsed().as_secs_f64();
-        assert!(hemibake::bake::lightmap::is_lightmapped(&lightmap_out));
+        let lightmap_written = best(&mut || {
+            let t = Instant::now();
+            let out = hemibake::bake::bake_glb(&scene, &lightmapped, &solved);
+            assert!(hemibake::bake::lightmap::is_lightmapped(&out));
+            t.elapsed().as_secs_f64()
+        });
         // What the solve spent on the elements' means (as Problem takes them, in parallel).
-        let t = Instant::now();
-        let looks: Vec<_> = {
+        let looked = best(&mut || {
             use rayon::prelude::*;
-            (0..solved.mesh.elements.len())
+            let t = Instant::now();
+            let looks: Vec<_> = (0..solved.mesh.elements.len())
                 .into_par_iter()
                 .map(|i| solved.mesh.element_look(&scene, i))
-                .collect()
-        };
-        let looked = t.elapsed().as_secs_f64();
-        assert_eq!(looks.len(), solved.mesh.elements.len());
-        let with_lightmap = imported + solved_in + lightmap_written;
+                .collect();
+            assert_eq!(looks.len(), solved.mesh.elements.len());
+            t.elapsed().as_secs_f64()
+        });
         println!(
-            "| {label} | {imported:.3} s | {baked:.2} s | {:.1} ms | {:.1} ms | {:.1} ms | {:.2} s | {with_lightmap:.2} s | {} | {} |",
+            "| {label} | {:.1} ms | {solved_in:.2} s | {:.1} ms | {:.1} ms | {:.1} ms | {} | {} |",
+            1e3 * imported,
             1e3 * looked,
             1e3 * written,
             1e3 * lightmap_written,
-            imported + baked,
             solved.mesh.elements.len(),
             solved.solution.shots
         );
-        totals.push((imported + baked, with_lightmap));
+        rows.push((imported, solved_in, looked, written, lightmap_written));
     }
+    // The textured bake without what the issue measures (its element looks), written as
+    // vertex colours; and what texture averaging and a lightmap add to it.
+    let (imported, solved_in, looked, written, lightmap_written) = rows[1];
+    let base = imported + solved_in - looked + written;
+    let added = looked + lightmap_written - written;
     println!(
-        "textures add {:.1}% to the bake's time; a lightmap instead of vertex colours adds \
-         {:.1}% (plain) and {:.1}% (textured); textures and a lightmap together {:.1}%",
-        100.0 * (totals[1].0 / totals[0].0 - 1.0),
-        100.0 * (totals[0].1 / totals[0].0 - 1.0),
-        100.0 * (totals[1].1 / totals[1].0 - 1.0),
-        100.0 * (totals[1].1 / totals[0].0 - 1.0),
+        "texture averaging ({:.1} ms) and a lightmap instead of vertex colours ({:+.1} ms) add \
+         {:.1}% to the textured bake's {:.2} s",
+        1e3 * looked,
+        1e3 * (lightmap_written - written),
+        100.0 * added / base,
+        base
+    );
+    let plain = rows[0];
+    println!(
+        "end to end: textured and lightmapped {:.2} s against plain and vertex-coloured {:.2} s \
+         ({:+.1}%; the textured scene reflects less, so it shoots less)",
+        imported + solved_in + lightmap_written,
+        plain.0 + plain.1 + plain.3,
+        100.0 * ((imported + solved_in + lightmap_written) / (plain.0 + plain.1 + plain.3) - 1.0)
     );
 }

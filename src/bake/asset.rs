@@ -29,7 +29,7 @@ use std::collections::HashMap;
 use glam::{DVec2, DVec3};
 use serde_json::{json, Value};
 
-use super::lightmap::{self, Chart, Page, Rect};
+use super::lightmap::{self, Chart, Page, Rect, Tile};
 use crate::geometry::triangle_area;
 use crate::gltf_writer::GltfBuilder;
 use crate::mesh::Mesh;
@@ -446,6 +446,9 @@ fn lightmap_material(
     b.push("materials", m)
 }
 
+/// A face to draw into a page: its rectangle, corners (texel units) and corner values.
+type Stroke = (Rect, [DVec2; 3], [[f64; 3]; 3]);
+
 /// Where each surface's sides lie in the lightmap pages, and the pages being filled.
 struct Layout {
     /// Texels per scene unit.
@@ -455,6 +458,9 @@ struct Layout {
     images: Vec<usize>,
     /// Per page: the rectangles written into (each chart's; an own page's whole).
     rects: Vec<Vec<Rect>>,
+    /// Per page: the faces to draw into it, each with its rectangle, corners (texel units)
+    /// and corner values; drawn by [`write`](Self::write), a tile per rectangle in parallel.
+    strokes: Vec<Vec<Stroke>>,
     /// Per surface and side.
     maps: Vec<[SideMap; 2]>,
     /// Per surface: its charts (none where it has its own `TEXCOORD_1`).
@@ -647,6 +653,7 @@ impl Layout {
         }
         Ok(Layout {
             density,
+            strokes: vec![Vec::new(); sides_all.len()],
             pages: sides_all.into_iter().map(Page::new).collect(),
             images: Vec::new(),
             rects,
@@ -707,7 +714,7 @@ impl Layout {
         }
     }
 
-    /// Writes the light of `faces` (one side of `job`'s surface) into the pages: `E / π` per
+    /// Records the light of `faces` (one side of `job`'s surface) for the pages: `E / π` per
     /// element, welded to vertices as the vertex bake welds them, linear over each face.
     fn fill(&mut self, job: &Primitive<'_>, faces: &[(usize, usize)], side: usize) {
         let (verts, ids) = job.weld(faces);
@@ -744,7 +751,7 @@ impl Layout {
                 (page, rect) = (pg, r);
                 q
             });
-            self.pages[page].triangle(q, id.map(value), rect);
+            self.strokes[page].push((rect, q, id.map(value)));
         }
     }
 
@@ -837,9 +844,7 @@ impl Layout {
     fn write(mut self, b: &mut GltfBuilder, exposure: f64) {
         let mut pages = Vec::new();
         for (i, page) in self.pages.iter_mut().enumerate() {
-            for &rect in &self.rects[i] {
-                page.finish(rect);
-            }
+            draw(page, std::mem::take(&mut self.strokes[i]));
             let scale = page.peak();
             let (srgb, linear) = rayon::join(|| page.png_srgb(exposure), || page.png_linear(scale));
             let view = b.add_view(&srgb, None);
@@ -867,6 +872,32 @@ impl Layout {
             "pages": pages,
         });
     }
+}
+
+/// Draws `strokes` into `page`: a tile per rectangle (rectangles never overlap), each drawn
+/// and finished (means, padding) on its own, in parallel, then copied in.
+fn draw(page: &mut Page, mut strokes: Vec<Stroke>) {
+    use rayon::prelude::*;
+    strokes.sort_by_key(|(r, ..)| (r.y, r.x));
+    let tiles: Vec<&[Stroke]> = strokes
+        .chunk_by(|a, b| (a.0.x, a.0.y) == (b.0.x, b.0.y))
+        .collect();
+    let page = std::sync::Mutex::new(page);
+    let blank = Rect::default();
+    tiles.into_par_iter().for_each_init(
+        || Tile::new(blank),
+        |tile, list| {
+            tile.reset(list[0].0);
+            for &(_, q, c) in list {
+                tile.triangle(q, c);
+            }
+            tile.finish();
+            // A poisoned lock means another tile's copy panicked: that panic is the one reported.
+            if let Ok(mut page) = page.lock() {
+                page.blit(tile);
+            }
+        },
+    );
 }
 
 /// One placed primitive being baked.

@@ -29,8 +29,10 @@ pub const DEFAULT_TEXELS: f64 = (1u64 << 20) as f64;
 /// At most this many texels in all of a scene's pages (16 Mi: four 2048² pages, about 400 MiB
 /// while they are filled and encoded).
 pub const MAX_TEXELS: u64 = 1 << 24;
-/// Bytes held per texel while pages are filled and encoded (value, weight and state, 8- and
-/// 16-bit copies, the PNG encoders' rows): for memory estimates.
+/// Bytes held per texel while pages are filled and encoded (the page's values, 12; its 8- and
+/// 16-bit copies, 9; the PNGs and the encoders' rows; the tiles being drawn are one chart's
+/// each, per worker): for memory estimates. The faces waiting to be drawn (140 bytes each,
+/// one or two per element) fit in the room `solver::memory` leaves per element.
 pub const BYTES_PER_TEXEL: u64 = 32;
 /// Triangles whose normals are within this angle of a chart's first triangle's join it: the
 /// planar projection then shrinks no triangle by more than cos 30° ≈ 0.87, and turns none over.
@@ -227,30 +229,48 @@ const EMPTY: u8 = 0;
 const EDGE: u8 = 1;
 const INSIDE: u8 = 2;
 
-/// A page being filled: linear values per texel.
-pub struct Page {
-    pub side: u32,
-    pub value: Vec<[f32; 3]>,
+/// One rectangle of a page being filled (a chart's, or an own page's whole): texels in rows
+/// of `rect.w`, with their sums, weights and states. Rectangles never overlap, so tiles are
+/// filled in parallel and copied into their page ([`Page::blit`]).
+pub struct Tile {
+    pub rect: Rect,
+    value: Vec<[f32; 3]>,
     weight: Vec<f32>,
     state: Vec<u8>,
 }
 
-impl Page {
-    pub fn new(side: u32) -> Self {
-        let n = side as usize * side as usize;
-        Page {
-            side,
-            value: vec![[0.0; 3]; n],
-            weight: vec![0.0; n],
-            state: vec![EMPTY; n],
-        }
+impl Tile {
+    pub fn new(rect: Rect) -> Self {
+        let mut tile = Tile {
+            rect,
+            value: Vec::new(),
+            weight: Vec::new(),
+            state: Vec::new(),
+        };
+        tile.reset(rect);
+        tile
     }
 
-    /// Writes a triangle with corners `q` (texel units) and corner values `c`, linear between
-    /// them, into the texels of `clip` it covers. A texel whose centre is inside takes the value
-    /// there; one the triangle only touches (its centre within half a texel's diagonal of it)
-    /// takes the value at the nearest point, unless a triangle covers its centre.
-    pub fn triangle(&mut self, q: [DVec2; 3], c: [[f64; 3]; 3], clip: Rect) {
+    /// Empties the tile for `rect`, keeping its buffers (a page's tiles drawn one after
+    /// another reuse one allocation instead of faulting in fresh memory for each).
+    pub fn reset(&mut self, rect: Rect) {
+        let n = rect.w as usize * rect.h as usize;
+        self.rect = rect;
+        self.weight.clear();
+        self.weight.resize(n, 0.0);
+        self.value.clear();
+        self.value.resize(n, [0.0; 3]);
+        self.state.clear();
+        self.state.resize(n, EMPTY);
+    }
+
+    /// Writes a triangle with corners `q` (texel units of the page) and corner values `c`,
+    /// linear between them, into the texels of the tile it covers. A texel whose centre is
+    /// inside takes the value there; one the triangle only touches (its centre within half a
+    /// texel's diagonal of it) takes the value at the nearest point, unless a triangle covers
+    /// its centre.
+    pub fn triangle(&mut self, q: [DVec2; 3], c: [[f64; 3]; 3]) {
+        let clip = self.rect;
         let area = (q[1] - q[0]).perp_dot(q[2] - q[0]);
         if area.abs() <= f64::EPSILON * q[0].abs().max_element().max(1.0) {
             return;
@@ -264,14 +284,23 @@ impl Page {
         let y0 = (lo.y.floor().max(clip.y as f64)) as u32;
         let x1 = (hi.x.ceil().min((clip.x + clip.w) as f64)) as u32;
         let y1 = (hi.y.ceil().min((clip.y + clip.h) as f64)) as u32;
-        let lengths = [0, 1, 2].map(|k| (q[(k + 2) % 3] - q[(k + 1) % 3]).length());
+        // Per edge k (opposite corner k): λ_k = a·x + b·y + c0, the signed area opposite
+        // corner k over the whole, stepped by `a` along a row; `reach` is the distance outside
+        // the edge, in λ, that half a texel's diagonal makes.
+        let edge = [0, 1, 2].map(|k| {
+            let (u, v) = (q[(k + 1) % 3], q[(k + 2) % 3]);
+            let d = v - u;
+            // λ(p) = d.perp_dot(p − u) / area = (d.x (p.y − u.y) − d.y (p.x − u.x)) / area.
+            let (a, b) = (-d.y / area, d.x / area);
+            (a, b, -(a * u.x + b * u.y), REACH * d.length() / area.abs())
+        });
         for y in y0..y1 {
+            let py = y as f64 + 0.5;
+            let row = (y - clip.y) as usize * clip.w as usize;
             for x in x0..x1 {
-                let p = DVec2::new(x as f64 + 0.5, y as f64 + 0.5);
-                // Barycentrics: λ_k is the signed area opposite corner k over the whole.
-                let l = [0, 1, 2]
-                    .map(|k| (q[(k + 2) % 3] - q[(k + 1) % 3]).perp_dot(p - q[(k + 1) % 3]) / area);
-                let at = (y * self.side + x) as usize;
+                let px = x as f64 + 0.5;
+                let l = edge.map(|(a, b, c0, _)| a * px + b * py + c0);
+                let at = row + (x - clip.x) as usize;
                 if l.iter().all(|&w| w >= 0.0) {
                     if self.state[at] != INSIDE {
                         self.state[at] = INSIDE;
@@ -285,8 +314,7 @@ impl Page {
                 if self.state[at] == INSIDE {
                     continue;
                 }
-                // Distance outside each edge: λ_k × (twice the area) / the edge's length.
-                let near = (0..3).all(|k| l[k] * area.abs() / lengths[k] >= -REACH);
+                let near = (0..3).all(|k| l[k] >= -edge[k].3);
                 if !near {
                     continue;
                 }
@@ -299,40 +327,33 @@ impl Page {
         }
     }
 
-    /// Turns sums into means and grows the covered texels of `rect` by [`DILATE`] rings, each
-    /// texel of a ring the mean of its written neighbours (8-connected) inside `rect`.
-    pub fn finish(&mut self, rect: Rect) {
-        let side = self.side as usize;
-        for y in rect.y..rect.y + rect.h {
-            for x in rect.x..rect.x + rect.w {
-                let at = y as usize * side + x as usize;
-                if self.weight[at] > 0.0 {
-                    let w = self.weight[at];
-                    self.value[at] = self.value[at].map(|v| v / w);
-                    self.weight[at] = 1.0;
-                }
+    /// Turns sums into means and grows the covered texels by [`DILATE`] rings, each texel of
+    /// a ring the mean of its written neighbours (8-connected) inside the tile.
+    pub fn finish(&mut self) {
+        let (w, h) = (self.rect.w as i64, self.rect.h as i64);
+        for at in 0..self.value.len() {
+            if self.weight[at] > 0.0 {
+                let wt = self.weight[at];
+                self.value[at] = self.value[at].map(|v| v / wt);
+                self.weight[at] = 1.0;
             }
         }
         for _ in 0..DILATE {
             let mut grown = Vec::new();
-            for y in rect.y..rect.y + rect.h {
-                for x in rect.x..rect.x + rect.w {
-                    let at = y as usize * side + x as usize;
+            for y in 0..h {
+                for x in 0..w {
+                    let at = (y * w + x) as usize;
                     if self.state[at] != EMPTY {
                         continue;
                     }
                     let mut sum = [0.0f32; 3];
                     let mut n = 0.0f32;
                     for (dx, dy) in NEIGHBOURS {
-                        let (nx, ny) = (x as i64 + dx, y as i64 + dy);
-                        if nx < rect.x as i64
-                            || ny < rect.y as i64
-                            || nx >= (rect.x + rect.w) as i64
-                            || ny >= (rect.y + rect.h) as i64
-                        {
+                        let (nx, ny) = (x + dx, y + dy);
+                        if nx < 0 || ny < 0 || nx >= w || ny >= h {
                             continue;
                         }
-                        let n_at = ny as usize * side + nx as usize;
+                        let n_at = (ny * w + nx) as usize;
                         if self.state[n_at] != EMPTY {
                             for k in 0..3 {
                                 sum[k] += self.value[n_at][k];
@@ -349,6 +370,31 @@ impl Page {
                 self.value[at] = v;
                 self.state[at] = EDGE;
             }
+        }
+    }
+}
+
+/// A page's linear values per texel, assembled from its tiles.
+pub struct Page {
+    pub side: u32,
+    pub value: Vec<[f32; 3]>,
+}
+
+impl Page {
+    pub fn new(side: u32) -> Self {
+        let n = side as usize * side as usize;
+        Page {
+            side,
+            value: vec![[0.0; 3]; n],
+        }
+    }
+
+    /// Copies a finished tile's values into its rectangle.
+    pub fn blit(&mut self, tile: &Tile) {
+        let r = tile.rect;
+        for (y, row) in tile.value.chunks_exact(r.w as usize).enumerate() {
+            let at = (r.y as usize + y) * self.side as usize + r.x as usize;
+            self.value[at..at + r.w as usize].copy_from_slice(row);
         }
     }
 
@@ -368,9 +414,12 @@ impl Page {
         // a tenth of an 8-bit sRGB step even at the steepest (darkest) end (12.92 / 65535 ×
         // 255 ≈ 0.05), so the bytes are those of the exact function but at ties; powf per
         // channel would take most of the encoding's time.
-        let table: Vec<u8> = (0..=u16::MAX)
-            .map(|i| (srgb_encode(i as f64 / 65535.0) * 255.0).round() as u8)
-            .collect();
+        static TABLE: std::sync::OnceLock<Vec<u8>> = std::sync::OnceLock::new();
+        let table = TABLE.get_or_init(|| {
+            (0..=u16::MAX)
+                .map(|i| (srgb_encode(i as f64 / 65535.0) * 255.0).round() as u8)
+                .collect()
+        });
         let mut bytes = vec![0u8; 3 * self.value.len()];
         bytes
             .par_chunks_mut(3 * self.side as usize)
@@ -448,10 +497,11 @@ fn encode(bytes: &[u8], side: u32, color: image::ExtendedColorType, what: &str) 
     use image::ImageEncoder;
     let mut out = Vec::new();
     // Fast deflate: a lightmap is smooth, and the default level takes several times longer
-    // for a few percent less. Encoding into memory fails only on a size mismatch, which the
-    // callers rule out.
+    // for a few percent less. The Paeth filter on every row: on lightmaps it compresses as
+    // well as choosing per row (within 1%), which costs trying all five filters (10% of the
+    // time). Encoding into memory fails only on a size mismatch, which the callers rule out.
     use image::codecs::png::{CompressionType, FilterType, PngEncoder};
-    PngEncoder::new_with_quality(&mut out, CompressionType::Fast, FilterType::Adaptive)
+    PngEncoder::new_with_quality(&mut out, CompressionType::Fast, FilterType::Paeth)
         .write_image(bytes, side, side, color)
         .unwrap_or_else(|e| panic!("{what}: {e}"));
     out
@@ -507,35 +557,50 @@ mod tests {
 
     #[test]
     fn a_triangle_covers_its_texels_and_dilation_stays_in_its_rect() {
-        let mut page = Page::new(16);
         let rect = Rect {
             page: 0,
-            x: 0,
-            y: 0,
+            x: 2,
+            y: 1,
             w: 10,
             h: 10,
         };
+        let mut tile = Tile::new(rect);
         let q = [
-            DVec2::new(3.0, 3.0),
-            DVec2::new(7.0, 3.0),
-            DVec2::new(3.0, 7.0),
+            DVec2::new(5.0, 4.0),
+            DVec2::new(9.0, 4.0),
+            DVec2::new(5.0, 8.0),
         ];
-        page.triangle(q, [[1.0; 3], [3.0; 3], [1.0; 3]], rect);
-        page.finish(rect);
-        // Inside: linear in x (1 at x = 3, 3 at x = 7).
-        let v = page.value[(4 * 16 + 4) as usize][0];
+        // A triangle reaching past the rect is cut at its edge.
+        tile.triangle(q, [[1.0; 3], [3.0; 3], [1.0; 3]]);
+        tile.triangle(
+            [q[1], DVec2::new(15.0, 4.0), DVec2::new(15.0, 8.0)],
+            [[1.0; 3]; 3],
+        );
+        tile.finish();
+        let mut page = Page::new(16);
+        page.blit(&tile);
+        // Inside: linear in x (1 at x = 5, 3 at x = 9).
+        let v = page.value[(5 * 16 + 6) as usize][0];
         assert!((v - 1.75).abs() < 1e-6, "{v}");
         // Nothing written outside the rect.
         for y in 0..16 {
             for x in 0..16 {
-                if x >= 10 || y >= 10 {
-                    assert_eq!(page.state[y * 16 + x], EMPTY);
+                if !(2..12).contains(&x) || !(1..11).contains(&y) {
+                    assert_eq!(page.value[y * 16 + x], [0.0; 3], "{x} {y}");
                 }
             }
         }
-        // Every texel within two rings of the triangle is written.
-        assert_ne!(page.state[16 + 1], EMPTY);
-        assert!(page.state.iter().filter(|&&s| s != EMPTY).count() > 20);
+        // Every texel within two rings of the triangle is written (as the state says).
+        let at = |x: usize, y: usize| (y - 1) * 10 + (x - 2);
+        assert_ne!(tile.state[at(3, 2)], EMPTY);
+        assert_ne!(tile.state[at(2, 1)], EMPTY);
+        // Three rings and more away: left empty.
+        assert_eq!(tile.state[at(11, 10)], EMPTY);
+        assert!(tile.state.iter().filter(|&&s| s != EMPTY).count() > 20);
+        // A texel the triangle only touches takes the value at its nearest point: (4, 6)'s
+        // centre is half a texel left of the edge x = 5, where the value is 1.
+        assert_eq!(tile.state[at(4, 6)], EDGE);
+        assert!((page.value[6 * 16 + 4][0] - 1.0).abs() < 1e-6);
     }
 
     #[test]
