@@ -1,6 +1,6 @@
 //! Per-shot hemicube time of the four visibility methods, side by side in one run, on the
-//! Cornell box meshed to about 5,000 elements: `cargo run --release --example bench_methods`
-//! (`-- --quick` for N ≤ 512 and fewer shots).
+//! Cornell box meshed to about 5,000 elements, N = 128…4096:
+//! `cargo run --release --example bench_methods` (`-- --quick` for N ≤ 512 and fewer shots).
 //!
 //! A shot is one hemicube: clear, project every visible polygon, sum the form factors. Shots
 //! are taken from elements spread over the whole box, on one thread, so the figures are the
@@ -51,7 +51,7 @@ fn main() {
     let resolutions: &[usize] = if quick {
         &[128, 256, 512]
     } else {
-        &[128, 256, 512, 1024, 2048]
+        &[128, 256, 512, 1024, 2048, 4096]
     };
     let shots = if quick { 10 } else { 40 };
     let shooters: Vec<usize> = (0..shots)

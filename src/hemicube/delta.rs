@@ -26,7 +26,30 @@ fn side_antiderivative(z: f64, y: f64) -> f64 {
     (y / s).atan() / (s * 2.0 * PI)
 }
 
+/// Pieces each row's prefix function is cut into across the face, and their degree: over a
+/// piece of width 1/4 the function is analytic within a distance of 1 (the kernel's poles
+/// at `x = ±i √(1 + y²)` or further), 8 half-widths, so interpolation at 14 Chebyshev
+/// points converges as 16⁻¹⁴, below rounding: measured within 1.3e-16 of the exact prefix
+/// sums at N = 64…4096 (`fits_agree_with_the_exact_prefix_sums`), a few ulps of values up
+/// to ½ and under 1e-8 of the smallest pixel at N = 4096. (One piece of degree 25 over half
+/// the row, the other half by symmetry, is as exact in a quarter of the memory, but costs
+/// the bit buffer twice the time: the evaluations, not the memory, are what count.)
+const PIECES: usize = 8;
+const DEGREE: usize = 13;
+const COEFFS: usize = DEGREE + 1;
+
+/// Resolutions from which the bit buffer reads the rows' polynomials instead of the tables:
+/// from N = 1024 (tables of 8 MiB, 33 MiB at 2048) a hemicube's run ends read the tables out
+/// of cache and the polynomials (0.9 MiB, 1.8 MiB) cost less, at 2048 a third to a half less
+/// (`bench_methods`); at N = 512 (2 MiB) a lookup is as quick as an evaluation.
+pub const FIT_FROM: usize = 1024;
+
 /// Delta form factor prefix sums for one resolution, shared read-only by every hemicube.
+///
+/// From [`FIT_FROM`] on, two forms of the same sums: a table per row (read in order, pixel by
+/// pixel, by the id-buffer methods), and per row a piecewise polynomial in the column (read
+/// at the two ends of each run by the bit buffer: [`PIECES`] × [`COEFFS`] values a row
+/// instead of `n + 1`, so that they stay in cache while the table does not).
 #[derive(Clone, Debug)]
 pub struct DeltaTable {
     n: usize,
@@ -34,6 +57,97 @@ pub struct DeltaTable {
     top: Vec<f64>,
     /// Side face rows 0..n/2 (the four sides are alike), `n + 1` prefix entries each.
     side: Vec<f64>,
+    /// The same rows as polynomials (from [`FIT_FROM`] on, else empty): per row, per piece,
+    /// monomial coefficients in the piece's own coordinate `t ∈ [-1, 1]`.
+    top_fit: Vec<[f64; COEFFS]>,
+    side_fit: Vec<[f64; COEFFS]>,
+}
+
+/// A row's prefix sums: its table, or its polynomial pieces.
+#[derive(Clone, Copy)]
+pub enum RowFit<'a> {
+    Table(&'a [f64]),
+    Pieces {
+        pieces: &'a [[f64; COEFFS]],
+        /// `2 · PIECES / n`: a column's position in pieces, doubled.
+        scale: f64,
+        n: usize,
+    },
+}
+
+impl RowFit<'_> {
+    /// The form factor of columns `0..c` (`c ≤ n`); from the pieces, within a few ulps of
+    /// the table's.
+    #[inline]
+    pub fn at(&self, c: usize) -> f64 {
+        match *self {
+            RowFit::Table(t) => t[c],
+            RowFit::Pieces { pieces, scale, n } => {
+                let k = (c * PIECES / n).min(PIECES - 1);
+                let t = c as f64 * scale - (2 * k + 1) as f64;
+                let b = &pieces[k];
+                // Estrin's scheme: the powers of t in parallel, four levels deep, not 13.
+                let t2 = t * t;
+                let t4 = t2 * t2;
+                let t8 = t4 * t4;
+                let p = |i: usize| b[i] + t * b[i + 1];
+                let q0 = p(0) + t2 * p(2);
+                let q1 = p(4) + t2 * p(6);
+                let q2 = p(8) + t2 * p(10);
+                let q3 = p(12);
+                (q0 + t4 * q1) + t8 * (q2 + t4 * q3)
+            }
+        }
+    }
+}
+
+/// Monomial coefficients in `t ∈ [-1, 1]` of the polynomial interpolating `f` over
+/// `[mid − half, mid + half]` at the Chebyshev points.
+fn fit(f: impl Fn(f64) -> f64, mid: f64, half: f64) -> [f64; COEFFS] {
+    let m = COEFFS;
+    let nodes: Vec<f64> = (0..m)
+        .map(|k| ((2 * k + 1) as f64 * PI / (2 * m) as f64).cos())
+        .collect();
+    let values: Vec<f64> = nodes.iter().map(|&t| f(mid + half * t)).collect();
+    // Chebyshev coefficients, then T_j(t) expanded by T_{j+1} = 2t T_j − T_{j−1}.
+    let mut out = [0.0; COEFFS];
+    let (mut prev, mut cur) = ([0.0; COEFFS], [0.0; COEFFS]);
+    prev[0] = 1.0;
+    cur[1] = 1.0;
+    for j in 0..m {
+        let a: f64 = nodes
+            .iter()
+            .zip(&values)
+            .map(|(&t, &v)| v * (j as f64 * t.acos()).cos())
+            .sum::<f64>()
+            * if j == 0 { 1.0 } else { 2.0 }
+            / m as f64;
+        let tj = match j {
+            0 => prev,
+            1 => cur,
+            _ => {
+                let mut next = [0.0; COEFFS];
+                for i in 0..COEFFS {
+                    next[i] = -prev[i] + if i > 0 { 2.0 * cur[i - 1] } else { 0.0 };
+                }
+                (prev, cur) = (cur, next);
+                next
+            }
+        };
+        for i in 0..COEFFS {
+            out[i] += a * tj[i];
+        }
+    }
+    out
+}
+
+/// The pieces of one row whose prefix function (from the face's left edge) is `g`.
+fn fit_row(g: Box<dyn Fn(f64) -> f64>) -> Vec<[f64; COEFFS]> {
+    let left = g(-1.0);
+    let half = 1.0 / PIECES as f64;
+    (0..PIECES)
+        .map(|k| fit(|x| g(x) - left, -1.0 + (2 * k + 1) as f64 * half, half))
+        .collect()
 }
 
 /// Coordinate of pixel boundary `i` of `n` across [-1, 1].
@@ -44,36 +158,75 @@ fn boundary(i: usize, n: usize) -> f64 {
 impl DeltaTable {
     /// Builds the tables for resolution `n` (even, ≥ 2).
     pub fn new(n: usize) -> DeltaTable {
+        DeltaTable::build(n, n >= FIT_FROM)
+    }
+
+    /// The tables, with the rows' polynomials where `fitted`.
+    fn build(n: usize, fitted: bool) -> DeltaTable {
         assert!(
             n >= 2 && n.is_multiple_of(2),
             "hemicube resolution must be even"
         );
         let w = n + 1;
-        let mut top = vec![0.0; n / 2 * w];
-        let mut side = vec![0.0; n / 2 * w];
-        top.par_chunks_mut(w).enumerate().for_each(|(j, row)| {
+        let table = |row: &(dyn Fn(usize) -> Box<dyn Fn(f64) -> f64> + Sync)| {
+            let mut t = vec![0.0; n / 2 * w];
+            t.par_chunks_mut(w).enumerate().for_each(|(r, out)| {
+                let g = row(r);
+                let left = g(-1.0);
+                for (c, p) in out.iter_mut().enumerate() {
+                    *p = g(boundary(c, n)) - left;
+                }
+            });
+            t
+        };
+        let fits = |row: &(dyn Fn(usize) -> Box<dyn Fn(f64) -> f64> + Sync)| {
+            let rows = if fitted { n / 2 } else { 0 };
+            (0..rows)
+                .into_par_iter()
+                .flat_map_iter(|r| fit_row(row(r)))
+                .collect::<Vec<_>>()
+        };
+        let top_row = |j: usize| -> Box<dyn Fn(f64) -> f64> {
             let (y0, y1) = (boundary(j, n), boundary(j + 1, n));
-            let g = |x: f64| top_antiderivative(x, y1) - top_antiderivative(x, y0);
-            let left = g(-1.0);
-            for (i, p) in row.iter_mut().enumerate() {
-                *p = g(boundary(i, n)) - left;
-            }
-        });
-        side.par_chunks_mut(w).enumerate().for_each(|(r, row)| {
+            Box::new(move |x| top_antiderivative(x, y1) - top_antiderivative(x, y0))
+        };
+        let side_row = |r: usize| -> Box<dyn Fn(f64) -> f64> {
             let (z0, z1) = (2.0 * r as f64 / n as f64, 2.0 * (r + 1) as f64 / n as f64);
-            let k = |y: f64| side_antiderivative(z0, y) - side_antiderivative(z1, y);
-            let left = k(-1.0);
-            for (c, p) in row.iter_mut().enumerate() {
-                *p = k(boundary(c, n)) - left;
-            }
-        });
-        DeltaTable { n, top, side }
+            Box::new(move |y| side_antiderivative(z0, y) - side_antiderivative(z1, y))
+        };
+        DeltaTable {
+            n,
+            top: table(&top_row),
+            side: table(&side_row),
+            top_fit: fits(&top_row),
+            side_fit: fits(&side_row),
+        }
+    }
+
+    /// Row `row` of a face for reading at a few columns: its polynomial pieces from
+    /// [`FIT_FROM`] on, else its table.
+    #[inline]
+    pub fn row_fit(&self, top: bool, row: usize) -> RowFit<'_> {
+        let (fits, r) = if top {
+            (&self.top_fit, row.min(self.n - 1 - row))
+        } else {
+            (&self.side_fit, row)
+        };
+        if fits.is_empty() {
+            return RowFit::Table(self.row_prefix(top, row));
+        }
+        RowFit::Pieces {
+            pieces: &fits[r * PIECES..(r + 1) * PIECES],
+            scale: (2 * PIECES) as f64 / self.n as f64,
+            n: self.n,
+        }
     }
 
     /// [`bytes`](Self::bytes) of the tables at resolution `n`, without building them: the top
     /// and side faces' `n/2` rows of `n + 1` prefix entries each.
     pub fn bytes_at(n: usize) -> usize {
-        2 * (n / 2) * (n + 1) * std::mem::size_of::<f64>()
+        let fit = if n >= FIT_FROM { PIECES * COEFFS } else { 0 };
+        2 * (n / 2) * (n + 1 + fit) * std::mem::size_of::<f64>()
     }
 
     pub fn resolution(&self) -> usize {
@@ -110,6 +263,7 @@ impl DeltaTable {
     /// Bytes held by the tables (shared by every hemicube of this resolution).
     pub fn bytes(&self) -> usize {
         (self.top.len() + self.side.len()) * std::mem::size_of::<f64>()
+            + (self.top_fit.len() + self.side_fit.len()) * std::mem::size_of::<[f64; COEFFS]>()
     }
 }
 
@@ -119,9 +273,36 @@ mod tests {
 
     #[test]
     fn bytes_are_known_before_the_tables_are_built() {
-        for n in [8, 64, 256] {
+        for n in [8, 64, 256, FIT_FROM] {
             assert_eq!(DeltaTable::new(n).bytes(), DeltaTable::bytes_at(n));
         }
+    }
+
+    #[test]
+    fn fits_agree_with_the_exact_prefix_sums() {
+        for n in [2, 10, 64, 512, 2048, 4096] {
+            let t = DeltaTable::build(n, true);
+            let mut worst: f64 = 0.0;
+            for top in [true, false] {
+                let rows = if top { n } else { n / 2 };
+                for r in 0..rows {
+                    let (table, fit) = (t.row_prefix(top, r), t.row_fit(top, r));
+                    assert!(matches!(fit, RowFit::Pieces { .. }));
+                    for c in 0..=n {
+                        worst = worst.max((fit.at(c) - table[c]).abs());
+                    }
+                }
+            }
+            println!("N = {n}: worst {worst:.1e}");
+            // A few ulps of values up to ½ (a hemicube's factors sum to 1).
+            let bound = if n >= 64 { 2e-16 } else { 1e-15 };
+            assert!(worst < bound, "N = {n}: {worst:e}");
+        }
+        // Below FIT_FROM the bit buffer reads the tables themselves.
+        assert!(matches!(
+            DeltaTable::new(64).row_fit(true, 3),
+            RowFit::Table(_)
+        ));
     }
 
     #[test]

@@ -12,7 +12,7 @@ mod frame;
 mod project;
 mod raster;
 
-pub use delta::DeltaTable;
+pub use delta::{DeltaTable, RowFit, FIT_FROM};
 pub use face::{Face, FACES};
 pub use frame::{Frame, GENERIC_TURN};
 pub use project::{face_of, holds_centre, Projector, Side, Span};

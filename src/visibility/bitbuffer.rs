@@ -16,7 +16,7 @@ use super::scene::below;
 use super::{Accum, VisScene, Visibility, ABSORBED};
 use crate::bsp::{Group, Node, Order};
 use crate::geometry::Aabb;
-use crate::hemicube::{DeltaTable, Frame, Projector, Span, FACES};
+use crate::hemicube::{DeltaTable, Frame, Projector, RowFit, Span, FACES};
 
 /// Words per row at resolution `n`.
 fn words_per_row(n: usize) -> usize {
@@ -82,16 +82,47 @@ pub(super) fn ones(start: u32, len: u32) -> u64 {
     }
 }
 
+/// A row's prefix sums while one span of it is marked: known at the span's two ends, from
+/// the row's polynomial pieces elsewhere (a run inside the span). At high resolutions the
+/// pieces stay in cache where a table of every column would not.
+struct Prefix<'a> {
+    fit: RowFit<'a>,
+    ends: [(usize, f64); 2],
+}
+
+impl Prefix<'_> {
+    fn new(fit: RowFit<'_>, c0: usize, c1: usize) -> Prefix<'_> {
+        Prefix {
+            fit,
+            ends: [(c0, fit.at(c0)), (c1, fit.at(c1))],
+        }
+    }
+
+    #[inline]
+    fn at(&self, c: usize) -> f64 {
+        match self.ends {
+            [(c0, p0), _] if c == c0 => p0,
+            [_, (c1, p1)] if c == c1 => p1,
+            _ => self.fit.at(c),
+        }
+    }
+
+    /// The form factor of the whole span.
+    fn span(&self) -> f64 {
+        self.ends[1].1 - self.ends[0].1
+    }
+}
+
 /// Sum of the delta form factors of the set bits of `free`, a word whose bit 0 is column
 /// `base`: one prefix-sum subtraction per run of set bits.
 #[inline]
-fn runs(mut free: u64, base: usize, prefix: &[f64]) -> f64 {
+fn runs(mut free: u64, base: usize, prefix: &Prefix<'_>) -> f64 {
     let mut sum = 0.0;
     while free != 0 {
         let start = free.trailing_zeros();
         let len = (!(free >> start)).trailing_zeros();
         let at = base + start as usize;
-        sum += prefix[at + len as usize] - prefix[at];
+        sum += prefix.at(at + len as usize) - prefix.at(at);
         free &= !ones(start, len);
     }
     sum
@@ -100,7 +131,7 @@ fn runs(mut free: u64, base: usize, prefix: &[f64]) -> f64 {
 /// Marks columns `c0..c1` of one row occupied; returns the form factor of the pixels that were
 /// free and how many they were.
 #[inline]
-fn mark(row: &mut [u64], prefix: &[f64], c0: usize, c1: usize) -> (f64, u32) {
+fn mark(row: &mut [u64], prefix: &Prefix<'_>, c0: usize, c1: usize) -> (f64, u32) {
     let (w0, w1) = (c0 / 64, (c1 - 1) / 64);
     let (b0, b1) = ((c0 % 64) as u32, ((c1 - 1) % 64) as u32);
     if w0 == w1 {
@@ -207,10 +238,10 @@ impl Visibility for BitBuffer {
                 projector.spans(|s: &Span| {
                     let words = &mut faces[s.face.index()];
                     let row = &mut words[s.row * wpr..(s.row + 1) * wpr];
-                    let prefix = table.row_prefix(s.face.is_top(), s.row);
-                    let (ff, newly) = mark(row, prefix, s.c0, s.c1);
+                    let prefix = Prefix::new(table.row_fit(s.face.is_top(), s.row), s.c0, s.c1);
+                    let (ff, newly) = mark(row, &prefix, s.c0, s.c1);
                     sum += ff;
-                    covered += prefix[s.c1] - prefix[s.c0];
+                    covered += prefix.span();
                     remaining -= newly as usize;
                     if *culling && newly > 0 {
                         let (w0, w1) = (s.c0 / 64, (s.c1 - 1) / 64);
@@ -242,23 +273,46 @@ impl Visibility for BitBuffer {
 mod tests {
     use super::*;
 
+    /// Row 50 of a 192² top face: its table, and the polynomial prefix for a span.
+    fn row() -> (DeltaTable, usize) {
+        (DeltaTable::new(192), 50)
+    }
+
+    fn pixels(table: &[f64], cols: impl Iterator<Item = usize>) -> f64 {
+        cols.map(|c| table[c + 1] - table[c]).sum()
+    }
+
     #[test]
     fn runs_sum_free_pixels_only() {
-        let prefix: Vec<f64> = (0..=128).map(|i| i as f64).collect();
+        let (t, r) = row();
+        let table = t.row_prefix(true, r);
+        let prefix = Prefix::new(t.row_fit(true, r), 64, 128);
         // Bits 0..3 and 10..12 of word 1 (columns 64.. ).
         let free = 0b1_1100_0000_0111u64;
-        assert_eq!(runs(free, 64, &prefix), 3.0 + 3.0);
-        assert_eq!(runs(!0, 0, &prefix), 64.0);
+        let want = pixels(table, (64..67).chain(74..77));
+        assert!((runs(free, 64, &prefix) - want).abs() < 1e-15);
+        let prefix = Prefix::new(t.row_fit(true, r), 0, 64);
+        assert!((runs(!0, 0, &prefix) - pixels(table, 0..64)).abs() < 1e-15);
+        assert!((prefix.span() - table[64]).abs() < 1e-15);
     }
 
     #[test]
     fn mark_counts_each_pixel_once() {
-        let prefix: Vec<f64> = (0..=192).map(|i| i as f64 * 0.5).collect();
-        let mut row = vec![0u64; 3];
-        assert_eq!(mark(&mut row, &prefix, 10, 20), (5.0, 10));
-        assert_eq!(mark(&mut row, &prefix, 15, 150), (0.5 * 130.0, 130));
-        assert_eq!(mark(&mut row, &prefix, 0, 192), (0.5 * 52.0, 52));
-        assert_eq!(row, vec![!0; 3]);
-        assert_eq!(mark(&mut row, &prefix, 63, 65), (0.0, 0));
+        let (t, r) = row();
+        let table = t.row_prefix(true, r);
+        let mut bits = vec![0u64; 3];
+        let mut marked = |c0: usize, c1: usize| {
+            let prefix = Prefix::new(t.row_fit(true, r), c0, c1);
+            mark(&mut bits, &prefix, c0, c1)
+        };
+        let close = |(ff, n): (f64, u32), want: f64, count: u32| {
+            assert_eq!(n, count);
+            assert!((ff - want).abs() < 1e-15, "{ff} {want}");
+        };
+        close(marked(10, 20), pixels(table, 10..20), 10);
+        close(marked(15, 150), pixels(table, 20..150), 130);
+        close(marked(0, 192), pixels(table, (0..10).chain(150..192)), 52);
+        close(marked(63, 65), 0.0, 0);
+        assert_eq!(bits, vec![!0; 3]);
     }
 }
