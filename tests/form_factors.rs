@@ -132,22 +132,22 @@ fn rows_of_a_closed_cube_sum_to_one() {
 #[test]
 fn the_four_methods_agree_where_nothing_overlaps() {
     // No polygon splits another in these scenes, so every method draws the same polygons with
-    // the same coverage rule: the same pixels, hence the same sums to rounding. At N = 1024
+    // the same coverage rule: the same pixels, hence the same sums to rounding. At N = 2048
     // the bit buffer reads its runs from the rows' polynomials (`hemicube::FIT_FROM`), the
     // others from the tables.
-    const { assert!(hemibake::hemicube::FIT_FROM <= 1024) };
-    for (name, spec, n) in [
-        ("cube", scenes::closed_cube(0.5, 1.0), 128),
-        ("parallel", scenes::parallel_squares(1.0), 128),
-        ("cube", scenes::closed_cube(0.5, 1.0), 1024),
+    const { assert!(hemibake::hemicube::FIT_FROM <= 2048) };
+    for (name, spec, n, size) in [
+        ("cube", scenes::closed_cube(0.5, 1.0), 128, 0.2),
+        ("parallel", scenes::parallel_squares(1.0), 128, 0.2),
+        ("cube", scenes::closed_cube(0.5, 1.0), 2048, 0.5),
     ] {
-        let reference = node_factors(&spec, Method::Zbuffer, n, 0.2, &[]).elements;
+        let reference = node_factors(&spec, Method::Zbuffer, n, size, &[]).elements;
         for m in [
             Method::Bitbuffer,
             Method::BspFrontToBack,
             Method::BspBackToFront,
         ] {
-            let f = node_factors(&spec, m, n, 0.2, &[]).elements;
+            let f = node_factors(&spec, m, n, size, &[]).elements;
             assert_eq!(
                 f.row_offsets, reference.row_offsets,
                 "{name}: {m} covers other receivers"

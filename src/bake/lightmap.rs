@@ -29,10 +29,11 @@ pub const DEFAULT_TEXELS: f64 = (1u64 << 20) as f64;
 /// At most this many texels in all of a scene's pages (16 Mi: four 2048² pages, about 400 MiB
 /// while they are filled and encoded).
 pub const MAX_TEXELS: u64 = 1 << 24;
-/// Bytes held per texel while pages are filled and encoded (the page's values, 12; its 8- and
-/// 16-bit copies, 9; the PNGs and the encoders' rows; the tiles being drawn are one chart's
-/// each, per worker): for memory estimates. The faces waiting to be drawn (140 bytes each,
-/// one or two per element) fit in the room `solver::memory` leaves per element.
+/// Bytes held per texel while pages are filled and encoded, for memory estimates: the page's
+/// values (12) and, while it is drawn, its tiles (17: a chart's each per worker, an own-UV
+/// page's whole); then, the tiles gone, its 8- and 16-bit copies (9) and the PNGs. The faces
+/// waiting to be drawn (140 bytes each, one or two per element) fit in the room
+/// `solver::memory` leaves per element.
 pub const BYTES_PER_TEXEL: u64 = 32;
 /// Triangles whose normals are within this angle of a chart's first triangle's join it: the
 /// planar projection then shrinks no triangle by more than cos 30° ≈ 0.87, and turns none over.
@@ -285,8 +286,8 @@ impl Tile {
         let x1 = (hi.x.ceil().min((clip.x + clip.w) as f64)) as u32;
         let y1 = (hi.y.ceil().min((clip.y + clip.h) as f64)) as u32;
         // Per edge k (opposite corner k): λ_k = a·x + b·y + c0, the signed area opposite
-        // corner k over the whole, stepped by `a` along a row; `reach` is the distance outside
-        // the edge, in λ, that half a texel's diagonal makes.
+        // corner k over the whole, a linear form evaluated at each texel centre; the fourth
+        // value is how far outside the edge, in λ, half a texel's diagonal reaches.
         let edge = [0, 1, 2].map(|k| {
             let (u, v) = (q[(k + 1) % 3], q[(k + 2) % 3]);
             let d = v - u;

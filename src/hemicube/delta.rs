@@ -37,12 +37,15 @@ fn side_antiderivative(z: f64, y: f64) -> f64 {
 const PIECES: usize = 8;
 const DEGREE: usize = 13;
 const COEFFS: usize = DEGREE + 1;
+// `RowFit::at` writes the evaluation out for 14 coefficients.
+const _: () = assert!(COEFFS == 14);
 
 /// Resolutions from which the bit buffer reads the rows' polynomials instead of the tables:
-/// from N = 1024 (tables of 8 MiB, 33 MiB at 2048) a hemicube's run ends read the tables out
-/// of cache and the polynomials (0.9 MiB, 1.8 MiB) cost less, at 2048 a third to a half less
-/// (`bench_methods`); at N = 512 (2 MiB) a lookup is as quick as an evaluation.
-pub const FIT_FROM: usize = 1024;
+/// at N = 2048 a hemicube's run ends read the tables (33 MiB) out of cache and the
+/// polynomials (1.8 MiB) cost less: `bench_methods` before and after, run one after the
+/// other, 27.0 → 20.9 ms a hemicube at 2048, 81.9 → 52.7 at 4096; at N = 1024 (8 MiB) the
+/// tables read quicker (7.9 ms against 10.6).
+pub const FIT_FROM: usize = 2048;
 
 /// Delta form factor prefix sums for one resolution, shared read-only by every hemicube.
 ///
@@ -77,28 +80,32 @@ pub enum RowFit<'a> {
 
 impl RowFit<'_> {
     /// The form factor of columns `0..c` (`c ≤ n`); from the pieces, within a few ulps of
-    /// the table's.
-    #[inline]
+    /// the table's. Always inlined: a table's read must stay one load, not a call.
+    #[inline(always)]
     pub fn at(&self, c: usize) -> f64 {
         match *self {
             RowFit::Table(t) => t[c],
-            RowFit::Pieces { pieces, scale, n } => {
-                let k = (c * PIECES / n).min(PIECES - 1);
-                let t = c as f64 * scale - (2 * k + 1) as f64;
-                let b = &pieces[k];
-                // Estrin's scheme: the powers of t in parallel, four levels deep, not 13.
-                let t2 = t * t;
-                let t4 = t2 * t2;
-                let t8 = t4 * t4;
-                let p = |i: usize| b[i] + t * b[i + 1];
-                let q0 = p(0) + t2 * p(2);
-                let q1 = p(4) + t2 * p(6);
-                let q2 = p(8) + t2 * p(10);
-                let q3 = p(12);
-                (q0 + t4 * q1) + t8 * (q2 + t4 * q3)
-            }
+            RowFit::Pieces { pieces, scale, n } => evaluate(pieces, scale, n, c),
         }
     }
+}
+
+/// Column `c`'s prefix sum from a row's pieces.
+#[inline]
+fn evaluate(pieces: &[[f64; COEFFS]], scale: f64, n: usize, c: usize) -> f64 {
+    let k = (c * PIECES / n).min(PIECES - 1);
+    let t = c as f64 * scale - (2 * k + 1) as f64;
+    let b = &pieces[k];
+    // Estrin's scheme: the powers of t in parallel, four levels deep, not 13.
+    let t2 = t * t;
+    let t4 = t2 * t2;
+    let t8 = t4 * t4;
+    let p = |i: usize| b[i] + t * b[i + 1];
+    let q0 = p(0) + t2 * p(2);
+    let q1 = p(4) + t2 * p(6);
+    let q2 = p(8) + t2 * p(10);
+    let q3 = p(12);
+    (q0 + t4 * q1) + t8 * (q2 + t4 * q3)
 }
 
 /// Monomial coefficients in `t ∈ [-1, 1]` of the polynomial interpolating `f` over
