@@ -339,8 +339,8 @@ impl Tile {
                 self.weight[at] = 1.0;
             }
         }
+        let mut grown = Vec::new();
         for _ in 0..DILATE {
-            let mut grown = Vec::new();
             for y in 0..h {
                 for x in 0..w {
                     let at = (y * w + x) as usize;
@@ -367,7 +367,7 @@ impl Tile {
                     }
                 }
             }
-            for (at, v) in grown {
+            for (at, v) in grown.drain(..) {
                 self.value[at] = v;
                 self.state[at] = EDGE;
             }

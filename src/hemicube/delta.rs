@@ -149,12 +149,24 @@ fn fit(f: impl Fn(f64) -> f64, mid: f64, half: f64) -> [f64; COEFFS] {
 }
 
 /// The pieces of one row whose prefix function (from the face's left edge) is `g`.
-fn fit_row(g: Box<dyn Fn(f64) -> f64>) -> Vec<[f64; COEFFS]> {
+fn fit_row(g: impl Fn(f64) -> f64) -> Vec<[f64; COEFFS]> {
     let left = g(-1.0);
     let half = 1.0 / PIECES as f64;
     (0..PIECES)
         .map(|k| fit(|x| g(x) - left, -1.0 + (2 * k + 1) as f64 * half, half))
         .collect()
+}
+
+/// The antiderivative along row `r` of the top face (`top`) or of a side face at resolution
+/// `n`, at `x` across the face: the row's prefix sums are its differences from `x = −1`.
+fn row_antiderivative(top: bool, r: usize, n: usize, x: f64) -> f64 {
+    if top {
+        let (y0, y1) = (boundary(r, n), boundary(r + 1, n));
+        top_antiderivative(x, y1) - top_antiderivative(x, y0)
+    } else {
+        let (z0, z1) = (2.0 * r as f64 / n as f64, 2.0 * (r + 1) as f64 / n as f64);
+        side_antiderivative(z0, x) - side_antiderivative(z1, x)
+    }
 }
 
 /// Coordinate of pixel boundary `i` of `n` across [-1, 1].
@@ -168,45 +180,37 @@ impl DeltaTable {
         DeltaTable::build(n, n >= FIT_FROM)
     }
 
-    /// The tables, with the rows' polynomials where `fitted`.
-    fn build(n: usize, fitted: bool) -> DeltaTable {
+    /// The tables, with the rows' polynomials where `fitted` (at any resolution: tests
+    /// compare both forms).
+    pub(crate) fn build(n: usize, fitted: bool) -> DeltaTable {
         assert!(
             n >= 2 && n.is_multiple_of(2),
             "hemicube resolution must be even"
         );
         let w = n + 1;
-        let table = |row: &(dyn Fn(usize) -> Box<dyn Fn(f64) -> f64> + Sync)| {
+        let table = |top: bool| {
             let mut t = vec![0.0; n / 2 * w];
             t.par_chunks_mut(w).enumerate().for_each(|(r, out)| {
-                let g = row(r);
-                let left = g(-1.0);
+                let left = row_antiderivative(top, r, n, -1.0);
                 for (c, p) in out.iter_mut().enumerate() {
-                    *p = g(boundary(c, n)) - left;
+                    *p = row_antiderivative(top, r, n, boundary(c, n)) - left;
                 }
             });
             t
         };
-        let fits = |row: &(dyn Fn(usize) -> Box<dyn Fn(f64) -> f64> + Sync)| {
+        let fits = |top: bool| {
             let rows = if fitted { n / 2 } else { 0 };
             (0..rows)
                 .into_par_iter()
-                .flat_map_iter(|r| fit_row(row(r)))
+                .flat_map_iter(|r| fit_row(|x| row_antiderivative(top, r, n, x)))
                 .collect::<Vec<_>>()
-        };
-        let top_row = |j: usize| -> Box<dyn Fn(f64) -> f64> {
-            let (y0, y1) = (boundary(j, n), boundary(j + 1, n));
-            Box::new(move |x| top_antiderivative(x, y1) - top_antiderivative(x, y0))
-        };
-        let side_row = |r: usize| -> Box<dyn Fn(f64) -> f64> {
-            let (z0, z1) = (2.0 * r as f64 / n as f64, 2.0 * (r + 1) as f64 / n as f64);
-            Box::new(move |y| side_antiderivative(z0, y) - side_antiderivative(z1, y))
         };
         DeltaTable {
             n,
-            top: table(&top_row),
-            side: table(&side_row),
-            top_fit: fits(&top_row),
-            side_fit: fits(&side_row),
+            top: table(true),
+            side: table(false),
+            top_fit: fits(true),
+            side_fit: fits(false),
         }
     }
 

@@ -195,11 +195,8 @@ impl Texture {
             let (inner_first, inner_end) =
                 match (span_at(&p, j as f64), span_at(&p, j as f64 + 1.0)) {
                     (Some((a0, b0)), Some((a1, b1))) => {
-                        let (a, b) = (a0.max(a1).ceil() as i64, b0.min(b1).floor() as i64);
-                        (
-                            a.clamp(first, end),
-                            b.clamp(first, end).max(a.clamp(first, end)),
-                        )
+                        let a = (a0.max(a1).ceil() as i64).clamp(first, end);
+                        (a, (b0.min(b1).floor() as i64).clamp(a, end))
                     }
                     _ => (end, end),
                 };
@@ -269,13 +266,9 @@ fn span_at(p: &[DVec2; 3], y: f64) -> Option<(f64, f64)> {
     let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
     for k in 0..3 {
         let (a, b) = (p[k], p[(k + 1) % 3]);
-        if (a.y <= y && y <= b.y) || (b.y <= y && y <= a.y) {
-            let x = if a.y == b.y {
-                lo = lo.min(a.x.min(b.x));
-                a.x.max(b.x)
-            } else {
-                a.x + (b.x - a.x) * ((y - a.y) / (b.y - a.y))
-            };
+        // A horizontal edge on the line adds nothing: its ends are the other edges' ends.
+        if a.y != b.y && a.y.min(b.y) <= y && y <= a.y.max(b.y) {
+            let x = a.x + (b.x - a.x) * ((y - a.y) / (b.y - a.y));
             lo = lo.min(x);
             hi = hi.max(x);
         }

@@ -273,9 +273,9 @@ impl Visibility for BitBuffer {
 mod tests {
     use super::*;
 
-    /// Row 50 of a 192² top face: its table, and the polynomial prefix for a span.
-    fn row() -> (DeltaTable, usize) {
-        (DeltaTable::new(192), 50)
+    /// Row 50 of a 192² top face, read from its table and from its polynomials.
+    fn rows() -> [(DeltaTable, usize); 2] {
+        [false, true].map(|fitted| (DeltaTable::build(192, fitted), 50))
     }
 
     fn pixels(table: &[f64], cols: impl Iterator<Item = usize>) -> f64 {
@@ -284,35 +284,37 @@ mod tests {
 
     #[test]
     fn runs_sum_free_pixels_only() {
-        let (t, r) = row();
-        let table = t.row_prefix(true, r);
-        let prefix = Prefix::new(t.row_fit(true, r), 64, 128);
-        // Bits 0..3 and 10..12 of word 1 (columns 64.. ).
-        let free = 0b1_1100_0000_0111u64;
-        let want = pixels(table, (64..67).chain(74..77));
-        assert!((runs(free, 64, &prefix) - want).abs() < 1e-15);
-        let prefix = Prefix::new(t.row_fit(true, r), 0, 64);
-        assert!((runs(!0, 0, &prefix) - pixels(table, 0..64)).abs() < 1e-15);
-        assert!((prefix.span() - table[64]).abs() < 1e-15);
+        for (t, r) in rows() {
+            let table = t.row_prefix(true, r);
+            let prefix = Prefix::new(t.row_fit(true, r), 64, 128);
+            // Bits 0..3 and 10..12 of word 1 (columns 64.. ).
+            let free = 0b1_1100_0000_0111u64;
+            let want = pixels(table, (64..67).chain(74..77));
+            assert!((runs(free, 64, &prefix) - want).abs() < 1e-15);
+            let prefix = Prefix::new(t.row_fit(true, r), 0, 64);
+            assert!((runs(!0, 0, &prefix) - pixels(table, 0..64)).abs() < 1e-15);
+            assert!((prefix.span() - table[64]).abs() < 1e-15);
+        }
     }
 
     #[test]
     fn mark_counts_each_pixel_once() {
-        let (t, r) = row();
-        let table = t.row_prefix(true, r);
-        let mut bits = vec![0u64; 3];
-        let mut marked = |c0: usize, c1: usize| {
-            let prefix = Prefix::new(t.row_fit(true, r), c0, c1);
-            mark(&mut bits, &prefix, c0, c1)
-        };
-        let close = |(ff, n): (f64, u32), want: f64, count: u32| {
-            assert_eq!(n, count);
-            assert!((ff - want).abs() < 1e-15, "{ff} {want}");
-        };
-        close(marked(10, 20), pixels(table, 10..20), 10);
-        close(marked(15, 150), pixels(table, 20..150), 130);
-        close(marked(0, 192), pixels(table, (0..10).chain(150..192)), 52);
-        close(marked(63, 65), 0.0, 0);
-        assert_eq!(bits, vec![!0; 3]);
+        for (t, r) in rows() {
+            let table = t.row_prefix(true, r);
+            let mut bits = vec![0u64; 3];
+            let mut marked = |c0: usize, c1: usize| {
+                let prefix = Prefix::new(t.row_fit(true, r), c0, c1);
+                mark(&mut bits, &prefix, c0, c1)
+            };
+            let close = |(ff, n): (f64, u32), want: f64, count: u32| {
+                assert_eq!(n, count);
+                assert!((ff - want).abs() < 1e-15, "{ff} {want}");
+            };
+            close(marked(10, 20), pixels(table, 10..20), 10);
+            close(marked(15, 150), pixels(table, 20..150), 130);
+            close(marked(0, 192), pixels(table, (0..10).chain(150..192)), 52);
+            close(marked(63, 65), 0.0, 0);
+            assert_eq!(bits, vec![!0; 3]);
+        }
     }
 }
