@@ -72,6 +72,8 @@ fn main() {
         for m in Method::ALL {
             let mut ws = workspace(m, table.clone());
             let mut acc = Accum::new(vis.receivers);
+            // A form-factor row: the visible sums only, as `fold_rows` takes them.
+            acc.set_coverage(false);
             let mut row = Vec::new();
             let mut total = 0.0;
             // The best of three passes: the machine's jitter only ever adds time.

@@ -287,3 +287,62 @@ fn quads_are_one_element_each_for_node_form_factors_and_as_right_as_triangles() 
         assert!(quads <= 1.5 * triangles + 2e-4, "{quads} vs {triangles}");
     }
 }
+
+/// `aggregate=node` draws each node's faces merged across its elements (`VisScene::grouped`):
+/// on the closed Cornell box cut into 16 × 16 quads per face (blocks, the ceiling around the
+/// light, the slightly warped left wall, whose triangles are in no common plane), far fewer
+/// polygons than elements, and the same node matrix as the element rows aggregated. (A
+/// first version gave a face left alone in its plane its plane's normal, within COPLANAR of
+/// its own: the warped wall's hemicubes then saw their own faces, 1.2% of the wall's row.)
+#[test]
+fn grouped_receivers_give_the_aggregated_element_rows() {
+    use hemibake::mesh::subdivide;
+    use hemibake::visibility::VisScene;
+    let cell = 0.556 / 16.0;
+    let spec = scenes::closed_cornell_box().gridded(|name, q| {
+        if name == "ceiling" || name == "light" {
+            let along = |a: glam::DVec3, b: glam::DVec3| ((b - a).length() / cell).round() as usize;
+            (along(q[0], q[1]), along(q[0], q[3]))
+        } else {
+            (16, 16)
+        }
+    });
+    let scene = load(&spec.to_glb()).unwrap();
+    let p = params(
+        &scene,
+        &[
+            ("resolution", "32"),
+            ("element_size", "0"),
+            ("aggregate", "node"),
+        ],
+    );
+    let mesh = subdivide(&scene, &p.mesh).unwrap();
+    let nodes = NodeGroups::new(&scene, &mesh);
+    let grouped = VisScene::grouped(
+        &mesh,
+        &nodes.group,
+        nodes.nodes.len(),
+        Default::default(),
+        &|| false,
+    )
+    .unwrap();
+    let elements = VisScene::new(&mesh, Default::default());
+    println!(
+        "{} elements: {} polygons per element, {} grouped",
+        mesh.elements.len(),
+        elements.polygons.len(),
+        grouped.polygons.len()
+    );
+    assert_eq!(grouped.receivers, nodes.nodes.len());
+    assert!(grouped.polygons.len() * 3 < elements.polygons.len());
+    let streamed = surface_form_factors(&scene, &p, &|_, _| {}).unwrap();
+    let full = form_factors(&scene, &p, &|_, _| {}).unwrap();
+    let reference =
+        Aggregated::from_matrix(&full.mesh, &nodes.group, nodes.nodes.len(), &full.matrix);
+    let mut worst: f64 = 0.0;
+    for (a, b) in streamed.aggregated.matrix.iter().zip(&reference.matrix) {
+        worst = worst.max((a - b).abs());
+    }
+    println!("worst difference {worst:e}");
+    assert!(worst <= 1e-9, "{worst:e}");
+}

@@ -65,7 +65,8 @@ pub fn spans(
 
 /// The first index `i` in `0..=limit` whose pixel centre `i + ½` is at or after `t`, i.e.
 /// `ceil(t − ½)` clamped. Written without `f64::ceil`, which is a library call on targets
-/// without SSE4.1.
+/// without SSE4.1, and through `i64` (one truncating conversion each way, where `usize`'s
+/// saturating conversions take a dozen instructions: this runs twice per span).
 #[inline]
 fn first_centre_at_or_after(t: f64, limit: usize) -> usize {
     let u = t - 0.5;
@@ -76,12 +77,9 @@ fn first_centre_at_or_after(t: f64, limit: usize) -> usize {
     if u >= limit as f64 {
         return limit;
     }
-    let i = u as usize;
-    if (i as f64) < u {
-        i + 1
-    } else {
-        i
-    }
+    // 0 < u < limit, so the truncation is exact in i64.
+    let i = u as i64;
+    (i + i64::from((i as f64) < u)) as usize
 }
 
 #[cfg(test)]

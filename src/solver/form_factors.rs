@@ -117,8 +117,18 @@ pub fn surface_form_factors(
     progress: &(dyn Fn(usize, usize) + Sync),
 ) -> Result<SurfaceFormFactors, Error> {
     let start = Instant::now();
-    let prepared = Prepared::new(scene, params)?;
-    let nodes = NodeGroups::new(scene, &prepared.mesh);
+    let mesh = subdivide(scene, &params.mesh)?;
+    let nodes = NodeGroups::new(scene, &mesh);
+    // Rows to nodes: the hemicubes draw each node's merged faces, not its elements.
+    let vis = VisScene::grouped(
+        &mesh,
+        &nodes.group,
+        nodes.nodes.len(),
+        Default::default(),
+        &|| false,
+    )
+    .expect("nothing cancels");
+    let prepared = Prepared::from_parts(mesh, vis, params);
     let total = prepared.mesh.elements.len();
     let tick = Ticker::new(progress, total);
     let aggregated = aggregate_rows(
@@ -171,8 +181,13 @@ impl Prepared {
         } else {
             VisScene::without_tree(&mesh)
         };
+        Prepared::from_parts(mesh, vis, params)
+    }
+
+    /// With the visibility scene built already.
+    fn from_parts(mesh: Mesh, vis: VisScene, params: &SolveParams) -> Prepared {
         let table = Arc::new(DeltaTable::new(params.resolution as usize));
-        let workspaces = Workspaces::new(params.method, table, mesh.elements.len());
+        let workspaces = Workspaces::new(params.method, table, vis.receivers);
         Prepared {
             mesh,
             vis,

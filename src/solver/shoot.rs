@@ -441,6 +441,7 @@ pub(super) fn row_coefficients(
             crate::hemicube::GENERIC_TURN
         };
         let vis = p.vis();
+        acc.set_coverage(true);
         ws.form_factors(vis, &Frame::new(pt - vis.centre, normal, angle), acc);
     }
     acc.drain_with_coverage(&mut slot.coverage);

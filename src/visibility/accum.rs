@@ -7,14 +7,30 @@
 pub struct Accum {
     values: Vec<[f64; 2]>,
     touched: Vec<u32>,
+    coverage: bool,
 }
 
 impl Accum {
+    /// An accumulator that takes both sums (see [`Accum::set_coverage`]).
     pub fn new(len: usize) -> Accum {
         Accum {
             values: vec![[0.0; 2]; len],
             touched: Vec::new(),
+            coverage: true,
         }
+    }
+
+    /// Whether the hemicubes must add the unoccluded sums (on by default): a row of visible
+    /// form factors alone (form-factor jobs, [`Accum::drain_sorted`]) does not need them, and
+    /// the bit buffer then reads no delta form factors for a span it finds wholly occupied.
+    pub fn set_coverage(&mut self, on: bool) {
+        self.coverage = on;
+    }
+
+    /// Whether [`Accum::add_unoccluded`] is wanted.
+    #[inline]
+    pub fn wants_coverage(&self) -> bool {
+        self.coverage
     }
 
     #[inline]
@@ -54,6 +70,7 @@ impl Accum {
     /// `(receiver, visible, unoccluded)` for every receiver with some visible part, in column
     /// order; the accumulator is left empty.
     pub fn drain_with_coverage(&mut self, out: &mut Vec<(u32, f64, f64)>) {
+        debug_assert!(self.coverage, "the unoccluded sums were not taken");
         out.clear();
         self.touched.sort_unstable();
         for &j in &self.touched {

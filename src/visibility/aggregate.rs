@@ -93,7 +93,9 @@ impl Aggregated {
 
 /// The matrix between the `groups` groups of elements (`group[i]` is element `i`'s), computed
 /// in parallel on the current rayon pool; memory is the matrix, one row per worker and the
-/// group pairs each chunk of rows touched. `progress` is called once per finished row.
+/// group pairs each chunk of rows touched. `progress` is called once per finished row. `vis`
+/// has the elements as receivers, or the groups themselves ([`VisScene::grouped`] with the
+/// same grouping: far fewer polygons to draw).
 pub fn aggregate_rows(
     mesh: &Mesh,
     vis: &VisScene,
@@ -102,6 +104,7 @@ pub fn aggregate_rows(
     groups: usize,
     progress: &(dyn Fn(usize) + Sync),
 ) -> Aggregated {
+    debug_assert!(!vis.grouped || vis.receivers == groups);
     let parts = fold_rows(
         mesh,
         vis,
@@ -120,7 +123,12 @@ pub fn aggregate_rows(
             }
             let area = mesh.elements[i].area;
             for &(j, f) in row {
-                p.dense[group[j as usize]] += area * f;
+                let b = if vis.grouped {
+                    j as usize
+                } else {
+                    group[j as usize]
+                };
+                p.dense[b] += area * f;
             }
         },
     );

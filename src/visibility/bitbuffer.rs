@@ -82,19 +82,33 @@ pub(super) fn ones(start: u32, len: u32) -> u64 {
     }
 }
 
-/// A row's prefix sums while one span of it is marked: known at the span's two ends, from
-/// the row's polynomial pieces elsewhere (a run inside the span). At high resolutions the
-/// pieces stay in cache where a table of every column would not.
+/// A row's prefix sums while one span of it is marked: known at the span's two ends (when
+/// the whole span's sum is wanted), from the row's table or polynomial pieces elsewhere (a
+/// run inside the span). At high resolutions the pieces stay in cache where a table of every
+/// column would not.
 struct Prefix<'a> {
     fit: RowFit<'a>,
     ends: [(usize, f64); 2],
 }
 
+/// A column no span ends at: a lazy [`Prefix`]'s ends never match.
+const NO_END: (usize, f64) = (usize::MAX, 0.0);
+
 impl Prefix<'_> {
+    /// The prefix sums of a span `c0..c1`, its two ends evaluated now.
     fn new(fit: RowFit<'_>, c0: usize, c1: usize) -> Prefix<'_> {
         Prefix {
             fit,
             ends: [(c0, fit.at(c0)), (c1, fit.at(c1))],
+        }
+    }
+
+    /// The same, nothing evaluated until a free run asks (a wholly occupied span reads
+    /// nothing); [`Prefix::span`] is not available.
+    fn lazy(fit: RowFit<'_>) -> Prefix<'_> {
+        Prefix {
+            fit,
+            ends: [NO_END; 2],
         }
     }
 
@@ -107,8 +121,9 @@ impl Prefix<'_> {
         }
     }
 
-    /// The form factor of the whole span.
+    /// The form factor of the whole span (of a [`Prefix::new`]).
     fn span(&self) -> f64 {
+        debug_assert!(self.ends[0] != NO_END);
         self.ends[1].1 - self.ends[0].1
     }
 }
@@ -235,13 +250,21 @@ impl Visibility for BitBuffer {
                     return ControlFlow::Continue(());
                 };
                 let (mut sum, mut covered) = (0.0, 0.0);
+                let coverage = out.wants_coverage();
                 projector.spans(|s: &Span| {
                     let words = &mut faces[s.face.index()];
                     let row = &mut words[s.row * wpr..(s.row + 1) * wpr];
-                    let prefix = Prefix::new(table.row_fit(s.face.is_top(), s.row), s.c0, s.c1);
+                    let fit = table.row_fit(s.face.is_top(), s.row);
+                    let prefix = if coverage {
+                        Prefix::new(fit, s.c0, s.c1)
+                    } else {
+                        Prefix::lazy(fit)
+                    };
                     let (ff, newly) = mark(row, &prefix, s.c0, s.c1);
                     sum += ff;
-                    covered += prefix.span();
+                    if coverage {
+                        covered += prefix.span();
+                    }
                     remaining -= newly as usize;
                     if *culling && newly > 0 {
                         let (w0, w1) = (s.c0 / 64, (s.c1 - 1) / 64);
@@ -249,8 +272,10 @@ impl Visibility for BitBuffer {
                     }
                 });
                 let id = scene.receiver(f.source, side);
-                if id != ABSORBED && covered > 0.0 {
-                    out.add_unoccluded(id, covered);
+                if id != ABSORBED {
+                    if covered > 0.0 {
+                        out.add_unoccluded(id, covered);
+                    }
                     if sum > 0.0 {
                         out.add(id, sum);
                     }

@@ -53,9 +53,11 @@ impl BspIds {
             if let Some(side) = projector.prepare(frame, scene.bsp.fragment_points(f), poly.normal)
             {
                 let id = scene.receiver(f.source, side);
-                let mut covered = 0.0;
+                let (mut covered, coverage) = (0.0, out.wants_coverage());
                 projector.spans(|s| {
-                    covered += span_form_factor(table, s);
+                    if coverage {
+                        covered += span_form_factor(table, s);
+                    }
                     write(ids.span_mut(s), id);
                 });
                 if id != ABSORBED && covered > 0.0 {

@@ -19,6 +19,8 @@ pub const BAND: usize = 8;
 #[derive(Debug)]
 pub struct Coarse {
     bands: [Vec<u64>; 5],
+    /// The resolution (a face's row count, without dividing its words by their row length).
+    n: usize,
 }
 
 /// A rectangle of pixels on one face: columns `c0..=c1`, rows `r0..=r1`.
@@ -34,6 +36,7 @@ impl Coarse {
     pub fn new(n: usize) -> Coarse {
         Coarse {
             bands: FACES.map(|f| vec![0; f.rows(n).div_ceil(BAND)]),
+            n,
         }
     }
 
@@ -54,7 +57,7 @@ impl Coarse {
         w1: usize,
     ) {
         let band = row / BAND;
-        let rows = words.len() / wpr;
+        let rows = face.rows(self.n);
         let (first, last) = (band * BAND, (band * BAND + BAND).min(rows));
         let bits = &mut self.bands[face.index()][band];
         for w in w0..=w1 {

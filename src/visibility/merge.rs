@@ -16,7 +16,7 @@ use glam::{DVec2, DVec3};
 
 // Faces share a plane by `COPLANAR` (relative to the element's extent); a corner turning by
 // less than `STRAIGHT` is straight: dropped at the end, and allowed within a convex union.
-use crate::mesh::{Mesh, COPLANAR, STRAIGHT};
+use crate::mesh::{Face, Mesh, COPLANAR, STRAIGHT};
 
 /// Element `i`'s polygons with their unit normals: its faces, grouped by plane, each group
 /// merged into convex unions (a flat cluster becomes a few polygons, a cylinder's cluster one
@@ -30,34 +30,79 @@ pub fn element_polygons(mesh: &Mesh, i: usize) -> Vec<(Vec<DVec3>, DVec3)> {
             faces[0].normal,
         )];
     }
+    merged_polygons(mesh, faces.iter())
+}
+
+/// Any set of faces (seen as one receiver) grouped by plane, each group merged into convex
+/// unions; wound like the faces. Faces are sorted into planes through a hash of their
+/// rounded plane, so a node's tens of thousands of curved faces cost no quadratic search; a
+/// plane that rounding puts into two buckets is merged as two groups (fewer unions, the same
+/// region).
+pub fn merged_polygons<'a>(
+    mesh: &Mesh,
+    faces: impl Iterator<Item = &'a Face> + Clone,
+) -> Vec<(Vec<DVec3>, DVec3)> {
     let bounds: crate::geometry::Aabb = faces
-        .iter()
+        .clone()
         .flat_map(|f| f.vertices)
         .map(|w| mesh.positions[w as usize])
         .collect();
-    let tolerance = COPLANAR * (bounds.max - bounds.min).length();
+    let extent = (bounds.max - bounds.min).length();
     // Planes: (normal, a point, faces), in order of first appearance.
     let mut planes: Vec<(DVec3, DVec3, Vec<[u32; 3]>)> = Vec::new();
+    let mut buckets: HashMap<[i64; 4], Vec<usize>> = HashMap::new();
     for f in faces {
+        // Within COPLANAR of the face's own size (not the set's: a hemicube on the face must
+        // find the union it is merged into edge-on, as it finds the face itself).
+        let [a, b, c] = f.vertices.map(|w| mesh.positions[w as usize]);
+        let tolerance = COPLANAR * a.distance(b).max(b.distance(c)).max(c.distance(a));
         let on = |n: DVec3, p: DVec3| {
             f.normal.dot(n) >= 1.0 - COPLANAR
                 && f.vertices
                     .iter()
                     .all(|&w| n.dot(mesh.positions[w as usize] - p).abs() <= tolerance)
         };
-        match planes.iter_mut().find(|(n, p, _)| on(*n, *p)) {
-            Some(plane) => plane.2.push(f.vertices),
-            None => planes.push((f.normal, f.centroid, vec![f.vertices])),
+        // The plane rounded to a grid of `BUCKET` (normal) and `BUCKET × extent` (offset
+        // from the faces' centre).
+        let centre = (bounds.min + bounds.max) / 2.0;
+        let offset = f.normal.dot(f.centroid - centre) / extent.max(f64::MIN_POSITIVE);
+        let key = [f.normal.x, f.normal.y, f.normal.z, offset].map(|x| (x / BUCKET).round() as i64);
+        let bucket = buckets.entry(key).or_default();
+        match bucket.iter().find(|&&k| on(planes[k].0, planes[k].1)) {
+            Some(&k) => planes[k].2.push(f.vertices),
+            None => {
+                bucket.push(planes.len());
+                planes.push((f.normal, f.centroid, vec![f.vertices]));
+            }
         }
     }
     let mut out = Vec::new();
     for (n, _, group) in planes {
         for p in merge(mesh, n, group) {
-            out.push((p, n));
+            // Each polygon's own normal (a face left alone keeps its own, not its plane's,
+            // which differs within COPLANAR: enough for a hemicube on the face to see it).
+            let normal = newell(&p).normalize_or_zero();
+            out.push((p, if normal.dot(n) > 0.0 { normal } else { n }));
         }
     }
     out
 }
+
+/// Newell's normal of a polygon (twice its vector area): exact for a planar one, the best
+/// fit otherwise.
+fn newell(p: &[DVec3]) -> DVec3 {
+    let o = p[0];
+    (1..p.len().saturating_sub(1))
+        .map(|k| (p[k] - o).cross(p[k + 1] - o))
+        .sum()
+}
+
+/// The rounding grid of [`merged_polygons`]' plane buckets (relative: normals are unit, and
+/// offsets are divided by the faces' extent): far coarser than [`COPLANAR`] (1e-9), so two
+/// faces in one plane share a bucket unless a coordinate lies within that of a grid line,
+/// and far finer than the facet angles of any tessellated curve (a 65k-face sphere's are
+/// ~1e-2), so a bucket holds one plane or a few.
+const BUCKET: f64 = 1e-4;
 
 /// Greedy convex merging of coplanar faces with normal `n` (see the module documentation).
 fn merge(mesh: &Mesh, n: DVec3, faces: Vec<[u32; 3]>) -> Vec<Vec<DVec3>> {
@@ -93,20 +138,22 @@ fn merge(mesh: &Mesh, n: DVec3, faces: Vec<[u32; 3]>) -> Vec<Vec<DVec3>> {
         let (Some(pp), Some(qq)) = (&polys[p], &polys[q]) else {
             continue;
         };
-        let Some(union) = join(pp, qq, a, b) else {
+        let Some((union, shared)) = join(pp, qq, a, b) else {
             continue;
         };
         if !convex(&union, &flat) {
             continue;
         }
         polys[q] = None;
+        for (x, y) in shared {
+            owner.remove(&(x, y));
+            owner.remove(&(y, x));
+        }
         for e in 0..union.len() {
             let (x, y) = (union[e], union[(e + 1) % union.len()]);
             owner.insert((x, y), p);
             heap.push((length(x, y).to_bits(), x, y));
         }
-        owner.remove(&(a, b));
-        owner.remove(&(b, a));
         polys[p] = Some(union);
     }
     polys
@@ -125,23 +172,47 @@ fn merge(mesh: &Mesh, n: DVec3, faces: Vec<[u32; 3]>) -> Vec<Vec<DVec3>> {
         .collect()
 }
 
-/// The union of `p` (which has the edge `a → b`) and `q` (which has `b → a`), as one loop:
-/// `p` from `b` round to `a`, then `q` from `a` round to `b` (each shared corner once).
-/// `None` when they share more than that edge's corners (the loop would touch itself).
-fn join(p: &[u32], q: &[u32], a: u32, b: u32) -> Option<Vec<u32>> {
-    let pb = p.iter().position(|&x| x == b)?;
-    let qa = q.iter().position(|&x| x == a)?;
-    let mut out = Vec::with_capacity(p.len() + q.len() - 2);
-    for k in 0..p.len() - 1 {
-        out.push(p[(pb + k) % p.len()]);
+/// A directed edge between two corners.
+type Edge = (u32, u32);
+
+/// The union of `p` (which has the edge `a → b`) and `q` (which has `b → a`), as one loop,
+/// and the edges they shared. The shared boundary is the longest chain of edges through
+/// `a → b` that both hold (two strips of a grid share a row of cells' sides): `p` from the
+/// chain's end round to its start, then `q` strictly between them. Between two convex
+/// polygons such a chain is straight, so its inner corners may go. `None` when they share
+/// more than that chain's corners (the loop would touch itself).
+fn join(p: &[u32], q: &[u32], a: u32, b: u32) -> Option<(Vec<u32>, Vec<Edge>)> {
+    let (np, nq) = (p.len(), q.len());
+    let pa = p.iter().position(|&x| x == a)?;
+    let qb = q.iter().position(|&x| x == b)?;
+    // Edges of the chain before a → b and after it; each polygon keeps two corners off it.
+    let most = np.min(nq) - 2;
+    let mut back = 0;
+    while 1 + back < most && p[(pa + np - 1 - back) % np] == q[(qb + 2 + back) % nq] {
+        back += 1;
     }
-    for k in 0..q.len() - 1 {
-        out.push(q[(qa + k) % q.len()]);
+    let mut ahead = 0;
+    while 1 + back + ahead < most && p[(pa + 2 + ahead) % np] == q[(qb + nq - 1 - ahead) % nq] {
+        ahead += 1;
+    }
+    let chain = 1 + back + ahead;
+    let start = (pa + np - back) % np;
+    let shared = (0..chain)
+        .map(|k| (p[(start + k) % np], p[(start + k + 1) % np]))
+        .collect();
+    // In q the chain runs from p's chain end back to its start, which sits at `qs`.
+    let qs = (qb + 1 + back) % nq;
+    let mut out = Vec::with_capacity(np + nq - 2 * chain);
+    for k in 0..=np - chain {
+        out.push(p[(start + chain + k) % np]);
+    }
+    for k in 0..nq - chain - 1 {
+        out.push(q[(qs + 1 + k) % nq]);
     }
     let mut seen = out.clone();
     seen.sort_unstable();
     seen.dedup();
-    (seen.len() == out.len()).then_some(out)
+    (seen.len() == out.len()).then_some((out, shared))
 }
 
 /// Twice the signed area of the corner `a, b, c`, over its edges' lengths (its sine).
@@ -239,5 +310,22 @@ mod tests {
         }
         // Measured: 2,304 faces in 585 convex polygons.
         assert!(polygons * 3 < faces, "{faces} faces, {polygons} polygons");
+    }
+
+    #[test]
+    fn strips_sharing_a_chain_of_edges_join_along_all_of_it() {
+        // Two 3 × 1 strips of a grid, one above the other (corners 0..3 and 4..7 along y = 0
+        // and 1, 8..11 along y = 2), both counter-clockwise: they share 7 → 6 → 5 → 4.
+        let p = [0, 1, 2, 3, 7, 6, 5, 4];
+        let q = [4, 5, 6, 7, 11, 10, 9, 8];
+        let (union, shared) = join(&p, &q, 6, 5).unwrap();
+        assert_eq!(union, [4, 0, 1, 2, 3, 7, 11, 10, 9, 8]);
+        assert_eq!(shared, [(7, 6), (6, 5), (5, 4)]);
+        // A single shared edge, as before: two squares.
+        let (union, shared) = join(&[0, 1, 5, 4], &[1, 2, 6, 5], 1, 5).unwrap();
+        assert_eq!(union, [5, 4, 0, 1, 2, 6]);
+        assert_eq!(shared, [(1, 5)]);
+        // Sharing more than one chain's corners would make a loop that touches itself.
+        assert!(join(&[0, 1, 2, 3], &[1, 0, 4, 2, 5], 0, 1).is_none());
     }
 }

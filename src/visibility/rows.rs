@@ -85,6 +85,8 @@ pub fn fold_rows<S: Send>(
             workspaces.with(|ws, acc| {
                 let mut state = init();
                 let mut row = Vec::new();
+                // Only the visible sums are drained.
+                acc.set_coverage(false);
                 for i in c * chunk..((c + 1) * chunk).min(n) {
                     if !selected(i) {
                         continue;

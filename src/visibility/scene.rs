@@ -32,13 +32,16 @@ pub struct VisScene {
     pub centre: DVec3,
     pub polygons: Vec<Polygon>,
     pub bsp: Bsp,
-    /// Number of receivers (mesh elements): the length of a form-factor row.
+    /// Number of receivers (mesh elements, or groups of them): the length of a form-factor
+    /// row.
     pub receivers: usize,
     /// Absolute rounding of the world coordinates (their magnitude × f64 epsilon): what
     /// "in a plane" must allow for beyond any tolerance relative to the scene's size.
     pub noise: f64,
     /// Bounds of each closed shell, centred like the polygons.
     pub shells: Vec<Aabb>,
+    /// Whether the receivers are groups of elements ([`VisScene::grouped`]), not elements.
+    pub grouped: bool,
 }
 
 impl VisScene {
@@ -74,12 +77,7 @@ impl VisScene {
         cancelled: &dyn Fn() -> bool,
     ) -> Option<VisScene> {
         let mut v = VisScene::without_tree(mesh);
-        let input: Vec<(Vec<DVec3>, DVec3)> = v
-            .polygons
-            .iter()
-            .map(|p| (p.corners.clone(), p.normal))
-            .collect();
-        v.bsp = bsp::build_cancellable(&input, heuristic, v.noise, cancelled)?;
+        v.bsp = v.tree(heuristic, cancelled)?;
         // A cluster's covered pixels are never read (its visible fraction is taken against
         // its closed form), so its split faces need not stop a hidden subtree's skip.
         if mesh.elements.iter().any(|e| e.face_count > 1) {
@@ -89,15 +87,73 @@ impl VisScene {
         Some(v)
     }
 
+    /// The scene whose receivers are groups of elements (`group[i]` is element `i`'s, of
+    /// `groups`), for rows of visible form factors to groups (`aggregate=node`): each group's
+    /// faces, by plane, merged into convex polygons across its elements (a floor cut into
+    /// 16 × 16 quads is drawn as a few polygons, not 256 quads), which cover the same points
+    /// and credit the same group, so the rows to groups are those of the elements summed,
+    /// up to the pixels whose centres lie on an edge between two groups. Covered pixels are
+    /// not read from it (no receiver is one element), so every polygon is loose for culling.
+    /// `None` when `cancelled` says so during the tree's build.
+    pub fn grouped(
+        mesh: &Mesh,
+        group: &[usize],
+        groups: usize,
+        heuristic: SplitHeuristic,
+        cancelled: &dyn Fn() -> bool,
+    ) -> Option<VisScene> {
+        let centre = centre_of(mesh);
+        let (shell, shells) = super::closed::closed_shells(mesh, centre);
+        // Faces by (front group, back group, shell), in order of first appearance.
+        let mut keys: std::collections::HashMap<(u32, u32, u32), usize> = Default::default();
+        let mut sets: Vec<((u32, u32, u32), Vec<usize>)> = Vec::new();
+        for (i, e) in mesh.elements.iter().enumerate() {
+            let back = match e.twin {
+                Some(t) if (t as usize) < i => continue,
+                Some(t) => group[t as usize] as u32,
+                None => ABSORBED,
+            };
+            let key = (group[i] as u32, back, shell[i]);
+            let k = *keys.entry(key).or_insert_with(|| {
+                sets.push((key, Vec::new()));
+                sets.len() - 1
+            });
+            sets[k].1.push(i);
+        }
+        let mut polygons = Vec::new();
+        for ((front, back, shell), elements) in sets {
+            let faces = elements.iter().flat_map(|&i| mesh.faces_of(i));
+            for (corners, normal) in super::merge::merged_polygons(mesh, faces) {
+                polygons.push(Polygon {
+                    corners: corners.into_iter().map(|p| p - centre).collect(),
+                    normal,
+                    front,
+                    back,
+                    shell,
+                });
+            }
+        }
+        let mut v = VisScene::assemble(centre, polygons, groups, shells);
+        v.grouped = true;
+        v.bsp = v.tree(heuristic, cancelled)?;
+        v.bsp.set_loose(&|_| true);
+        Some(v)
+    }
+
+    /// The BSP tree of the polygons.
+    fn tree(&self, heuristic: SplitHeuristic, cancelled: &dyn Fn() -> bool) -> Option<Bsp> {
+        let input: Vec<(Vec<DVec3>, DVec3)> = self
+            .polygons
+            .iter()
+            .map(|p| (p.corners.clone(), p.normal))
+            .collect();
+        bsp::build_cancellable(&input, heuristic, self.noise, cancelled)
+    }
+
     /// The polygons with an empty tree: for scenes where nothing can hide anything (the
     /// plan's `occlusion: false`), which no hemicube is drawn for.
     pub fn without_tree(mesh: &Mesh) -> VisScene {
-        let bounds: Aabb = mesh.positions.iter().copied().collect();
-        let centre = if bounds.is_empty() {
-            DVec3::ZERO
-        } else {
-            (bounds.min + bounds.max) / 2.0
-        };
+        let centre = centre_of(mesh);
         let (shell, shells) = super::closed::closed_shells(mesh, centre);
         let mut polygons = Vec::new();
         for (i, e) in mesh.elements.iter().enumerate() {
@@ -118,6 +174,16 @@ impl VisScene {
                 });
             }
         }
+        VisScene::assemble(centre, polygons, mesh.elements.len(), shells)
+    }
+
+    /// A scene of `polygons` (centred on `centre`) with an empty tree.
+    fn assemble(
+        centre: DVec3,
+        polygons: Vec<Polygon>,
+        receivers: usize,
+        shells: Vec<Aabb>,
+    ) -> VisScene {
         // World coordinates carry rounding of ~1.1e-16 of their magnitude, which centring
         // does not remove: far from the origin it can exceed any epsilon relative to the
         // scene's own size.
@@ -131,9 +197,10 @@ impl VisScene {
             centre,
             polygons,
             bsp: Bsp::default(),
-            receivers: mesh.elements.len(),
+            receivers,
             noise: magnitude * f64::EPSILON,
             shells,
+            grouped: false,
         }
     }
 
@@ -145,6 +212,16 @@ impl VisScene {
             crate::hemicube::Side::Front => p.front,
             crate::hemicube::Side::Back => p.back,
         }
+    }
+}
+
+/// The centre of the mesh's bounds (the origin of an empty mesh).
+fn centre_of(mesh: &Mesh) -> DVec3 {
+    let bounds: Aabb = mesh.positions.iter().copied().collect();
+    if bounds.is_empty() {
+        DVec3::ZERO
+    } else {
+        (bounds.min + bounds.max) / 2.0
     }
 }
 

@@ -48,9 +48,11 @@ impl Visibility for ZBuffer {
             };
             let id = scene.receiver(pi as u32, side);
             let planes = FACES.map(|f| projector.inverse_depth(f));
-            let mut covered = 0.0;
+            let (mut covered, coverage) = (0.0, out.wants_coverage());
             projector.spans(|s| {
-                covered += span_form_factor(table, s);
+                if coverage {
+                    covered += span_form_factor(table, s);
+                }
                 let k = planes[s.face.index()];
                 let mut w = k.x * (s.c0 as f64 + 0.5) + k.y * (s.row as f64 + 0.5) + k.z;
                 let at = s.row * n;
