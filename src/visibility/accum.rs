@@ -22,7 +22,8 @@ impl Accum {
 
     /// Whether the hemicubes must add the unoccluded sums (on by default): a row of visible
     /// form factors alone (form-factor jobs, [`Accum::drain_sorted`]) does not need them, and
-    /// the bit buffer then reads no delta form factors for a span it finds wholly occupied.
+    /// the id-buffer methods then read no table for what each polygon covers (the bit buffer
+    /// reads a span's two ends for its free runs anyway).
     pub fn set_coverage(&mut self, on: bool) {
         self.coverage = on;
     }

@@ -82,20 +82,15 @@ pub(super) fn ones(start: u32, len: u32) -> u64 {
     }
 }
 
-/// A row's prefix sums while one span of it is marked: known at the span's two ends (when
-/// the whole span's sum is wanted), from the row's table or polynomial pieces elsewhere (a
-/// run inside the span). At high resolutions the pieces stay in cache where a table of every
-/// column would not.
+/// A row's prefix sums while one span of it is marked: known at the span's two ends, from
+/// the row's table or polynomial pieces elsewhere (a run inside the span). At high
+/// resolutions the pieces stay in cache where a table of every column would not.
 struct Prefix<'a> {
     fit: RowFit<'a>,
     ends: [(usize, f64); 2],
 }
 
-/// A column no span ends at: a lazy [`Prefix`]'s ends never match.
-const NO_END: (usize, f64) = (usize::MAX, 0.0);
-
 impl Prefix<'_> {
-    /// The prefix sums of a span `c0..c1`, its two ends evaluated now.
     fn new(fit: RowFit<'_>, c0: usize, c1: usize) -> Prefix<'_> {
         Prefix {
             fit,
@@ -103,16 +98,7 @@ impl Prefix<'_> {
         }
     }
 
-    /// The same, nothing evaluated until a free run asks (a wholly occupied span reads
-    /// nothing); [`Prefix::span`] is not available.
-    fn lazy(fit: RowFit<'_>) -> Prefix<'_> {
-        Prefix {
-            fit,
-            ends: [NO_END; 2],
-        }
-    }
-
-    #[inline]
+    #[inline(always)]
     fn at(&self, c: usize) -> f64 {
         match self.ends {
             [(c0, p0), _] if c == c0 => p0,
@@ -121,9 +107,8 @@ impl Prefix<'_> {
         }
     }
 
-    /// The form factor of the whole span (of a [`Prefix::new`]).
+    /// The form factor of the whole span.
     fn span(&self) -> f64 {
-        debug_assert!(self.ends[0] != NO_END);
         self.ends[1].1 - self.ends[0].1
     }
 }
@@ -255,11 +240,12 @@ impl Visibility for BitBuffer {
                     let words = &mut faces[s.face.index()];
                     let row = &mut words[s.row * wpr..(s.row + 1) * wpr];
                     let fit = table.row_fit(s.face.is_top(), s.row);
-                    let prefix = if coverage {
-                        Prefix::new(fit, s.c0, s.c1)
-                    } else {
-                        Prefix::lazy(fit)
-                    };
+                    // The span's two ends are read (or evaluated) before the marking, off its
+                    // critical path, even where coverage is not wanted and the span may turn
+                    // out occupied: putting them off until a run needs them was slower at
+                    // every N from 1024 (`bench_methods`: 14.3 against 8.4 ms at 1024 with the
+                    // tables, 19.7 against 17.7 at 2048 with the polynomials).
+                    let prefix = Prefix::new(fit, s.c0, s.c1);
                     let (ff, newly) = mark(row, &prefix, s.c0, s.c1);
                     sum += ff;
                     if coverage {
