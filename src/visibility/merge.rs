@@ -1,5 +1,5 @@
-//! Fewer, larger polygons for the hemicube: the coplanar faces of one element merged into
-//! convex polygons.
+//! Fewer, larger polygons for the hemicube: the coplanar faces of one element (or of one
+//! node, where the receivers are nodes) merged into convex polygons.
 //!
 //! A clustered element of a densely tessellated flat surface (a floor cut into 20 cm cells)
 //! holds a hundred faces that are seen as one region and credit one receiver. Drawing them
@@ -7,14 +7,15 @@
 //! polygons, covers exactly the same points, so the same pixel centres (a centre on an
 //! interior edge was one face's or the other's, and is now the union's: the same receiver).
 //! Greedy merging along shared edges, longest first (a grid's diagonals first, which makes
-//! squares, then the squares' sides, which makes strips and rectangles), keeping each union
-//! convex; collinear corners are dropped only at the end, so neighbours keep sharing edges.
+//! squares, then the squares' sides, which makes strips and rectangles, then the strips'
+//! shared chains of sides), keeping each union convex; collinear corners off a shared chain
+//! are dropped only at the end, so neighbours keep sharing edges.
 
 use std::collections::{BinaryHeap, HashMap};
 
 use glam::{DVec2, DVec3};
 
-// Faces share a plane by `COPLANAR` (relative to the element's extent); a corner turning by
+// Faces share a plane by `COPLANAR` (relative to each face's size); a corner turning by
 // less than `STRAIGHT` is straight: dropped at the end, and allowed within a convex union.
 use crate::mesh::{Face, Mesh, COPLANAR, STRAIGHT};
 
@@ -99,8 +100,8 @@ fn newell(p: &[DVec3]) -> DVec3 {
 
 /// The rounding grid of [`merged_polygons`]' plane buckets (relative: normals are unit, and
 /// offsets are divided by the faces' extent): far coarser than [`COPLANAR`] (1e-9), so two
-/// faces in one plane share a bucket unless a coordinate lies within that of a grid line,
-/// and far finer than the facet angles of any tessellated curve (a 65k-face sphere's are
+/// faces in one plane share a bucket unless one of the plane's coordinates lies within about
+/// 1e-9 of a bucket boundary, and far finer than the facet angles of any tessellated curve (a 65k-face sphere's are
 /// ~1e-2), so a bucket holds one plane or a few.
 const BUCKET: f64 = 1e-4;
 
