@@ -77,7 +77,7 @@ fn first_centre_at_or_after(t: f64, limit: usize) -> usize {
     if u >= limit as f64 {
         return limit;
     }
-    // 0 < u < limit, so the truncation is exact in i64.
+    // 0 < u < limit: within i64, where truncation is the floor.
     let i = u as i64;
     (i + i64::from((i as f64) < u)) as usize
 }
