@@ -18,7 +18,7 @@ use std::time::Instant;
 
 use hemibake::params::RawParams;
 use hemibake::scene::{import, ImportLimits};
-use hemibake::scenes::{closed_cornell_box, floor_fraction_under_blocks};
+use hemibake::scenes::{closed_cornell_box_gridded, floor_fraction_under_blocks};
 use hemibake::solver::{surface_form_factors, SurfaceFormFactors};
 
 /// User + system CPU seconds of this process (clock ticks of 1/100 s, Linux's USER_HZ).
@@ -62,17 +62,7 @@ fn main() {
     } else {
         (16, &[128, 256, 512], 1024)
     };
-    // The ceiling is one face of the room cut around the light: its pieces share the 16 × 16
-    // cells of the whole ceiling (rounded per piece); every other face is 16 × 16.
-    let cell = 0.556 / grid as f64;
-    let spec = closed_cornell_box().gridded(|name, q| {
-        if name == "ceiling" || name == "light" {
-            let along = |a: glam::DVec3, b: glam::DVec3| ((b - a).length() / cell).round() as usize;
-            (along(q[0], q[1]), along(q[0], q[3]))
-        } else {
-            (grid, grid)
-        }
-    });
+    let spec = closed_cornell_box_gridded(grid);
     let scene = import(&spec.to_glb(), &ImportLimits::default()).expect("the scene imports");
     let quads = scene.triangles.len() / 2;
     let run = |n: u32| -> Run {

@@ -298,15 +298,7 @@ fn quads_are_one_element_each_for_node_form_factors_and_as_right_as_triangles() 
 fn grouped_receivers_give_the_aggregated_element_rows() {
     use hemibake::mesh::subdivide;
     use hemibake::visibility::VisScene;
-    let cell = 0.556 / 16.0;
-    let spec = scenes::closed_cornell_box().gridded(|name, q| {
-        if name == "ceiling" || name == "light" {
-            let along = |a: glam::DVec3, b: glam::DVec3| ((b - a).length() / cell).round() as usize;
-            (along(q[0], q[1]), along(q[0], q[3]))
-        } else {
-            (16, 16)
-        }
-    });
+    let spec = scenes::closed_cornell_box_gridded(16);
     let scene = load(&spec.to_glb()).unwrap();
     let p = params(
         &scene,
@@ -318,14 +310,7 @@ fn grouped_receivers_give_the_aggregated_element_rows() {
     );
     let mesh = subdivide(&scene, &p.mesh).unwrap();
     let nodes = NodeGroups::new(&scene, &mesh);
-    let grouped = VisScene::grouped(
-        &mesh,
-        &nodes.group,
-        nodes.nodes.len(),
-        Default::default(),
-        &|| false,
-    )
-    .unwrap();
+    let grouped = nodes.scene(&mesh);
     let elements = VisScene::new(&mesh, Default::default());
     println!(
         "{} elements: {} polygons per element, {} grouped",

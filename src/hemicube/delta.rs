@@ -64,8 +64,6 @@ pub struct DeltaTable {
     /// monomial coefficients in the piece's own coordinate `t ∈ [-1, 1]`.
     top_fit: Vec<[f64; COEFFS]>,
     side_fit: Vec<[f64; COEFFS]>,
-    /// `2 · PIECES / n`, once (not a division per span).
-    piece_scale: f64,
 }
 
 /// A row's prefix sums: its table, or its polynomial pieces.
@@ -76,6 +74,7 @@ pub enum RowFit<'a> {
         pieces: &'a [[f64; COEFFS]],
         /// `2 · PIECES / n`: a column's position in pieces, doubled.
         scale: f64,
+        n: usize,
     },
 }
 
@@ -86,21 +85,16 @@ impl RowFit<'_> {
     pub fn at(&self, c: usize) -> f64 {
         match *self {
             RowFit::Table(t) => t[c],
-            RowFit::Pieces { pieces, scale } => evaluate(pieces, scale, c),
+            RowFit::Pieces { pieces, scale, n } => evaluate(pieces, scale, n, c),
         }
     }
 }
 
 /// Column `c`'s prefix sum from a row's pieces.
 #[inline]
-fn evaluate(pieces: &[[f64; COEFFS]], scale: f64, c: usize) -> f64 {
-    // The piece from the column's position in floating point, not by an integer division
-    // (tens of cycles, twice a span): where rounding picks the piece before or after a knot,
-    // `t` is ±1 within rounding, the end of that piece's interval, which it matches as well.
-    let x = c as f64 * scale;
-    let k = ((x * 0.5) as i64).clamp(0, PIECES as i64 - 1);
-    let t = x - (2 * k + 1) as f64;
-    let k = k as usize;
+fn evaluate(pieces: &[[f64; COEFFS]], scale: f64, n: usize, c: usize) -> f64 {
+    let k = (c * PIECES / n).min(PIECES - 1);
+    let t = c as f64 * scale - (2 * k + 1) as f64;
     let b = &pieces[k];
     // Estrin's scheme: the powers of t in parallel, four levels deep, not 13.
     let t2 = t * t;
@@ -217,7 +211,6 @@ impl DeltaTable {
             side: table(false),
             top_fit: fits(true),
             side_fit: fits(false),
-            piece_scale: (2 * PIECES) as f64 / n as f64,
         }
     }
 
@@ -235,7 +228,8 @@ impl DeltaTable {
         }
         RowFit::Pieces {
             pieces: &fits[r * PIECES..(r + 1) * PIECES],
-            scale: self.piece_scale,
+            scale: (2 * PIECES) as f64 / self.n as f64,
+            n: self.n,
         }
     }
 

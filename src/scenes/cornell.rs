@@ -140,6 +140,21 @@ pub fn closed_cornell_box() -> SceneSpec {
     s
 }
 
+/// [`closed_cornell_box`] with every face cut into `grid × grid` quads (the heat-transfer
+/// comparison case at 16: 4,112 quads). The ceiling is one face of the room cut around the
+/// light: its pieces, and the light, share the cells of the whole ceiling (rounded per piece).
+pub fn closed_cornell_box_gridded(grid: usize) -> SceneSpec {
+    let cell = 0.556 / grid as f64;
+    closed_cornell_box().gridded(|name, q| {
+        if name == "ceiling" || name == "light" {
+            let along = |a: glam::DVec3, b: glam::DVec3| ((b - a).length() / cell).round() as usize;
+            (along(q[0], q[1]), along(q[0], q[3]))
+        } else {
+            (grid, grid)
+        }
+    })
+}
+
 /// The Cornell box's floor runs on under the blocks, which have no bottom: a floor element
 /// whose centre is under a block sees only the blocks' insides, back faces that absorb and
 /// count for nothing. This is the area fraction of such elements among the floor's (node

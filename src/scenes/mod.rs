@@ -10,7 +10,9 @@ pub use analytic::{
     blocked_parallel_squares, closed_cube, element_under_disk, lamp_over_black_floor,
     parallel_squares, perpendicular_squares,
 };
-pub use cornell::{closed_cornell_box, cornell_box, floor_fraction_under_blocks};
+pub use cornell::{
+    closed_cornell_box, closed_cornell_box_gridded, cornell_box, floor_fraction_under_blocks,
+};
 pub use level::{building, hall};
 pub use spec::{Facing, LightSpec, MaterialSpec, SceneSpec, SurfaceSpec};
 

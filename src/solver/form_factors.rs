@@ -106,6 +106,18 @@ impl NodeGroups {
             .collect();
         NodeGroups { group, nodes }
     }
+
+    /// The visibility scene whose receivers are these groups ([`VisScene::grouped`]).
+    pub fn scene(&self, mesh: &Mesh) -> VisScene {
+        VisScene::grouped(
+            mesh,
+            &self.group,
+            self.nodes.len(),
+            Default::default(),
+            &|| false,
+        )
+        .expect("a build nothing cancels ends with a tree")
+    }
 }
 
 /// Meshes `scene` and computes the area-weighted node-to-node form factors, streaming element
@@ -120,14 +132,7 @@ pub fn surface_form_factors(
     let mesh = subdivide(scene, &params.mesh)?;
     let nodes = NodeGroups::new(scene, &mesh);
     // Rows to nodes: the hemicubes draw each node's merged faces, not its elements.
-    let vis = VisScene::grouped(
-        &mesh,
-        &nodes.group,
-        nodes.nodes.len(),
-        Default::default(),
-        &|| false,
-    )
-    .expect("nothing cancels");
+    let vis = nodes.scene(&mesh);
     let prepared = Prepared::from_parts(mesh, vis, params);
     let total = prepared.mesh.elements.len();
     let tick = Ticker::new(progress, total);

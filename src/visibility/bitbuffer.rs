@@ -235,22 +235,19 @@ impl Visibility for BitBuffer {
                     return ControlFlow::Continue(());
                 };
                 let (mut sum, mut covered) = (0.0, 0.0);
-                let coverage = out.wants_coverage();
                 projector.spans(|s: &Span| {
                     let words = &mut faces[s.face.index()];
                     let row = &mut words[s.row * wpr..(s.row + 1) * wpr];
-                    let fit = table.row_fit(s.face.is_top(), s.row);
                     // The span's two ends are read (or evaluated) before the marking, off its
-                    // critical path, even where coverage is not wanted and the span may turn
-                    // out occupied: putting them off until a run needs them was slower at
-                    // every N from 1024 (`bench_methods`: 14.3 against 8.4 ms at 1024 with the
-                    // tables, 19.7 against 17.7 at 2048 with the polynomials).
-                    let prefix = Prefix::new(fit, s.c0, s.c1);
+                    // critical path, even where the span turns out occupied and no covered
+                    // sum is wanted: putting them off until a free run needs them was slower
+                    // (`bench_methods`: 14.3 against 8.4 ms at N = 1024 with the tables, 19.7
+                    // against 17.7 at 2048 with the polynomials). So the covered sum, one
+                    // subtraction more, is always taken.
+                    let prefix = Prefix::new(table.row_fit(s.face.is_top(), s.row), s.c0, s.c1);
                     let (ff, newly) = mark(row, &prefix, s.c0, s.c1);
                     sum += ff;
-                    if coverage {
-                        covered += prefix.span();
-                    }
+                    covered += prefix.span();
                     remaining -= newly as usize;
                     if *culling && newly > 0 {
                         let (w0, w1) = (s.c0 / 64, (s.c1 - 1) / 64);
@@ -258,10 +255,8 @@ impl Visibility for BitBuffer {
                     }
                 });
                 let id = scene.receiver(f.source, side);
-                if id != ABSORBED {
-                    if covered > 0.0 {
-                        out.add_unoccluded(id, covered);
-                    }
+                if id != ABSORBED && covered > 0.0 {
+                    out.add_unoccluded(id, covered);
                     if sum > 0.0 {
                         out.add(id, sum);
                     }

@@ -49,6 +49,7 @@ pub fn merged_polygons<'a>(
         .map(|w| mesh.positions[w as usize])
         .collect();
     let extent = (bounds.max - bounds.min).length();
+    let centre = (bounds.min + bounds.max) / 2.0;
     // Planes: (normal, a point, faces), in order of first appearance.
     let mut planes: Vec<(DVec3, DVec3, Vec<[u32; 3]>)> = Vec::new();
     let mut buckets: HashMap<[i64; 4], Vec<usize>> = HashMap::new();
@@ -65,7 +66,6 @@ pub fn merged_polygons<'a>(
         };
         // The plane rounded to a grid of `BUCKET` (normal) and `BUCKET × extent` (offset
         // from the faces' centre).
-        let centre = (bounds.min + bounds.max) / 2.0;
         let offset = f.normal.dot(f.centroid - centre) / extent.max(f64::MIN_POSITIVE);
         let key = [f.normal.x, f.normal.y, f.normal.z, offset].map(|x| (x / BUCKET).round() as i64);
         let bucket = buckets.entry(key).or_default();
