@@ -1,12 +1,13 @@
 //! hemibake against the independent path-traced reference (`tests/reference`), per surface.
 //!
-//! `cargo run --release --example against_reference -- [cornell|hall[:D]|sunhall[:D]] [samples] [k=v ...]`
+//! `cargo run --release --example against_reference -- [cornell|crate|hall[:D]|sunhall[:D]] [samples] [k=v ...] [+ k=v ...]`
 //! bakes the scene with the given parameters (e.g. `quality=medium`) and prints, for every
 //! surface (a flat part of a node, or a curved node), the reference's mean exitant radiance,
 //! its standard error, hemibake's area-weighted mean over the elements on it, and the relative
 //! difference per channel; then the RMS and max over surfaces × channels whose value exceeds
 //! 1e-4 of the brightest, per surface and per node. `hall:D` is the level at density D lit by its
-//! sky panel alone, `sunhall:D` the same with its sun.
+//! sky panel alone, `sunhall:D` the same with its sun. Parameter sets separated by `+` are each
+//! compared against the one reference (traced once), with a side-by-side summary at the end.
 
 #[path = "../tests/reference/mod.rs"]
 mod reference;
@@ -21,16 +22,24 @@ fn main() {
     let args: Vec<String> = std::env::args().skip(1).collect();
     let name = args.first().map(String::as_str).unwrap_or("cornell");
     let samples: usize = args.get(1).and_then(|s| s.parse().ok()).unwrap_or(200_000);
-    let pairs: Vec<(String, String)> = args
-        .iter()
-        .skip(2)
-        .filter_map(|a| {
-            a.split_once('=')
-                .map(|(k, v)| (k.to_string(), v.to_string()))
+    // Parameter sets after the sample count, separated by `+`: each is baked and compared
+    // against the one reference, side by side.
+    let sets: Vec<Vec<(String, String)>> = args
+        .get(2..)
+        .unwrap_or_default()
+        .split(|a| a == "+")
+        .map(|set| {
+            set.iter()
+                .filter_map(|a| {
+                    a.split_once('=')
+                        .map(|(k, v)| (k.to_string(), v.to_string()))
+                })
+                .collect()
         })
         .collect();
     let spec = match name {
         "cornell" => hemibake::scenes::cornell_box(),
+        "crate" => hemibake::scenes::crate_by_pillar(),
         hall if hall.starts_with("hall") || hall.starts_with("sunhall") => {
             // `hall` / `hall:D`: the level at density D (1 by default) lit by its sky panel
             // alone; `sunhall:D`: the same with its sun.
@@ -42,7 +51,7 @@ fn main() {
             }
             s
         }
-        other => panic!("unknown scene {other}: cornell, hall[:D] or sunhall[:D]"),
+        other => panic!("unknown scene {other}: cornell, crate, hall[:D] or sunhall[:D]"),
     };
     let glb = spec.to_glb();
     let t = Instant::now();
@@ -50,13 +59,35 @@ fn main() {
     let traced = t.elapsed().as_secs_f64();
 
     let scene = import(&glb, &ImportLimits::default()).expect("the scene imports");
+    let mut summary = Vec::new();
+    for pairs in &sets {
+        summary.push(compare(name, samples, traced, &reference, &scene, pairs));
+    }
+    if sets.len() > 1 {
+        println!("\nside by side (per surface RMS / max, per node RMS / max, bake time):");
+        for (pairs, line) in sets.iter().zip(&summary) {
+            println!("  {line}  {pairs:?}");
+        }
+    }
+}
+
+/// Bakes `scene` with `pairs`, prints it against `reference` surface by surface, and returns
+/// its one-line summary.
+fn compare(
+    name: &str,
+    samples: usize,
+    traced: f64,
+    reference: &reference::Reference,
+    scene: &hemibake::scene::Scene,
+    pairs: &[(String, String)],
+) -> String {
     let params = RawParams::from_pairs(pairs.iter().map(|(k, v)| (k.as_str(), v.as_str())))
         .and_then(|r| r.validate(scene.bounds().diagonal()))
         .expect("valid parameters");
     let t = Instant::now();
-    let solved = solve(&scene, &params, &Default::default()).expect("the bake");
+    let solved = solve(scene, &params, &Default::default()).expect("the bake");
     let baked = t.elapsed().as_secs_f64();
-    let report = reference.compare(&scene, &solved);
+    let report = reference.compare(scene, &solved);
     println!(
         "{name}: reference {samples} paths per surface in {traced:.1} s; hemibake {} patches, {} elements, \
          {} shots in {baked:.2} s ({pairs:?})",
@@ -102,11 +133,13 @@ fn main() {
     for (name, e) in nodes.iter().take(12) {
         println!("  {name:<14} {:>7.2} {:>7.2} {:>7.2}", e[0], e[1], e[2]);
     }
-    println!(
-        "per surface: RMS {:.2}%, max {:.2}%;  per node: RMS {:.2}%, max {:.2}%",
+    let line = format!(
+        "per surface: RMS {:.2}%, max {:.2}%;  per node: RMS {:.2}%, max {:.2}%;  {baked:.2} s",
         report.surface_rms * 100.0,
         report.surface_max * 100.0,
         report.node_rms * 100.0,
         report.node_max * 100.0
     );
+    println!("{line}");
+    line
 }

@@ -1,6 +1,7 @@
 //! hemibake against an independent reference: the path tracer of `tests/reference`, which
 //! shares no code with the solver. First the reference itself against closed forms, then the
-//! solver against the reference on the Cornell box, and the energy a bake books on the hall.
+//! solver against the reference on the Cornell box and on a crate in the near field of one
+//! large patch, and the energy a bake books on the hall.
 
 mod common;
 mod reference;
@@ -18,6 +19,23 @@ fn assert_agrees(what: &str, value: f64, stderr: f64, exact: f64, k: f64) {
     assert!(
         (value - exact).abs() <= k * stderr,
         "{what}: {value} ± {stderr}, exact {exact}"
+    );
+}
+
+/// Asserts the RMS and the largest relative error over surfaces × channels within `rms` and
+/// `max`, printing every surface's errors when not.
+fn assert_surfaces_within(report: &reference::Report, rms: f64, max: f64) {
+    let table: Vec<String> = report
+        .rows
+        .iter()
+        .map(|row| format!("{} {} {:.2?}", row.name, row.label, row.error_pct))
+        .collect();
+    assert!(
+        report.surface_rms <= rms && report.surface_max <= max,
+        "RMS {:.2}%, max {:.2}%:\n{}",
+        report.surface_rms * 100.0,
+        report.surface_max * 100.0,
+        table.join("\n")
     );
 }
 
@@ -94,20 +112,9 @@ fn medium_on_the_cornell_box_is_within_2_percent_of_the_path_traced_reference() 
     let r = reference::trace(&spec.to_glb(), 100_000, 1);
     let (scene, solved) = solve_spec(&spec, &[("quality", "medium")]);
     let report = r.compare(&scene, &solved);
-    let table: Vec<String> = report
-        .rows
-        .iter()
-        .map(|row| format!("{} {} {:.2?}", row.name, row.label, row.error_pct))
-        .collect();
     // Before the receivers whose plane cuts a shooting patch were taken element by element
     // and heavy shots sampled at 16 points: 4.3% RMS, 12% max (the blocks' sides too dark).
-    assert!(
-        report.surface_rms <= 0.02 && report.surface_max <= 0.06,
-        "RMS {:.2}%, max {:.2}%:\n{}",
-        report.surface_rms * 100.0,
-        report.surface_max * 100.0,
-        table.join("\n")
-    );
+    assert_surfaces_within(&report, 0.02, 0.06);
     assert!(report.node_rms <= 0.015, "per node RMS {}", report.node_rms);
 }
 
@@ -128,4 +135,28 @@ fn the_sky_lit_hall_books_little_excess_energy() {
         "excess {:.1}% of the emitted power",
         100.0 * e.excess / e.emitted
     );
+}
+
+#[test]
+fn a_crate_between_a_pillar_and_one_large_floor_patch_gets_its_light() {
+    // The floor is one patch of 16 elements: its hemicube stands near its centre (under the
+    // crate, moved off to a lit element), and the crate's +z side, facing the pillar 0.5 m
+    // away, sees the floor strip between them. Taking that side from the whole patch, or
+    // from its elements behind one visibility segment (which met the pillar), left it 37%
+    // dark and the pillar's facing side 10% (RMS 11.3%, max 37.2%); with the near receivers
+    // taken element by element, each seen by itself, RMS 3.1% and every surface within 5.6%
+    // of the reference (whose noise at 50k paths is under 0.6% per surface). What is left
+    // is the 2 m elements' own quadrature: at 0.5 m, RMS 1.8%.
+    let spec = scenes::crate_by_pillar();
+    let r = reference::trace(&spec.to_glb(), 50_000, 5);
+    let (scene, solved) = solve_spec(
+        &spec,
+        &[
+            ("element_size", "2"),
+            ("patch_size", "12"),
+            ("resolution", "128"),
+        ],
+    );
+    assert_eq!(solved.mesh.patches.len(), 16, "the floor is one patch");
+    assert_surfaces_within(&r.compare(&scene, &solved), 0.04, 0.08);
 }

@@ -115,6 +115,57 @@ impl Rng {
     }
 }
 
+/// The near field of one large shooting patch: an 8 × 8 m floor under an emissive panel of
+/// the same size 4 m above it (the sides open), a 0.8 m crate standing at the floor's centre
+/// and a 3 m pillar 0.5 m off the crate's +z side. Node names: `floor`, `sky`, `crate`,
+/// `pillar`. Meshed with the floor as one patch (`patch_size` ≥ 8√2), the floor's centre,
+/// where a hemicube would stand, lies under the crate, and the segment from the crate's
+/// foot to the +z side's part of the floor meets the pillar.
+pub fn crate_by_pillar() -> SceneSpec {
+    let mut s = SceneSpec::default();
+    let concrete = s.material("concrete", [0.6, 0.58, 0.55], [0.0; 3]);
+    let wood = s.material("wood", [0.55, 0.38, 0.22], [0.0; 3]);
+    let sky = s.material("sky", [0.0; 3], [1.0, 1.0, 1.0]);
+    let side = 8.0;
+    s.quads(
+        "floor",
+        &[[
+            [0.0, 0.0, 0.0],
+            [side, 0.0, 0.0],
+            [side, 0.0, side],
+            [0.0, 0.0, side],
+        ]],
+        concrete,
+        Facing::Toward([4.0, 4.0, 4.0]),
+    );
+    s.quads(
+        "sky",
+        &[[
+            [0.0, 4.0, 0.0],
+            [side, 4.0, 0.0],
+            [side, 4.0, side],
+            [0.0, 4.0, side],
+        ]],
+        sky,
+        Facing::Toward([4.0, 0.0, 4.0]),
+    );
+    let (lo, hi) = (DVec3::new(3.6, 0.0, 3.6), DVec3::new(4.4, 0.8, 4.4));
+    s.quads(
+        "crate",
+        &box_faces(lo, hi, false),
+        wood,
+        Facing::AwayFrom(((lo + hi) / 2.0).to_array()),
+    );
+    let (lo, hi) = (DVec3::new(3.7, 0.0, 4.9), DVec3::new(4.3, 3.0, 5.5));
+    s.quads(
+        "pillar",
+        &box_faces(lo, hi, false),
+        concrete,
+        Facing::AwayFrom(((lo + hi) / 2.0).to_array()),
+    );
+    s
+}
+
 /// The hall: 30 × 12 × 15 m (x, y up, z), lit by a sky panel over a roof opening and a sun
 /// through it. Node names: `floor`, `walls`, `roof`, `shaft`, `sky`, `column_{row}_{i}`,
 /// `gallery`, `crate_{k}`, `plinth`, `statue`.

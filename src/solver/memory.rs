@@ -67,19 +67,31 @@ impl MemoryEstimate {
     }
 }
 
-/// An upper bound on the bytes of every patch's row: a row holds one entry per receiver its
+/// The bytes of every patch's row as a shooting solve counts them: a row holds one entry per receiver its
 /// hemicubes show (at most one per pixel of each sample point's hemicube, heavy sources' 16
 /// included, and per element) and, for the receivers whose plane cuts the patch, one per
-/// element of the patch facing them: twice the first bound.
+/// element of the patch facing them: twice the first bound. It does not count the near
+/// receivers' entries, one per element of the patch each (`solver::shoot::fine_receivers`):
+/// a shooting solve keeps only the rows that fit this ([`rows_bytes`]) and draws the others
+/// again, so what it holds stays within the estimate whatever their size.
 fn rows_bound(patches: u64, elements: u64, params: &SolveParams) -> u64 {
-    transport_bound(patches, elements, 0, params)
+    super::Transport::estimate_bytes(patches, entries_per_row(elements, params), elements, 0)
 }
 
-/// [`rows_bound`], and the factors of `lights` punctual lights per element: a transport.
-fn transport_bound(patches: u64, elements: u64, lights: u64, params: &SolveParams) -> u64 {
+/// One hemicube row's entries: see [`rows_bound`].
+fn entries_per_row(elements: u64, params: &SolveParams) -> u64 {
     let samples = (params.samples as u64).max(16);
     let pixels = (hemicube_pixels(params.resolution as usize) as u64).saturating_mul(samples);
-    let per_row = elements.min(pixels).saturating_mul(2);
+    elements.min(pixels).saturating_mul(2)
+}
+
+/// A transport, which keeps every row whatever its size: [`rows_bound`]'s entries and the near
+/// receivers', at most [`super::shoot::NEAR_BUDGET`] per row and one per element for each
+/// element of the (mean) patch, and the factors of `lights` punctual lights per element.
+fn transport_bound(patches: u64, elements: u64, lights: u64, params: &SolveParams) -> u64 {
+    let per_patch = elements.div_ceil(patches.max(1));
+    let near = (super::shoot::NEAR_BUDGET as u64).min(elements.saturating_mul(per_patch));
+    let per_row = entries_per_row(elements, params).saturating_add(near);
     super::Transport::estimate_bytes(patches, per_row, elements, lights)
 }
 

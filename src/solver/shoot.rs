@@ -338,8 +338,10 @@ pub(super) struct Slot {
     coverage: Vec<(u32, f64, f64)>,
     scratch: Vec<glam::DVec3>,
     stack: Vec<u32>,
-    /// Receivers taken element by element ([`fine_receivers`]).
+    /// Receivers taken element by element ([`fine_receivers`]); the near ones' squared
+    /// distances while they are chosen, then an element transfer's factors.
     fine: Vec<u32>,
+    near: Vec<(f64, u32)>,
     /// The shot's transfers, linear in the patch's unshot radiance: `(receiver, source,
     /// coefficient)`, the receiver's `Σ F ΔB` growing by `coefficient × ΔB̄` (the patch's
     /// mean) when `source` is [`MEAN`], else by `coefficient × ΔB` of the patch's element
@@ -519,15 +521,27 @@ impl<I: Iterator<Item = (u32, u32, f64)>> Iterator for Transfers<'_, I> {
     }
 }
 
-/// The receivers of patch `pi` whose plane cuts through it, in `slot.fine` (ascending). The
-/// hemicube sees such a receiver from one side of its plane only, while part of the patch
-/// lies on the other: from behind, it sees nothing of a receiver that part of the patch
-/// lights (a floor patch whose centre lies beside a block, or under it, behind the plane of
-/// the block's side, which the floor around the block's foot lights); from the front, it
-/// sees all of the receiver and credits it with the whole patch. Measured on the Cornell box
-/// at `medium` against the path-traced reference: the block sides were 5–11% too dark, and
-/// are within 5% (most within 2.5%) with these receivers taken element by element
-/// ([`element_transfer`]).
+/// The receivers of patch `pi` taken element by element ([`element_transfer`]), in
+/// `slot.fine` (ascending): those whose plane cuts through the patch, and those near it.
+///
+/// The hemicube sees a receiver whose plane cuts the patch from one side of that plane only,
+/// while part of the patch lies on the other: from behind, it sees nothing of a receiver
+/// that part of the patch lights (a floor patch whose centre lies beside a block, or under
+/// it, behind the plane of the block's side, which the floor around the block's foot
+/// lights); from the front, it sees all of the receiver and credits it with the whole patch.
+/// Measured on the Cornell box at `medium` against the path-traced reference: the block
+/// sides were 5–11% too dark, and are within 5% (most within 2.5%) with these receivers
+/// taken element by element.
+///
+/// A receiver within [`NEAR_RADII`] of the patch's radius sees the patch under a wide angle,
+/// so which of its elements it sees, and what each holds, matters: the link refinement of
+/// hierarchical radiosity (Hanrahan, Salzman and Aupperle 1991), with the patch's elements
+/// as the finer level. Measured against the path-traced reference
+/// (`examples/against_reference.rs`): `crate_by_pillar`'s crate side between the pillar
+/// and the floor −37% → 0%; the hall lit by its sky, per node, 4.6% → 2.7% RMS at `medium`
+/// and 2.4% → 1.1% at `high`; the Cornell box, per surface, 1.8% → 1.25% at `medium` and
+/// 0.99% → 0.77% at `high`. The near receivers are the nearest first, within
+/// [`NEAR_BUDGET`] element transfers per patch.
 fn fine_receivers(p: &Problem, pi: usize, slot: &mut Slot) {
     let mesh = p.mesh;
     let patch = &mesh.patches[pi];
@@ -536,54 +550,94 @@ fn fine_receivers(p: &Problem, pi: usize, slot: &mut Slot) {
     // the rounding of the plane distances (~1e-16 of the coordinates, which the scene's
     // centring keeps within a few radii' worth of the scene).
     let tol = 1e-9 * slot.radius;
-    for (j, e) in mesh.elements.iter().enumerate() {
-        if own.contains(&j) || !e.flat {
-            continue;
-        }
-        // Behind the patch's plane, nothing of the patch reaches it; a plane farther from the
-        // centroid than the radius cannot cut the patch.
-        if (e.centroid - patch.centroid).dot(patch.normal) <= tol
-            || (patch.centroid - e.centroid).dot(e.normal).abs() >= slot.radius
-        {
-            continue;
-        }
+    let near2 = (NEAR_RADII * slot.radius).powi(2);
+    let cuts = |e: &crate::mesh::Element| {
         let plane = Plane {
             normal: e.normal,
             offset: e.normal.dot(e.centroid),
         };
-        if classify(mesh.outline(patch.outline).flatten(), &plane, tol) == Class::Spanning {
+        classify(mesh.outline(patch.outline).flatten(), &plane, tol) == Class::Spanning
+    };
+    slot.near.clear();
+    for (j, e) in mesh.elements.iter().enumerate() {
+        if own.contains(&j) || !e.flat {
+            continue;
+        }
+        // Behind the patch's plane, nothing of the patch reaches it.
+        if (e.centroid - patch.centroid).dot(patch.normal) <= tol {
+            continue;
+        }
+        let d2 = e.centroid.distance_squared(patch.centroid);
+        if d2 < near2 {
+            slot.near.push((d2, j as u32));
+            continue;
+        }
+        // A plane farther from the centroid than the radius cannot cut the patch.
+        if (patch.centroid - e.centroid).dot(e.normal).abs() < slot.radius && cuts(e) {
             slot.fine.push(j as u32);
         }
     }
+    let most = (NEAR_BUDGET / patch.element_count as usize).max(1);
+    if slot.near.len() > most {
+        slot.near
+            .select_nth_unstable_by(most, |a, b| a.0.total_cmp(&b.0));
+        // The farther ones keep the patch as a whole, unless their plane cuts it.
+        for &(_, j) in &slot.near[most..] {
+            if cuts(&mesh.elements[j as usize]) {
+                slot.fine.push(j);
+            }
+        }
+        slot.near.truncate(most);
+    }
+    slot.fine.extend(slot.near.iter().map(|&(_, j)| j));
+    slot.fine.sort_unstable();
 }
+
+/// A receiver nearer to the shooting patch's centroid than this many of the patch's radii
+/// takes the patch element by element ([`fine_receivers`]): the patch then subtends more
+/// than about 50° from it. 1 and 1.5 were measured too (the hall at `high`, per node: 1.60%
+/// and 1.45% RMS against 1.39% at 2, before the factors were scaled to the patch's closed
+/// form), at about the same time.
+const NEAR_RADII: f64 = 2.0;
+
+/// The most element transfers a patch's near receivers take ([`fine_receivers`]): with the
+/// presets' 16 elements per patch, 4,096 near receivers (more than any preset's patch has),
+/// while a patch of thousands of elements (a `patch_size` far above the `element_size`)
+/// refines only its nearest receivers instead of costing elements × receivers segment
+/// tests and row entries.
+pub(super) const NEAR_BUDGET: usize = 1 << 16;
 
 /// Beyond this many times the square root of its area, an element's form factor is the
 /// differential one, `cos θ_j cos θ_k A_k / (π r²)`: within 1% of the closed form there (the
 /// element subtends under 15°), at a tenth of its cost.
 const FAR_ELEMENT: f64 = 4.0;
 
-/// `v · Σ_k F(j → k) ΔB_k` over the shooting patch's elements `k` in front of receiver `j`
-/// and facing it. `v` is the exact visibility, through the BSP tree, of the segment to `j`'s
-/// centroid from the anchor of the element nearest the area-weighted centre of those
-/// elements (the two elements' own polygons skipped against rounding at the ends): one point
-/// of the part of the patch that faces `j`, as the hemicube is one point of the whole.
+/// `Σ_k v_k F(j → k) ΔB_k` over the shooting patch's elements `k` in front of receiver `j`
+/// and facing it, pushed per element: each element weighted by its own unshot radiance and
+/// seen or hidden by itself, `v_k` being the exact visibility, through the BSP tree, of the
+/// segment from `k`'s anchor to `j`'s centroid (their own polygons skipped against rounding
+/// at the ends). For receivers whose plane cuts the patch ([`fine_receivers`]) and those
+/// near it ([`NEAR_RADII`]): the hemicube sees the patch from one point, and a near receiver
+/// sees different parts of it differently (a crate's side sees the floor on its own side of
+/// the crate, and the hemicube may stand on the other). One segment for all the elements, as
+/// this took before, left a crate's side between a column and the floor with nothing where
+/// the segment met the column (the hall's `crate_0`, 35–50% dark on two sides).
 fn element_transfer(p: &Problem, patch: &crate::mesh::Patch, slot: &mut Slot, j: usize) {
     let mesh = p.mesh;
     let e = &mesh.elements[j];
+    let vis = p.vis();
+    let (jl, jc) = p.spans[j];
     let first = patch.first_element as usize;
-    let start = slot.coefs.len();
-    // The centre of the elements facing `j` (in front of it and facing it), by area:
-    // geometry only, so that the transfer stays linear in the unshot radiance (and the
-    // answer free of the shot order).
-    let (mut weight, mut centre) = (0.0, glam::DVec3::ZERO);
-    for k in 0..slot.dl.len() {
-        let ek = &mesh.elements[first + k];
+    // Each facing element's factor, closed or differential, in `slot.near` (free once the
+    // receivers are chosen): (factor, element within the patch).
+    slot.near.clear();
+    let mut sum = 0.0;
+    for k in patch.elements() {
+        let ek = &mesh.elements[k];
         let r = ek.anchor - e.centroid;
         if r.dot(ek.normal) >= 0.0 || r.dot(e.normal) <= 0.0 {
             continue;
         }
-        weight += ek.area;
-        centre += ek.anchor * ek.area;
         let r2 = r.length_squared();
         let f = if r2 > FAR_ELEMENT * FAR_ELEMENT * ek.area {
             e.normal.dot(r) * -ek.normal.dot(r) * ek.area / (std::f64::consts::PI * r2 * r2)
@@ -596,36 +650,34 @@ fn element_transfer(p: &Problem, patch: &crate::mesh::Patch, slot: &mut Slot, j:
             )
         };
         if f > 0.0 {
-            slot.coefs.push((j as u32, k as u32, f));
+            sum += f;
+            slot.near.push((f, (k - first) as u32));
         }
     }
-    if weight <= 0.0 || slot.coefs.len() == start {
+    if sum <= 0.0 {
         return;
     }
-    let centre = centre / weight;
-    // (distance² to the centre, element); some element faces `j`, since `weight` > 0.
-    let mut nearest = (f64::INFINITY, 0);
-    for k in 0..slot.dl.len() {
-        let ek = &mesh.elements[first + k];
-        let r = ek.anchor - e.centroid;
-        if r.dot(ek.normal) >= 0.0 || r.dot(e.normal) <= 0.0 {
-            continue;
+    // Scaled to the closed form to the whole patch, which the elements' outlines tile: where
+    // nothing hides anything the transfer is the patch's exactly, whatever the differential
+    // factors' error (up to 1% each; unscaled, the closed cube's rows moved by 4e-3).
+    let whole = point_to_outline(
+        e.centroid,
+        e.normal,
+        mesh.outline(patch.outline),
+        &mut slot.scratch,
+    );
+    let scale = whole / sum;
+    for i in 0..slot.near.len() {
+        let (f, k) = slot.near[i];
+        let (kl, kc) = p.spans[first + k as usize];
+        let own = |s: u32| (s >= kl && s - kl < kc) || (s >= jl && s - jl < jc);
+        let from = mesh.elements[first + k as usize].anchor - vis.centre;
+        if !vis
+            .bsp
+            .segment_blocked(from, e.centroid - vis.centre, own, &mut slot.stack)
+        {
+            slot.coefs.push((j as u32, k, f * scale));
         }
-        let dist = ek.anchor.distance_squared(centre);
-        if dist < nearest.0 {
-            nearest = (dist, k);
-        }
-    }
-    let k = first + nearest.1;
-    let ((kl, kc), (jl, jc)) = (p.spans[k], p.spans[j]);
-    let own = |s: u32| (s >= kl && s - kl < kc) || (s >= jl && s - jl < jc);
-    let vis = p.vis();
-    let from = mesh.elements[k].anchor - vis.centre;
-    if vis
-        .bsp
-        .segment_blocked(from, e.centroid - vis.centre, own, &mut slot.stack)
-    {
-        slot.coefs.truncate(start);
     }
 }
 
