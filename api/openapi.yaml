@@ -108,6 +108,8 @@ paths:
         - {$ref: "#/components/parameters/element_size"}
         - {$ref: "#/components/parameters/patch_size"}
         - {$ref: "#/components/parameters/object_elements"}
+        - {$ref: "#/components/parameters/refine"}
+        - {$ref: "#/components/parameters/refine_contrast"}
         - {$ref: "#/components/parameters/tolerance"}
         - {$ref: "#/components/parameters/max_shots"}
         - {$ref: "#/components/parameters/time_limit"}
@@ -554,6 +556,16 @@ components:
       in: query
       description: longest edge of a shooting patch, 0 or ≥ element_size (a smaller one is a 400); 0 = patches are the elements; default 4 × element_size
       schema: {type: number, minimum: 0}
+    refine:
+      name: refine
+      in: query
+      description: "adaptive elements: after the solve, the elements whose irradiance differs from a neighbour's (one surface, normals within 30°) by more than refine_contrast are halved, the mesh closed so it has no T-vertex, and the scene solved again, up to this many passes; the mesh may grow to 4 times its unrefined elements (the job's memory estimate allows for it); a pass that does not converge is dropped; ignored with form_factors, keep_transport or element_size=0; default the preset's, else 0 (README: Adaptive elements)"
+      schema: {type: integer, minimum: 0, maximum: 4}
+    refine_contrast:
+      name: refine_contrast
+      in: query
+      description: the relative irradiance difference |E_i − E_j| / max(E_i, E_j) between neighbouring elements above which both are refined; default the preset's, else 0.2
+      schema: {type: number, exclusiveMinimum: 0, exclusiveMaximum: 1}
     object_elements:
       name: object_elements
       in: query

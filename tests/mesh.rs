@@ -7,7 +7,7 @@ use std::collections::HashMap;
 
 use glam::DVec3;
 use hemibake::geometry::{longest_edge, triangle_area};
-use hemibake::mesh::{subdivide, Mesh, MeshError, MeshParams};
+use hemibake::mesh::{subdivide, subdivide_refined, Mesh, MeshError, MeshParams, Refinement};
 use hemibake::scene::{Material, Scene, Surface, Triangle};
 use hemibake::scenes;
 use proptest::prelude::*;
@@ -362,4 +362,133 @@ fn a_small_node_is_meshed_at_its_own_diagonal_over_object_elements() {
             .count()
     };
     assert_eq!(walls(&fine), walls(&coarse));
+}
+
+/// The faces of `mesh`, each as the bits of its three corner positions (a face's identity
+/// across two meshings).
+fn corner_bits(mesh: &Mesh, f: usize) -> [[u64; 3]; 3] {
+    mesh.face_corners(f)
+        .map(|p| p.to_array().map(|x| (x + 0.0).to_bits()))
+}
+
+#[test]
+fn a_refinement_halves_what_it_marks_and_leaves_no_t_vertex() {
+    let scene = cornell();
+    let p = params(0.2, 0.8);
+    let mesh = subdivide(&scene, &p).unwrap();
+    assert!(mesh.faces.iter().all(|f| f.leaf.depth == 0));
+    // Mark every third element's leaves: neighbours of marked and unmarked leaves abound.
+    let mut marks = Refinement::default();
+    let mut marked_area = 0.0;
+    for (i, e) in mesh.elements.iter().enumerate() {
+        if i % 3 == 0 {
+            for f in e.faces() {
+                if marks.mark(mesh.faces[f].leaf) {
+                    marked_area += mesh.faces[f].area;
+                }
+            }
+        }
+    }
+    let refined = subdivide_refined(&scene, &p, &marks).unwrap();
+    assert!(refined.elements.len() > mesh.elements.len() + marks.len());
+    assert_eq!(refined.patches.len(), mesh.patches.len(), "patches stay");
+    // Area is conserved per input triangle, and the marked leaves' area is now in depth-1
+    // faces no larger than half the element size.
+    let area_of = |m: &Mesh, t: u32| -> f64 {
+        m.faces
+            .iter()
+            .filter(|f| f.triangle == t)
+            .map(|f| f.area)
+            .sum()
+    };
+    for t in 0..scene.triangles.len() as u32 {
+        let (a, b) = (area_of(&mesh, t), area_of(&refined, t));
+        assert!((a - b).abs() <= AREA_REL * a, "triangle {t}: {a} vs {b}");
+    }
+    let deep: f64 = refined
+        .faces
+        .iter()
+        .filter(|f| f.leaf.depth == 1)
+        .map(|f| f.area)
+        .sum();
+    assert!((deep - marked_area).abs() <= 1e-9 * marked_area);
+    for (f, face) in refined.faces.iter().enumerate() {
+        if face.leaf.depth == 1 {
+            assert!(longest_edge(&refined.face_corners(f)) <= 0.1 * SLACK);
+        }
+    }
+    // No T-vertex: bisection's hanging vertices sit at edge midpoints, and no edge of the
+    // refined mesh has a vertex there; within each input triangle every inner edge is
+    // shared by exactly two faces.
+    let vertices: std::collections::HashSet<[u64; 3]> = refined
+        .positions
+        .iter()
+        .map(|p| p.to_array().map(|x| (x + 0.0).to_bits()))
+        .collect();
+    for f in 0..refined.faces.len() {
+        let c = refined.face_corners(f);
+        for k in 0..3 {
+            let m = (c[k] + c[(k + 1) % 3]) * 0.5;
+            assert!(
+                !vertices.contains(&m.to_array().map(|x| (x + 0.0).to_bits())),
+                "face {f} has a vertex in the middle of an edge"
+            );
+        }
+    }
+    // The unmarked leaves away from any marked one are the same faces as before.
+    let before: std::collections::HashSet<[[u64; 3]; 3]> = (0..mesh.faces.len())
+        .map(|f| corner_bits(&mesh, f))
+        .collect();
+    let kept = (0..refined.faces.len())
+        .filter(|&f| before.contains(&corner_bits(&refined, f)))
+        .count();
+    assert!(kept > 0 && kept < mesh.faces.len());
+    // The same marks mesh the same way; marks on the refined leaves go a level deeper.
+    assert_eq!(
+        subdivide_refined(&scene, &p, &marks).unwrap().faces,
+        refined.faces
+    );
+    let mut deeper = marks.clone();
+    for f in refined
+        .faces
+        .iter()
+        .filter(|f| f.leaf.depth == 1)
+        .step_by(5)
+    {
+        deeper.mark(f.leaf);
+    }
+    let twice = subdivide_refined(&scene, &p, &deeper).unwrap();
+    assert!(twice.faces.iter().any(|f| f.leaf.depth == 2));
+    assert!(twice.elements.len() > refined.elements.len());
+}
+
+#[test]
+fn a_refinement_of_clustered_triangles_regroups_them_finer() {
+    // The closed cube cut fine (each face 8 × 8 quads) is clustered at these sizes.
+    let spec = scenes::closed_cube(0.5, 1.0).gridded(|_, _| (8, 8));
+    let scene = common::load(&spec.to_glb()).unwrap();
+    // Triangles of 0.18 on their longest edge: grouped at 0.3, cut at the refined 0.15.
+    let p = params(0.3, 1.0);
+    let mesh = subdivide(&scene, &p).unwrap();
+    assert!(mesh.elements.iter().any(|e| e.face_count > 1), "clustered");
+    let mut marks = Refinement::default();
+    for e in mesh.elements.iter().step_by(2) {
+        for f in e.faces() {
+            marks.mark(mesh.faces[f].leaf);
+        }
+    }
+    let refined = subdivide_refined(&scene, &p, &marks).unwrap();
+    assert!(refined.elements.len() > mesh.elements.len());
+    assert!(
+        refined.faces.len() > mesh.faces.len(),
+        "the marked units were cut"
+    );
+    assert_closed(&refined, "refined clusters");
+    // Elements hold faces of one depth only.
+    for e in &refined.elements {
+        let depth = refined.faces[e.first_face as usize].leaf.depth;
+        assert!(refined.faces[e.faces()]
+            .iter()
+            .all(|f| f.leaf.depth == depth));
+    }
 }

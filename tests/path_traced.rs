@@ -160,3 +160,33 @@ fn a_crate_between_a_pillar_and_one_large_floor_patch_gets_its_light() {
     assert_eq!(solved.mesh.patches.len(), 16, "the floor is one patch");
     assert_surfaces_within(&r.compare(&scene, &solved), 0.04, 0.08);
 }
+
+#[test]
+fn one_refinement_pass_brings_the_cornell_box_nearer_the_reference_with_half_the_elements() {
+    // Against the same reference: `medium` and `medium` with one pass of adaptive elements.
+    // Measured (examples/adaptive.rs): per surface 1.25% → 1.12% RMS, 2.70% → 2.38% max, at
+    // 5,744 → ~10,900 elements, where halving every element (22,944) reaches 1.17% / 2.54%.
+    let spec = scenes::cornell_box();
+    let r = reference::trace(&spec.to_glb(), 100_000, 1);
+    let (scene, flat) = solve_spec(&spec, &[("quality", "medium")]);
+    let (_, refined) = solve_spec(&spec, &[("quality", "medium"), ("refine", "1")]);
+    let (a, b) = (r.compare(&scene, &flat), r.compare(&scene, &refined));
+    assert!(
+        b.surface_rms < a.surface_rms && b.surface_max < a.surface_max,
+        "per surface RMS {:.2}% → {:.2}%, max {:.2}% → {:.2}%",
+        100.0 * a.surface_rms,
+        100.0 * b.surface_rms,
+        100.0 * a.surface_max,
+        100.0 * b.surface_max
+    );
+    assert_surfaces_within(&b, 0.016, 0.04);
+    let (n0, n1) = (flat.mesh.elements.len(), refined.mesh.elements.len());
+    assert!(n1 > n0 * 5 / 4 && n1 < n0 * 5 / 2, "{n0} → {n1} elements");
+    assert_eq!(refined.mesh.patches.len(), flat.mesh.patches.len());
+    // Both passes' shots are counted.
+    assert!(refined.stats.shots > flat.stats.shots);
+    assert_eq!(
+        refined.solution.stop,
+        Some(hemibake::solver::StopReason::Converged)
+    );
+}

@@ -404,3 +404,57 @@ fn a_wall_standing_across_a_shooting_patch_gets_the_floor_in_front_of_it() {
         );
     }
 }
+
+#[test]
+fn refinement_refines_where_light_changes_and_applies_only_to_bakes() {
+    let spec = scenes::cornell_box();
+    let base = [
+        ("element_size", "0.1"),
+        ("patch_size", "0.2"),
+        ("resolution", "64"),
+    ];
+    let with = |extra: &[(&'static str, &'static str)]| {
+        let pairs: Vec<(&str, &str)> = base.iter().chain(extra).copied().collect();
+        solve_spec(&spec, &pairs).1
+    };
+    let flat = with(&[]);
+    let refined = with(&[("refine", "2")]);
+    let depth = |s: &hemibake::solver::Solved, e: usize| {
+        s.mesh.faces[s.mesh.elements[e].first_face as usize]
+            .leaf
+            .depth
+    };
+    assert!(refined.mesh.elements.len() > flat.mesh.elements.len());
+    assert!((0..refined.mesh.elements.len()).any(|e| depth(&refined, e) == 2));
+    assert!(refined.mesh.elements.len() <= 4 * flat.mesh.elements.len());
+    // The refined elements are where light changes: across the refined mesh, neighbours
+    // (consecutive elements of one patch) differ more among the refined than the others.
+    let contrast = |s: &hemibake::solver::Solved, deep: bool| {
+        let (mut sum, mut n) = (0.0, 0);
+        for p in &s.mesh.patches {
+            for e in p.elements().skip(1) {
+                if (depth(s, e) > 0) == deep && depth(s, e - 1) == depth(s, e) {
+                    let (a, b) = (s.solution.irradiance[e][1], s.solution.irradiance[e - 1][1]);
+                    sum += (a - b).abs() / a.max(b).max(1e-300);
+                    n += 1;
+                }
+            }
+        }
+        sum / n.max(1) as f64
+    };
+    assert!(
+        contrast(&refined, true) > contrast(&refined, false),
+        "refined {:.3} vs unrefined {:.3}",
+        contrast(&refined, true),
+        contrast(&refined, false)
+    );
+    // A kept transport, a form-factor job and element_size = 0 mesh as asked: no refinement.
+    let kept = with(&[("refine", "2"), ("keep_transport", "true")]);
+    assert_eq!(kept.mesh.elements.len(), flat.mesh.elements.len());
+    let matrix = with(&[("refine", "2"), ("form_factors", "true")]);
+    assert!(matrix.mesh.faces.iter().all(|f| f.leaf.depth == 0));
+    // A stop cuts refinement short without losing the result.
+    let limited = with(&[("refine", "3"), ("max_shots", "50")]);
+    assert_eq!(limited.solution.stop, Some(StopReason::MaxShots));
+    assert_eq!(limited.mesh.elements.len(), flat.mesh.elements.len());
+}

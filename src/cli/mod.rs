@@ -123,6 +123,15 @@ pub struct SolveArgs {
     /// Lightmap texels per scene unit [default: about 2^20 texels over the scene]
     #[arg(long, allow_hyphen_values = true)]
     pub lightmap_texels: Option<String>,
+    /// Adaptive elements: refinement passes (0..=4), each halving the elements whose
+    /// irradiance differs from a neighbour's by more than --refine-contrast, then solving
+    /// again [default: 0, or the preset's]
+    #[arg(long, allow_hyphen_values = true)]
+    pub refine: Option<String>,
+    /// The relative difference between neighbouring elements above which both are refined,
+    /// in (0, 1) [default: 0.2, or the preset's]
+    #[arg(long, allow_hyphen_values = true)]
+    pub refine_contrast: Option<String>,
 }
 
 impl SolveArgs {
@@ -151,6 +160,8 @@ impl SolveArgs {
             quality: self.quality.clone(),
             keep_transport: None,
             lightmap_texels: self.lightmap_texels.clone(),
+            refine: self.refine.clone(),
+            refine_contrast: self.refine_contrast.clone(),
         }
     }
 

@@ -30,6 +30,10 @@ pub(super) struct Unit {
     pub triangle: u32,
     pub normal: DVec3,
     pub centroid: DVec3,
+    /// The leaf it is (see `mesh::refine`) and the element size it is grouped at: the
+    /// surface's, halved by each refinement that made it.
+    pub leaf: super::Leaf,
+    pub size: f64,
 }
 
 /// Units around each welded vertex (compressed rows).
@@ -170,6 +174,8 @@ mod tests {
                         triangle: units.len() as u32,
                         normal: DVec3::Z,
                         centroid: (corners[0] + corners[1] + corners[2]) / 3.0,
+                        leaf: super::super::Leaf::of(&corners, 0),
+                        size: 1.0,
                     });
                 }
             }

@@ -54,6 +54,9 @@ pub struct Face {
     pub centroid: DVec3,
     /// Unit normal of the face as its element sees it.
     pub normal: DVec3,
+    /// The leaf of the element subdivision (or the clustering unit) the face is, or was cut
+    /// from by the closure of a refinement: what a [`super::Refinement`] marks.
+    pub leaf: super::Leaf,
 }
 
 /// A receiving element: one face, or a cluster of faces of one surface.

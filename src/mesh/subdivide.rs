@@ -11,8 +11,9 @@ use super::model::{Face, Span};
 
 use super::outline::boundary;
 use super::pairs::{quad_partners, NONE};
-use super::weld::Welder;
-use super::{surface_scales, Element, Mesh, MeshError, MeshParams, Patch};
+use super::refine::{conform, refined};
+use super::weld::{key, Welder};
+use super::{surface_scales, Element, Leaf, Mesh, MeshError, MeshParams, Patch, Refinement};
 use crate::geometry::{
     closest_point, longest_edge, triangle_area, triangle_centroid, triangle_normal,
 };
@@ -33,7 +34,56 @@ const FITS: f64 = 1.0 + 1e-9;
 /// elements (`mesh::cluster`): a dense input gets about as many patches and elements as
 /// a coarse one of the same area.
 pub fn subdivide(scene: &Scene, params: &MeshParams) -> Result<Mesh, MeshError> {
+    subdivide_refined(scene, params, &Refinement::default())
+}
+
+/// [`subdivide`] with the leaves `refinement` marks split once more (adaptive elements, see
+/// `mesh::refine`), and every face then closed against the refined vertices so that the mesh
+/// has no T-vertex. The patches are those of the unrefined mesh (a refinement marks element
+/// leaves only). Meshes twice: once for the refined vertices, once closed against them (the
+/// closure adds none). A refinement that would make more than `params.max_elements`
+/// elements is refused, with the unrefined mesh's own limit.
+pub fn subdivide_refined(
+    scene: &Scene,
+    params: &MeshParams,
+    refinement: &Refinement,
+) -> Result<Mesh, MeshError> {
     let counted = count(scene, params)?;
+    if refinement.is_empty() {
+        return Ok(build(scene, params, &counted, refinement, None));
+    }
+    let too_many = |elements: usize| MeshError::TooMany {
+        name: "element_size",
+        value: params.element_size,
+        what: "elements once refined",
+        estimated: elements as f64,
+        limit: params.max_elements,
+    };
+    let open = build(scene, params, &counted, refinement, None);
+    if open.elements.len() > params.max_elements {
+        return Err(too_many(open.elements.len()));
+    }
+    let vertices: std::collections::HashSet<[u64; 3]> =
+        open.positions.iter().map(|&p| key(p)).collect();
+    drop(open);
+    let is_vertex = |p: DVec3| vertices.contains(&key(p));
+    let closed = build(scene, params, &counted, refinement, Some(&is_vertex));
+    // The closure's pieces are elements too.
+    if closed.elements.len() > params.max_elements {
+        return Err(too_many(closed.elements.len()));
+    }
+    Ok(closed)
+}
+
+/// One meshing pass: `closure`, where given, says which points are vertices of the refined
+/// mesh (every face is closed against them).
+fn build(
+    scene: &Scene,
+    params: &MeshParams,
+    counted: &super::MeshCount,
+    refinement: &Refinement,
+    closure: Option<&dyn Fn(DVec3) -> bool>,
+) -> Mesh {
     let (scene_patch, scene_element) = layout(params);
     let scales = surface_scales(scene, params);
     let clustering = params.cluster && scene_patch > 0.0;
@@ -71,7 +121,8 @@ pub fn subdivide(scene: &Scene, params: &MeshParams) -> Result<Mesh, MeshError> 
             let first = b.mesh.elements.len();
             for t in [ti, u as usize] {
                 let v = scene.triangles[t].vertices;
-                b.face(v, t as u32, triangle_normal(&v).unwrap_or(DVec3::Z));
+                let normal = triangle_normal(&v).unwrap_or(DVec3::Z);
+                b.face(v, t as u32, normal, Leaf::of(&v, 0));
             }
             b.element(2);
             b.patch(first, None);
@@ -90,12 +141,22 @@ pub fn subdivide(scene: &Scene, params: &MeshParams) -> Result<Mesh, MeshError> 
                 _,
                 Infallible,
             > {
-                small.push(Unit {
-                    corners: v,
-                    vertices: v.map(|p| b.welder.index_of(p)),
-                    triangle,
-                    normal,
-                    centroid: triangle_centroid(&v),
+                refined(v, element_size, 0, refinement, &mut |w, leaf, size| {
+                    let mut unit = |x: [DVec3; 3]| {
+                        small.push(Unit {
+                            corners: x,
+                            vertices: x.map(|p| b.welder.index_of(p)),
+                            triangle,
+                            normal,
+                            centroid: triangle_centroid(&x),
+                            leaf,
+                            size,
+                        })
+                    };
+                    match closure {
+                        Some(is_vertex) => conform(w, is_vertex, &mut unit),
+                        None => unit(w),
+                    }
                 });
                 Ok(())
             });
@@ -106,8 +167,18 @@ pub fn subdivide(scene: &Scene, params: &MeshParams) -> Result<Mesh, MeshError> 
         let mut patch_leaf = |corners: [DVec3; 3]| -> Result<(), Infallible> {
             let first = b.mesh.elements.len();
             let Ok(()) = bisect(corners, element_size, &mut |v| -> Result<_, Infallible> {
-                b.face(v, triangle, normal);
-                b.element(1);
+                // Each piece of the closure its own element: a single face, which the hemicube
+                // resolves and the closed forms reach as the leaves they are.
+                refined(v, element_size, 0, refinement, &mut |w, leaf, _| {
+                    let mut element = |x: [DVec3; 3]| {
+                        b.face(x, triangle, normal, leaf);
+                        b.element(1);
+                    };
+                    match closure {
+                        Some(is_vertex) => conform(w, is_vertex, &mut element),
+                        None => element(w),
+                    }
+                });
                 Ok(())
             });
             b.patch(first, Some(corners));
@@ -123,7 +194,7 @@ pub fn subdivide(scene: &Scene, params: &MeshParams) -> Result<Mesh, MeshError> 
     }
     let mut mesh = b.mesh;
     mesh.positions = b.welder.positions;
-    Ok(mesh)
+    mesh
 }
 
 struct Builder {
@@ -132,18 +203,26 @@ struct Builder {
 }
 
 impl Builder {
-    fn face(&mut self, v: [DVec3; 3], triangle: u32, normal: DVec3) {
+    fn face(&mut self, v: [DVec3; 3], triangle: u32, normal: DVec3, leaf: Leaf) {
         let vertices = v.map(|p| self.welder.index_of(p));
-        self.face_at(vertices, v, triangle, normal);
+        self.face_at(vertices, v, triangle, normal, leaf);
     }
 
-    fn face_at(&mut self, vertices: [u32; 3], v: [DVec3; 3], triangle: u32, normal: DVec3) {
+    fn face_at(
+        &mut self,
+        vertices: [u32; 3],
+        v: [DVec3; 3],
+        triangle: u32,
+        normal: DVec3,
+        leaf: Leaf,
+    ) {
         self.mesh.faces.push(Face {
             vertices,
             triangle,
             area: triangle_area(&v),
             centroid: triangle_centroid(&v),
             normal,
+            leaf,
         });
     }
 
@@ -219,8 +298,10 @@ impl Builder {
         });
     }
 
-    /// Clusters the small triangles' units into patches and elements (see `mesh::cluster`),
-    /// at the scene's sizes times each unit's surface's scale.
+    /// Clusters the small triangles' units into patches and elements (see `mesh::cluster`):
+    /// patches at the scene's patch size times each unit's surface's scale, elements at each
+    /// unit's own size (the same, halved by each refinement), only units of one refinement
+    /// depth together (a coarser seed would take the finer units back in).
     fn clusters(
         &mut self,
         scene: &Scene,
@@ -244,19 +325,25 @@ impl Builder {
                 in_patch[u as usize] = k as u32;
             }
         }
+        // Regions of element growth: one patch and one depth (≤ MAX_LEVELS < 8).
+        let region: Vec<u32> = units
+            .iter()
+            .zip(&in_patch)
+            .map(|(u, &p)| p * 8 + u.leaf.depth as u32)
+            .collect();
         let mut elements = Grower::new(units, &adjacency);
         for members in &patches {
             let first_patch = self.mesh.patches.len();
             let first_element = self.mesh.elements.len();
             let groups = if element_size > 0.0 {
-                elements.grow(members, &in_patch, |u| element_size * scale[u as usize])
+                elements.grow(members, &region, |u| units[u as usize].size)
             } else {
                 vec![members.clone()]
             };
             for group in groups {
                 for &u in &group {
                     let u = units[u as usize];
-                    self.face_at(u.vertices, u.corners, u.triangle, u.normal);
+                    self.face_at(u.vertices, u.corners, u.triangle, u.normal, u.leaf);
                 }
                 self.element(group.len());
             }

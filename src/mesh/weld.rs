@@ -24,13 +24,16 @@ impl Welder {
     }
 
     pub fn index_of(&mut self, p: DVec3) -> u32 {
-        // `+ 0.0` turns -0.0 into +0.0 so the two zeros weld.
-        let key = [p.x + 0.0, p.y + 0.0, p.z + 0.0].map(f64::to_bits);
-        *self.index.entry(key).or_insert_with(|| {
+        *self.index.entry(key(p)).or_insert_with(|| {
             self.positions.push(p);
             (self.positions.len() - 1) as u32
         })
     }
+}
+
+/// The bits a position is welded by: `+ 0.0` turns -0.0 into +0.0 so the two zeros weld.
+pub fn key(p: DVec3) -> [u64; 3] {
+    [p.x + 0.0, p.y + 0.0, p.z + 0.0].map(f64::to_bits)
 }
 
 #[cfg(test)]

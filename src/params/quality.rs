@@ -38,6 +38,14 @@ pub struct Preset {
     pub object_elements: f64,
     pub samples: u32,
     pub tolerance: f64,
+    /// `refine` (adaptive element passes) and `refine_contrast`. Off (0) in every preset
+    /// for now: against the path-traced reference one pass at `medium` brings the Cornell box
+    /// from 1.25% to 1.13% RMS per surface (4.1% → 3.4% per point) but takes 2.5 times as
+    /// long, and leaves the hall lit by its sky darker per node (2.65% → 3.5% RMS; halving
+    /// every element there is worse still, 4.8%): at a preset's hemicube, elements finer
+    /// than its pixels receive noisier light (README: Adaptive elements).
+    pub refine: u32,
+    pub refine_contrast: f64,
 }
 
 impl Quality {
@@ -62,6 +70,8 @@ impl Quality {
             object_elements,
             samples,
             tolerance,
+            refine: 0,
+            refine_contrast: super::solve::DEFAULT_REFINE_CONTRAST,
         }
     }
 

@@ -12,6 +12,10 @@ pub const MAX_RESOLUTION: u32 = 4096;
 const DEFAULT_RESOLUTION: u32 = 256;
 const DEFAULT_TOLERANCE: f64 = 1e-3;
 const DEFAULT_BATCH: u32 = 8;
+/// Neighbours whose irradiance differs by a fifth are refined by default: a shadow's edge or
+/// a contact, not the gentle fall-off across a lit wall (which a quarter of the element
+/// size changes by a few percent).
+pub const DEFAULT_REFINE_CONTRAST: f64 = 0.2;
 const MAX_BATCH: u32 = 256;
 const MAX_SAMPLES_PER_SIDE: u32 = 8;
 
@@ -39,6 +43,8 @@ pub const NAMES: &[&str] = &[
     "quality",
     "keep_transport",
     "lightmap_texels",
+    "refine",
+    "refine_contrast",
 ];
 
 /// Parameters as they arrive: text, unvalidated; `None` means "the default".
@@ -66,6 +72,8 @@ pub struct RawParams {
     pub quality: Option<String>,
     pub keep_transport: Option<String>,
     pub lightmap_texels: Option<String>,
+    pub refine: Option<String>,
+    pub refine_contrast: Option<String>,
 }
 
 /// How radiosity maps to the clamped `COLOR_0` of the baked file.
@@ -165,6 +173,26 @@ pub struct SolveParams {
     pub lightmap_texels: Option<f64>,
     /// The preset the unset parameters came from, if any.
     pub quality: Option<super::Quality>,
+    /// Adaptive elements: after the solve, elements whose irradiance differs from a
+    /// neighbour's by more than `refine_contrast` are halved and the scene solved again, up
+    /// to this many times (0 = off; at most [`crate::mesh::MAX_LEVELS`]). Only a bake
+    /// refines: not a form-factor job (its rows are per triangle), not one that keeps its
+    /// transport (a relight must mesh as its parent did), not with `element_size = 0`.
+    pub refine: u32,
+    /// The relative irradiance difference between neighbouring elements (on one surface,
+    /// within 30°) above which both are refined; in (0, 1).
+    pub refine_contrast: f64,
+}
+
+impl SolveParams {
+    /// How many refinement passes this solve makes: `refine`, where it applies at all.
+    pub fn refine_passes(&self) -> u32 {
+        if self.form_factors || self.keep_transport || self.mesh.element_size == 0.0 {
+            0
+        } else {
+            self.refine
+        }
+    }
 }
 
 impl RawParams {
@@ -218,6 +246,8 @@ impl RawParams {
             "quality" => &mut self.quality,
             "keep_transport" => &mut self.keep_transport,
             "lightmap_texels" => &mut self.lightmap_texels,
+            "refine" => &mut self.refine,
+            "refine_contrast" => &mut self.refine_contrast,
             _ => return None,
         })
     }
@@ -262,17 +292,8 @@ impl RawParams {
             object_elements,
             ..mesh
         };
-        let tolerance = match &self.tolerance {
-            Some(t) => {
-                let want = "a number in (0, 1)";
-                let v = number("tolerance", t, want)?;
-                if !(v > 0.0 && v < 1.0) {
-                    return Err(ParamError::new("tolerance", t, want));
-                }
-                v
-            }
-            None => preset.map_or(DEFAULT_TOLERANCE, |p| p.tolerance),
-        };
+        let tolerance = in_unit("tolerance", &self.tolerance)?
+            .unwrap_or(preset.map_or(DEFAULT_TOLERANCE, |p| p.tolerance));
         let positive_int = |name: &'static str,
                             v: &Option<String>,
                             max: i64,
@@ -373,6 +394,19 @@ impl RawParams {
             Some(f) => return Err(ParamError::new("ff_format", f, "json or safetensors")),
         };
         let force_full = boolean("force_full", &self.force_full)?.unwrap_or(false);
+        let refine = match &self.refine {
+            Some(r) => {
+                let want = "an integer in 0..=4 (refinement passes; 0 = off)";
+                let n = int("refine", r, want)?;
+                if !(0..=crate::mesh::MAX_LEVELS as i64).contains(&n) {
+                    return Err(ParamError::new("refine", r, want));
+                }
+                n as u32
+            }
+            None => preset.map_or(0, |p| p.refine),
+        };
+        let refine_contrast = in_unit("refine_contrast", &self.refine_contrast)?
+            .unwrap_or(preset.map_or(DEFAULT_REFINE_CONTRAST, |p| p.refine_contrast));
         let keep_transport = boolean("keep_transport", &self.keep_transport)?.unwrap_or(false);
         // Asking for a form-factor output asks for the form factors.
         let form_factors =
@@ -412,8 +446,25 @@ impl RawParams {
             keep_transport,
             lightmap_texels,
             quality,
+            refine,
+            refine_contrast,
         })
     }
+}
+
+/// A number in the open interval (0, 1), if given.
+fn in_unit(name: &'static str, v: &Option<String>) -> Result<Option<f64>, ParamError> {
+    let want = "a number in (0, 1)";
+    v.as_deref()
+        .map(|s| {
+            let x = number(name, s, want)?;
+            if x > 0.0 && x < 1.0 {
+                Ok(x)
+            } else {
+                Err(ParamError::new(name, s, want))
+            }
+        })
+        .transpose()
 }
 
 fn int(name: &'static str, s: &str, want: &'static str) -> Result<i64, ParamError> {
@@ -474,6 +525,25 @@ mod tests {
             .unwrap_err()
             .to_string()
             .starts_with("resolution = abc"));
+    }
+
+    #[test]
+    fn refinement_is_read_and_applies_to_bakes_only() {
+        let p = raw(&[("refine", "2"), ("refine_contrast", "0.3")]).unwrap();
+        assert_eq!(
+            (p.refine, p.refine_contrast, p.refine_passes()),
+            (2, 0.3, 2)
+        );
+        let d = raw(&[]).unwrap();
+        assert_eq!((d.refine, d.refine_contrast), (0, DEFAULT_REFINE_CONTRAST));
+        for other in [
+            ("keep_transport", "true"),
+            ("form_factors", "true"),
+            ("element_size", "0"),
+        ] {
+            let p = raw(&[("refine", "2"), other]).unwrap();
+            assert_eq!(p.refine_passes(), 0, "{other:?}");
+        }
     }
 
     #[test]
@@ -582,6 +652,23 @@ mod tests {
                 "object_elements",
                 "inf",
                 "object_elements = inf is out of range",
+            ),
+            (
+                "refine",
+                "5",
+                "refine = 5 is out of range: expected an integer in 0..=4",
+            ),
+            ("refine", "-1", "refine = -1 is out of range"),
+            ("refine", "1.5", "refine = 1.5 is out of range"),
+            (
+                "refine_contrast",
+                "1",
+                "refine_contrast = 1 is out of range: expected a number in (0, 1)",
+            ),
+            (
+                "refine_contrast",
+                "0",
+                "refine_contrast = 0 is out of range",
             ),
         ];
         for (k, v, want) in cases {

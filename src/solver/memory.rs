@@ -111,6 +111,19 @@ pub fn estimate(
     params: &SolveParams,
     threads: usize,
 ) -> MemoryEstimate {
+    // Refinement may grow the mesh up to its cap; the count is of the unrefined mesh.
+    let grown;
+    let count = if params.refine_passes() > 0 {
+        let g = super::adapt::MAX_GROWTH;
+        grown = MeshCount {
+            elements: count.elements.saturating_mul(g),
+            vertices: count.vertices.saturating_mul(g),
+            ..*count
+        };
+        &grown
+    } else {
+        count
+    };
     let size = |n: u64, each: usize| n.saturating_mul(each as u64);
     let input = FIXED_BYTES
         + size(triangles as u64, std::mem::size_of::<Triangle>())
@@ -194,5 +207,14 @@ mod tests {
         assert!(base.solve - kept.solve <= super::super::shoot::ROW_CACHE_BYTES);
         assert!(kept.transport >= 1_000 * 10_000 * 12 + 10_000 * 3 * 8);
         assert_eq!(kept.dominant_parameter(), "keep_transport");
+        // Refinement may grow the mesh to its cap: the estimate holds that mesh.
+        let refined = estimate(100, 0, &count, &params(&[("refine", "2")]), 2);
+        assert!(refined.input > base.input && refined.solve > base.solve);
+        let grown = MeshCount {
+            elements: 4 * count.elements,
+            vertices: 4 * count.vertices,
+            ..count
+        };
+        assert_eq!(refined, estimate(100, 0, &grown, &params(&[]), 2));
     }
 }

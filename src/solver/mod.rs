@@ -2,6 +2,7 @@
 //! shoot, elements receive) or, with `form_factors`, the full element matrix and
 //! Gauss–Seidel.
 
+mod adapt;
 mod control;
 mod direct;
 mod form_factors;

@@ -7,9 +7,9 @@ use super::gather::gauss_seidel;
 use super::problem::Problem;
 use super::shoot::shoot;
 use super::transport::Transport;
-use super::{Control, Solution, Stage};
+use super::{Control, Solution, Stage, StopReason};
 use crate::bake::Stats;
-use crate::mesh::{subdivide, Mesh};
+use crate::mesh::{subdivide, subdivide_refined, Mesh, Refinement};
 use crate::params::{SolveParams, Transfer};
 use crate::scene::Scene;
 use crate::visibility::{element_rows, FormFactorMatrix};
@@ -41,7 +41,105 @@ pub fn solve(scene: &Scene, params: &SolveParams, control: &Control) -> Result<S
 /// from [`crate::plan::analyse`] with `params.force_full` (the service makes both while it
 /// validates an upload, so that a job it accepts can run and its status can show the plan).
 /// `start` is when the caller's clock for `stats` and `time_limit` began.
+///
+/// With `refine` (adaptive elements, `super::adapt`), the solved mesh's most contrasted
+/// elements are halved and the scene solved again, up to `refine` times. A pass that only
+/// chooses the next marks solves to [`MARK_TOLERANCE`] (the light's contrasts are in place
+/// long before its last bounces are); the last solve is to `tolerance`, with the same stops
+/// as any (`time_limit` counting from `start`). A refined pass that stops short of converged
+/// (time limit, shot limit, cancel) is dropped for the pass before it, solved again to
+/// `tolerance` if it had only been solved for its marks; a mesh that would pass the element
+/// limit (`adapt::MAX_GROWTH` times the unrefined elements, and `max_elements`) is not
+/// made. `stats.shots` counts every pass's shots.
 pub fn solve_meshed(
+    scene: &Scene,
+    mesh: Mesh,
+    plan: crate::plan::Plan,
+    params: &SolveParams,
+    control: &Control,
+    start: Instant,
+) -> Solved {
+    let passes = params.refine_passes();
+    if passes == 0 {
+        return solve_once(scene, mesh, plan, params, control, start);
+    }
+    let limit = (mesh.elements.len() as u64)
+        .saturating_mul(super::adapt::MAX_GROWTH)
+        .min(params.mesh.max_elements as u64) as usize;
+    let marking = SolveParams {
+        tolerance: params.tolerance.max(MARK_TOLERANCE),
+        ..*params
+    };
+    let mut refinement = Refinement::default();
+    let mut shots = 0;
+    let mut mesh = mesh;
+    let mut solved = None;
+    for pass in 0..=passes {
+        let last = pass == passes;
+        let next = solve_once(
+            scene,
+            mesh,
+            plan.clone(),
+            if last { params } else { &marking },
+            control,
+            start,
+        );
+        shots += next.stats.shots;
+        let settled = matches!(
+            next.solution.stop,
+            Some(StopReason::Converged | StopReason::NoLight)
+        );
+        if !settled && solved.is_some() {
+            break;
+        }
+        let stop = !settled || last || control.cancelled();
+        let marked = !stop
+            && super::adapt::mark(
+                scene,
+                &next.mesh,
+                &next.solution,
+                params.refine_contrast,
+                limit,
+                &mut refinement,
+            ) > 0;
+        let within = crate::mesh::MeshParams {
+            max_elements: limit,
+            ..params.mesh
+        };
+        let refined = marked
+            .then(|| subdivide_refined(scene, &within, &refinement).ok())
+            .flatten();
+        solved = Some(next);
+        match refined {
+            Some(m) => mesh = m,
+            None => break,
+        }
+    }
+    let mut solved = solved.expect("the first pass always runs");
+    // The pass that stands was solved for its marks only: solve it to the tolerance (and
+    // keep the nearer of the two, should a stop cut the second short).
+    if solved.solution.stop == Some(StopReason::Converged)
+        && solved.solution.unshot_fraction > params.tolerance
+        && !control.cancelled()
+    {
+        let again = solve_once(scene, solved.mesh.clone(), plan, params, control, start);
+        shots += again.stats.shots;
+        if again.solution.unshot_fraction <= solved.solution.unshot_fraction {
+            solved = again;
+        }
+    }
+    solved.stats.shots = shots;
+    solved.solution.shots = shots;
+    solved
+}
+
+/// The tolerance of a refinement pass that only chooses the next marks: 1% of the emitted
+/// power left unshot, when the direct light and the first bounces, which make the contrasts
+/// that are marked, are in place.
+const MARK_TOLERANCE: f64 = 1e-2;
+
+/// One solve of `mesh`: [`solve_meshed`] without refinement.
+fn solve_once(
     scene: &Scene,
     mesh: Mesh,
     plan: crate::plan::Plan,

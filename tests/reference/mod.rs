@@ -386,6 +386,16 @@ impl World {
         self.materials[t.material].emission.element_sum() / total
     }
 
+    /// The cumulative areas of `tris`, to pick one of them by area.
+    fn area_cdf(&self, tris: &[usize]) -> Vec<f64> {
+        tris.iter()
+            .scan(0.0, |a, &t| {
+                *a += self.tris[t].area;
+                Some(*a)
+            })
+            .collect()
+    }
+
     /// `E / π` at `x` (normal `n`) from the emitters and the punctual lights, one sample each.
     fn direct(&self, x: DVec3, n: DVec3, rng: &mut Rng) -> DVec3 {
         let origin = x + n * self.lift;
@@ -485,18 +495,19 @@ impl World {
     }
 }
 
-/// Traces `glb`: about `samples` paths per surface (at least 64), seeded by `seed`.
-pub fn trace(glb: &[u8], samples: usize, seed: u64) -> Reference {
-    let world = World::load(glb);
+/// The triangles of one surface: a node's side, one plane (or the whole node where curved).
+struct Group {
+    node: usize,
+    name: String,
+    plane: Option<(DVec3, DVec3)>,
+    back: bool,
+    tris: Vec<usize>,
+}
+
+/// Groups the triangles into surfaces: per node and side, by plane; nodes with more than
+/// [`CURVED_PLANES`] planes are one curved surface each.
+fn surfaces(world: &World) -> Vec<Group> {
     let (owner, diagonal) = (&world.owner, world.diagonal);
-    // Group triangles into surfaces: per node and side, by plane.
-    struct Group {
-        node: usize,
-        name: String,
-        plane: Option<(DVec3, DVec3)>,
-        back: bool,
-        tris: Vec<usize>,
-    }
     let tol = 1e-6 * diagonal;
     let mut groups: Vec<Group> = Vec::new();
     let mut node_groups: std::collections::BTreeMap<(usize, bool), Vec<usize>> = Default::default();
@@ -552,19 +563,20 @@ pub fn trace(glb: &[u8], samples: usize, seed: u64) -> Reference {
             }
         }
     }
+    merged
+}
+
+/// Traces `glb`: about `samples` paths per surface (at least 64), seeded by `seed`.
+pub fn trace(glb: &[u8], samples: usize, seed: u64) -> Reference {
+    let world = World::load(glb);
+    let diagonal = world.diagonal;
+    let merged = surfaces(&world);
     let samples = samples.max(64);
     let surfaces = merged
         .par_iter()
         .enumerate()
         .map(|(g, group)| {
-            let cdf: Vec<f64> = group
-                .tris
-                .iter()
-                .scan(0.0, |a, &t| {
-                    *a += world.tris[t].area;
-                    Some(*a)
-                })
-                .collect();
+            let cdf = world.area_cdf(&group.tris);
             // Fixed chunks summed in order: the same sums at any thread count.
             let chunks: Vec<(DVec3, DVec3)> = (0..samples.div_ceil(CHUNK))
                 .into_par_iter()
@@ -727,5 +739,141 @@ fn axis(n: DVec3) -> String {
         format!("{sign}{k}")
     } else {
         format!("~{sign}{k}")
+    }
+}
+
+/// The exitant radiance at one point, estimated from paths that all start there.
+#[derive(Clone, Debug)]
+pub struct Probe {
+    /// glTF node index.
+    pub node: usize,
+    pub point: DVec3,
+    /// The side's unit normal.
+    pub normal: DVec3,
+    pub mean: [f64; 3],
+    pub stderr: [f64; 3],
+}
+
+/// `per_surface` points on every surface (uniform by area, seeded by `seed`), each with the
+/// mean of `paths` paths from it: the reference for the light's detail, where the surface
+/// means of [`trace`] see only its average.
+pub fn probe(glb: &[u8], per_surface: usize, paths: usize, seed: u64) -> Vec<Probe> {
+    let world = World::load(glb);
+    let groups = surfaces(&world);
+    let points: Vec<(usize, usize, DVec3, DVec3)> = groups
+        .iter()
+        .enumerate()
+        .flat_map(|(g, group)| {
+            let cdf = world.area_cdf(&group.tris);
+            let world = &world;
+            (0..per_surface).map(move |k| {
+                let mut rng = Rng::new(seed ^ 0x5eed_0000_0000 ^ ((g as u64) << 24) ^ k as u64);
+                let t = group.tris[pick(&cdf, rng.next())];
+                let tri = &world.tris[t];
+                let n = if group.back { -tri.normal } else { tri.normal };
+                (group.node, t, uniform_in(tri, &mut rng), n)
+            })
+        })
+        .collect();
+    points
+        .par_iter()
+        .enumerate()
+        .map(|(k, &(node, t, x, n))| {
+            let (mut sum, mut sq) = (DVec3::ZERO, DVec3::ZERO);
+            for j in 0..paths {
+                let mut rng = Rng::new(seed ^ ((k as u64) << 32) ^ j as u64);
+                let l = world.radiance(t, x, n, &mut rng);
+                sum += l;
+                sq += l * l;
+            }
+            let m = paths.max(2) as f64;
+            let mean = sum / m;
+            let var = (sq / m - mean * mean).max(DVec3::ZERO) / (m - 1.0);
+            Probe {
+                node,
+                point: x,
+                normal: n,
+                mean: mean.to_array(),
+                stderr: var.to_array().map(f64::sqrt),
+            }
+        })
+        .collect()
+}
+
+/// hemibake against the probes: the radiosity of the element holding each probe's point.
+pub struct PointReport {
+    /// RMS relative difference over probes × channels brighter than 1e-3 of the brightest,
+    /// with the probes' own noise taken out: `sqrt(mean e² − mean (σ / L)²)`.
+    pub rms: f64,
+    /// The probes' own noise: RMS of `σ / L` over the same values.
+    pub noise: f64,
+    /// Values compared, and probes no element was found for.
+    pub count: usize,
+    pub missed: usize,
+}
+
+/// Compares `solved` with `probes` element by element (piecewise constant, as solved): the
+/// element whose face, on the probe's node and facing its way, holds the point.
+pub fn compare_points(
+    probes: &[Probe],
+    scene: &hemibake::scene::Scene,
+    solved: &hemibake::solver::Solved,
+) -> PointReport {
+    let mesh = &solved.mesh;
+    let groups = hemibake::solver::NodeGroups::new(scene, mesh);
+    let mut face_element = vec![0usize; mesh.faces.len()];
+    for (i, e) in mesh.elements.iter().enumerate() {
+        for f in e.faces() {
+            face_element[f] = i;
+        }
+    }
+    let diagonal = scene.bounds().diagonal();
+    let found: Vec<Option<usize>> = probes
+        .par_iter()
+        .map(|p| {
+            (0..mesh.faces.len()).find_map(|f| {
+                let face = &mesh.faces[f];
+                let i = face_element[f];
+                if groups.nodes[groups.group[i]].0 != p.node || face.normal.dot(p.normal) < 0.999 {
+                    return None;
+                }
+                let [a, b, c] = mesh.face_corners(f);
+                if (p.point - a).dot(face.normal).abs() > 1e-6 * diagonal {
+                    return None;
+                }
+                // Barycentric coordinates in the face's plane; a point on an edge belongs to
+                // either face (1e-9: rounding of the coordinates, far below any face).
+                let (e0, e1, w) = (b - a, c - a, p.point - a);
+                let (d00, d01, d11) = (e0.dot(e0), e0.dot(e1), e1.dot(e1));
+                let (d20, d21) = (w.dot(e0), w.dot(e1));
+                let den = d00 * d11 - d01 * d01;
+                let v = (d11 * d20 - d01 * d21) / den;
+                let u = (d00 * d21 - d01 * d20) / den;
+                (v >= -1e-9 && u >= -1e-9 && u + v <= 1.0 + 1e-9).then_some(i)
+            })
+        })
+        .collect();
+    let brightest = probes.iter().flat_map(|p| p.mean).fold(0.0, f64::max);
+    let (mut sq, mut noise, mut count, mut missed) = (0.0, 0.0, 0, 0);
+    for (p, i) in probes.iter().zip(&found) {
+        let Some(i) = *i else {
+            missed += 1;
+            continue;
+        };
+        for c in 0..3 {
+            if p.mean[c] > 1e-3 * brightest {
+                let e = solved.solution.radiosity[i][c] / p.mean[c] - 1.0;
+                sq += e * e;
+                noise += (p.stderr[c] / p.mean[c]).powi(2);
+                count += 1;
+            }
+        }
+    }
+    let n = count.max(1) as f64;
+    PointReport {
+        rms: ((sq - noise) / n).max(0.0).sqrt(),
+        noise: (noise / n).sqrt(),
+        count,
+        missed,
     }
 }
