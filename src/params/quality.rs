@@ -40,10 +40,10 @@ pub struct Preset {
     pub tolerance: f64,
     /// `refine` (adaptive element passes) and `refine_contrast`. Off (0) in every preset
     /// for now: against the path-traced reference one pass at `medium` brings the Cornell box
-    /// from 1.25% to 1.13% RMS per surface (4.1% → 3.4% per point) but takes 2.5 times as
-    /// long, and leaves the hall lit by its sky darker per node (2.65% → 3.5% RMS; halving
-    /// every element there is worse still, 4.8%): at a preset's hemicube, elements finer
-    /// than its pixels receive noisier light (README: Adaptive elements).
+    /// from 1.25% to 1.11% RMS per surface (4.1% → 3.2% per point) but takes 3 times as
+    /// long, and leaves the hall lit by its sky darker per node (2.65% → 4.5% RMS; halving
+    /// every element there is worse too, 4.8%): finer elements uncover a bias there that
+    /// coarse ones cancel (README: Adaptive elements).
     pub refine: u32,
     pub refine_contrast: f64,
 }

@@ -24,6 +24,8 @@ pub struct Problem<'a> {
     pub closed_form: bool,
     /// Each element's polygons in `vis` ([`VisScene::element_spans`]).
     pub spans: Vec<(u32, u32)>,
+    /// Sample points per side of a heavy patch's shots ([`super::shoot::heavy_side`]).
+    pub heavy_side: usize,
 }
 
 impl<'a> Problem<'a> {
@@ -60,6 +62,7 @@ impl<'a> Problem<'a> {
             direct_only: false,
             closed_form: false,
             spans,
+            heavy_side: super::shoot::heavy_side(mesh),
         }
     }
 

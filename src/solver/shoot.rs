@@ -386,6 +386,29 @@ impl Slot {
 const HEAVY_SOURCE: f64 = 0.01;
 const HEAVY_SIDE: usize = 4;
 
+/// The most points per side a heavy patch samples (256 points).
+const MAX_HEAVY_SIDE: usize = 16;
+
+/// Sample points per side of a heavy patch's shots: [`HEAVY_SIDE`], or as many as the patch
+/// size is finest elements (`element_size` halved by each refinement the mesh went through),
+/// up to [`MAX_HEAVY_SIDE`]. A heavy patch's points are where the penumbrae of its shadows
+/// are sampled from, `side` steps across a penumbra as wide as the patch makes it, so the
+/// steps stay within an element (the default `patch_size` is 4 × `element_size`: 4).
+/// Measured on the Cornell box at `medium` (`examples/adaptive.rs`, per point against the
+/// path-traced reference): elements of half the size, uniform, 4.35% RMS with 16 points,
+/// 3.21% with 64; one refinement pass 3.44% with 16, 3.21% with 64.
+pub(super) fn heavy_side(mesh: &crate::mesh::Mesh) -> usize {
+    let depth = mesh.faces.iter().map(|f| f.leaf.depth).max().unwrap_or(0);
+    let finest = mesh.params.element_size / f64::from(1u32 << depth);
+    let patch = mesh.params.patch_size;
+    if !(finest > 0.0 && patch > finest) {
+        return HEAVY_SIDE;
+    }
+    // 1e-9: a patch size of exactly k elements (the defaults' 4) is k, not k + 1.
+    let steps = (patch / finest * (1.0 - 1e-9)).ceil();
+    (steps.min(MAX_HEAVY_SIDE as f64) as usize).max(HEAVY_SIDE)
+}
+
 /// The source index of a transfer from the patch's mean unshot radiance (see [`Slot`]).
 pub(super) const MEAN: u32 = u32::MAX;
 
@@ -430,7 +453,7 @@ pub(super) fn row_coefficients(
     }
     let mut side = (params.samples as f64).sqrt().round() as usize;
     if heavy {
-        side = side.max(HEAVY_SIDE);
+        side = side.max(p.heavy_side);
     }
     patch_samples(p.mesh, pi, side, &mut slot.points);
     if rows == Rows::Kept {
