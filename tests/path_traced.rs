@@ -164,8 +164,9 @@ fn a_crate_between_a_pillar_and_one_large_floor_patch_gets_its_light() {
 #[test]
 fn one_refinement_pass_brings_the_cornell_box_nearer_the_reference_with_half_the_elements() {
     // Against the same reference: `medium` and `medium` with one pass of adaptive elements.
-    // Measured (examples/adaptive.rs): per surface 1.25% → 1.12% RMS, 2.70% → 2.38% max, at
-    // 5,744 → ~10,900 elements, where halving every element (22,944) reaches 1.17% / 2.54%.
+    // Measured (examples/adaptive.rs, 200k paths): per surface 1.25% → 1.11% RMS, 2.70% →
+    // 2.30% max, at 5,744 → 11,747 elements, where halving every element (22,944) reaches
+    // 1.16% / 2.41%.
     let spec = scenes::cornell_box();
     let r = reference::trace(&spec.to_glb(), 100_000, 1);
     let (scene, flat) = solve_spec(&spec, &[("quality", "medium")]);
