@@ -559,12 +559,12 @@ components:
     refine:
       name: refine
       in: query
-      description: "adaptive elements: after the solve, the elements whose irradiance differs from a neighbour's (one surface, normals within 30°) by more than refine_contrast are halved, the mesh closed so it has no T-vertex, and the scene solved again, up to this many passes; the mesh may grow to 4 times its unrefined elements (the job's memory estimate allows for it); a pass that does not converge is dropped; ignored with form_factors, keep_transport or element_size=0; default the preset's, else 0 (README: Adaptive elements)"
+      description: "adaptive elements: after the solve, the elements whose irradiance differs from a neighbour's (one surface, normals within 30°) by more than refine_contrast are halved, the mesh closed so it has no T-vertex, and the scene solved again, up to this many passes; the mesh may grow to 4 times its unrefined elements (the job's memory estimate allows for it); a pass that does not converge is dropped; ignored with form_factors, keep_transport or element_size=0; default 0, in every preset too (README: Adaptive elements)"
       schema: {type: integer, minimum: 0, maximum: 4}
     refine_contrast:
       name: refine_contrast
       in: query
-      description: the relative irradiance difference |E_i − E_j| / max(E_i, E_j) between neighbouring elements above which both are refined; default the preset's, else 0.2
+      description: the relative irradiance difference |E_i − E_j| / max(E_i, E_j) between neighbouring elements above which both are refined; default 0.2
       schema: {type: number, exclusiveMinimum: 0, exclusiveMaximum: 1}
     object_elements:
       name: object_elements

@@ -172,6 +172,13 @@ fn one_refinement_pass_brings_the_cornell_box_nearer_the_reference_with_half_the
     let (scene, flat) = solve_spec(&spec, &[("quality", "medium")]);
     let (_, refined) = solve_spec(&spec, &[("quality", "medium"), ("refine", "1")]);
     let (a, b) = (r.compare(&scene, &flat), r.compare(&scene, &refined));
+    println!(
+        "per surface RMS / max: {:.2}% / {:.2}% unrefined, {:.2}% / {:.2}% refined",
+        100.0 * a.surface_rms,
+        100.0 * a.surface_max,
+        100.0 * b.surface_rms,
+        100.0 * b.surface_max
+    );
     assert!(
         b.surface_rms < a.surface_rms && b.surface_max < a.surface_max,
         "per surface RMS {:.2}% → {:.2}%, max {:.2}% → {:.2}%",
@@ -180,7 +187,8 @@ fn one_refinement_pass_brings_the_cornell_box_nearer_the_reference_with_half_the
         100.0 * a.surface_max,
         100.0 * b.surface_max
     );
-    assert_surfaces_within(&b, 0.016, 0.04);
+    // At these 100,000 paths: 1.44% / 3.70% unrefined, 1.30% / 2.93% refined.
+    assert_surfaces_within(&b, 0.015, 0.03);
     let (n0, n1) = (flat.mesh.elements.len(), refined.mesh.elements.len());
     assert!(n1 > n0 * 5 / 4 && n1 < n0 * 5 / 2, "{n0} → {n1} elements");
     assert_eq!(refined.mesh.patches.len(), flat.mesh.patches.len());

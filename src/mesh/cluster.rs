@@ -36,17 +36,23 @@ pub(super) struct Unit {
     pub size: f64,
 }
 
-/// Units around each welded vertex (compressed rows).
-pub(super) struct Adjacency {
+/// The triangles around each welded vertex (compressed rows): clustering's units, or a
+/// mesh's faces.
+pub struct Adjacency {
     offsets: Vec<u32>,
     units: Vec<u32>,
 }
 
 impl Adjacency {
-    pub fn new(units: &[Unit], vertices: usize) -> Adjacency {
+    pub(super) fn new(units: &[Unit], vertices: usize) -> Adjacency {
+        Adjacency::of(units.iter().map(|u| u.vertices), vertices)
+    }
+
+    /// Of triangles given by their welded vertex indices (each below `vertices`).
+    pub fn of(triangles: impl Iterator<Item = [u32; 3]> + Clone, vertices: usize) -> Adjacency {
         let mut offsets = vec![0u32; vertices + 1];
-        for u in units {
-            for &v in &u.vertices {
+        for t in triangles.clone() {
+            for v in t {
                 offsets[v as usize + 1] += 1;
             }
         }
@@ -55,8 +61,8 @@ impl Adjacency {
         }
         let mut fill = offsets.clone();
         let mut list = vec![0u32; offsets[vertices] as usize];
-        for (k, u) in units.iter().enumerate() {
-            for &v in &u.vertices {
+        for (k, t) in triangles.enumerate() {
+            for v in t {
                 list[fill[v as usize] as usize] = k as u32;
                 fill[v as usize] += 1;
             }
@@ -67,7 +73,8 @@ impl Adjacency {
         }
     }
 
-    fn around(&self, v: u32) -> &[u32] {
+    /// The triangles around vertex `v`.
+    pub fn around(&self, v: u32) -> &[u32] {
         &self.units[self.offsets[v as usize] as usize..self.offsets[v as usize + 1] as usize]
     }
 }

@@ -31,7 +31,7 @@ mod sizes;
 mod subdivide;
 mod weld;
 
-pub use cluster::CONE_COS;
+pub use cluster::{Adjacency, CONE_COS};
 pub use count::{count, MeshCount};
 pub use model::{Element, Face, Mesh, Patch, Span};
 pub use pairs::{COPLANAR, STRAIGHT};

@@ -11,8 +11,9 @@
 //! split at its midpoint. A neighbour left whole then has a vertex in the middle of its edge
 //! (a T-vertex), where baked vertex colours would jump. [`conform`] closes it, as red–green
 //! refinement does: a face whose edge midpoint is a vertex of the mesh is split there, again
-//! until no edge has one (each piece an element of its own, named by the leaf it came from). Because bisection's midpoints are bit-identical from both sides (`(a + b) / 2`
-//! commutes), finding them is an exact look-up, and the closure adds no vertex of its own.
+//! until no edge has one (each piece an element of its own, named by the leaf it came from).
+//! Because bisection's midpoints are bit-identical from both sides (`(a + b) / 2` commutes),
+//! finding them is an exact look-up, and the closure adds no vertex of its own.
 
 use std::collections::HashSet;
 
@@ -36,10 +37,8 @@ pub struct Leaf {
 
 impl Leaf {
     pub fn of(corners: &[DVec3; 3], depth: u8) -> Leaf {
-        let c = triangle_centroid(corners);
         Leaf {
-            // `+ 0.0`: -0.0 and +0.0 are one centroid.
-            centroid: [c.x + 0.0, c.y + 0.0, c.z + 0.0].map(f64::to_bits),
+            centroid: super::weld::key(triangle_centroid(corners)),
             depth,
         }
     }

@@ -42,7 +42,7 @@ pub fn subdivide(scene: &Scene, params: &MeshParams) -> Result<Mesh, MeshError> 
 /// has no T-vertex. The patches are those of the unrefined mesh (a refinement marks element
 /// leaves only). Meshes twice: once for the refined vertices, once closed against them (the
 /// closure adds none). A refinement that would make more than `params.max_elements`
-/// elements is refused, with the unrefined mesh's own limit.
+/// elements is refused (the unrefined mesh's sizes were counted against it already).
 pub fn subdivide_refined(
     scene: &Scene,
     params: &MeshParams,

@@ -38,14 +38,6 @@ pub struct Preset {
     pub object_elements: f64,
     pub samples: u32,
     pub tolerance: f64,
-    /// `refine` (adaptive element passes) and `refine_contrast`. Off (0) in every preset
-    /// for now: against the path-traced reference one pass at `medium` brings the Cornell box
-    /// from 1.25% to 1.11% RMS per surface (4.1% → 3.2% per point) but takes 3 times as
-    /// long, and leaves the hall lit by its sky darker per node (2.65% → 4.5% RMS; halving
-    /// every element there is worse too, 4.8%): finer elements uncover a bias there that
-    /// coarse ones cancel (README: Adaptive elements).
-    pub refine: u32,
-    pub refine_contrast: f64,
 }
 
 impl Quality {
@@ -70,8 +62,6 @@ impl Quality {
             object_elements,
             samples,
             tolerance,
-            refine: 0,
-            refine_contrast: super::solve::DEFAULT_REFINE_CONTRAST,
         }
     }
 

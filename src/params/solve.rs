@@ -403,10 +403,15 @@ impl RawParams {
                 }
                 n as u32
             }
-            None => preset.map_or(0, |p| p.refine),
+            // No preset refines: against the path-traced reference one pass at `medium`
+            // brings the Cornell box from 1.25% to 1.11% RMS per surface (4.1% → 3.2% per
+            // point) at 3 times the time, and leaves the hall lit by its sky darker per node
+            // (2.65% → 4.5%), as halving every element does (4.8%): points that shoot from
+            // inside solids lose their light (README: Adaptive elements).
+            None => 0,
         };
-        let refine_contrast = in_unit("refine_contrast", &self.refine_contrast)?
-            .unwrap_or(preset.map_or(DEFAULT_REFINE_CONTRAST, |p| p.refine_contrast));
+        let refine_contrast =
+            in_unit("refine_contrast", &self.refine_contrast)?.unwrap_or(DEFAULT_REFINE_CONTRAST);
         let keep_transport = boolean("keep_transport", &self.keep_transport)?.unwrap_or(false);
         // Asking for a form-factor output asks for the form factors.
         let form_factors =

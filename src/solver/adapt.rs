@@ -10,7 +10,7 @@
 //! elements of a pair above the threshold are marked, the highest contrasts first, within a
 //! budget of elements.
 
-use crate::mesh::{Mesh, Refinement};
+use crate::mesh::{Adjacency, Mesh, Refinement};
 use crate::scene::Scene;
 
 use super::Solution;
@@ -57,39 +57,18 @@ pub(super) fn mark(
         return 0;
     }
     let floor = DARK * brightest;
-    // Elements around each welded vertex (compressed rows).
-    let mut offsets = vec![0u32; mesh.positions.len() + 1];
-    let element_of_face = {
-        let mut of = vec![0u32; mesh.faces.len()];
-        for (i, e) in mesh.elements.iter().enumerate() {
-            of[e.faces()].fill(i as u32);
-        }
-        of
-    };
-    for f in &mesh.faces {
-        for &v in &f.vertices {
-            offsets[v as usize + 1] += 1;
-        }
+    let mut element_of_face = vec![0u32; mesh.faces.len()];
+    for (i, e) in mesh.elements.iter().enumerate() {
+        element_of_face[e.faces()].fill(i as u32);
     }
-    for v in 0..mesh.positions.len() {
-        offsets[v + 1] += offsets[v];
-    }
-    let mut fill = offsets.clone();
-    let mut around = vec![0u32; offsets[mesh.positions.len()] as usize];
-    for (k, f) in mesh.faces.iter().enumerate() {
-        for &v in &f.vertices {
-            around[fill[v as usize] as usize] = element_of_face[k];
-            fill[v as usize] += 1;
-        }
-    }
+    let faces = Adjacency::of(mesh.faces.iter().map(|f| f.vertices), mesh.positions.len());
     let surface = |i: usize| scene.triangles[mesh.elements[i].triangle as usize].surface;
     let mut score = vec![0.0f64; n];
     for (i, e) in mesh.elements.iter().enumerate() {
         for f in e.faces() {
             for &v in &mesh.faces[f].vertices {
-                let v = v as usize;
-                for &j in &around[offsets[v] as usize..offsets[v + 1] as usize] {
-                    let j = j as usize;
+                for &k in faces.around(v) {
+                    let j = element_of_face[k as usize] as usize;
                     if j <= i
                         || surface(i) != surface(j)
                         || e.normal.dot(mesh.elements[j].normal) < NEIGHBOUR_COS

@@ -70,6 +70,10 @@ pub fn solve_meshed(
         tolerance: params.tolerance.max(MARK_TOLERANCE),
         ..*params
     };
+    let within = crate::mesh::MeshParams {
+        max_elements: limit,
+        ..params.mesh
+    };
     let mut refinement = Refinement::default();
     let mut shots = 0;
     let mut mesh = mesh;
@@ -102,10 +106,6 @@ pub fn solve_meshed(
                 limit,
                 &mut refinement,
             ) > 0;
-        let within = crate::mesh::MeshParams {
-            max_elements: limit,
-            ..params.mesh
-        };
         let refined = marked
             .then(|| subdivide_refined(scene, &within, &refinement).ok())
             .flatten();
@@ -127,6 +127,10 @@ pub fn solve_meshed(
         if again.solution.unshot_fraction <= solved.solution.unshot_fraction {
             solved = again;
         }
+    }
+    // A cancel between passes leaves a pass that converged only to choose its marks.
+    if control.cancelled() {
+        solved.solution.stop = Some(StopReason::Cancelled);
     }
     solved.stats.shots = shots;
     solved.solution.shots = shots;
