@@ -101,6 +101,38 @@ fn energy_is_accounted_for_and_nothing_is_negative_or_nan() {
     assert!(s.unshot_fraction <= 1e-3);
 }
 
+/// A slab through a wall: the wall's sample points inside it see only the slab's backs.
+/// Shot from there, a patch's light would be lost (the room is closed, so nothing else can
+/// lose it); shot from its points outside, it all arrives. With the classical transfer
+/// (rows never sum past 1) what is lost is `escaped`, for every method: 1.45% of the power
+/// with the bit buffer while every sample point shot, 0.0000% with those inside dropped. The
+/// slab's part outside the room sees the room's backs, which must stop its light (the bit
+/// buffer once culled them as a closed shell's, letting light through the wall).
+#[test]
+fn light_is_not_shot_from_inside_a_solid_that_meets_the_patch() {
+    let spec = scenes::slab_through_wall();
+    for method in hemibake::params::Method::ALL {
+        let (_, solved) = solve_spec(
+            &spec,
+            &[
+                ("method", method.name()),
+                ("transfer", "hemicube"),
+                ("element_size", "0.25"),
+                ("patch_size", "1"),
+                ("resolution", "128"),
+                ("tolerance", "1e-3"),
+            ],
+        );
+        let e = solved.solution.energy;
+        let lost = e.escaped / e.emitted;
+        println!(
+            "{method}: {:.4}% of the emitted power escaped",
+            100.0 * lost
+        );
+        assert!(lost < 1e-3, "{method}: {e:?}");
+    }
+}
+
 #[test]
 fn no_light_stops_at_once_with_zero_radiosity() {
     let (_, solved) = solve_spec(&scenes::closed_cube(0.5, 0.0), &[("element_size", "0.5")]);

@@ -166,6 +166,32 @@ pub fn crate_by_pillar() -> SceneSpec {
     s
 }
 
+/// A closed 4 m room (`room`, facing in), its ceiling (`ceiling`) emitting, with a slab
+/// (`slab`, a closed 0.8 m thick box facing out) that runs through its back wall at mid-height
+/// and across its whole width, 1 m into the room and 0.2 m out of it: the back and side
+/// walls' patches along the slab have parts, and some their centroids, inside it. Every
+/// surface reflects 0.5, so a shot's light all arrives somewhere: none can leave the room.
+pub fn slab_through_wall() -> SceneSpec {
+    let mut s = SceneSpec::default();
+    let grey = s.material("grey", [0.5; 3], [0.0; 3]);
+    let lamp = s.material("lamp", [0.5; 3], [1.0; 3]);
+    let centre = [2.0, 2.0, 2.0];
+    let room = box_faces(DVec3::ZERO, DVec3::splat(4.0), true);
+    let (ceiling, walls): (Vec<Quad>, Vec<Quad>) = room
+        .into_iter()
+        .partition(|q| q.iter().all(|c| c[1] == 4.0));
+    s.quads("room", &walls, grey, Facing::Toward(centre));
+    s.quads("ceiling", &ceiling, lamp, Facing::Toward(centre));
+    let (lo, hi) = (DVec3::new(0.0, 1.8, -0.2), DVec3::new(4.0, 2.6, 1.0));
+    s.quads(
+        "slab",
+        &box_faces(lo, hi, true),
+        grey,
+        Facing::AwayFrom(((lo + hi) / 2.0).to_array()),
+    );
+    s
+}
+
 /// The hall: 30 × 12 × 15 m (x, y up, z), lit by a sky panel over a roof opening and a sun
 /// through it. Node names: `floor`, `walls`, `roof`, `shaft`, `sky`, `column_{row}_{i}`,
 /// `gallery`, `crate_{k}`, `plinth`, `statue`.

@@ -34,6 +34,7 @@ use crate::geometry::point_to_outline;
 use crate::hemicube::Frame;
 use crate::params::{SolveParams, Transfer};
 use crate::visibility::{Accum, Visibility, Workspaces};
+use glam::DVec3;
 
 /// Shots per patch when `max_shots` is not given (see [`shoot`]).
 pub const DEFAULT_SHOTS_PER_PATCH: u64 = 1000;
@@ -70,8 +71,9 @@ pub fn shoot(
         params,
     );
     let draw = |pi: usize, shot: u64, slot: &mut Slot| {
-        workspaces.with(|ws, acc| {
-            row_coefficients(p, params, pi, shot, ws, acc, slot, heavy[pi], Rows::Kept);
+        workspaces.with_stage(|ws, acc, stage| {
+            let hemicube = Hemicube { ws, acc, stage };
+            row_coefficients(p, params, pi, shot, hemicube, slot, heavy[pi], Rows::Kept);
         });
     };
     shoot_with(
@@ -333,8 +335,11 @@ pub(super) struct Slot {
     mean: [f64; 3],
     /// The farthest outline point from the patch's centroid (set when a row is drawn).
     radius: f64,
-    /// Hemicube positions and their normals.
+    /// Hemicube positions and their normals: those a shot's row was drawn from, once it is.
     points: Vec<(glam::DVec3, glam::DVec3)>,
+    /// Positions tried and dropped or kept while a row is drawn (see [`row_coefficients`]).
+    outside: Vec<(glam::DVec3, glam::DVec3)>,
+    scratch_points: Vec<(glam::DVec3, glam::DVec3)>,
     coverage: Vec<(u32, f64, f64)>,
     scratch: Vec<glam::DVec3>,
     stack: Vec<u32>,
@@ -424,20 +429,46 @@ pub(super) enum Rows {
     Geometric,
 }
 
+/// A hemicube workspace, the row's accumulator, and one for a single hemicube
+/// ([`crate::visibility::Workspaces::with_stage`]).
+pub(super) struct Hemicube<'a> {
+    pub ws: &'a mut dyn Visibility,
+    pub acc: &'a mut Accum,
+    pub stage: &'a mut Accum,
+}
+
+/// A hemicube where backs that belong to no receiver take more than this share of the form
+/// factor it finds on any surface (backs and receivers, not the empty sky) stands inside a
+/// solid: there the backs of the solid's faces fill all of it but for seams along the
+/// contact, and outside a closed room (a slab's end through its wall) the room's backs fill
+/// all it sees of the scene. In the open only single-sided geometry turned away shows its
+/// back, and a point with most of what it sees behind such a back (under a single-sided table
+/// top) has little light to shoot. A ratio of form factors: it decides nothing about scale.
+const INSIDE_ABSORBED: f64 = 0.5;
+
 /// The transfers of patch `pi`'s shot number `shot` as coefficients, in `slot.coefs` (the
 /// patch taken into `slot` already), for `rows`.
+///
+/// A sample point inside a solid (part of a wall inside a slab that meets it, of a floor
+/// under a crate standing on it: [`INSIDE_ABSORBED`]) sees nothing but the solid's backs, and
+/// its share of the shot would be lost, though the patch's light is all in the part outside
+/// (the part inside receives none). Its hemicube is dropped and the patch shoots from the
+/// points outside. Where every point is inside, a finer stratification of the patch is
+/// tried (twice the points per side, [`HEAVY_SIDE`] to [`MAX_HEAVY_SIDE`]), so that a patch
+/// whose one point, its centroid, falls inside shoots from where it is lit; a patch wholly
+/// inside shoots from its own points, as it would without the test.
 #[allow(clippy::too_many_arguments)]
 pub(super) fn row_coefficients(
     p: &Problem,
     params: &SolveParams,
     pi: usize,
     shot: u64,
-    ws: &mut dyn Visibility,
-    acc: &mut Accum,
+    hemicube: Hemicube<'_>,
     slot: &mut Slot,
     heavy: bool,
     rows: Rows,
 ) {
+    let Hemicube { ws, acc, stage } = hemicube;
     let patch = &p.mesh.patches[pi];
     slot.coefs.clear();
     slot.fine.clear();
@@ -459,16 +490,59 @@ pub(super) fn row_coefficients(
     if rows == Rows::Kept {
         move_off_dark_elements(p.mesh, patch, &slot.dl, &slot.mean, &mut slot.points);
     }
-    for (si, &(pt, normal)) in slot.points.iter().enumerate() {
+    acc.set_coverage(true);
+    stage.set_coverage(true);
+    let vis = p.vis();
+    let mut draw = |si: usize, (pt, normal): (DVec3, DVec3), into: &mut Accum| {
         let angle = if params.rotate {
             rotation(params.seed, shot, si)
         } else {
             crate::hemicube::GENERIC_TURN
         };
-        let vis = p.vis();
-        acc.set_coverage(true);
-        ws.form_factors(vis, &Frame::new(pt - vis.centre, normal, angle), acc);
+        let frame = Frame::new(pt - vis.centre, normal, angle);
+        ws.form_factors(vis, &frame, into);
+    };
+    // Draws `points` (sample numbers from `first`), each into the stage first: kept in
+    // `outside` and added to the row if it is outside every solid.
+    let mut draw_outside = |points: &[(DVec3, DVec3)], first: usize, outside: &mut Vec<_>| {
+        for (si, &point) in points.iter().enumerate() {
+            draw(first + si, point, stage);
+            let backs = stage.take_absorbed();
+            if backs > INSIDE_ABSORBED * (backs + stage.sum()) {
+                stage.clear();
+            } else {
+                stage.move_into(acc);
+                outside.push(point);
+            }
+        }
+    };
+    let mut outside = std::mem::take(&mut slot.outside);
+    outside.clear();
+    draw_outside(&slot.points, 0, &mut outside);
+    if outside.is_empty() && patch.element_count > 1 {
+        // Every point is inside: a finer stratification of the patch, numbered after them.
+        let mut finer = std::mem::take(&mut slot.scratch_points);
+        patch_samples(
+            p.mesh,
+            pi,
+            (2 * side).clamp(HEAVY_SIDE, MAX_HEAVY_SIDE),
+            &mut finer,
+        );
+        if rows == Rows::Kept {
+            move_off_dark_elements(p.mesh, patch, &slot.dl, &slot.mean, &mut finer);
+        }
+        draw_outside(&finer, slot.points.len(), &mut outside);
+        slot.scratch_points = finer;
     }
+    if outside.is_empty() {
+        // Wholly inside: its own points, as drawn without the test.
+        for (si, &point) in slot.points.iter().enumerate() {
+            draw(si, point, acc);
+        }
+    } else {
+        std::mem::swap(&mut slot.points, &mut outside);
+    }
+    slot.outside = outside;
     acc.drain_with_coverage(&mut slot.coverage);
     let weight = 1.0 / slot.points.len() as f64;
     if params.transfer == Transfer::Analytic && patch.flat && patch.element_count > 1 {

@@ -15,7 +15,7 @@ use std::time::Instant;
 use rayon::prelude::*;
 
 use super::problem::Problem;
-use super::shoot::{row_coefficients, RowSource, Rows, Slot, MEAN};
+use super::shoot::{row_coefficients, Hemicube, RowSource, Rows, Slot, MEAN};
 use super::{Control, Solution};
 use crate::params::SolveParams;
 use crate::visibility::Workspaces;
@@ -351,10 +351,11 @@ pub(super) fn build(
         let rows: Vec<Vec<(u32, u32, f64)>> = (first..(first + CHUNK).min(n))
             .into_par_iter()
             .map_init(Slot::default, |slot, pi| {
-                workspaces.with(|ws, acc| {
+                workspaces.with_stage(|ws, acc, stage| {
                     slot.take(mesh, pi, |k| p.emission[k]);
                     let rows = Rows::Geometric;
-                    row_coefficients(p, params, pi, pi as u64, ws, acc, slot, false, rows);
+                    let hemicube = Hemicube { ws, acc, stage };
+                    row_coefficients(p, params, pi, pi as u64, hemicube, slot, false, rows);
                     slot.coefs.clone()
                 })
             })

@@ -3,11 +3,21 @@
 /// Per receiver: the form factor of the pixels it shows (`visible`) and of all the pixels it
 /// covers, occluded or not (`unoccluded`); their ratio is the fraction of it the hemicube sees.
 /// Dense arrays with a list of the entries touched, so clearing costs what was written.
+/// Beside the receivers, the form factor of the pixels that show the back of a single-sided
+/// polygon ([`super::ABSORBED`]): what a hemicube inside a solid sees nearly all of.
 #[derive(Clone, Debug)]
 pub struct Accum {
     values: Vec<[f64; 2]>,
     touched: Vec<u32>,
     coverage: bool,
+    absorbed: f64,
+}
+
+impl Default for Accum {
+    /// An accumulator of no receivers, to be sized by [`Accum::fit`] when first used.
+    fn default() -> Accum {
+        Accum::new(0)
+    }
 }
 
 impl Accum {
@@ -17,7 +27,50 @@ impl Accum {
             values: vec![[0.0; 2]; len],
             touched: Vec::new(),
             coverage: true,
+            absorbed: 0.0,
         }
+    }
+
+    /// Grows the accumulator to `len` receivers (it must be empty).
+    pub fn fit(&mut self, len: usize) {
+        debug_assert!(self.touched.is_empty());
+        if self.values.len() < len {
+            self.values.resize(len, [0.0; 2]);
+        }
+    }
+
+    /// Adds form factor `v` of pixels that show a back that belongs to no receiver.
+    #[inline]
+    pub fn add_absorbed(&mut self, v: f64) {
+        self.absorbed += v;
+    }
+
+    /// The form factor of the backs seen since the last call (see [`Accum::add_absorbed`]).
+    pub fn take_absorbed(&mut self) -> f64 {
+        std::mem::take(&mut self.absorbed)
+    }
+
+    /// Adds every entry of `self` to `into` (the same length or longer), leaving `self` empty.
+    pub fn move_into(&mut self, into: &mut Accum) {
+        for &j in &self.touched {
+            let [v, u] = std::mem::take(&mut self.values[j as usize]);
+            if v != 0.0 || u != 0.0 {
+                let slot = into.slot(j);
+                slot[0] += v;
+                slot[1] += u;
+            }
+        }
+        self.touched.clear();
+        self.absorbed = 0.0;
+    }
+
+    /// Empties the accumulator, dropping what it held.
+    pub fn clear(&mut self) {
+        for &j in &self.touched {
+            self.values[j as usize] = [0.0; 2];
+        }
+        self.touched.clear();
+        self.absorbed = 0.0;
     }
 
     /// Whether the hemicubes must add the unoccluded sums (on by default): a row of visible
@@ -66,6 +119,7 @@ impl Accum {
             }
         }
         self.touched.clear();
+        self.absorbed = 0.0;
     }
 
     /// `(receiver, visible, unoccluded)` for every receiver with some visible part, in column
@@ -81,6 +135,7 @@ impl Accum {
             }
         }
         self.touched.clear();
+        self.absorbed = 0.0;
     }
 
     /// Sum of the visible entries.

@@ -255,7 +255,9 @@ impl Visibility for BitBuffer {
                     }
                 });
                 let id = scene.receiver(f.source, side);
-                if id != ABSORBED && covered > 0.0 {
+                if id == ABSORBED {
+                    out.add_absorbed(sum);
+                } else if covered > 0.0 {
                     out.add_unoccluded(id, covered);
                     if sum > 0.0 {
                         out.add(id, sum);

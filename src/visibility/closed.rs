@@ -6,6 +6,11 @@
 //! shell's own front faces: nearest first, its pixels are occupied before it is drawn, and it
 //! adds nothing (a single-sided back face receives nothing either). The bit buffer skips
 //! such back faces without projecting them when the eye lies outside the shell's bounds.
+//!
+//! That holds for a shell wound outward, a solid (positive enclosed volume). A shell wound
+//! inward is a room: from outside it, a ray meets a back face first, and that back must
+//! stop it (a slab that goes through the room's wall has its outer part out there). Such
+//! shells are none.
 
 use std::collections::HashMap;
 
@@ -71,12 +76,26 @@ pub fn closed_shells(mesh: &Mesh, centre: DVec3) -> (Vec<u32>, Vec<Aabb>) {
             }
         }
     }
-    // A component is a shell when none of its faces is open or broken.
+    // A component is a shell when none of its faces is open or broken, and it encloses a
+    // positive volume (six times it: the sum of each face's triple product, relative to
+    // `centre` to keep the terms small). Its sign is all that is read: a closed shell's
+    // volume is no rounding residue unless the shell is flat, and a flat one culls nothing.
     let mut bad = vec![false; faces.len()];
-    for f in 0..faces.len() {
-        if owner[f] != u32::MAX && (open[f] || broken[f]) {
-            let r = root(&mut parent, f as u32);
-            bad[r as usize] = true;
+    let mut volume = vec![0.0f64; faces.len()];
+    for (f, face) in faces.iter().enumerate() {
+        if owner[f] == u32::MAX {
+            continue;
+        }
+        let r = root(&mut parent, f as u32) as usize;
+        if open[f] || broken[f] {
+            bad[r] = true;
+        }
+        let [a, b, c] = face.vertices.map(|v| mesh.positions[v as usize] - centre);
+        volume[r] += a.dot(b.cross(c));
+    }
+    for (r, v) in volume.iter().enumerate() {
+        if *v <= 0.0 {
+            bad[r] = true;
         }
     }
     let mut shell_of_root: HashMap<u32, u32> = HashMap::new();
@@ -120,13 +139,21 @@ mod tests {
     }
 
     #[test]
-    fn a_closed_cube_is_one_shell_and_open_squares_are_none() {
-        let cube = mesh(&crate::scenes::closed_cube(0.5, 1.0), 0.3);
-        let (shells, bounds) = closed_shells(&cube, DVec3::splat(0.5));
+    fn a_solid_box_is_one_shell_and_a_room_and_open_squares_are_none() {
+        let spec = crate::scenes::slab_through_wall();
+        let scene = mesh(&spec, 0.3);
+        let (shells, bounds) = closed_shells(&scene, DVec3::splat(2.0));
+        // The slab faces out; the room, closed too, faces in.
         assert_eq!(bounds.len(), 1);
-        assert!(shells.iter().all(|&s| s == 0));
-        assert_eq!(bounds[0].min, DVec3::splat(-0.5));
-        assert_eq!(bounds[0].max, DVec3::splat(0.5));
+        // glTF stores f32 positions: a few units' coordinates are within 1e-6.
+        let near = |a: DVec3, b: [f64; 3]| (a - DVec3::from(b)).abs().max_element() < 1e-6;
+        assert!(near(bounds[0].min, [-2.0, -0.2, -2.2]), "{:?}", bounds[0]);
+        assert!(near(bounds[0].max, [2.0, 0.6, -1.0]), "{:?}", bounds[0]);
+        let on_shell = shells.iter().filter(|&&s| s == 0).count();
+        assert!(on_shell > 0 && shells.iter().all(|&s| s == 0 || s == NO_SHELL));
+        let room = mesh(&crate::scenes::closed_cube(0.5, 1.0), 0.3);
+        let (shells, bounds) = closed_shells(&room, DVec3::splat(0.5));
+        assert!(bounds.is_empty() && shells.iter().all(|&s| s == NO_SHELL));
         let squares = mesh(&crate::scenes::parallel_squares(1.0), 0.3);
         let (shells, bounds) = closed_shells(&squares, DVec3::ZERO);
         assert!(bounds.is_empty() && shells.iter().all(|&s| s == NO_SHELL));

@@ -41,7 +41,8 @@ impl IdBuffer {
         self.faces.iter().map(|f| f.len() * 4).sum()
     }
 
-    /// Adds every pixel's delta form factor to the receiver it shows.
+    /// Adds every pixel's delta form factor to the receiver it shows (or to the absorbed
+    /// sum, where it shows a back that belongs to no receiver).
     pub fn sum(&self, table: &DeltaTable, out: &mut Accum) {
         let n = self.n;
         for face in FACES {
@@ -51,6 +52,8 @@ impl IdBuffer {
                 for (c, &id) in ids[row * n..(row + 1) * n].iter().enumerate() {
                     if id < ABSORBED {
                         out.add(id, pre[c + 1] - pre[c]);
+                    } else if id == ABSORBED {
+                        out.add_absorbed(pre[c + 1] - pre[c]);
                     }
                 }
             }

@@ -9,7 +9,9 @@ use super::{workspace, Accum, Visibility};
 use crate::hemicube::DeltaTable;
 use crate::params::Method;
 
-type Slot = (Box<dyn Visibility>, Accum);
+/// A workspace, its row accumulator, and a second accumulator for one hemicube at a time
+/// (sized when first used: only shots stage their hemicubes).
+type Slot = (Box<dyn Visibility>, Accum, Accum);
 
 pub struct Workspaces {
     method: Method,
@@ -34,17 +36,28 @@ impl Workspaces {
 
     /// Runs `f` with a workspace and an empty accumulator (which `f` must leave empty).
     pub fn with<R>(&self, f: impl FnOnce(&mut dyn Visibility, &mut Accum) -> R) -> R {
+        self.with_stage(|ws, acc, _| f(ws, acc))
+    }
+
+    /// [`Workspaces::with`], with a second empty accumulator of the same receivers, in which
+    /// a hemicube can be drawn and judged before it is added to the row.
+    pub fn with_stage<R>(
+        &self,
+        f: impl FnOnce(&mut dyn Visibility, &mut Accum, &mut Accum) -> R,
+    ) -> R {
         let taken = self.free.lock().ok().and_then(|mut p| p.pop());
-        let (mut ws, mut acc) = taken.unwrap_or_else(|| {
+        let (mut ws, mut acc, mut stage) = taken.unwrap_or_else(|| {
             self.created.fetch_add(1, Ordering::Relaxed);
             (
                 workspace(self.method, self.table.clone()),
                 Accum::new(self.receivers),
+                Accum::default(),
             )
         });
-        let r = f(ws.as_mut(), &mut acc);
+        stage.fit(self.receivers);
+        let r = f(ws.as_mut(), &mut acc, &mut stage);
         if let Ok(mut p) = self.free.lock() {
-            p.push((ws, acc));
+            p.push((ws, acc, stage));
         }
         r
     }
