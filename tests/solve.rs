@@ -133,6 +133,49 @@ fn light_is_not_shot_from_inside_a_solid_that_meets_the_patch() {
     }
 }
 
+/// A shot from several points (an emitter's) takes each receiver's visible fraction point by
+/// point. Culling skips a receiver wholly hidden from a point, covered pixels and all, so the
+/// bit buffer's covered sums over the points would leave those points out: the hall's wall
+/// above the gallery, seen through the sky's shaft by only part of the panel, then took up
+/// to 20× its light from the panel's first shots, which delivered 2.3% more power than they
+/// shot. The Z-buffer culls nothing; the two must agree on those shots.
+#[test]
+fn culling_does_not_change_what_a_shot_from_several_points_delivers() {
+    let mut spec = scenes::hall(1);
+    spec.lights.clear();
+    let pairs = |method| {
+        [
+            ("method", method),
+            ("quality", "medium"),
+            ("max_shots", "4"),
+            ("batch", "1"),
+        ]
+    };
+    let (_, bit) = solve_spec(&spec, &pairs("bitbuffer"));
+    let (_, z) = solve_spec(&spec, &pairs("zbuffer"));
+    let (mut diff, mut total) = (0.0, 0.0);
+    for ((e, a), b) in bit
+        .mesh
+        .elements
+        .iter()
+        .zip(&bit.solution.radiosity)
+        .zip(&z.solution.radiosity)
+    {
+        diff += e.area * (a[0] - b[0]).abs();
+        total += e.area * b[0];
+    }
+    let excess =
+        |s: &hemibake::solver::Solved| s.solution.energy.excess / s.solution.energy.emitted;
+    println!(
+        "first 4 shots: radiosity differs by {:.2e} (L1, relative), excess {:.3}% (bit buffer), {:.3}% (Z-buffer)",
+        diff / total,
+        100.0 * excess(&bit),
+        100.0 * excess(&z)
+    );
+    // Measured: 0 with the points taken one by one, 3.5e-3 with their sums.
+    assert!(diff < 1e-6 * total, "{diff} of {total}");
+}
+
 #[test]
 fn no_light_stops_at_once_with_zero_radiosity() {
     let (_, solved) = solve_spec(&scenes::closed_cube(0.5, 0.0), &[("element_size", "0.5")]);

@@ -341,6 +341,9 @@ pub(super) struct Slot {
     outside: Vec<(glam::DVec3, glam::DVec3)>,
     scratch_points: Vec<(glam::DVec3, glam::DVec3)>,
     coverage: Vec<(u32, f64, f64)>,
+    /// What each of several points a row was drawn from shows on its own, for the visible
+    /// fractions of the receivers it resolves ([`transfer`]).
+    shown: Shown,
     scratch: Vec<glam::DVec3>,
     stack: Vec<u32>,
     /// Receivers taken element by element ([`fine_receivers`]); the near ones' squared
@@ -386,7 +389,8 @@ impl Slot {
 /// overstates the light, and the emitters' first shots carry most of it. Measured on the
 /// hall at `medium` (`examples/against_reference.rs hall`): received power 15.6% above the
 /// power shot with one point per shot, 4.7% with this rule, 4.1% with 16 points on every
-/// shot at 6.5× the time. Fixed per patch (not by a shot's power), so the order of the shots
+/// shot at 6.5× the time (before a shot's points gave each receiver its visible fraction one
+/// by one, [`transfer`]; since then the hall at `high` receives 2.1% above what it shoots). Fixed per patch (not by a shot's power), so the order of the shots
 /// does not change the answer.
 const HEAVY_SOURCE: f64 = 0.01;
 const HEAVY_SIDE: usize = 4;
@@ -503,22 +507,34 @@ pub(super) fn row_coefficients(
         ws.form_factors(vis, &frame, into);
     };
     // Draws `points` (sample numbers from `first`), each into the stage first: kept in
-    // `outside` and added to the row if it is outside every solid.
-    let mut draw_outside = |points: &[(DVec3, DVec3)], first: usize, outside: &mut Vec<_>| {
+    // `outside` and added to the row if it is outside every solid (or `all`). Where there
+    // are several, what each kept one shows is listed in `shown`, in the order of `outside`.
+    let mut draw_outside = |points: &[(DVec3, DVec3)],
+                            first: usize,
+                            all: bool,
+                            outside: &mut Vec<_>,
+                            shown: &mut Shown| {
         for (si, &point) in points.iter().enumerate() {
             draw(first + si, point, stage);
             let backs = stage.take_absorbed();
-            if backs > INSIDE_ABSORBED * (backs + stage.sum()) {
+            if !all && backs > INSIDE_ABSORBED * (backs + stage.sum()) {
                 stage.clear();
+                continue;
+            }
+            if points.len() > 1 {
+                stage.move_into_listing(acc, &mut shown.entries);
+                shown.ends.push(shown.entries.len());
             } else {
                 stage.move_into(acc);
-                outside.push(point);
             }
+            outside.push(point);
         }
     };
     let mut outside = std::mem::take(&mut slot.outside);
     outside.clear();
-    draw_outside(&slot.points, 0, &mut outside);
+    let mut shown = std::mem::take(&mut slot.shown);
+    shown.clear();
+    draw_outside(&slot.points, 0, false, &mut outside, &mut shown);
     if outside.is_empty() && patch.element_count > 1 {
         // Every point is inside: a finer stratification of the patch, numbered after them.
         let mut finer = std::mem::take(&mut slot.scratch_points);
@@ -531,18 +547,16 @@ pub(super) fn row_coefficients(
         if rows == Rows::Kept {
             move_off_dark_elements(p.mesh, patch, &slot.dl, &slot.mean, &mut finer);
         }
-        draw_outside(&finer, slot.points.len(), &mut outside);
+        draw_outside(&finer, slot.points.len(), false, &mut outside, &mut shown);
         slot.scratch_points = finer;
     }
     if outside.is_empty() {
         // Wholly inside: its own points, as drawn without the test.
-        for (si, &point) in slot.points.iter().enumerate() {
-            draw(si, point, acc);
-        }
-    } else {
-        std::mem::swap(&mut slot.points, &mut outside);
+        draw_outside(&slot.points, 0, true, &mut outside, &mut shown);
     }
+    std::mem::swap(&mut slot.points, &mut outside);
     slot.outside = outside;
+    slot.shown = shown;
     acc.drain_with_coverage(&mut slot.coverage);
     let weight = 1.0 / slot.points.len() as f64;
     if params.transfer == Transfer::Analytic && patch.flat && patch.element_count > 1 {
@@ -855,6 +869,32 @@ fn incident(
     visible * f
 }
 
+/// What each of a row's points showed on its own: `(receiver, visible, covered)` of the
+/// receivers with some visible part, by receiver, point after point; point `i`'s end at
+/// `ends[i]`.
+#[derive(Default)]
+struct Shown {
+    entries: Vec<(u32, f64, f64)>,
+    ends: Vec<usize>,
+}
+
+impl Shown {
+    fn clear(&mut self) {
+        self.entries.clear();
+        self.ends.clear();
+    }
+
+    /// The fraction of receiver `j` that point `i` sees: 0 where it shows none of it.
+    fn fraction(&self, i: usize, j: u32) -> f64 {
+        let start = if i == 0 { 0 } else { self.ends[i - 1] };
+        let point = &self.entries[start..self.ends[i]];
+        match point.binary_search_by_key(&j, |e| e.0) {
+            Ok(k) if point[k].2 > 0.0 => point[k].1 / point[k].2,
+            _ => 0.0,
+        }
+    }
+}
+
 /// What a shot's hemicube says of one receiver (averaged over its sample points): the form
 /// factor of the pixels it shows, and of all the pixels it covers, hidden or not.
 #[derive(Clone, Copy, Debug)]
@@ -891,23 +931,34 @@ fn transfer(
     if params.transfer == Transfer::Hemicube || !e.flat || !patch.flat {
         return classical;
     }
-    let closed_form: f64 = slot
-        .points
-        .iter()
-        .map(|&(x, n)| point_to_outline(x, n, p.mesh.outline(e.outline), &mut slot.scratch))
-        .sum::<f64>()
-        / slot.points.len() as f64;
+    // Of several points, each one's visible fraction of the receiver, weighted by its
+    // closed form: culling skips a receiver wholly hidden from a point, covered pixels and
+    // all, so the points' covered sums together would leave those points out and overstate
+    // the fraction (a sky panel's points under a shaft's wall: 2.3% more power received than
+    // shot).
+    let several = slot.points.len() > 1 && p.mesh.is_single(j);
+    let (mut closed_form, mut shown) = (0.0, 0.0);
+    for (i, &(x, n)) in slot.points.iter().enumerate() {
+        let f = point_to_outline(x, n, p.mesh.outline(e.outline), &mut slot.scratch);
+        closed_form += f;
+        if several && f > 0.0 {
+            shown += f * slot.shown.fraction(i, j as u32);
+        }
+    }
     if closed_form <= 0.0 {
         return classical;
     }
     let largest_pixel = 4.0 / (std::f64::consts::PI * (resolution * resolution) as f64);
     // A cluster's covered pixels are not all counted: culling skips the hidden faces of a
     // partly visible cluster whole, so only its closed form measures all of it.
-    let resolved = closed_form >= RESOLVED_PIXELS * largest_pixel && p.mesh.is_single(j);
-    let visible = if resolved && seen.covered > 0.0 {
+    let resolved = closed_form >= RESOLVED_PIXELS * largest_pixel * slot.points.len() as f64
+        && p.mesh.is_single(j);
+    let visible = if resolved && several {
+        shown / closed_form
+    } else if resolved && seen.covered > 0.0 {
         seen.visible / seen.covered
     } else {
-        seen.visible / closed_form
+        seen.visible / (closed_form / slot.points.len() as f64)
     };
     incident(p.mesh, patch, slot, j, visible)
 }

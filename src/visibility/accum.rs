@@ -64,6 +64,20 @@ impl Accum {
         self.absorbed = 0.0;
     }
 
+    /// [`move_into`](Self::move_into), listing in `list` (after what it holds) the entries
+    /// with a visible part as `(receiver, visible, unoccluded)`, by receiver.
+    pub fn move_into_listing(&mut self, into: &mut Accum, list: &mut Vec<(u32, f64, f64)>) {
+        let start = list.len();
+        for &j in &self.touched {
+            let [v, u] = self.values[j as usize];
+            if v != 0.0 {
+                list.push((j, v, u));
+            }
+        }
+        list[start..].sort_unstable_by_key(|e| e.0);
+        self.move_into(into);
+    }
+
     /// Empties the accumulator, dropping what it held.
     pub fn clear(&mut self) {
         for &j in &self.touched {
