@@ -390,8 +390,9 @@ impl Slot {
 /// hall at `medium` (`examples/against_reference.rs hall`): received power 15.6% above the
 /// power shot with one point per shot, 4.7% with this rule, 4.1% with 16 points on every
 /// shot at 6.5× the time (before a shot's points gave each receiver its visible fraction one
-/// by one, [`transfer`]; since then the hall at `high` receives 2.1% above what it shoots). Fixed per patch (not by a shot's power), so the order of the shots
-/// does not change the answer.
+/// by one, [`transfer`]; since then the hall at `high` receives 2.1% above what it shoots).
+/// Fixed per patch (not by a shot's power), so the order of the shots does not change the
+/// answer.
 const HEAVY_SOURCE: f64 = 0.01;
 const HEAVY_SIDE: usize = 4;
 
