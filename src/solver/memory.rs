@@ -18,6 +18,11 @@ use crate::visibility::{hemicube_bytes, hemicube_pixels};
 /// Heap bytes per element during a solve beyond the mesh itself: measured 0.8–1.05 KiB (see
 /// the module documentation), plus half again for scenes whose BSP splits polygons.
 const SOLVE_BYTES_PER_ELEMENT: u64 = 1536;
+
+/// Heap bytes per element of each thread's workspace beyond its hemicube: the row's
+/// accumulator and the stage a shot judges each hemicube in (two `f64` sums per receiver
+/// each). Charged per thread, since the measured figure above is of 2 threads.
+const ACCUMULATOR_BYTES_PER_ELEMENT: u64 = 2 * 16;
 /// A welded vertex: its position, plus the welding table's entry (24-byte key, 4-byte index,
 /// a control byte, at hashbrown's 7/8 load) while meshing.
 const BYTES_PER_VERTEX: u64 = 24 + 34;
@@ -130,7 +135,10 @@ pub fn estimate(
         + size(count.elements, std::mem::size_of::<Element>())
         + size(count.patches, std::mem::size_of::<Patch>())
         + count.vertices.saturating_mul(BYTES_PER_VERTEX);
-    let solve = count.elements.saturating_mul(SOLVE_BYTES_PER_ELEMENT);
+    let accumulators = (threads.max(1) as u64).saturating_mul(ACCUMULATOR_BYTES_PER_ELEMENT);
+    let solve = count
+        .elements
+        .saturating_mul(SOLVE_BYTES_PER_ELEMENT.saturating_add(accumulators));
     let n = params.resolution as usize;
     let tables = DeltaTable::bytes_at(n) as u64;
     let hemicubes = tables + (threads.max(1) as u64) * hemicube_bytes(params.method, n) as u64;

@@ -498,6 +498,8 @@ pub(super) fn row_coefficients(
     acc.set_coverage(true);
     stage.set_coverage(true);
     let vis = p.vis();
+    // Only the analytic transfer from a flat patch reads what each point showed.
+    let listed = params.transfer == Transfer::Analytic && patch.flat;
     let mut draw = |si: usize, (pt, normal): (DVec3, DVec3), into: &mut Accum| {
         let angle = if params.rotate {
             rotation(params.seed, shot, si)
@@ -509,7 +511,8 @@ pub(super) fn row_coefficients(
     };
     // Draws `points` (sample numbers from `first`), each into the stage first: kept in
     // `outside` and added to the row if it is outside every solid (or `all`). Where there
-    // are several, what each kept one shows is listed in `shown`, in the order of `outside`.
+    // are several and they are `listed`, what each kept one shows is listed in `shown`, in
+    // the order of `outside`.
     let mut draw_outside = |points: &[(DVec3, DVec3)],
                             first: usize,
                             all: bool,
@@ -522,7 +525,7 @@ pub(super) fn row_coefficients(
                 stage.clear();
                 continue;
             }
-            if points.len() > 1 {
+            if listed && points.len() > 1 {
                 stage.move_into_listing(acc, &mut shown.entries);
                 shown.ends.push(shown.entries.len());
             } else {
@@ -906,8 +909,9 @@ struct Seen {
 
 /// A receiver is resolved by the hemicube when its closed-form factor is worth at least this
 /// many of the largest pixels (the top face's centre, `(2/N)² / π`; elsewhere pixels are
-/// smaller, so the count is a floor). With 16 or more pixels its visible fraction is read off
-/// its own pixels (visible over covered). A smaller receiver takes the ratio of its visible
+/// smaller, so the count is a floor), from each sample point on average. With 16 or more
+/// pixels its visible fraction is read off its own pixels: each point's visible over covered,
+/// the points weighted by their closed forms to it ([`Shown`]). A smaller receiver takes the ratio of its visible
 /// pixels to its closed-form factor instead, which is right on average whether a pixel centre
 /// happens to fall on it or not. The choice depends on geometry alone, never on the pixels
 /// caught, so neither branch is biased by it.
@@ -932,34 +936,37 @@ fn transfer(
     if params.transfer == Transfer::Hemicube || !e.flat || !patch.flat {
         return classical;
     }
-    // Of several points, each one's visible fraction of the receiver, weighted by its
-    // closed form: culling skips a receiver wholly hidden from a point, covered pixels and
-    // all, so the points' covered sums together would leave those points out and overstate
-    // the fraction (a sky panel's points under a shaft's wall: 2.3% more power received than
-    // shot).
-    let several = slot.points.len() > 1 && p.mesh.is_single(j);
+    // A cluster's covered pixels are not all counted: culling skips the hidden faces of a
+    // partly visible cluster whole, so only its closed form measures all of it.
+    let single = p.mesh.is_single(j);
+    // Each point's visible fraction of the receiver, weighted by its closed form. Culling
+    // skips a receiver wholly hidden from a point, covered pixels and all, so the points'
+    // sums of covered pixels would leave those points out and overstate the fraction (a sky
+    // panel's points under a shaft's wall: 2.3% more power received than shot). One point's
+    // fraction is the row's own.
+    let points = slot.points.len();
+    let fraction = |i: usize| match points {
+        1 if seen.covered > 0.0 => seen.visible / seen.covered,
+        1 => 0.0,
+        _ => slot.shown.fraction(i, j as u32),
+    };
     let (mut closed_form, mut shown) = (0.0, 0.0);
     for (i, &(x, n)) in slot.points.iter().enumerate() {
         let f = point_to_outline(x, n, p.mesh.outline(e.outline), &mut slot.scratch);
         closed_form += f;
-        if several && f > 0.0 {
-            shown += f * slot.shown.fraction(i, j as u32);
+        if single && f > 0.0 {
+            shown += f * fraction(i);
         }
     }
     if closed_form <= 0.0 {
         return classical;
     }
+    let mean = closed_form / points as f64;
     let largest_pixel = 4.0 / (std::f64::consts::PI * (resolution * resolution) as f64);
-    // A cluster's covered pixels are not all counted: culling skips the hidden faces of a
-    // partly visible cluster whole, so only its closed form measures all of it.
-    let resolved = closed_form >= RESOLVED_PIXELS * largest_pixel * slot.points.len() as f64
-        && p.mesh.is_single(j);
-    let visible = if resolved && several {
+    let visible = if single && mean >= RESOLVED_PIXELS * largest_pixel {
         shown / closed_form
-    } else if resolved && seen.covered > 0.0 {
-        seen.visible / seen.covered
     } else {
-        seen.visible / (closed_form / slot.points.len() as f64)
+        seen.visible / mean
     };
     incident(p.mesh, patch, slot, j, visible)
 }

@@ -36,13 +36,22 @@ impl Workspaces {
 
     /// Runs `f` with a workspace and an empty accumulator (which `f` must leave empty).
     pub fn with<R>(&self, f: impl FnOnce(&mut dyn Visibility, &mut Accum) -> R) -> R {
-        self.with_stage(|ws, acc, _| f(ws, acc))
+        self.run(false, |ws, acc, _| f(ws, acc))
     }
 
     /// [`Workspaces::with`], with a second empty accumulator of the same receivers, in which
     /// a hemicube can be drawn and judged before it is added to the row.
     pub fn with_stage<R>(
         &self,
+        f: impl FnOnce(&mut dyn Visibility, &mut Accum, &mut Accum) -> R,
+    ) -> R {
+        self.run(true, f)
+    }
+
+    /// A pooled slot for `f`, its stage sized to the receivers if `staged`.
+    fn run<R>(
+        &self,
+        staged: bool,
         f: impl FnOnce(&mut dyn Visibility, &mut Accum, &mut Accum) -> R,
     ) -> R {
         let taken = self.free.lock().ok().and_then(|mut p| p.pop());
@@ -54,7 +63,9 @@ impl Workspaces {
                 Accum::default(),
             )
         });
-        stage.fit(self.receivers);
+        if staged {
+            stage.fit(self.receivers);
+        }
         let r = f(ws.as_mut(), &mut acc, &mut stage);
         if let Ok(mut p) = self.free.lock() {
             p.push((ws, acc, stage));
