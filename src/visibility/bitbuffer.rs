@@ -11,7 +11,7 @@
 use std::ops::ControlFlow;
 use std::sync::Arc;
 
-use super::coverage::{between_centres, box_hidden, row_full, Coarse};
+use super::coverage::{between_centres, box_hidden, centre_pixel, row_full, Coarse};
 use super::scene::below;
 use super::{Accum, VisScene, Visibility, ABSORBED};
 use crate::bsp::{Group, Node, Order};
@@ -189,6 +189,11 @@ impl Visibility for BitBuffer {
                 return false;
             }
             let (faces, coarse) = (faces.borrow(), coarse.borrow());
+            if let Some((face, col, row)) = centre_pixel(frame, bounds, n) {
+                if faces[face.index()][row * wpr + col / 64] & (1 << (col % 64)) == 0 {
+                    return false;
+                }
+            }
             box_hidden(frame, bounds, n, |face, r| {
                 let words = &faces[face.index()];
                 coarse.full(face, words, wpr, r.rect)

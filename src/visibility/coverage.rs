@@ -226,6 +226,30 @@ pub fn box_hidden(
         })
 }
 
+/// The pixel (face, column, row) the centre of a box projects into, if it lies above the
+/// frame's plane. Every pixel a box's footprint holds on any face is read by [`box_hidden`]
+/// before it can say hidden (the footprint's rectangle and each row's hull extent are widened
+/// by a pixel beyond the projected corners, and the centre projects inside their hull), so a
+/// free pixel here means the box is not hidden: a test of one bit that answers most tests (a
+/// subtree is tested where it is likely to be seen, and most are) before the corners are
+/// projected.
+pub fn centre_pixel(frame: &Frame, bounds: &Aabb, n: usize) -> Option<(Face, usize, usize)> {
+    let c = frame.to_local((bounds.min + bounds.max) / 2.0);
+    if c.z.partial_cmp(&0.0) != Some(std::cmp::Ordering::Greater) {
+        return None;
+    }
+    let face = face_of(c);
+    let v = face.view(c);
+    if v.z.partial_cmp(&0.0) != Some(std::cmp::Ordering::Greater) {
+        return None;
+    }
+    let half = n as f64 / 2.0;
+    let b_shift = if face.is_top() { 1.0 } else { 0.0 };
+    let col = ((v.x / v.z + 1.0) * half).clamp(0.0, n as f64 - 1.0);
+    let row = ((v.y / v.z + b_shift) * half).clamp(0.0, face.rows(n) as f64 - 1.0);
+    Some((face, col as usize, row as usize))
+}
+
 /// Margin, in pixels, by which a box's projection must miss every pixel centre before
 /// [`between_centres`] says so: its corners and the polygons inside it are projected by the
 /// same arithmetic, so they differ by rounding (~1e-13 pixel at N = 4096), far below this.
