@@ -89,6 +89,9 @@ impl Projector {
         if self.local.iter().all(|p| p.z <= 0.0) {
             return None;
         }
+        if self.misses_centres() {
+            return None;
+        }
         let n = frame.dir_to_local(normal);
         let offset = n.dot(self.local[0]);
         let reach = self
@@ -114,6 +117,34 @@ impl Projector {
         } else {
             Side::Back
         })
+    }
+
+    /// Whether the polygon just transformed (`local`) lies above the base plane inside one
+    /// face's cone with a screen box that holds no pixel centre: then [`spans`](Self::spans)
+    /// would emit nothing (clipping at the base plane keeps such a polygon's corners as they
+    /// are, and [`screen_spans`](Self::screen_spans) takes the same screen points through
+    /// [`screen_point`]), and the rest of the set-up is skipped. Most polygons of a finely
+    /// tessellated object seen from afar end here.
+    fn misses_centres(&self) -> bool {
+        let Some(&p0) = self.local.first() else {
+            return false;
+        };
+        if self.local.iter().any(|p| p.z <= 0.0) {
+            return false;
+        }
+        let face = face_of(p0);
+        if self.local[1..].iter().any(|&p| face_of(p) != face) {
+            return false;
+        }
+        let (mut lo, mut hi) = (DVec2::splat(f64::INFINITY), DVec2::splat(f64::NEG_INFINITY));
+        for &p in &self.local {
+            let Some(s) = screen_point(face, face.view(p), self.n) else {
+                return false;
+            };
+            lo = lo.min(s);
+            hi = hi.max(s);
+        }
+        !holds_centre(lo.x, hi.x) || !holds_centre(lo.y, hi.y)
     }
 
     /// Calls `emit` with every span the prepared polygon covers, face by face.
@@ -175,18 +206,13 @@ impl Projector {
         if self.a.len() < 3 {
             return;
         }
-        let half = n as f64 / 2.0;
-        let b_shift = if face.is_top() { 1.0 } else { 0.0 };
         let rows = face.rows(n);
         self.screen.clear();
-        for v in &self.a {
-            let inv = 1.0 / v.z;
-            if !inv.is_finite() || inv <= 0.0 {
+        for &v in &self.a {
+            let Some(s) = screen_point(face, v, n) else {
                 return;
-            }
-            let col = ((v.x * inv + 1.0) * half).clamp(0.0, n as f64);
-            let row = ((v.y * inv + b_shift) * half).clamp(0.0, rows as f64);
-            self.screen.push(DVec2::new(col, row));
+            };
+            self.screen.push(s);
         }
         // A polygon whose box holds no pixel centre covers nothing (most small polygons,
         // seen from afar): done before the scan conversion's edge set-up.
@@ -201,6 +227,21 @@ impl Projector {
             emit(&Span { face, row, c0, c1 })
         });
     }
+}
+
+/// A point in `face`'s view (`v.z` its depth) in pixel coordinates, clamped to the face; `None`
+/// at or behind the eye plane (or not finite).
+#[inline]
+fn screen_point(face: Face, v: DVec3, n: usize) -> Option<DVec2> {
+    let inv = 1.0 / v.z;
+    if !inv.is_finite() || inv <= 0.0 {
+        return None;
+    }
+    let half = n as f64 / 2.0;
+    let b_shift = if face.is_top() { 1.0 } else { 0.0 };
+    let col = ((v.x * inv + 1.0) * half).clamp(0.0, n as f64);
+    let row = ((v.y * inv + b_shift) * half).clamp(0.0, face.rows(n) as f64);
+    Some(DVec2::new(col, row))
 }
 
 /// Whether `[lo, hi]` (pixel coordinates ≥ 0) holds a pixel centre `c + ½`: whether the last
