@@ -72,13 +72,56 @@ pub(super) fn boundary(
             }
         }
         if walk.len() >= 3 {
-            push_loop(walk.iter().map(|&v| positions[v as usize]), loops, points);
+            let corners: Vec<DVec3> = walk.iter().map(|&v| positions[v as usize]).collect();
+            push_loop(straightened(&corners).into_iter(), loops, points);
         }
     }
     Span {
         first,
         count: loops.len() as u32 - first,
     }
+}
+
+/// A loop corner whose edges run on in the same direction to within this sine is not a
+/// corner: the loop goes straight through it. The contour integral of a straight edge is the
+/// sum of its pieces' (one plane through the eye holds them all, and their angles add), so
+/// dropping the corner changes a closed form by rounding only; at a sine of 1e-12 the bend
+/// it removes moves the integral by ~1e-12 of the edge's part, far below every tolerance,
+/// and far above the rounding of the cross product of two edges (~1e-16 of their lengths).
+/// A cluster of small faces has long straight runs of boundary (a floor tiled in squares,
+/// a column's facet strips): a quarter of the dense level's outline corners.
+const STRAIGHT_SINE: f64 = 1e-12;
+
+/// `corners` without the ones the loop passes straight through (see [`STRAIGHT_SINE`]); as
+/// they are where every corner bends (or fewer than 4).
+fn straightened(corners: &[DVec3]) -> Vec<DVec3> {
+    let k = corners.len();
+    let straight = |a: DVec3, b: DVec3, c: DVec3| {
+        let (u, v) = (b - a, c - b);
+        u.dot(v) > 0.0 && u.cross(v).length() <= STRAIGHT_SINE * u.length() * v.length()
+    };
+    // Start at a true corner, so that each corner is judged against the corners kept
+    // before it and the next one (a run of straight corners goes on from the last bend).
+    let Some(start) = (0..k).find(|&i| {
+        !straight(corners[(i + k - 1) % k], corners[i], corners[(i + 1) % k])
+    }) else {
+        return corners.to_vec();
+    };
+    if k < 4 {
+        return corners.to_vec();
+    }
+    let mut kept = vec![corners[start]];
+    for step in 1..k {
+        let (at, next) = (corners[(start + step) % k], corners[(start + step + 1) % k]);
+        let last = *kept.last().expect("the start is kept");
+        if !straight(last, at, next) {
+            kept.push(at);
+        }
+    }
+    if kept.len() < 3 {
+        return corners.to_vec();
+    }
+    kept
 }
 
 fn push_loop(corners: impl Iterator<Item = DVec3>, loops: &mut Vec<Span>, points: &mut Vec<DVec3>) {
@@ -132,8 +175,40 @@ mod tests {
         let span = boundary(&faces, &positions, &mut loops, &mut points);
         assert_eq!(span.count, 1);
         let l = &points[loops[0].range()];
-        assert_eq!(l.len(), 12, "the boundary of a 3 × 3 grid has 12 edges");
+        assert_eq!(l.len(), 4, "a 3 × 3 grid's 12 boundary edges make 4 straight sides");
         assert!((signed_area(l) - 9.0).abs() < 1e-12);
+    }
+
+    #[test]
+    fn straight_runs_lose_their_corners_and_bends_keep_theirs() {
+        // An L of three squares: 8 boundary edges, 6 corners where it bends.
+        let (positions, faces) = grid(2, &[(1, 1)]);
+        let (mut loops, mut points) = (Vec::new(), Vec::new());
+        boundary(&faces, &positions, &mut loops, &mut points);
+        let l = &points[loops[0].range()];
+        assert_eq!(l.len(), 6, "{l:?}");
+        assert!((signed_area(l) - 3.0).abs() < 1e-12);
+        // A bend far below a degree is kept; a straight loop of collinear points is left as
+        // it is (it has no corner to start from).
+        let bent = [
+            DVec3::ZERO,
+            DVec3::new(1.0, 1e-6, 0.0),
+            DVec3::new(2.0, 0.0, 0.0),
+            DVec3::new(1.0, 1.0, 0.0),
+        ];
+        assert_eq!(straightened(&bent).len(), 4);
+        let line = [DVec3::ZERO, DVec3::X, DVec3::X * 2.0, DVec3::X * 3.0];
+        assert_eq!(straightened(&line).len(), 4);
+        // And the factor to the region is the same through either outline.
+        let x = DVec3::new(0.7, 0.4, 1.3);
+        let full: Vec<DVec3> = [(0, 0), (1, 0), (2, 0), (2, 1), (1, 1), (1, 2), (0, 2), (0, 1)]
+            .map(|(a, b)| DVec3::new(a as f64, b as f64, 0.0))
+            .to_vec();
+        let f = |poly: &[DVec3]| {
+            crate::geometry::point_to_outline(x, -DVec3::Z, [poly].into_iter(), &mut Vec::new())
+        };
+        let (a, b) = (f(&full), f(&straightened(&full)));
+        assert!(straightened(&full).len() == 6 && (a - b).abs() <= 1e-15 * a.abs(), "{a} {b}");
     }
 
     #[test]
