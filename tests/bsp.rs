@@ -234,17 +234,20 @@ proptest! {
 #[test]
 fn a_cancelled_build_stops_at_once() {
     use hemibake::bsp::build_cancellable;
-    use std::cell::Cell;
+    use std::sync::atomic::{AtomicUsize, Ordering};
     // The hall's columns and statue make thousands of nodes.
     let polys = polygons(&scenes::hall(2), 2.0);
     let full = build(&polys, SplitHeuristic::default());
-    let asked = Cell::new(0);
-    let cancelled = || {
-        asked.set(asked.get() + 1);
-        asked.get() > 1
-    };
+    let asked = AtomicUsize::new(0);
+    let cancelled = || asked.fetch_add(1, Ordering::Relaxed) >= 1;
     assert!(build_cancellable(&polys, SplitHeuristic::default(), 0.0, &cancelled).is_none());
-    // Asked once at the root, then every 256 nodes: the second look stops it.
-    assert_eq!(asked.get(), 2);
+    // Asked once at the root, then every 256 nodes (and at the root of each subtree built
+    // side by side, which stops as soon as any of them is told): the second look stops it,
+    // and the threads' first looks are all that can come after.
+    let asked = asked.load(Ordering::Relaxed);
+    assert!(
+        (2..=2 + rayon::current_num_threads()).contains(&asked),
+        "asked {asked} times"
+    );
     assert!(full.nodes.len() > 512, "{} nodes", full.nodes.len());
 }

@@ -108,7 +108,19 @@ pub fn build_cancellable(
     polygons: &[(Vec<DVec3>, DVec3)],
     heuristic: SplitHeuristic,
     noise: f64,
-    cancelled: &dyn Fn() -> bool,
+    cancelled: &(dyn Fn() -> bool + Sync),
+) -> Option<Bsp> {
+    build_in_parts(polygons, heuristic, noise, cancelled, true)
+}
+
+/// [`build_cancellable`], with its subtrees built side by side where it is large enough
+/// (`apart`) or the whole tree one node at a time.
+fn build_in_parts(
+    polygons: &[(Vec<DVec3>, DVec3)],
+    heuristic: SplitHeuristic,
+    noise: f64,
+    cancelled: &(dyn Fn() -> bool + Sync),
+    apart: bool,
 ) -> Option<Bsp> {
     let extent: Aabb = polygons.iter().flat_map(|p| p.0.iter().copied()).collect();
     let epsilon = (EPSILON_REL * extent.diagonal())
@@ -134,102 +146,253 @@ pub fn build_cancellable(
         epsilon,
         ..Default::default()
     };
-    let mut work = vec![Work {
+    let all = Work {
         fragments: (0..temp.len() as u32).collect(),
         parent: None,
         depth: 1,
-    }];
-    let (mut front_pts, mut back_pts) = (Vec::new(), Vec::new());
-    while let Some(w) = work.pop() {
-        if w.fragments.is_empty() {
-            continue;
-        }
-        if bsp.nodes.len().is_multiple_of(NODES_PER_CANCEL_CHECK) && cancelled() {
-            return None;
-        }
-        let large = w.fragments.len() > heuristic.leaf();
-        let h = heuristic.polygon_planes();
-        let polygon = choose(&w.fragments, &temp, &points, &planes, epsilon, h, large);
-        let median = large
-            .then(|| median_plane(&w.fragments, &temp, &points, epsilon, polygon.0))
-            .flatten();
-        // An axis-aligned plane belongs to no polygon: no fragment is kept by its source.
-        let (plane, splitter) = match median {
-            Some(plane) => (plane, u32::MAX),
-            None => {
-                let splitter = temp[polygon.1 as usize].source;
-                (planes[splitter as usize], splitter)
-            }
-        };
-        let (mut here, mut front, mut back) = (Vec::new(), Vec::new(), Vec::new());
-        for &f in &w.fragments {
-            let frag = temp[f as usize];
-            // Pieces of the splitter's own polygon lie in its plane by definition, whatever
-            // rounding says: so every node keeps at least one fragment and the build ends.
-            if frag.source == splitter {
-                here.push(f);
-                continue;
-            }
-            let pts = &points[frag.first as usize..(frag.first + frag.count) as usize];
-            match classify(pts, &plane, epsilon) {
-                Class::Coplanar => here.push(f),
-                Class::Front => front.push(f),
-                Class::Back => back.push(f),
-                Class::Spanning => {
-                    front_pts.clear();
-                    back_pts.clear();
-                    split(pts, &plane, epsilon, &mut front_pts, &mut back_pts);
-                    for (pts, list) in [(&front_pts, &mut front), (&back_pts, &mut back)] {
-                        if pts.len() >= 3 {
-                            list.push(temp.len() as u32);
-                            temp.push(Fragment {
-                                first: points.len() as u32,
-                                count: pts.len() as u32,
-                                source: frag.source,
-                            });
-                            points.extend_from_slice(pts);
-                        }
-                    }
-                }
-            }
-        }
-        let index = bsp.nodes.len() as u32;
-        bsp.nodes.push(Node {
-            plane,
-            first_fragment: bsp.fragments.len() as u32,
-            fragment_count: here.len() as u32,
-            front: NONE,
-            back: NONE,
-            bounds: Aabb::EMPTY,
-            contained: false,
-            subtree_fragments: 0,
-            tested: false,
-            first_group: 0,
-            group_count: 0,
-        });
-        bsp.fragments.extend(here.iter().map(|&f| temp[f as usize]));
-        match w.parent {
-            None => bsp.root = index,
-            Some((p, true)) => bsp.nodes[p as usize].front = index,
-            Some((p, false)) => bsp.nodes[p as usize].back = index,
-        }
-        bsp.depth = bsp.depth.max(w.depth);
-        work.push(Work {
-            fragments: back,
-            parent: Some((index, false)),
-            depth: w.depth + 1,
-        });
-        work.push(Work {
-            fragments: front,
-            parent: Some((index, true)),
-            depth: w.depth + 1,
-        });
+    };
+    let mut parts = Grow {
+        temp,
+        points,
+        planes: &planes,
+        epsilon,
+        heuristic,
+        cancelled,
+    };
+    // The top of the tree, one node at a time; the subtrees below it are independent, built
+    // side by side and spliced in (see [`PARALLEL_BELOW`]).
+    let total = all.fragments.len();
+    let defer = if apart && total >= 2 * PARALLEL_BELOW {
+        (total / SUBTREES_PER_THREAD / rayon::current_num_threads().max(1)).max(PARALLEL_BELOW)
+    } else {
+        0
+    };
+    let mut deferred = Vec::new();
+    parts.grow(&mut bsp, vec![all], defer, &mut deferred)?;
+    let built: Option<Vec<(Work, Bsp, Vec<DVec3>)>> = {
+        use rayon::prelude::*;
+        let parts = &parts;
+        deferred
+            .into_par_iter()
+            .map(|w| {
+                let (sub, sub_points) = parts.subtree(&w)?;
+                Some((w, sub, sub_points))
+            })
+            .collect()
+    };
+    let Grow {
+        mut points,
+        planes: _,
+        ..
+    } = parts;
+    for (w, sub, sub_points) in built? {
+        splice(&mut bsp, &mut points, &w, sub, sub_points);
     }
     bsp.points = points;
     compute_bounds(&mut bsp);
     bsp.group_fragments();
     bsp.mark_contained(&|_| false);
     Some(bsp)
+}
+
+/// Everything a build reads and grows: the fragments (`temp`, the input polygons first, then
+/// the pieces splits make) and their points.
+struct Grow<'a> {
+    temp: Vec<Fragment>,
+    points: Vec<DVec3>,
+    planes: &'a [Plane],
+    epsilon: f64,
+    heuristic: SplitHeuristic,
+    cancelled: &'a (dyn Fn() -> bool + Sync),
+}
+
+/// A tree of more than twice this many fragments builds its subtrees of at most
+/// `max(this, fragments / (SUBTREES_PER_THREAD × threads))` fragments side by side, each on
+/// its own copy of its fragments, and splices them in: the same tree as one node at a time
+/// (a node's plane depends only on its own fragments, in their order), at a fraction of the
+/// wall time (most of a dense level's build is below the leaf size, in the chains of curved
+/// meshes, far from the root). Small enough to leave the top levels little to do alone,
+/// large enough that the copies stay a small part of the work.
+const PARALLEL_BELOW: usize = 4096;
+
+/// Subtrees per thread, so that unequal subtrees still share the threads evenly.
+const SUBTREES_PER_THREAD: usize = 8;
+
+impl Grow<'_> {
+    /// Builds the subtrees of `work` into `bsp`, one node at a time; items of at most `defer`
+    /// fragments (when `defer > 0`) are left in `deferred` instead. `None` when cancelled.
+    fn grow(
+        &mut self,
+        bsp: &mut Bsp,
+        mut work: Vec<Work>,
+        defer: usize,
+        deferred: &mut Vec<Work>,
+    ) -> Option<()> {
+        let epsilon = self.epsilon;
+        let (temp, points) = (&mut self.temp, &mut self.points);
+        let (mut front_pts, mut back_pts) = (Vec::new(), Vec::new());
+        while let Some(w) = work.pop() {
+            if w.fragments.is_empty() {
+                continue;
+            }
+            if w.fragments.len() <= defer {
+                deferred.push(w);
+                continue;
+            }
+            if bsp.nodes.len().is_multiple_of(NODES_PER_CANCEL_CHECK) && (self.cancelled)() {
+                return None;
+            }
+            let large = w.fragments.len() > self.heuristic.leaf();
+            let h = self.heuristic.polygon_planes();
+            let polygon = choose(&w.fragments, temp, points, self.planes, epsilon, h, large);
+            let median = large
+                .then(|| median_plane(&w.fragments, temp, points, epsilon, polygon.0))
+                .flatten();
+            // An axis-aligned plane belongs to no polygon: no fragment is kept by its source.
+            let (plane, splitter) = match median {
+                Some(plane) => (plane, u32::MAX),
+                None => {
+                    let splitter = temp[polygon.1 as usize].source;
+                    (self.planes[splitter as usize], splitter)
+                }
+            };
+            let (mut here, mut front, mut back) = (Vec::new(), Vec::new(), Vec::new());
+            for &f in &w.fragments {
+                let frag = temp[f as usize];
+                // Pieces of the splitter's own polygon lie in its plane by definition, whatever
+                // rounding says: so every node keeps at least one fragment and the build ends.
+                if frag.source == splitter {
+                    here.push(f);
+                    continue;
+                }
+                let pts = &points[frag.first as usize..(frag.first + frag.count) as usize];
+                match classify(pts, &plane, epsilon) {
+                    Class::Coplanar => here.push(f),
+                    Class::Front => front.push(f),
+                    Class::Back => back.push(f),
+                    Class::Spanning => {
+                        front_pts.clear();
+                        back_pts.clear();
+                        split(pts, &plane, epsilon, &mut front_pts, &mut back_pts);
+                        for (pts, list) in [(&front_pts, &mut front), (&back_pts, &mut back)] {
+                            if pts.len() >= 3 {
+                                list.push(temp.len() as u32);
+                                temp.push(Fragment {
+                                    first: points.len() as u32,
+                                    count: pts.len() as u32,
+                                    source: frag.source,
+                                });
+                                points.extend_from_slice(pts);
+                            }
+                        }
+                    }
+                }
+            }
+            let index = bsp.nodes.len() as u32;
+            bsp.nodes.push(Node {
+                plane,
+                first_fragment: bsp.fragments.len() as u32,
+                fragment_count: here.len() as u32,
+                front: NONE,
+                back: NONE,
+                bounds: Aabb::EMPTY,
+                contained: false,
+                subtree_fragments: 0,
+                tested: false,
+                first_group: 0,
+                group_count: 0,
+            });
+            bsp.fragments.extend(here.iter().map(|&f| temp[f as usize]));
+            match w.parent {
+                None => bsp.root = index,
+                Some((p, true)) => bsp.nodes[p as usize].front = index,
+                Some((p, false)) => bsp.nodes[p as usize].back = index,
+            }
+            bsp.depth = bsp.depth.max(w.depth);
+            work.push(Work {
+                fragments: back,
+                parent: Some((index, false)),
+                depth: w.depth + 1,
+            });
+            work.push(Work {
+                fragments: front,
+                parent: Some((index, true)),
+                depth: w.depth + 1,
+            });
+        }
+        Some(())
+    }
+
+    /// The subtree of `w` built alone, on a copy of its fragments (renumbered in their
+    /// order): the tree with its points, as [`splice`] takes it.
+    fn subtree(&self, w: &Work) -> Option<(Bsp, Vec<DVec3>)> {
+        let mut temp = Vec::with_capacity(w.fragments.len());
+        let mut points = Vec::new();
+        for &f in &w.fragments {
+            let frag = self.temp[f as usize];
+            temp.push(Fragment {
+                first: points.len() as u32,
+                ..frag
+            });
+            points.extend_from_slice(
+                &self.points[frag.first as usize..(frag.first + frag.count) as usize],
+            );
+        }
+        let mut local = Grow {
+            temp,
+            points,
+            planes: self.planes,
+            epsilon: self.epsilon,
+            heuristic: self.heuristic,
+            cancelled: self.cancelled,
+        };
+        let mut sub = Bsp {
+            root: NONE,
+            epsilon: self.epsilon,
+            ..Default::default()
+        };
+        let all = Work {
+            fragments: (0..w.fragments.len() as u32).collect(),
+            parent: None,
+            depth: 1,
+        };
+        local.grow(&mut sub, vec![all], 0, &mut Vec::new())?;
+        Some((sub, local.points))
+    }
+}
+
+/// Appends `sub` (built by [`Grow::subtree`] for `w`, with its own points) to `bsp`: its
+/// nodes after the tree's (children still after their parents), its fragments' points after
+/// `points`, its root as the child `w` was to be.
+fn splice(bsp: &mut Bsp, points: &mut Vec<DVec3>, w: &Work, sub: Bsp, sub_points: Vec<DVec3>) {
+    if sub.root == NONE {
+        return;
+    }
+    let (nodes, fragments, at) = (
+        bsp.nodes.len() as u32,
+        bsp.fragments.len() as u32,
+        points.len() as u32,
+    );
+    let shift = |i: u32| if i == NONE { NONE } else { i + nodes };
+    bsp.nodes.extend(sub.nodes.into_iter().map(|n| Node {
+        first_fragment: n.first_fragment + fragments,
+        front: shift(n.front),
+        back: shift(n.back),
+        ..n
+    }));
+    bsp.fragments
+        .extend(sub.fragments.into_iter().map(|f| Fragment {
+            first: f.first + at,
+            ..f
+        }));
+    points.extend(sub_points);
+    let root = sub.root + nodes;
+    match w.parent {
+        None => bsp.root = root,
+        Some((p, true)) => bsp.nodes[p as usize].front = root,
+        Some((p, false)) => bsp.nodes[p as usize].back = root,
+    }
+    bsp.depth = bsp.depth.max(w.depth - 1 + sub.depth);
 }
 
 /// Axis-aligned planes at the quartiles of the fragments' centroids along each axis: the one
@@ -431,5 +594,68 @@ fn compute_bounds(bsp: &mut Bsp) {
                 anchor[child as usize] = anchor[i];
             }
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The subtrees built side by side make the tree of one node at a time, node for node:
+    /// the same planes, bounds, flags and fragments (their corners bit for bit).
+    #[test]
+    fn subtrees_built_side_by_side_make_the_same_tree() {
+        let spec = crate::scenes::hall(4);
+        let scene = crate::scene::import(&spec.to_glb(), &Default::default()).unwrap();
+        let params = crate::mesh::MeshParams::resolve(Some(1.0), Some(0.0), 1.0).unwrap();
+        let mesh = crate::mesh::subdivide(&scene, &params).unwrap();
+        let b = scene.bounds();
+        let centre = (b.min + b.max) / 2.0;
+        let polys: Vec<(Vec<DVec3>, DVec3)> = (0..mesh.faces.len())
+            .map(|f| {
+                let corners = mesh.face_corners(f).map(|p| p - centre).to_vec();
+                (corners, mesh.faces[f].normal)
+            })
+            .collect();
+        assert!(polys.len() > 2 * PARALLEL_BELOW, "{} polygons", polys.len());
+        let h = SplitHeuristic::default();
+        let apart = build_in_parts(&polys, h, 0.0, &|| false, true).unwrap();
+        let whole = build_in_parts(&polys, h, 0.0, &|| false, false).unwrap();
+        assert_eq!(apart.depth, whole.depth);
+        assert_eq!(apart.nodes.len(), whole.nodes.len());
+        assert_eq!(apart.fragments.len(), whole.fragments.len());
+        let frags = |t: &Bsp, n: &Node| {
+            (n.first_fragment..n.first_fragment + n.fragment_count)
+                .map(|i| {
+                    let f = t.fragments[i as usize];
+                    (f.source, t.fragment_points(&f).to_vec())
+                })
+                .collect::<Vec<_>>()
+        };
+        let groups = |t: &Bsp, n: &Node| {
+            t.groups[n.first_group as usize..(n.first_group + n.group_count) as usize]
+                .iter()
+                .map(|g| (g.count, g.bounds, g.contained))
+                .collect::<Vec<_>>()
+        };
+        let mut stack = vec![(apart.root, whole.root)];
+        let mut visited = 0;
+        while let Some((a, b)) = stack.pop() {
+            assert_eq!(a == NONE, b == NONE);
+            if a == NONE {
+                continue;
+            }
+            visited += 1;
+            let (na, nb) = (&apart.nodes[a as usize], &whole.nodes[b as usize]);
+            assert_eq!(na.plane, nb.plane);
+            assert_eq!(na.bounds, nb.bounds);
+            assert_eq!(na.subtree_fragments, nb.subtree_fragments);
+            assert_eq!((na.tested, na.contained), (nb.tested, nb.contained));
+            assert_eq!(frags(&apart, na), frags(&whole, nb));
+            assert_eq!(groups(&apart, na), groups(&whole, nb));
+            stack.push((na.front, nb.front));
+            stack.push((na.back, nb.back));
+        }
+        assert_eq!(visited, whole.nodes.len());
     }
 }

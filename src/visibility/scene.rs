@@ -74,7 +74,7 @@ impl VisScene {
     pub fn cancellable(
         mesh: &Mesh,
         heuristic: SplitHeuristic,
-        cancelled: &dyn Fn() -> bool,
+        cancelled: &(dyn Fn() -> bool + Sync),
     ) -> Option<VisScene> {
         let mut v = VisScene::without_tree(mesh);
         v.bsp = v.tree(heuristic, cancelled)?;
@@ -100,7 +100,7 @@ impl VisScene {
         group: &[usize],
         groups: usize,
         heuristic: SplitHeuristic,
-        cancelled: &dyn Fn() -> bool,
+        cancelled: &(dyn Fn() -> bool + Sync),
     ) -> Option<VisScene> {
         let centre = centre_of(mesh);
         let (shell, shells) = super::closed::closed_shells(mesh, centre);
@@ -141,7 +141,11 @@ impl VisScene {
     }
 
     /// The BSP tree of the polygons.
-    fn tree(&self, heuristic: SplitHeuristic, cancelled: &dyn Fn() -> bool) -> Option<Bsp> {
+    fn tree(
+        &self,
+        heuristic: SplitHeuristic,
+        cancelled: &(dyn Fn() -> bool + Sync),
+    ) -> Option<Bsp> {
         let input: Vec<(Vec<DVec3>, DVec3)> = self
             .polygons
             .iter()
