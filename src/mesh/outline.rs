@@ -102,14 +102,14 @@ fn straightened(corners: &[DVec3]) -> Vec<DVec3> {
     };
     // Start at a true corner, so that each corner is judged against the corners kept
     // before it and the next one (a run of straight corners goes on from the last bend).
-    let Some(start) = (0..k).find(|&i| {
-        !straight(corners[(i + k - 1) % k], corners[i], corners[(i + 1) % k])
-    }) else {
-        return corners.to_vec();
-    };
     if k < 4 {
         return corners.to_vec();
     }
+    let Some(start) =
+        (0..k).find(|&i| !straight(corners[(i + k - 1) % k], corners[i], corners[(i + 1) % k]))
+    else {
+        return corners.to_vec();
+    };
     let mut kept = vec![corners[start]];
     for step in 1..k {
         let (at, next) = (corners[(start + step) % k], corners[(start + step + 1) % k]);
@@ -175,7 +175,11 @@ mod tests {
         let span = boundary(&faces, &positions, &mut loops, &mut points);
         assert_eq!(span.count, 1);
         let l = &points[loops[0].range()];
-        assert_eq!(l.len(), 4, "a 3 × 3 grid's 12 boundary edges make 4 straight sides");
+        assert_eq!(
+            l.len(),
+            4,
+            "a 3 × 3 grid's 12 boundary edges make 4 straight sides"
+        );
         assert!((signed_area(l) - 9.0).abs() < 1e-12);
     }
 
@@ -201,14 +205,26 @@ mod tests {
         assert_eq!(straightened(&line).len(), 4);
         // And the factor to the region is the same through either outline.
         let x = DVec3::new(0.7, 0.4, 1.3);
-        let full: Vec<DVec3> = [(0, 0), (1, 0), (2, 0), (2, 1), (1, 1), (1, 2), (0, 2), (0, 1)]
-            .map(|(a, b)| DVec3::new(a as f64, b as f64, 0.0))
-            .to_vec();
+        let full: Vec<DVec3> = [
+            (0, 0),
+            (1, 0),
+            (2, 0),
+            (2, 1),
+            (1, 1),
+            (1, 2),
+            (0, 2),
+            (0, 1),
+        ]
+        .map(|(a, b)| DVec3::new(a as f64, b as f64, 0.0))
+        .to_vec();
         let f = |poly: &[DVec3]| {
             crate::geometry::point_to_outline(x, -DVec3::Z, [poly].into_iter(), &mut Vec::new())
         };
         let (a, b) = (f(&full), f(&straightened(&full)));
-        assert!(straightened(&full).len() == 6 && (a - b).abs() <= 1e-15 * a.abs(), "{a} {b}");
+        assert!(
+            straightened(&full).len() == 6 && (a - b).abs() <= 1e-15 * a.abs(),
+            "{a} {b}"
+        );
     }
 
     #[test]
