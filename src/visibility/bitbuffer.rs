@@ -163,6 +163,12 @@ fn mark(row: &mut [u64], prefix: &Prefix<'_>, c0: usize, c1: usize) -> (f64, u32
     (sum, count)
 }
 
+/// Whether pixel (`col`, `row`) of a face's mask is occupied.
+#[inline]
+fn occupied(words: &[u64], wpr: usize, col: usize, row: usize) -> bool {
+    words[row * wpr + col / 64] & (1 << (col % 64)) != 0
+}
+
 impl Visibility for BitBuffer {
     fn form_factors(&mut self, scene: &VisScene, frame: &Frame, out: &mut Accum) {
         let Self {
@@ -190,14 +196,17 @@ impl Visibility for BitBuffer {
             }
             let (faces, coarse) = (faces.borrow(), coarse.borrow());
             if let Some((face, col, row)) = centre_pixel(frame, bounds, n) {
-                if faces[face.index()][row * wpr + col / 64] & (1 << (col % 64)) == 0 {
+                if !occupied(&faces[face.index()], wpr, col, row) {
                     return false;
                 }
             }
             box_hidden(frame, bounds, n, |face, r| {
                 let words = &faces[face.index()];
-                coarse.full(face, words, wpr, r.rect)
-                    || r.rows(|row, c0, c1| row_full(&words[row * wpr..(row + 1) * wpr], c0, c1))
+                r.corners_occupied(|col, row| occupied(words, wpr, col, row))
+                    && (coarse.full(face, words, wpr, r.rect)
+                        || r.rows(|row, c0, c1| {
+                            row_full(&words[row * wpr..(row + 1) * wpr], c0, c1)
+                        }))
             })
         };
         // The widest box that can fall between pixel centres: two of the largest pixels

@@ -124,9 +124,22 @@ pub struct Footprint {
     pub rect: Rect,
     corners: [(f64, f64); 8],
     n: usize,
+    /// The face's rows.
+    rows: usize,
 }
 
 impl Footprint {
+    /// Whether every projected corner that falls on the face is on a pixel `occupied` says
+    /// is. Such a pixel is in the rectangle and in its row's hull extent (the corner is in
+    /// the hull), so both tests of hidden read it: a free one answers before either (most
+    /// boxes whose centre is hidden and that are not, at a few bits instead of the hull).
+    pub fn corners_occupied(&self, mut occupied: impl FnMut(usize, usize) -> bool) -> bool {
+        self.corners.iter().all(|&(col, row)| {
+            !(col >= 0.0 && row >= 0.0 && col < self.n as f64 && row < self.rows as f64)
+                || occupied(col as usize, row as usize)
+        })
+    }
+
     /// Whether `full(row, c0, c1)` holds for every row of the rectangle, each row taken from
     /// the hull's extent over that row widened by a pixel each way (so any polygon inside the
     /// box, rounded as it is rasterized, covers no pixel outside it). Stops at the first row
@@ -377,6 +390,7 @@ fn face_footprint(face: Face, corners: &[DVec3; 8], n: usize) -> Result<Option<F
             rect: Rect { c0, c1, r0, r1 },
             corners: projected,
             n,
+            rows: face.rows(n),
         }))
     }
 }
