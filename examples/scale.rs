@@ -7,7 +7,11 @@
 //! heap's peak, and per-node mean radiosity of the flat surfaces (floor, walls, roof) against
 //! the densest run, and the growth exponent of the bake time from ~16k to ~260k triangles.
 //!
-//! `cargo run --release --example scale [-- --shots N --max-density D]`
+//! Each bake runs `--repeat R` times (default 3) and the quickest is reported (wall and CPU
+//! time of that run; the heap's peak of the first): this machine's run-to-run noise is ±20%,
+//! and the growth compares two runs of it.
+//!
+//! `cargo run --release --example scale [-- --shots N --max-density D --repeat R]`
 
 use std::time::Instant;
 
@@ -48,6 +52,7 @@ fn main() {
     ALLOC.install();
     let shots = arg("--shots", 0);
     let max_density = arg("--max-density", 16);
+    let repeat = arg("--repeat", 3).max(1);
     println!(
         "{:>9} {:>9} {:>9} {:>7} {:>6} {:>9} {:>7} {:>6} {:>9} {:>8} {:>8} {:>9} {:>8}",
         "triangles",
@@ -95,12 +100,21 @@ fn main() {
         }
         let culled = 1.0 - on.projected as f64 / off.projected.max(1) as f64;
         drop(vis);
-        let (cpu0, wall) = (cpu_seconds(), Instant::now());
-        let interval = Interval::begin();
-        let solved = solve(&scene, &params, &Control::default()).unwrap();
-        let wall_s = wall.elapsed().as_secs_f64();
-        let peak = interval.map_or(0, |i| i.end()) as f64 / (1 << 20) as f64;
-        let cpu = cpu_seconds() - cpu0;
+        let (mut best, mut peak) = (None::<(f64, f64, _)>, 0.0);
+        for run in 0..repeat {
+            let (cpu0, wall) = (cpu_seconds(), Instant::now());
+            let interval = Interval::begin();
+            let solved = solve(&scene, &params, &Control::default()).unwrap();
+            let wall_s = wall.elapsed().as_secs_f64();
+            if run == 0 {
+                peak = interval.map_or(0, |i| i.end()) as f64 / (1 << 20) as f64;
+            }
+            let cpu = cpu_seconds() - cpu0;
+            if best.as_ref().is_none_or(|b| wall_s < b.0) {
+                best = Some((wall_s, cpu, solved));
+            }
+        }
+        let (wall_s, cpu, solved) = best.expect("at least one run");
         let s = &solved.solution;
         println!(
             "{:>9} {:>9} {:>9} {:>7.2} {:>6} {:>9} {:>6.0}% {:>6} {:>9.1} {:>8.1} {:>8.1} {:>9.0} {:>8.2e}",
