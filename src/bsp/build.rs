@@ -180,11 +180,7 @@ fn build_in_parts(
             })
             .collect()
     };
-    let Grow {
-        mut points,
-        planes: _,
-        ..
-    } = parts;
+    let mut points = parts.points;
     for (w, sub, sub_points) in built? {
         splice(&mut bsp, &mut points, &w, sub, sub_points);
     }
