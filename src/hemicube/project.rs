@@ -84,12 +84,24 @@ impl Projector {
     }
 
     pub fn prepare(&mut self, frame: &Frame, poly: &[DVec3], normal: DVec3) -> Option<Side> {
+        self.prepare_with(frame, poly, normal, true)
+    }
+
+    /// [`prepare`](Self::prepare), with or without its early end for a polygon between pixel
+    /// centres (`early`), which must change no span.
+    fn prepare_with(
+        &mut self,
+        frame: &Frame,
+        poly: &[DVec3],
+        normal: DVec3,
+        early: bool,
+    ) -> Option<Side> {
         self.local.clear();
         self.local.extend(poly.iter().map(|&p| frame.to_local(p)));
         if self.local.iter().all(|p| p.z <= 0.0) {
             return None;
         }
-        if self.misses_centres() {
+        if early && self.misses_centres() {
             return None;
         }
         let n = frame.dir_to_local(normal);
@@ -275,6 +287,53 @@ pub fn face_of(p: DVec3) -> Face {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// The early end for polygons between pixel centres drops only polygons that cover
+    /// nothing: seeded small triangles all around the hemisphere (and some across face
+    /// edges and the base plane) give the same spans with it as without.
+    #[test]
+    fn polygons_ended_early_cover_no_pixel() {
+        let n = 32;
+        let frame = Frame::new(DVec3::new(0.2, -0.1, 0.3), DVec3::new(0.1, 0.3, 0.9), 0.3);
+        let mut state = 0x2545_f491_4f6c_dd1du64;
+        let mut next = || {
+            // xorshift64*: a fixed sequence, no dependency.
+            state ^= state >> 12;
+            state ^= state << 25;
+            state ^= state >> 27;
+            (state.wrapping_mul(0x2545_f491_4f6c_dd1d) >> 11) as f64 / (1u64 << 53) as f64
+        };
+        let (mut p, mut q) = (Projector::new(n), Projector::new(n));
+        let (mut ended, mut drawn) = (0, 0);
+        for k in 0..20_000 {
+            let dir = DVec3::new(next() - 0.5, next() - 0.5, next() - 0.3).normalize();
+            let size = if k % 2 == 0 { 0.002 } else { 0.5 } * (0.2 + next());
+            let at = frame.apex + dir * (1.0 + 3.0 * next());
+            let jitter = |r: f64, s: f64| DVec3::new(r - 0.5, s - 0.5, r * s - 0.25) * size;
+            let tri = [at, at + jitter(next(), next()), at + jitter(next(), next())];
+            let Some(normal) = (tri[1] - tri[0]).cross(tri[2] - tri[0]).try_normalize() else {
+                continue;
+            };
+            let collect = |pr: &mut Projector, early: bool| {
+                let side = pr.prepare_with(&frame, &tri, normal, early);
+                let mut spans = Vec::new();
+                if side.is_some() {
+                    pr.spans(|s| spans.push(*s));
+                }
+                (side, spans)
+            };
+            let (with, without) = (collect(&mut p, true), collect(&mut q, false));
+            assert_eq!(with.1, without.1, "triangle {k}: {tri:?}");
+            if with.0.is_none() && without.0.is_some() {
+                ended += 1;
+            }
+            drawn += usize::from(!with.1.is_empty());
+        }
+        assert!(
+            ended > 1000 && drawn > 1000,
+            "{ended} ended early, {drawn} drawn"
+        );
+    }
     use crate::hemicube::DeltaTable;
 
     /// Sum of delta form factors a polygon covers (no occlusion).
