@@ -295,13 +295,10 @@ mod tests {
     fn polygons_ended_early_cover_no_pixel() {
         let n = 32;
         let frame = Frame::new(DVec3::new(0.2, -0.1, 0.3), DVec3::new(0.1, 0.3, 0.9), 0.3);
-        let mut state = 0x2545_f491_4f6c_dd1du64;
+        let mut counter = 0u64;
         let mut next = || {
-            // xorshift64*: a fixed sequence, no dependency.
-            state ^= state >> 12;
-            state ^= state << 25;
-            state ^= state >> 27;
-            (state.wrapping_mul(0x2545_f491_4f6c_dd1d) >> 11) as f64 / (1u64 << 53) as f64
+            counter += 1;
+            (crate::solver::splitmix(counter) >> 11) as f64 / (1u64 << 53) as f64
         };
         let (mut p, mut q) = (Projector::new(n), Projector::new(n));
         let (mut ended, mut drawn) = (0, 0);

@@ -92,19 +92,19 @@ pub(super) fn boundary(
 /// a column's facet strips): a quarter of the dense level's outline corners.
 const STRAIGHT_SINE: f64 = 1e-12;
 
-/// `corners` without the ones the loop passes straight through (see [`STRAIGHT_SINE`]); as
-/// they are where every corner bends (or fewer than 4).
+/// `corners` without the ones the loop passes straight through (see [`STRAIGHT_SINE`]);
+/// unchanged when every corner bends, when there are fewer than 4, or when none bends.
 fn straightened(corners: &[DVec3]) -> Vec<DVec3> {
     let k = corners.len();
+    if k < 4 {
+        return corners.to_vec();
+    }
     let straight = |a: DVec3, b: DVec3, c: DVec3| {
         let (u, v) = (b - a, c - b);
         u.dot(v) > 0.0 && u.cross(v).length() <= STRAIGHT_SINE * u.length() * v.length()
     };
     // Start at a true corner, so that each corner is judged against the corners kept
     // before it and the next one (a run of straight corners goes on from the last bend).
-    if k < 4 {
-        return corners.to_vec();
-    }
     let Some(start) =
         (0..k).find(|&i| !straight(corners[(i + k - 1) % k], corners[i], corners[(i + 1) % k]))
     else {

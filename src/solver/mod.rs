@@ -10,6 +10,8 @@ mod gather;
 mod memory;
 mod problem;
 mod samples;
+#[cfg(test)]
+pub(crate) use samples::splitmix;
 mod shoot;
 mod solution;
 mod solve;

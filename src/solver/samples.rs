@@ -107,7 +107,7 @@ fn each_sample_point(t: &[DVec3; 3], n: usize, mut each: impl FnMut(DVec3)) {
 
 /// SplitMix64 (Steele, Lea and Flood 2014): a tiny, well-mixed hash of (seed, counter), so a
 /// shot's rotation depends only on the seed and the shot, not on threads or timing.
-fn splitmix(mut x: u64) -> u64 {
+pub(crate) fn splitmix(mut x: u64) -> u64 {
     x = x.wrapping_add(0x9E37_79B9_7F4A_7C15);
     x = (x ^ (x >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
     x = (x ^ (x >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);

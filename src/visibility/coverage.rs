@@ -239,6 +239,15 @@ pub fn box_hidden(
         })
 }
 
+/// A point in `face`'s view (depth `v.z > 0`) in the face's pixel coordinates (column, row),
+/// unclamped: the arithmetic every box test here shares.
+#[inline]
+fn face_coords(face: Face, v: DVec3, n: usize) -> (f64, f64) {
+    let half = n as f64 / 2.0;
+    let b_shift = if face.is_top() { 1.0 } else { 0.0 };
+    ((v.x / v.z + 1.0) * half, (v.y / v.z + b_shift) * half)
+}
+
 /// The pixel (face, column, row) the centre of a box projects into, if it lies above the
 /// frame's plane. Every pixel a box's footprint holds on any face is read by [`box_hidden`]
 /// before it can say hidden (the footprint's rectangle and each row's hull extent are widened
@@ -256,10 +265,9 @@ pub fn centre_pixel(frame: &Frame, bounds: &Aabb, n: usize) -> Option<(Face, usi
     if v.z.partial_cmp(&0.0) != Some(std::cmp::Ordering::Greater) {
         return None;
     }
-    let half = n as f64 / 2.0;
-    let b_shift = if face.is_top() { 1.0 } else { 0.0 };
-    let col = ((v.x / v.z + 1.0) * half).clamp(0.0, n as f64 - 1.0);
-    let row = ((v.y / v.z + b_shift) * half).clamp(0.0, face.rows(n) as f64 - 1.0);
+    let (col, row) = face_coords(face, v, n);
+    let col = col.clamp(0.0, n as f64 - 1.0);
+    let row = row.clamp(0.0, face.rows(n) as f64 - 1.0);
     Some((face, col as usize, row as usize))
 }
 
@@ -289,15 +297,12 @@ pub fn between_centres(frame: &Frame, bounds: &Aabb, n: usize, max_angle: f64) -
     if corners[1..].iter().any(|&p| face_of(p) != face) {
         return false;
     }
-    let half = n as f64 / 2.0;
-    let b_shift = if face.is_top() { 1.0 } else { 0.0 };
     let (mut lo, mut hi) = (
         (f64::INFINITY, f64::INFINITY),
         (-f64::INFINITY, -f64::INFINITY),
     );
     for p in corners {
-        let v = face.view(p);
-        let (col, row) = ((v.x / v.z + 1.0) * half, (v.y / v.z + b_shift) * half);
+        let (col, row) = face_coords(face, face.view(p), n);
         lo = (lo.0.min(col), lo.1.min(row));
         hi = (hi.0.max(col), hi.1.max(row));
     }
@@ -339,7 +344,6 @@ fn box_corners(frame: &Frame, bounds: &Aabb) -> [DVec3; 8] {
 /// while the box may reach the face). Rectangles are widened by a pixel on each side, so the
 /// rounding of any polygon's own projection stays inside.
 fn face_footprint(face: Face, corners: &[DVec3; 8], n: usize) -> Result<Option<Footprint>, ()> {
-    let half = n as f64 / 2.0;
     {
         let v = corners.map(|p| face.view(p));
         // The face's frustum: d ≥ 0, |a| ≤ d, and |b| ≤ d (top) or 0 ≤ b ≤ d (sides).
@@ -359,14 +363,12 @@ fn face_footprint(face: Face, corners: &[DVec3; 8], n: usize) -> Result<Option<F
         if v.iter().any(|p| p.z <= 0.0) {
             return Err(());
         }
-        let b_shift = if face.is_top() { 1.0 } else { 0.0 };
         let rows = face.rows(n) as f64;
         let (mut c_lo, mut c_hi, mut r_lo, mut r_hi) =
             (f64::INFINITY, -f64::INFINITY, f64::INFINITY, -f64::INFINITY);
         let mut projected = [(0.0, 0.0); 8];
-        for (k, p) in v.iter().enumerate() {
-            let col = (p.x / p.z + 1.0) * half;
-            let row = (p.y / p.z + b_shift) * half;
+        for (k, &p) in v.iter().enumerate() {
+            let (col, row) = face_coords(face, p, n);
             projected[k] = (col, row);
             c_lo = c_lo.min(col);
             c_hi = c_hi.max(col);
