@@ -28,17 +28,18 @@ impl Bsp {
         cull: impl FnMut(&Node) -> bool,
         visit: impl FnMut(&Fragment) -> ControlFlow<()>,
     ) {
-        self.traverse_groups(eye, order, stack, cull, |_| false, visit)
+        let mut cull = cull;
+        self.traverse_groups(eye, order, stack, |_, node| cull(node), |_| false, visit)
     }
 
     /// [`traverse`](Self::traverse) that also skips the groups of a node's own fragments
-    /// (`group.rs`) that `cull_group` rejects.
+    /// (`group.rs`) that `cull_group` rejects; `cull` is given each node's index with it.
     pub fn traverse_groups(
         &self,
         eye: DVec3,
         order: Order,
         stack: &mut Vec<(u32, bool)>,
-        mut cull: impl FnMut(&Node) -> bool,
+        mut cull: impl FnMut(u32, &Node) -> bool,
         mut cull_group: impl FnMut(&Group) -> bool,
         mut visit: impl FnMut(&Fragment) -> ControlFlow<()>,
     ) {
@@ -63,7 +64,7 @@ impl Bsp {
                 }
                 continue;
             }
-            if cull(node) {
+            if cull(index, node) {
                 continue;
             }
             let in_front = node.plane.distance(eye) >= 0.0;

@@ -217,8 +217,9 @@ impl Visibility for BitBuffer {
                 && fragments >= MIN_FRAGMENTS_TO_TEST
                 && between_centres(frame, bounds, n, max_angle)
         };
-        let cull = |node: &Node| {
+        let cull = |index: u32, node: &Node| {
             below(&node.bounds, frame.apex, frame.n)
+                || (*culling && scene.subtree_faces_away(index, &node.bounds, frame.apex))
                 || tiny(node.subtree_fragments, &node.bounds)
                 || (node.tested && hidden(node.contained, node.subtree_fragments, &node.bounds))
         };

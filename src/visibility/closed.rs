@@ -124,6 +124,126 @@ pub fn closed_shells(mesh: &Mesh, centre: DVec3) -> (Vec<u32>, Vec<Aabb>) {
     (shells, bounds)
 }
 
+/// The normals of a BSP subtree's fragments when they all lie on one closed shell: every
+/// one within the angle whose cosine and sine are `cos` and `sin` of `axis` (Shirman and
+/// Abi-Ezzi's normal cone). A subtree whose fragments all face away from an eye outside
+/// their shell's bounds is skipped whole, as each of its fragments would be on its own (the
+/// module documentation): on a dense statue seen from across a hall, its far half's
+/// subtrees, which the front half's pixels do not always hide whole, cost one test each
+/// instead of a traversal down to every back face.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Cone {
+    /// The shell, or [`NO_SHELL`]: some fragment is on none or on another, or the normals
+    /// spread over a quarter turn or more (no eye outside the bounds sees them all from behind).
+    pub shell: u32,
+    pub axis: DVec3,
+    pub cos: f64,
+    pub sin: f64,
+}
+
+/// Added to every cone's half-angle: `acos` near 1 turns the dot product's rounding (1e-16)
+/// into up to 1.5e-8 rad, and each level of the tree adds its children's; 1e-7 rad per level
+/// covers that over any depth the build makes (≤ 200 levels stay below 2e-5 rad) and skips
+/// nothing a wider cone would keep.
+const ANGLE_SLACK: f64 = 1e-7;
+
+impl Cone {
+    const NONE: Cone = Cone {
+        shell: NO_SHELL,
+        axis: DVec3::ZERO,
+        cos: -1.0,
+        sin: 0.0,
+    };
+
+    /// Whether every fragment under this cone, inside `bounds`, has `eye` strictly behind its
+    /// plane: for every point `p` of the bounds' sphere and normal `n` in the cone,
+    /// `n · (eye − p) < 0`. The directions from the sphere to the eye lie within `β`
+    /// (`sin β = r / |d|`, `d` from the sphere's centre to the eye) of `d`, so it holds when
+    /// the angle from the axis to `d` exceeds a quarter turn plus the cone's half-angle and
+    /// `β`: `axis · d < −sin(θ + β) |d|`, with a margin of 1e-9 |d| for the rounding of the
+    /// products.
+    pub fn faces_away(&self, bounds: &Aabb, eye: DVec3) -> bool {
+        let r2 = 0.25 * (bounds.max - bounds.min).length_squared();
+        let d = eye - 0.5 * (bounds.min + bounds.max);
+        let l2 = d.length_squared();
+        // The eye inside the sphere (or a NaN) decides nothing.
+        if self.shell == NO_SHELL || l2.partial_cmp(&r2) != Some(std::cmp::Ordering::Greater) {
+            return false;
+        }
+        let l = l2.sqrt();
+        let (sin_b, cos_b) = ((r2 / l2).sqrt(), (1.0 - r2 / l2).sqrt());
+        // θ + β must stay under a quarter turn.
+        if self.cos * cos_b - self.sin * sin_b <= 0.0 {
+            return false;
+        }
+        let sin_sum = self.sin * cos_b + self.cos * sin_b;
+        self.axis.dot(d) < -(sin_sum + 1e-9) * l
+    }
+}
+
+/// Each BSP node's [`Cone`] over its subtree's fragments, whose polygons have normal
+/// `normal(source)` and lie on shell `shell(source)`. Children come after their parents, so
+/// one pass in reverse builds every cone from its own fragments and its children's cones.
+pub fn subtree_cones(
+    bsp: &crate::bsp::Bsp,
+    shell: impl Fn(u32) -> u32,
+    normal: impl Fn(u32) -> DVec3,
+) -> Vec<Cone> {
+    let n = bsp.nodes.len();
+    let mut cones = vec![Cone::NONE; n];
+    // Per node: the sum of its subtree's normals and its cone's half-angle.
+    let mut sums = vec![DVec3::ZERO; n];
+    let mut angles = vec![0.0f64; n];
+    for i in (0..n).rev() {
+        let node = &bsp.nodes[i];
+        let own = &bsp.fragments
+            [node.first_fragment as usize..(node.first_fragment + node.fragment_count) as usize];
+        let children = [node.front, node.back]
+            .into_iter()
+            .filter(|&c| c != crate::bsp::NONE);
+        // The one shell of everything below, if there is one.
+        let mut common = None;
+        let mut one = true;
+        for s in own
+            .iter()
+            .map(|f| shell(f.source))
+            .chain(children.clone().map(|c| cones[c as usize].shell))
+        {
+            one &= s != NO_SHELL && common.is_none_or(|c| c == s);
+            common = Some(s);
+        }
+        let Some(s) = common.filter(|_| one) else {
+            continue;
+        };
+        let sum: DVec3 = own.iter().map(|f| normal(f.source)).sum::<DVec3>()
+            + children.clone().map(|c| sums[c as usize]).sum::<DVec3>();
+        let axis = sum.normalize_or_zero();
+        if axis == DVec3::ZERO {
+            continue;
+        }
+        let angle = own
+            .iter()
+            .map(|f| axis.dot(normal(f.source)).clamp(-1.0, 1.0).acos())
+            .chain(children.map(|c| {
+                axis.dot(cones[c as usize].axis).clamp(-1.0, 1.0).acos() + angles[c as usize]
+            }))
+            .fold(0.0, f64::max)
+            + ANGLE_SLACK;
+        if angle >= std::f64::consts::FRAC_PI_2 {
+            continue;
+        }
+        sums[i] = sum;
+        angles[i] = angle;
+        cones[i] = Cone {
+            shell: s,
+            axis,
+            cos: angle.cos(),
+            sin: angle.sin(),
+        };
+    }
+    cones
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -136,6 +256,57 @@ mod tests {
             &MeshParams::resolve(Some(size), Some(0.0), 1.0).unwrap(),
         )
         .unwrap()
+    }
+
+    #[test]
+    fn a_subtree_said_to_face_away_holds_only_back_faces() {
+        // The hall's statue (a 32 × 64 sphere, one closed shell) and its plinth (another).
+        let mut spec = crate::scenes::hall(4);
+        spec.surfaces
+            .retain(|s| s.name == "statue" || s.name.starts_with("plinth"));
+        spec.lights.clear();
+        let m = mesh(&spec, 0.2);
+        let v = super::super::VisScene::new(&m, Default::default());
+        assert_eq!(v.cones.len(), v.bsp.nodes.len());
+        let centre = DVec3::new(15.0, 2.0, 7.5) - v.centre;
+        let (mut skipped, mut seen) = (0usize, 0usize);
+        for k in 0..64 {
+            // Eyes around the statue, 1.5 to 4 radii from its centre, above and below.
+            let (a, b) = (k as f64 * 2.399, (k as f64 / 64.0 - 0.5) * 2.8);
+            let r = 1.5 + (k % 5) as f64 * 0.6;
+            let eye = centre + r * DVec3::new(b.cos() * a.cos(), b.sin(), b.cos() * a.sin());
+            let mut stack = vec![(v.bsp.root, false)];
+            while let Some((i, under)) = stack.pop() {
+                let node = &v.bsp.nodes[i as usize];
+                let away = under || v.subtree_faces_away(i, &node.bounds, eye);
+                let own = node.first_fragment as usize
+                    ..(node.first_fragment + node.fragment_count) as usize;
+                for f in &v.bsp.fragments[own] {
+                    seen += 1;
+                    if away {
+                        skipped += 1;
+                        let p = &v.polygons[f.source as usize];
+                        assert!(!v.shells[p.shell as usize].contains(eye));
+                        for q in v.bsp.fragment_points(f) {
+                            assert!(p.normal.dot(eye - *q) < 0.0, "eye {eye:?}: a front face");
+                        }
+                    }
+                }
+                for c in [node.front, node.back] {
+                    if c != crate::bsp::NONE {
+                        stack.push((c, away));
+                    }
+                }
+            }
+        }
+        // About half of a sphere faces away from any eye outside it; the cones find most of it.
+        let share = skipped as f64 / seen as f64;
+        assert!(share > 0.25, "{share}");
+        // From inside the shell's bounds nothing is skipped.
+        let inside = (0..v.bsp.nodes.len() as u32)
+            .filter(|&i| v.subtree_faces_away(i, &v.bsp.nodes[i as usize].bounds, centre))
+            .count();
+        assert_eq!(inside, 0);
     }
 
     #[test]

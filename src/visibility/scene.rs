@@ -40,6 +40,9 @@ pub struct VisScene {
     pub noise: f64,
     /// Bounds of each closed shell, centred like the polygons.
     pub shells: Vec<Aabb>,
+    /// Each tree node's normal cone, for the nodes whose subtree lies on one closed shell
+    /// (`closed.rs`); empty without a tree.
+    pub cones: Vec<super::closed::Cone>,
     /// Whether the receivers are groups of elements ([`VisScene::grouped`]), not elements.
     pub grouped: bool,
 }
@@ -78,6 +81,7 @@ impl VisScene {
     ) -> Option<VisScene> {
         let mut v = VisScene::without_tree(mesh);
         v.bsp = v.tree(heuristic, cancelled)?;
+        v.cones = v.cones();
         // A cluster's covered pixels are never read (its visible fraction is taken against
         // its closed form), so its split faces need not stop a hidden subtree's skip.
         if mesh.elements.iter().any(|e| e.face_count > 1) {
@@ -136,6 +140,7 @@ impl VisScene {
         let mut v = VisScene::assemble(centre, polygons, groups, shells);
         v.grouped = true;
         v.bsp = v.tree(heuristic, cancelled)?;
+        v.cones = v.cones();
         v.bsp.set_loose(&|_| true);
         Some(v)
     }
@@ -152,6 +157,24 @@ impl VisScene {
             .map(|p| (p.corners.clone(), p.normal))
             .collect();
         bsp::build_cancellable(&input, heuristic, self.noise, cancelled)
+    }
+
+    /// The tree's normal cones (`closed::subtree_cones`).
+    fn cones(&self) -> Vec<super::closed::Cone> {
+        let p = &self.polygons;
+        super::closed::subtree_cones(&self.bsp, |s| p[s as usize].shell, |s| p[s as usize].normal)
+    }
+
+    /// Whether every fragment in the subtree of node `index` (with bounds `bounds`) is a back
+    /// face of one closed shell, seen from `eye` outside that shell's bounds: what the bit
+    /// buffer would skip fragment by fragment (`closed.rs`).
+    #[inline]
+    pub fn subtree_faces_away(&self, index: u32, bounds: &Aabb, eye: DVec3) -> bool {
+        self.cones.get(index as usize).is_some_and(|c| {
+            c.shell != super::closed::NO_SHELL
+                && !self.shells[c.shell as usize].contains(eye)
+                && c.faces_away(bounds, eye)
+        })
     }
 
     /// The polygons with an empty tree: for scenes where nothing can hide anything (the
@@ -204,6 +227,7 @@ impl VisScene {
             receivers,
             noise: magnitude * f64::EPSILON,
             shells,
+            cones: Vec::new(),
             grouped: false,
         }
     }
