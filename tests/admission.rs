@@ -191,7 +191,10 @@ fn a_jobs_status_reports_its_estimated_and_measured_peak_memory() {
 /// Twenty oversized submissions at once — large uploads, meshes too fine for the budget,
 /// hemicubes of hundreds of MiB — against a 640 MiB budget: each gets a 202, a 400 or a 429
 /// with Retry-After, the process's peak resident memory grows by no more than the budget, and
-/// it answers afterwards.
+/// it answers afterwards: a job that fits the budget, submitted again once the burst's jobs
+/// are cancelled, is accepted (retried as its 429s say). Whether one of the burst's own
+/// fitting jobs is accepted depends on the order the server takes them in: five large
+/// uploads may each hold the budget for their import while the fitting ones arrive.
 #[test]
 fn twenty_concurrent_oversized_submissions_stay_within_the_budget() {
     const BUDGET_MB: u64 = 640;
@@ -239,7 +242,9 @@ fn twenty_concurrent_oversized_submissions_stay_within_the_budget() {
     for (status, body, _) in &answers {
         eprintln!("{status}: {}", body["detail"]);
     }
-    assert!(counts.contains_key(&202) && counts.contains_key(&400) && counts.contains_key(&429));
+    // The sizes alone refuse these, whatever the order.
+    assert!(counts.contains_key(&400));
+    assert!(counts.contains_key(&202) || counts.contains_key(&429));
     // Let the accepted jobs run a while, then measure and cancel them.
     std::thread::sleep(Duration::from_secs(3));
     let peak = server.proc_bytes("VmHWM");
@@ -263,6 +268,25 @@ fn twenty_concurrent_oversized_submissions_stay_within_the_budget() {
             assert_eq!(r.status(), 204);
         }
     }
+    // With the burst gone, a job that fits is accepted: at once, or after the 429s' retries.
+    let fits = "method=zbuffer&resolution=4096&element_size=0.1";
+    let deadline = std::time::Instant::now() + Duration::from_secs(60);
+    let id = loop {
+        let (status, body, retry) = post(&server.base, cornell.clone(), fits);
+        match status {
+            202 => break body["id"].as_str().unwrap().to_string(),
+            429 if std::time::Instant::now() < deadline => {
+                let wait: u64 = retry.and_then(|r| r.parse().ok()).unwrap_or(1);
+                std::thread::sleep(Duration::from_secs(wait.clamp(1, 5)));
+            }
+            _ => panic!("a job within the budget got {status}: {body}"),
+        }
+    };
+    let r = client()
+        .delete(server.url(&format!("/v1/jobs/{id}")))
+        .send()
+        .unwrap();
+    assert_eq!(r.status(), 204);
     let health = health(&server);
     assert_eq!(health["status"], "ok");
 }
