@@ -11,7 +11,11 @@
 //! time of that run; the heap's peak of the first): this machine's run-to-run noise is ±20%,
 //! and the growth compares two runs of it.
 //!
-//! `cargo run --release --example scale [-- --shots N --max-density D --repeat R]`
+//! `--turn DEG` turns the hall by DEG degrees about the vertical and then about the x axis
+//! before it is written (glTF's f32 positions then round its flat surfaces off their planes,
+//! as a level modelled off the axes is): the same shapes, what orientation costs.
+//!
+//! `cargo run --release --example scale [-- --shots N --max-density D --repeat R --turn DEG]`
 
 use std::time::Instant;
 
@@ -53,6 +57,7 @@ fn main() {
     let shots = arg("--shots", 0);
     let max_density = arg("--max-density", 16);
     let repeat = arg("--repeat", 3).max(1);
+    let turn = (arg("--turn", 0) as f64).to_radians();
     println!(
         "{:>9} {:>9} {:>9} {:>7} {:>6} {:>9} {:>7} {:>6} {:>9} {:>8} {:>8} {:>9} {:>8}",
         "triangles",
@@ -72,7 +77,24 @@ fn main() {
     let mut means: Vec<(usize, Vec<[f64; 3]>)> = Vec::new();
     let mut walls: Vec<(f64, f64)> = Vec::new();
     for d in [1usize, 4, 8, 16].into_iter().filter(|&d| d <= max_density) {
-        let spec = hemibake::scenes::hall(d);
+        let mut spec = hemibake::scenes::hall(d);
+        if turn != 0.0 {
+            let (s, c) = turn.sin_cos();
+            for p in spec
+                .surfaces
+                .iter_mut()
+                .flat_map(|s| s.positions.iter_mut())
+            {
+                let [x, y, z] = *p;
+                let (x, z) = (c * x - s * z, s * x + c * z);
+                *p = [x, c * y - s * z, s * y + c * z];
+            }
+            for light in &mut spec.lights {
+                let [x, y, z] = light.direction;
+                let (x, z) = (c * x - s * z, s * x + c * z);
+                light.direction = [x, c * y - s * z, s * y + c * z];
+            }
+        }
         let scene = hemibake::scene::import(&spec.to_glb(), &Default::default()).unwrap();
         let shots_text = shots.to_string();
         let mut pairs = vec![("quality", "medium")];
