@@ -79,20 +79,17 @@ fn main() {
     for d in [1usize, 4, 8, 16].into_iter().filter(|&d| d <= max_density) {
         let mut spec = hemibake::scenes::hall(d);
         if turn != 0.0 {
+            // About the vertical, then about the x axis: positions and the sun alike.
             let (s, c) = turn.sin_cos();
-            for p in spec
-                .surfaces
-                .iter_mut()
-                .flat_map(|s| s.positions.iter_mut())
-            {
-                let [x, y, z] = *p;
+            let rotate = |[x, y, z]: [f64; 3]| {
                 let (x, z) = (c * x - s * z, s * x + c * z);
-                *p = [x, c * y - s * z, s * y + c * z];
+                [x, c * y - s * z, s * y + c * z]
+            };
+            for surface in &mut spec.surfaces {
+                surface.positions.iter_mut().for_each(|p| *p = rotate(*p));
             }
             for light in &mut spec.lights {
-                let [x, y, z] = light.direction;
-                let (x, z) = (c * x - s * z, s * x + c * z);
-                light.direction = [x, c * y - s * z, s * y + c * z];
+                light.direction = rotate(light.direction);
             }
         }
         let scene = hemibake::scene::import(&spec.to_glb(), &Default::default()).unwrap();

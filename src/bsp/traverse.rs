@@ -25,10 +25,9 @@ impl Bsp {
         eye: DVec3,
         order: Order,
         stack: &mut Vec<(u32, bool)>,
-        cull: impl FnMut(&Node) -> bool,
+        mut cull: impl FnMut(&Node) -> bool,
         visit: impl FnMut(&Fragment) -> ControlFlow<()>,
     ) {
-        let mut cull = cull;
         self.traverse_groups(eye, order, stack, |_, node| cull(node), |_| false, visit)
     }
 

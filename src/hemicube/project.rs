@@ -287,6 +287,7 @@ pub fn face_of(p: DVec3) -> Face {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::hemicube::DeltaTable;
 
     /// The early end for polygons between pixel centres drops only polygons that cover
     /// nothing: seeded small triangles all around the hemisphere (and some across face
@@ -331,7 +332,6 @@ mod tests {
             "{ended} ended early, {drawn} drawn"
         );
     }
-    use crate::hemicube::DeltaTable;
 
     /// Sum of delta form factors a polygon covers (no occlusion).
     fn covered(poly: &[DVec3], normal: DVec3, n: usize) -> (Option<Side>, f64) {
