@@ -132,14 +132,14 @@ fn rows_of_a_closed_cube_sum_to_one() {
 #[test]
 fn the_four_methods_agree_where_nothing_overlaps() {
     // No polygon splits another in these scenes, so every method draws the same polygons with
-    // the same coverage rule: the same pixels, hence the same sums to rounding. At N = 2048
+    // the same coverage rule: the same pixels, hence the same sums to rounding. At N = 4096
     // the bit buffer reads its runs from the rows' polynomials (`hemicube::FIT_FROM`), the
-    // others from the tables.
-    const { assert!(hemibake::hemicube::FIT_FROM <= 2048) };
+    // others from the tables; below it, the bit buffer reads the tables' left halves only.
+    const { assert!(hemibake::hemicube::FIT_FROM <= 4096) };
     for (name, spec, n, size) in [
         ("cube", scenes::closed_cube(0.5, 1.0), 128, 0.2),
         ("parallel", scenes::parallel_squares(1.0), 128, 0.2),
-        ("cube", scenes::closed_cube(0.5, 1.0), 2048, 0.5),
+        ("cube", scenes::closed_cube(0.5, 1.0), 4096, 0.5),
     ] {
         let reference = node_factors(&spec, Method::Zbuffer, n, size, &[]).elements;
         for m in [

@@ -27,25 +27,28 @@ fn side_antiderivative(z: f64, y: f64) -> f64 {
 }
 
 /// Pieces each row's prefix function is cut into across the face, and their degree: over a
-/// piece of width 1/4 the function is analytic within a distance of 1 (the kernel's poles
-/// at `x = ±i √(1 + y²)` or further), 8 half-widths, so interpolation at 14 Chebyshev
-/// points converges as 16⁻¹⁴, below rounding: measured within 1.3e-16 of the exact prefix
-/// sums at N = 64…4096 (`fits_agree_with_the_exact_prefix_sums`), a few ulps of values up
-/// to ½ and under 1e-8 of the smallest pixel at N = 4096. (One piece of degree 25 over half
-/// the row, the other half by symmetry, is as exact in a quarter of the memory, but costs
-/// the bit buffer twice the time: the evaluations, not the memory, are what count.)
-const PIECES: usize = 8;
-const DEGREE: usize = 13;
+/// piece of width 1/8 the function is analytic within a distance of 1 (the kernel's poles
+/// at `x = ±i √(1 + y²)` or further), 16 half-widths, so interpolation at 8 Chebyshev
+/// points converges as 32⁻⁸ of the row's scale: measured within 1.4e-16 of the exact prefix
+/// sums at N = 4096 (`fits_agree_with_the_exact_prefix_sums`), an ulp of values up to ½
+/// and under 1e-8 of the smallest pixel; the error grows as N falls (the rows' values do),
+/// 2.7e-16 at 2048 and 8.7e-15 at 64, where the tables are read instead. Eight coefficients
+/// are one cache line ([`Piece`]): an evaluation reads one line, where 14 (8 pieces of
+/// degree 13, as exact) read two or three, and the bit buffer is memory-bound at these
+/// resolutions: 19.1–19.6 against 23.2–23.6 ms a hemicube at N = 4096 (`bench_methods`'
+/// scene, one run after the other).
+const PIECES: usize = 16;
+const DEGREE: usize = 7;
 const COEFFS: usize = DEGREE + 1;
-// `RowFit::at` writes the evaluation out for 14 coefficients.
-const _: () = assert!(COEFFS == 14);
+// `evaluate` writes the evaluation out for 8 coefficients.
+const _: () = assert!(COEFFS == 8);
 
-/// Resolutions from which the bit buffer reads the rows' polynomials instead of the tables:
-/// at N = 2048 a hemicube's run ends read the tables (33 MiB) out of cache and the
-/// polynomials (1.8 MiB) cost less: `bench_methods` before and after, run one after the
-/// other, 27.0 → 20.9 ms a hemicube at 2048, 81.9 → 52.7 at 4096; at N = 1024 (8 MiB) the
-/// tables read quicker (7.9 ms against 10.6).
-pub const FIT_FROM: usize = 2048;
+/// Resolutions from which the bit buffer reads the rows' polynomials instead of the tables.
+/// It reads only the left half of a row's table ([`RowFit::at`]), so at N = 2048 what it
+/// touches (17 MiB) stays in the L3 cache, and the table beats the polynomials there: 6.8–6.9
+/// against 7.9 ms a hemicube; at N = 4096 the half tables (67 MiB) do not, and the
+/// polynomials (4 MiB) win: 23.7 against 26.6–27.4 ms (`bench_methods`' scene, alternated).
+pub const FIT_FROM: usize = 4096;
 
 /// Delta form factor prefix sums for one resolution, shared read-only by every hemicube.
 ///
@@ -62,16 +65,21 @@ pub struct DeltaTable {
     side: Vec<f64>,
     /// The same rows as polynomials (from [`FIT_FROM`] on, else empty): per row, per piece,
     /// monomial coefficients in the piece's own coordinate `t ∈ [-1, 1]`.
-    top_fit: Vec<[f64; COEFFS]>,
-    side_fit: Vec<[f64; COEFFS]>,
+    top_fit: Vec<Piece>,
+    side_fit: Vec<Piece>,
 }
+
+/// One piece's coefficients, a cache line's worth, aligned to one.
+#[derive(Clone, Copy, Debug)]
+#[repr(align(64))]
+pub struct Piece([f64; COEFFS]);
 
 /// A row's prefix sums: its table, or its polynomial pieces.
 #[derive(Clone, Copy)]
 pub enum RowFit<'a> {
     Table(&'a [f64]),
     Pieces {
-        pieces: &'a [[f64; COEFFS]],
+        pieces: &'a [Piece],
         /// `2 · PIECES / n`: a column's position in pieces, doubled.
         scale: f64,
         n: usize,
@@ -80,11 +88,22 @@ pub enum RowFit<'a> {
 
 impl RowFit<'_> {
     /// The form factor of columns `0..c` (`c ≤ n`); from the pieces, within a few ulps of
-    /// the table's. Always inlined: a table's read must stay one load, not a call.
+    /// the table's. Always inlined: a table's read must stay one load, not a call. A column
+    /// right of the middle is read from its mirror, as the row's total less the mirror's
+    /// prefix (the rows are symmetric about the face's centre line): only the left half of
+    /// the table is touched, half the cache lines, and the value differs from the entry's own
+    /// by rounding (an ulp of the row's total).
     #[inline(always)]
     pub fn at(&self, c: usize) -> f64 {
         match *self {
-            RowFit::Table(t) => t[c],
+            RowFit::Table(t) => {
+                let n = t.len() - 1;
+                if 2 * c > n {
+                    t[n] - t[n - c]
+                } else {
+                    t[c]
+                }
+            }
             RowFit::Pieces { pieces, scale, n } => evaluate(pieces, scale, n, c),
         }
     }
@@ -92,20 +111,17 @@ impl RowFit<'_> {
 
 /// Column `c`'s prefix sum from a row's pieces.
 #[inline]
-fn evaluate(pieces: &[[f64; COEFFS]], scale: f64, n: usize, c: usize) -> f64 {
+fn evaluate(pieces: &[Piece], scale: f64, n: usize, c: usize) -> f64 {
     let k = (c * PIECES / n).min(PIECES - 1);
     let t = c as f64 * scale - (2 * k + 1) as f64;
-    let b = &pieces[k];
-    // Estrin's scheme: the powers of t in parallel, four levels deep, not 13.
+    let b = &pieces[k].0;
+    // Estrin's scheme: the powers of t in parallel, three levels deep, not 7.
     let t2 = t * t;
     let t4 = t2 * t2;
-    let t8 = t4 * t4;
     let p = |i: usize| b[i] + t * b[i + 1];
     let q0 = p(0) + t2 * p(2);
     let q1 = p(4) + t2 * p(6);
-    let q2 = p(8) + t2 * p(10);
-    let q3 = p(12);
-    (q0 + t4 * q1) + t8 * (q2 + t4 * q3)
+    q0 + t4 * q1
 }
 
 /// Monomial coefficients in `t ∈ [-1, 1]` of the polynomial interpolating `f` over
@@ -149,11 +165,11 @@ fn fit(f: impl Fn(f64) -> f64, mid: f64, half: f64) -> [f64; COEFFS] {
 }
 
 /// The pieces of one row whose prefix function (from the face's left edge) is `g`.
-fn fit_row(g: impl Fn(f64) -> f64) -> Vec<[f64; COEFFS]> {
+fn fit_row(g: impl Fn(f64) -> f64) -> Vec<Piece> {
     let left = g(-1.0);
     let half = 1.0 / PIECES as f64;
     (0..PIECES)
-        .map(|k| fit(|x| g(x) - left, -1.0 + (2 * k + 1) as f64 * half, half))
+        .map(|k| Piece(fit(|x| g(x) - left, -1.0 + (2 * k + 1) as f64 * half, half)))
         .collect()
 }
 
@@ -274,7 +290,7 @@ impl DeltaTable {
     /// Bytes held by the tables (shared by every hemicube of this resolution).
     pub fn bytes(&self) -> usize {
         (self.top.len() + self.side.len()) * std::mem::size_of::<f64>()
-            + (self.top_fit.len() + self.side_fit.len()) * std::mem::size_of::<[f64; COEFFS]>()
+            + (self.top_fit.len() + self.side_fit.len()) * std::mem::size_of::<Piece>()
     }
 }
 
@@ -305,8 +321,10 @@ mod tests {
                 }
             }
             println!("N = {n}: worst {worst:.1e}");
-            // A few ulps of values up to ½ (a hemicube's factors sum to 1).
-            let bound = if n >= 64 { 2e-16 } else { 1e-15 };
+            // From FIT_FROM on, where the bit buffer reads them: an ulp or two of values up
+            // to ½ (a hemicube's factors sum to 1). Below it, where only tests read them,
+            // within 1e-13 (the pieces' error scales with the rows' values, larger there).
+            let bound = if n >= FIT_FROM { 2e-16 } else { 1e-13 };
             assert!(worst < bound, "N = {n}: {worst:e}");
         }
         // Below FIT_FROM the bit buffer reads the tables themselves.
@@ -314,6 +332,27 @@ mod tests {
             DeltaTable::new(64).row_fit(true, 3),
             RowFit::Table(_)
         ));
+    }
+
+    #[test]
+    fn table_reads_from_the_mirror_agree_with_the_entries() {
+        for n in [2, 10, 64, 1000] {
+            let t = DeltaTable::new(n);
+            for top in [true, false] {
+                let rows = if top { n } else { n / 2 };
+                for r in 0..rows {
+                    let (table, fit) = (t.row_prefix(top, r), t.row_fit(top, r));
+                    assert!(matches!(fit, RowFit::Table(_)));
+                    for (c, &entry) in table.iter().enumerate() {
+                        // An ulp or two of the row's total, which is below ½.
+                        assert!(
+                            (fit.at(c) - entry).abs() < 2e-16,
+                            "N = {n}, row {r}, col {c}"
+                        );
+                    }
+                }
+            }
+        }
     }
 
     #[test]

@@ -36,6 +36,8 @@ pub struct BitBuffer {
     /// The coarse level of `faces`, for the subtree test.
     coarse: Coarse,
     stack: Vec<(u32, bool)>,
+    /// The polygon being drawn: its spans, each with the row's prefix sums at its two ends.
+    spans: Vec<(Span, f64, f64)>,
     /// Skip hidden subtrees and groups (on unless [`BitBuffer::without_culling`]).
     culling: bool,
     /// Fragments projected over all its hemicubes (what culling saves, against
@@ -53,6 +55,7 @@ impl BitBuffer {
             coarse: Coarse::new(n),
             table,
             stack: Vec::new(),
+            spans: Vec::new(),
             culling: true,
             projected: 0,
         }
@@ -75,11 +78,8 @@ const MIN_FRAGMENTS_TO_TEST: u32 = 4;
 /// `len` ones from bit `start` (`start + len ≤ 64`, `len ≥ 1`).
 #[inline]
 pub(super) fn ones(start: u32, len: u32) -> u64 {
-    if len >= 64 {
-        !0
-    } else {
-        ((1u64 << len) - 1) << start
-    }
+    // Shifts of 0..=63 only, without a branch for the whole word.
+    (!0u64 >> (64 - len)) << start
 }
 
 /// A row's prefix sums while one span of it is marked: known at the span's two ends, from
@@ -91,6 +91,7 @@ struct Prefix<'a> {
 }
 
 impl Prefix<'_> {
+    #[cfg(test)]
     fn new(fit: RowFit<'_>, c0: usize, c1: usize) -> Prefix<'_> {
         Prefix {
             fit,
@@ -114,18 +115,21 @@ impl Prefix<'_> {
 }
 
 /// Sum of the delta form factors of the set bits of `free`, a word whose bit 0 is column
-/// `base`: one prefix-sum subtraction per run of set bits.
+/// `base`, and their count: one prefix-sum subtraction per run of set bits. The count is
+/// the runs' lengths, not a population count, which x86-64's baseline lacks (a dozen
+/// instructions in its place: 3.13 against 2.93 ms a hemicube at N = 1024, alternated).
 #[inline]
-fn runs(mut free: u64, base: usize, prefix: &Prefix<'_>) -> f64 {
-    let mut sum = 0.0;
+fn runs(mut free: u64, base: usize, prefix: &Prefix<'_>) -> (f64, u32) {
+    let (mut sum, mut count) = (0.0, 0);
     while free != 0 {
         let start = free.trailing_zeros();
         let len = (!(free >> start)).trailing_zeros();
         let at = base + start as usize;
         sum += prefix.at(at + len as usize) - prefix.at(at);
+        count += len;
         free &= !ones(start, len);
     }
-    sum
+    (sum, count)
 }
 
 /// Marks columns `c0..c1` of one row occupied; returns the form factor of the pixels that were
@@ -139,26 +143,54 @@ fn mark(row: &mut [u64], prefix: &Prefix<'_>, c0: usize, c1: usize) -> (f64, u32
         let mask = ones(b0, b1 - b0 + 1);
         let free = mask & !row[w0];
         row[w0] |= mask;
-        return (
-            if free == 0 {
-                0.0
-            } else {
-                runs(free, w0 * 64, prefix)
-            },
-            free.count_ones(),
-        );
+        return if free == 0 {
+            (0.0, 0)
+        } else {
+            runs(free, w0 * 64, prefix)
+        };
     }
+    // Runs of free pixels are followed across word boundaries, so that a run's form factor
+    // is one subtraction at its two ends however many words it crosses: the prefix sums at
+    // the span's ends are known, those inside it are evaluated (a polynomial at high N).
+    // Cut at every word, a free span of k words cost k − 1 evaluations more: 19.0 against
+    // 15.9 ms a hemicube at N = 4096 (`bench_methods`' scene, alternated).
     let (mut sum, mut count) = (0.0, 0);
+    // The first column of the run of free pixels still open, if one is.
+    let mut open: Option<usize> = None;
     for (w, word) in row.iter_mut().enumerate().take(w1 + 1).skip(w0) {
         let lo = if w == w0 { b0 } else { 0 };
         let hi = if w == w1 { b1 } else { 63 };
         let mask = ones(lo, hi - lo + 1);
         let free = mask & !*word;
         *word |= mask;
-        if free != 0 {
-            sum += runs(free, w * 64, prefix);
-            count += free.count_ones();
+        let base = w * 64;
+        // Bits of `free` from `bit` on are still to be read.
+        let mut bit = 0;
+        loop {
+            if let Some(start) = open {
+                // The open run ends at the first occupied (or unmasked) bit from `bit` on.
+                let end = bit + (!free >> bit).trailing_zeros();
+                if end >= 64 {
+                    break;
+                }
+                sum += prefix.at(base + end as usize) - prefix.at(start);
+                count += (base + end as usize - start) as u32;
+                open = None;
+                bit = end;
+            }
+            let rest = free >> bit;
+            if rest == 0 {
+                break;
+            }
+            bit += rest.trailing_zeros();
+            open = Some(base + bit as usize);
         }
+    }
+    if let Some(start) = open {
+        // Open to the span's last column: bit `b1` of `w1` is free.
+        let end = w1 * 64 + b1 as usize + 1;
+        sum += prefix.at(end) - prefix.at(start);
+        count += (end - start) as u32;
     }
     (sum, count)
 }
@@ -177,6 +209,7 @@ impl Visibility for BitBuffer {
             faces,
             coarse,
             stack,
+            spans,
             culling,
             projected,
         } = self;
@@ -250,16 +283,28 @@ impl Visibility for BitBuffer {
                     return ControlFlow::Continue(());
                 };
                 let (mut sum, mut covered) = (0.0, 0.0);
-                projector.spans(|s: &Span| {
+                // The prefix sums at every span's two ends are read (or evaluated) first, all
+                // of the polygon's rows in one loop of independent loads, then the spans are
+                // marked: the reads, cache misses at high N, overlap instead of waiting on
+                // each row's marking (`bench_methods` at N = 2048, alternated: 9.5 against
+                // 10.4 ms a hemicube). They are read even where a span turns out occupied
+                // and no covered sum is wanted: putting them off until a free run needs them
+                // was slower (14.3 against 8.4 ms at N = 1024 with the tables, 19.7 against
+                // 17.7 at 2048 with the polynomials). So the covered sum, one subtraction
+                // more, is always taken.
+                spans.clear();
+                projector.spans(|s: &Span| spans.push((*s, 0.0, 0.0)));
+                for (s, p0, p1) in spans.iter_mut() {
+                    let fit = table.row_fit(s.face.is_top(), s.row);
+                    (*p0, *p1) = (fit.at(s.c0), fit.at(s.c1));
+                }
+                for &(ref s, p0, p1) in spans.iter() {
                     let words = &mut faces[s.face.index()];
                     let row = &mut words[s.row * wpr..(s.row + 1) * wpr];
-                    // The span's two ends are read (or evaluated) before the marking, off its
-                    // critical path, even where the span turns out occupied and no covered
-                    // sum is wanted: putting them off until a free run needs them was slower
-                    // (`bench_methods`: 14.3 against 8.4 ms at N = 1024 with the tables, 19.7
-                    // against 17.7 at 2048 with the polynomials). So the covered sum, one
-                    // subtraction more, is always taken.
-                    let prefix = Prefix::new(table.row_fit(s.face.is_top(), s.row), s.c0, s.c1);
+                    let prefix = Prefix {
+                        fit: table.row_fit(s.face.is_top(), s.row),
+                        ends: [(s.c0, p0), (s.c1, p1)],
+                    };
                     let (ff, newly) = mark(row, &prefix, s.c0, s.c1);
                     sum += ff;
                     covered += prefix.span();
@@ -268,7 +313,7 @@ impl Visibility for BitBuffer {
                         let (w0, w1) = (s.c0 / 64, (s.c1 - 1) / 64);
                         coarse.update(s.face, words, wpr, s.row, w0, w1);
                     }
-                });
+                }
                 let id = scene.receiver(f.source, side);
                 if id == ABSORBED {
                     out.add_absorbed(sum);
@@ -313,9 +358,10 @@ mod tests {
             // Bits 0..3 and 10..12 of word 1 (columns 64.. ).
             let free = 0b1_1100_0000_0111u64;
             let want = pixels(table, (64..67).chain(74..77));
-            assert!((runs(free, 64, &prefix) - want).abs() < 1e-15);
+            assert!((runs(free, 64, &prefix).0 - want).abs() < 1e-15);
+            assert_eq!(runs(free, 64, &prefix).1, 6);
             let prefix = Prefix::new(t.row_fit(true, r), 0, 64);
-            assert!((runs(!0, 0, &prefix) - pixels(table, 0..64)).abs() < 1e-15);
+            assert!((runs(!0, 0, &prefix).0 - pixels(table, 0..64)).abs() < 1e-15);
             assert!((prefix.span() - table[64]).abs() < 1e-15);
         }
     }
@@ -338,6 +384,44 @@ mod tests {
             close(marked(0, 192), pixels(table, (0..10).chain(150..192)), 52);
             close(marked(63, 65), 0.0, 0);
             assert_eq!(bits, vec![!0; 3]);
+        }
+    }
+
+    /// Random spans over a row of five words, marked one after another, against a pixel by
+    /// pixel count: runs of free pixels that cross word boundaries, start or end on them, or
+    /// are cut by occupied pixels anywhere.
+    #[test]
+    fn runs_across_words_sum_what_a_pixel_count_does() {
+        let n = 320;
+        for fitted in [false, true] {
+            let t = DeltaTable::build(n, fitted);
+            let table = t.row_prefix(false, 7);
+            let mut seed = 0x9e37_79b9_7f4a_7c15u64;
+            let mut next = |m: usize| {
+                seed = seed
+                    .wrapping_mul(6_364_136_223_846_793_005)
+                    .wrapping_add(1_442_695_040_888_963_407);
+                (seed >> 33) as usize % m
+            };
+            for _ in 0..200 {
+                let (mut bits, mut taken) = (vec![0u64; n / 64], vec![false; n]);
+                for _ in 0..12 {
+                    let c0 = next(n);
+                    // Half of them short, within a word or two.
+                    let longest = if next(2) == 0 { 8 } else { n };
+                    let c1 = c0 + 1 + next((n - c0).min(longest));
+                    let prefix = Prefix::new(t.row_fit(false, 7), c0, c1);
+                    let (ff, count) = mark(&mut bits, &prefix, c0, c1);
+                    let free: Vec<usize> = (c0..c1).filter(|&c| !taken[c]).collect();
+                    free.iter().for_each(|&c| taken[c] = true);
+                    assert_eq!(count as usize, free.len(), "{c0}..{c1}");
+                    let want = pixels(table, free.into_iter());
+                    assert!((ff - want).abs() < 1e-15, "{c0}..{c1}: {ff} {want}");
+                }
+                for (c, &on) in taken.iter().enumerate() {
+                    assert_eq!(bits[c / 64] >> (c % 64) & 1 == 1, on);
+                }
+            }
         }
     }
 }
