@@ -47,7 +47,8 @@ const _: () = assert!(COEFFS == 8);
 /// It reads only the left half of a row's table ([`RowFit::at`]), so at N = 2048 what it
 /// touches (17 MiB) stays in the L3 cache, and the table beats the polynomials there: 6.8–6.9
 /// against 7.9 ms a hemicube; at N = 4096 the half tables (67 MiB) do not, and the
-/// polynomials (4 MiB) win: 23.7 against 26.6–27.4 ms (`bench_methods`' scene, alternated).
+/// polynomials win: 23.7 ms (8 pieces of degree 13, before the present ones) against 26.6–27.4
+/// (`bench_methods`' scene, alternated).
 pub const FIT_FROM: usize = 4096;
 
 /// Delta form factor prefix sums for one resolution, shared read-only by every hemicube.
