@@ -187,6 +187,7 @@ fn build_in_parts(
     bsp.points = points;
     compute_bounds(&mut bsp);
     bsp.group_fragments();
+    bsp.order_points();
     bsp.mark_contained(&|_| false);
     Some(bsp)
 }

@@ -121,4 +121,20 @@ impl Bsp {
     pub fn is_empty(&self) -> bool {
         self.root == NONE
     }
+
+    /// Lays the points out in the fragments' order, each fragment's corners after the one
+    /// before it, and drops those of the pieces that splits replaced: a traversal visits the
+    /// fragments in about their order, so it reads their points in sequence, where the
+    /// build's order (inputs first, split pieces as they were made, subtrees as they were
+    /// spliced) had it read them at random (on the 260k-triangle hall, the first read of a
+    /// fragment's corner was a fifth of the traversal's time).
+    pub(crate) fn order_points(&mut self) {
+        let mut points = Vec::with_capacity(self.fragments.iter().map(|f| f.count as usize).sum());
+        for f in &mut self.fragments {
+            let first = points.len() as u32;
+            points.extend_from_slice(&self.points[f.first as usize..(f.first + f.count) as usize]);
+            f.first = first;
+        }
+        self.points = points;
+    }
 }

@@ -26,13 +26,21 @@ impl Bsp {
         order: Order,
         stack: &mut Vec<(u32, bool)>,
         mut cull: impl FnMut(&Node) -> bool,
-        visit: impl FnMut(&Fragment) -> ControlFlow<()>,
+        mut visit: impl FnMut(&Fragment) -> ControlFlow<()>,
     ) {
-        self.traverse_groups(eye, order, stack, |_, node| cull(node), |_| false, visit)
+        self.traverse_groups(
+            eye,
+            order,
+            stack,
+            |_, node| cull(node),
+            |_| false,
+            |_, f| visit(f),
+        )
     }
 
     /// [`traverse`](Self::traverse) that also skips the groups of a node's own fragments
-    /// (`group.rs`) that `cull_group` rejects; `cull` is given each node's index with it.
+    /// (`group.rs`) that `cull_group` rejects; `cull` is given each node's index with it,
+    /// `visit` each fragment's (into [`Bsp::fragments`]).
     pub fn traverse_groups(
         &self,
         eye: DVec3,
@@ -40,7 +48,7 @@ impl Bsp {
         stack: &mut Vec<(u32, bool)>,
         mut cull: impl FnMut(u32, &Node) -> bool,
         mut cull_group: impl FnMut(&Group) -> bool,
-        mut visit: impl FnMut(&Fragment) -> ControlFlow<()>,
+        mut visit: impl FnMut(u32, &Fragment) -> ControlFlow<()>,
     ) {
         stack.clear();
         if self.root != NONE {
@@ -55,8 +63,9 @@ impl Bsp {
                     if cull_group(g) {
                         continue;
                     }
-                    for f in &self.fragments[g.first as usize..(g.first + g.count) as usize] {
-                        if visit(f).is_break() {
+                    let fragments = g.first as usize..(g.first + g.count) as usize;
+                    for (i, f) in fragments.clone().zip(&self.fragments[fragments]) {
+                        if visit(i as u32, f).is_break() {
                             return;
                         }
                     }

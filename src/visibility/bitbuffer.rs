@@ -16,7 +16,7 @@ use super::scene::below;
 use super::{Accum, VisScene, Visibility, ABSORBED};
 use crate::bsp::{Group, Node, Order};
 use crate::geometry::Aabb;
-use crate::hemicube::{DeltaTable, Frame, Projector, RowFit, Span, FACES};
+use crate::hemicube::{DeltaTable, Frame, Projector, RowFit, Side, Span, FACES};
 
 /// Words per row at resolution `n`.
 fn words_per_row(n: usize) -> usize {
@@ -264,8 +264,8 @@ impl Visibility for BitBuffer {
             stack,
             cull,
             cull_group,
-            |f| {
-                let poly = &scene.polygons[f.source as usize];
+            |fi, f| {
+                let poly = &scene.fragment_polygons[fi as usize];
                 let points = scene.bsp.fragment_points(f);
                 // A closed shell's back face, seen from outside the shell's bounds, lies behind
                 // the shell's own front faces (`closed.rs`).
@@ -314,7 +314,10 @@ impl Visibility for BitBuffer {
                         coarse.update(s.face, words, wpr, s.row, w0, w1);
                     }
                 }
-                let id = scene.receiver(f.source, side);
+                let id = match side {
+                    Side::Front => poly.front,
+                    Side::Back => poly.back,
+                };
                 if id == ABSORBED {
                     out.add_absorbed(sum);
                 } else if covered > 0.0 {

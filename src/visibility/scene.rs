@@ -24,6 +24,19 @@ pub struct Polygon {
     pub shell: u32,
 }
 
+/// What the bit buffer reads of a fragment's polygon, for each fragment in the tree's order:
+/// fragments are visited in about that order, so these are read in sequence, where the
+/// polygons' own records, by source, are read at random (on the 260k-triangle hall, the
+/// first read of a fragment's polygon was a third of the traversal's time).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct FragmentPolygon {
+    pub normal: DVec3,
+    /// The receivers credited when its front and its back are seen.
+    pub front: u32,
+    pub back: u32,
+    pub shell: u32,
+}
+
 /// The occluders and receivers of one scene.
 #[derive(Clone, Debug)]
 pub struct VisScene {
@@ -43,6 +56,8 @@ pub struct VisScene {
     /// Each tree node's normal cone, for the nodes whose subtree lies on one closed shell
     /// (`closed.rs`); empty without a tree.
     pub cones: Vec<super::closed::Cone>,
+    /// Each tree fragment's polygon (`bsp.fragments[i]`'s is entry `i`); empty without a tree.
+    pub fragment_polygons: Vec<FragmentPolygon>,
     /// Whether the receivers are groups of elements ([`VisScene::grouped`]), not elements.
     pub grouped: bool,
 }
@@ -82,6 +97,7 @@ impl VisScene {
         let mut v = VisScene::without_tree(mesh);
         v.bsp = v.tree(heuristic, cancelled)?;
         v.cones = v.cones();
+        v.fragment_polygons = v.fragment_polygons();
         // A cluster's covered pixels are never read (its visible fraction is taken against
         // its closed form), so its split faces need not stop a hidden subtree's skip.
         if mesh.elements.iter().any(|e| e.face_count > 1) {
@@ -141,6 +157,7 @@ impl VisScene {
         v.grouped = true;
         v.bsp = v.tree(heuristic, cancelled)?;
         v.cones = v.cones();
+        v.fragment_polygons = v.fragment_polygons();
         v.bsp.set_loose(&|_| true);
         Some(v)
     }
@@ -157,6 +174,23 @@ impl VisScene {
             .map(|p| (p.corners.clone(), p.normal))
             .collect();
         bsp::build_cancellable(&input, heuristic, self.noise, cancelled)
+    }
+
+    /// [`fragment_polygons`](Self::fragment_polygons) of the tree.
+    fn fragment_polygons(&self) -> Vec<FragmentPolygon> {
+        self.bsp
+            .fragments
+            .iter()
+            .map(|f| {
+                let p = &self.polygons[f.source as usize];
+                FragmentPolygon {
+                    normal: p.normal,
+                    front: p.front,
+                    back: p.back,
+                    shell: p.shell,
+                }
+            })
+            .collect()
     }
 
     /// The tree's normal cones (`closed::subtree_cones`).
@@ -228,6 +262,7 @@ impl VisScene {
             noise: magnitude * f64::EPSILON,
             shells,
             cones: Vec::new(),
+            fragment_polygons: Vec::new(),
             grouped: false,
         }
     }
