@@ -322,11 +322,10 @@ mod tests {
                 }
             }
             println!("N = {n}: worst {worst:.1e}");
-            // From FIT_FROM on, where the bit buffer reads them: an ulp or two of values up
-            // to ½ (a hemicube's factors sum to 1). Below it, where only tests read them,
-            // within 1e-13 (the pieces' error scales with the rows' values, larger there).
-            let bound = if n >= FIT_FROM { 2e-16 } else { 1e-13 };
-            assert!(worst < bound, "N = {n}: {worst:e}");
+            // A row's values are of order 1/N, and the pieces' error is a fixed fraction of
+            // that at every N (measured N × worst: 1.2e-13 at N = 2, 5.5–5.7e-13 from 64 to
+            // 4096): within 8e-13 / N, under 2e-16 at 4096, an ulp of values up to ½.
+            assert!(worst < 8e-13 / n as f64, "N = {n}: {worst:e}");
         }
         // Below FIT_FROM the bit buffer reads the tables themselves.
         assert!(matches!(

@@ -16,7 +16,7 @@ use super::scene::below;
 use super::{Accum, VisScene, Visibility, ABSORBED};
 use crate::bsp::{Group, Node, Order};
 use crate::geometry::Aabb;
-use crate::hemicube::{DeltaTable, Frame, Projector, RowFit, Side, Span, FACES};
+use crate::hemicube::{DeltaTable, Frame, Projector, RowFit, Span, FACES};
 
 /// Words per row at resolution `n`.
 fn words_per_row(n: usize) -> usize {
@@ -139,7 +139,9 @@ fn mark(row: &mut [u64], prefix: &Prefix<'_>, c0: usize, c1: usize) -> (f64, u32
     let (w0, w1) = (c0 / 64, (c1 - 1) / 64);
     let (b0, b1) = ((c0 % 64) as u32, ((c1 - 1) % 64) as u32);
     if w0 == w1 {
-        // The span lies in one word: one mask, one test.
+        // The span lies in one word: one mask, one test, and the word's runs walked alone
+        // ([`runs`]). The walk below does the same for one word, slower: without this path
+        // 2.95 against 2.67 ms a hemicube at N = 1024, 1.71 against 1.56 at 512.
         let mask = ones(b0, b1 - b0 + 1);
         let free = mask & !row[w0];
         row[w0] |= mask;
@@ -287,7 +289,8 @@ impl Visibility for BitBuffer {
                 // of the polygon's rows in one loop of independent loads, then the spans are
                 // marked: the reads, cache misses at high N, overlap instead of waiting on
                 // each row's marking (`bench_methods` at N = 2048, alternated: 9.5 against
-                // 10.4 ms a hemicube). They are read even where a span turns out occupied
+                // 10.4 ms a hemicube). A loop of their own, not the scan's callback: the
+                // evaluations then run back to back (N = 4096: 13.6 against 14.2 ms). They are read even where a span turns out occupied
                 // and no covered sum is wanted: putting them off until a free run needs them
                 // was slower (14.3 against 8.4 ms at N = 1024 with the tables, 19.7 against
                 // 17.7 at 2048 with the polynomials). So the covered sum, one subtraction
@@ -314,10 +317,7 @@ impl Visibility for BitBuffer {
                         coarse.update(s.face, words, wpr, s.row, w0, w1);
                     }
                 }
-                let id = match side {
-                    Side::Front => poly.front,
-                    Side::Back => poly.back,
-                };
+                let id = poly.receiver(side);
                 if id == ABSORBED {
                     out.add_absorbed(sum);
                 } else if covered > 0.0 {

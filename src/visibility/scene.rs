@@ -37,6 +37,27 @@ pub struct FragmentPolygon {
     pub shell: u32,
 }
 
+impl FragmentPolygon {
+    #[inline]
+    fn of(p: &Polygon) -> FragmentPolygon {
+        FragmentPolygon {
+            normal: p.normal,
+            front: p.front,
+            back: p.back,
+            shell: p.shell,
+        }
+    }
+
+    /// The receiver credited when `side` is seen.
+    #[inline]
+    pub fn receiver(&self, side: crate::hemicube::Side) -> u32 {
+        match side {
+            crate::hemicube::Side::Front => self.front,
+            crate::hemicube::Side::Back => self.back,
+        }
+    }
+}
+
 /// The occluders and receivers of one scene.
 #[derive(Clone, Debug)]
 pub struct VisScene {
@@ -95,9 +116,7 @@ impl VisScene {
         cancelled: &(dyn Fn() -> bool + Sync),
     ) -> Option<VisScene> {
         let mut v = VisScene::without_tree(mesh);
-        v.bsp = v.tree(heuristic, cancelled)?;
-        v.cones = v.cones();
-        v.fragment_polygons = v.fragment_polygons();
+        v.set_tree(v.tree(heuristic, cancelled)?);
         // A cluster's covered pixels are never read (its visible fraction is taken against
         // its closed form), so its split faces need not stop a hidden subtree's skip.
         if mesh.elements.iter().any(|e| e.face_count > 1) {
@@ -155,9 +174,7 @@ impl VisScene {
         }
         let mut v = VisScene::assemble(centre, polygons, groups, shells);
         v.grouped = true;
-        v.bsp = v.tree(heuristic, cancelled)?;
-        v.cones = v.cones();
-        v.fragment_polygons = v.fragment_polygons();
+        v.set_tree(v.tree(heuristic, cancelled)?);
         v.bsp.set_loose(&|_| true);
         Some(v)
     }
@@ -176,20 +193,20 @@ impl VisScene {
         bsp::build_cancellable(&input, heuristic, self.noise, cancelled)
     }
 
+    /// Takes `bsp` as the scene's tree, with what is derived from it and the polygons: the
+    /// normal cones and the fragments' polygons.
+    fn set_tree(&mut self, bsp: Bsp) {
+        self.bsp = bsp;
+        self.cones = self.cones();
+        self.fragment_polygons = self.fragment_polygons();
+    }
+
     /// [`fragment_polygons`](Self::fragment_polygons) of the tree.
     fn fragment_polygons(&self) -> Vec<FragmentPolygon> {
         self.bsp
             .fragments
             .iter()
-            .map(|f| {
-                let p = &self.polygons[f.source as usize];
-                FragmentPolygon {
-                    normal: p.normal,
-                    front: p.front,
-                    back: p.back,
-                    shell: p.shell,
-                }
-            })
+            .map(|f| FragmentPolygon::of(&self.polygons[f.source as usize]))
             .collect()
     }
 
@@ -270,11 +287,7 @@ impl VisScene {
     /// The receiver a polygon credits when seen from `side`.
     #[inline]
     pub fn receiver(&self, polygon: u32, side: crate::hemicube::Side) -> u32 {
-        let p = &self.polygons[polygon as usize];
-        match side {
-            crate::hemicube::Side::Front => p.front,
-            crate::hemicube::Side::Back => p.back,
-        }
+        FragmentPolygon::of(&self.polygons[polygon as usize]).receiver(side)
     }
 }
 
