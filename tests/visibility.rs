@@ -180,3 +180,131 @@ fn culling_changes_no_form_factor_and_skips_hidden_rooms() {
         }
     }
 }
+
+/// A convex closed shell (the hall's statue at density 4, a 32 × 64 sphere on its plinth) is
+/// kept whole in the tree, in unordered subtrees (`visibility/closed.rs`), and every method
+/// drawing through that tree sees what it sees through the tree that orders the shell's
+/// faces as any others: from every element (the statue's own and the plinth's under it
+/// among them), from around the statue, from just off its surface and from inside it.
+#[test]
+fn a_convex_shell_is_kept_whole_and_seen_as_through_an_ordered_tree() {
+    use glam::DVec3;
+    use hemibake::hemicube::Frame;
+    use hemibake::mesh::{subdivide, MeshParams};
+    use hemibake::visibility::{element_frame, Accum, VisScene};
+    let mut spec = hemibake::scenes::hall(4);
+    spec.lights.clear();
+    let scene = common::load(&spec.to_glb()).unwrap();
+    let mesh = subdivide(
+        &scene,
+        &MeshParams::resolve(Some(1.5), Some(0.0), 1.0).unwrap(),
+    )
+    .unwrap();
+    let h = Default::default();
+    let vis = VisScene::new(&mesh, h);
+    vis.bsp.assert_well_formed().unwrap();
+    let centre = DVec3::new(15.0, 2.0, 7.5) - vis.centre;
+    let statue = (0..vis.shells.len() as u32)
+        .find(|&s| vis.shells[s as usize].contains(centre))
+        .expect("the statue is a closed shell");
+    assert!(vis.is_convex(statue));
+    let faces = vis.polygons.iter().filter(|p| p.shell == statue).count();
+    let on_statue = |v: &VisScene| {
+        v.bsp
+            .fragments
+            .iter()
+            .filter(|f| v.polygons[f.source as usize].shell == statue)
+            .count()
+    };
+    // Measured: 3,968 faces, 3,968 fragments; 6,475 in the ordered tree (depth 27 and 76).
+    assert_eq!(on_statue(&vis), faces, "no face of the statue is cut");
+    assert!(vis.bsp.nodes.iter().any(|n| n.unordered));
+    let mut ordered = VisScene::new(&mesh, h);
+    ordered.order_convex_shells(&mesh, h);
+    ordered.bsp.assert_well_formed().unwrap();
+    assert!(!ordered.bsp.nodes.iter().any(|n| n.unordered));
+    eprintln!(
+        "statue: {faces} faces, {} fragments unordered, {} ordered; depth {} against {}",
+        on_statue(&vis),
+        on_statue(&ordered),
+        vis.bsp.depth,
+        ordered.bsp.depth
+    );
+    let mut frames: Vec<Frame> = (0..mesh.elements.len())
+        .filter(|i| {
+            i % 50 == 0
+                || vis.shells[statue as usize].contains(mesh.elements[*i].centroid - vis.centre)
+        })
+        .map(|i| element_frame(&mesh, &vis, i))
+        .collect();
+    for k in 0..24 {
+        // Around the statue, 1.02 to 4 radii from its centre, looking at it or away.
+        let (a, b) = (k as f64 * 2.399, (k as f64 / 24.0 - 0.4) * 2.6);
+        let r = [1.02, 1.3, 2.0, 4.0][k % 4];
+        let d = DVec3::new(b.cos() * a.cos(), b.sin(), b.cos() * a.sin());
+        let toward = if k % 3 == 0 { d } else { -d };
+        frames.push(Frame::new(centre + r * d, toward, 0.1 * k as f64));
+    }
+    // Inside the solid, where every face is a back face.
+    frames.push(Frame::new(centre, DVec3::Y, 0.0));
+    frames.push(Frame::new(
+        centre + DVec3::new(0.3, -0.5, 0.2),
+        DVec3::X,
+        0.7,
+    ));
+    for method in Method::ALL {
+        let table = Arc::new(DeltaTable::new(128));
+        let (mut a, mut b) = (workspace(method, table.clone()), workspace(method, table));
+        let (mut acc_a, mut acc_b) = (
+            Accum::new(mesh.elements.len()),
+            Accum::new(mesh.elements.len()),
+        );
+        let (mut ra, mut rb) = (Vec::new(), Vec::new());
+        let mut worst = 0.0f64;
+        for (k, frame) in frames.iter().enumerate() {
+            a.form_factors(&vis, frame, &mut acc_a);
+            b.form_factors(&ordered, frame, &mut acc_b);
+            acc_a.drain_with_coverage(&mut ra);
+            acc_b.drain_with_coverage(&mut rb);
+            let mut rows = std::collections::BTreeMap::<u32, [f64; 2]>::new();
+            for &(j, v, _) in &ra {
+                rows.entry(j).or_default()[0] = v;
+            }
+            for &(j, v, _) in &rb {
+                rows.entry(j).or_default()[1] = v;
+            }
+            for (j, [x, y]) in rows {
+                worst = worst.max((x - y).abs());
+                assert!(
+                    (x - y).abs() <= 1e-12,
+                    "{method}, frame {k}: receiver {j} sees {x:e} unordered, {y:e} ordered"
+                );
+            }
+        }
+        eprintln!(
+            "{method}: worst difference {worst:e} over {} frames",
+            frames.len()
+        );
+    }
+    // Shadow rays through the unordered subtrees are blocked as through the ordered tree.
+    let (mut sa, mut sb) = (Vec::new(), Vec::new());
+    let mut blocked = 0;
+    for k in 0..2000 {
+        let t = k as f64 * 0.618_033_988_749_895;
+        let from = centre + DVec3::new(3.0 * t.cos(), 2.5 * (t * 1.7).sin(), 3.0 * t.sin());
+        let to = centre
+            - DVec3::new(
+                2.5 * (t * 0.9).cos(),
+                1.5 * (t * 2.3).cos(),
+                2.5 * (t * 0.9).sin(),
+            );
+        let x = vis.bsp.segment_blocked(from, to, |_| false, &mut sa);
+        assert_eq!(
+            x,
+            ordered.bsp.segment_blocked(from, to, |_| false, &mut sb),
+            "segment {k}"
+        );
+        blocked += x as usize;
+    }
+    assert!(blocked > 200 && blocked < 1800, "{blocked} of 2000 blocked");
+}

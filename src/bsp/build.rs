@@ -2,6 +2,7 @@
 
 use glam::DVec3;
 
+use super::group::GROUP;
 use super::split::{classify, split, Class};
 use super::{Bsp, Fragment, Node, Plane, NONE};
 use crate::geometry::Aabb;
@@ -110,13 +111,28 @@ pub fn build_cancellable(
     noise: f64,
     cancelled: &(dyn Fn() -> bool + Sync),
 ) -> Option<Bsp> {
-    build_in_parts(polygons, heuristic, noise, cancelled, true)
+    build_unordered(polygons, &[], heuristic, noise, cancelled)
+}
+
+/// [`build_cancellable`] where `unordered[i]` names the convex shell polygon `i` is a face of
+/// ([`NONE`] for none; an empty slice for no polygon): a node whose fragments all lie on one
+/// convex shell is not split by planes but divided at the median of its fragments'
+/// centroids, whole, into [`Node::unordered`] subtrees of at most [`GROUP`] fragments a leaf.
+pub fn build_unordered(
+    polygons: &[(Vec<DVec3>, DVec3)],
+    unordered: &[u32],
+    heuristic: SplitHeuristic,
+    noise: f64,
+    cancelled: &(dyn Fn() -> bool + Sync),
+) -> Option<Bsp> {
+    build_in_parts(polygons, unordered, heuristic, noise, cancelled, true)
 }
 
 /// [`build_cancellable`], with its subtrees built side by side where it is large enough
 /// (`apart`) or the whole tree one node at a time.
 fn build_in_parts(
     polygons: &[(Vec<DVec3>, DVec3)],
+    unordered: &[u32],
     heuristic: SplitHeuristic,
     noise: f64,
     cancelled: &(dyn Fn() -> bool + Sync),
@@ -155,6 +171,7 @@ fn build_in_parts(
         temp,
         points,
         planes: &planes,
+        unordered,
         epsilon,
         heuristic,
         cancelled,
@@ -198,6 +215,8 @@ struct Grow<'a> {
     temp: Vec<Fragment>,
     points: Vec<DVec3>,
     planes: &'a [Plane],
+    /// Each input polygon's convex shell, or [`NONE`] (empty: none).
+    unordered: &'a [u32],
     epsilon: f64,
     heuristic: SplitHeuristic,
     cancelled: &'a (dyn Fn() -> bool + Sync),
@@ -239,12 +258,30 @@ impl Grow<'_> {
             if bsp.nodes.len().is_multiple_of(NODES_PER_CANCEL_CHECK) && (self.cancelled)() {
                 return None;
             }
+            let shell = |f: &u32| {
+                let source = temp[*f as usize].source as usize;
+                self.unordered.get(source).copied().unwrap_or(NONE)
+            };
+            let one_shell = shell(&w.fragments[0]);
+            if one_shell != NONE && w.fragments.iter().all(|f| shell(f) == one_shell) {
+                let (plane, here, front, back) = divide_whole(w.fragments, temp, points);
+                push_node(
+                    bsp, &mut work, plane, here, front, back, true, w.parent, w.depth, temp,
+                );
+                continue;
+            }
             let large = w.fragments.len() > self.heuristic.leaf();
             let h = self.heuristic.polygon_planes();
-            let polygon = choose(&w.fragments, temp, points, self.planes, epsilon, h, large);
-            let median = large
-                .then(|| median_plane(&w.fragments, temp, points, epsilon, polygon.0))
-                .flatten();
+            let separating = separating_plane(&w.fragments, temp, points, self.unordered, epsilon);
+            let polygon = match separating {
+                Some(_) => (f64::INFINITY, w.fragments[0]),
+                None => choose(&w.fragments, temp, points, self.planes, epsilon, h, large),
+            };
+            let median = separating.or_else(|| {
+                large
+                    .then(|| median_plane(&w.fragments, temp, points, epsilon, polygon.0))
+                    .flatten()
+            });
             // An axis-aligned plane belongs to no polygon: no fragment is kept by its source.
             let (plane, splitter) = match median {
                 Some(plane) => (plane, u32::MAX),
@@ -285,37 +322,9 @@ impl Grow<'_> {
                     }
                 }
             }
-            let index = bsp.nodes.len() as u32;
-            bsp.nodes.push(Node {
-                plane,
-                first_fragment: bsp.fragments.len() as u32,
-                fragment_count: here.len() as u32,
-                front: NONE,
-                back: NONE,
-                bounds: Aabb::EMPTY,
-                contained: false,
-                subtree_fragments: 0,
-                tested: false,
-                first_group: 0,
-                group_count: 0,
-            });
-            bsp.fragments.extend(here.iter().map(|&f| temp[f as usize]));
-            match w.parent {
-                None => bsp.root = index,
-                Some((p, true)) => bsp.nodes[p as usize].front = index,
-                Some((p, false)) => bsp.nodes[p as usize].back = index,
-            }
-            bsp.depth = bsp.depth.max(w.depth);
-            work.push(Work {
-                fragments: back,
-                parent: Some((index, false)),
-                depth: w.depth + 1,
-            });
-            work.push(Work {
-                fragments: front,
-                parent: Some((index, true)),
-                depth: w.depth + 1,
-            });
+            push_node(
+                bsp, &mut work, plane, here, front, back, false, w.parent, w.depth, temp,
+            );
         }
         Some(())
     }
@@ -339,6 +348,7 @@ impl Grow<'_> {
             temp,
             points,
             planes: self.planes,
+            unordered: self.unordered,
             epsilon: self.epsilon,
             heuristic: self.heuristic,
             cancelled: self.cancelled,
@@ -356,6 +366,94 @@ impl Grow<'_> {
         local.grow(&mut sub, vec![all], 0, &mut Vec::new())?;
         Some((sub, local.points))
     }
+}
+
+/// Appends a node of `plane` holding fragments `here` (indices into `temp`) to `bsp`, as the
+/// child its work item's `parent` names, and queues its `front` and `back` fragments as its
+/// children's work.
+#[allow(clippy::too_many_arguments)]
+fn push_node(
+    bsp: &mut Bsp,
+    work: &mut Vec<Work>,
+    plane: Plane,
+    here: Vec<u32>,
+    front: Vec<u32>,
+    back: Vec<u32>,
+    unordered: bool,
+    parent: Option<(u32, bool)>,
+    depth: usize,
+    temp: &[Fragment],
+) {
+    let index = bsp.nodes.len() as u32;
+    bsp.nodes.push(Node {
+        plane,
+        first_fragment: bsp.fragments.len() as u32,
+        fragment_count: here.len() as u32,
+        front: NONE,
+        back: NONE,
+        bounds: Aabb::EMPTY,
+        contained: false,
+        subtree_fragments: 0,
+        tested: false,
+        first_group: 0,
+        group_count: 0,
+        unordered,
+    });
+    bsp.fragments.extend(here.iter().map(|&f| temp[f as usize]));
+    match parent {
+        None => bsp.root = index,
+        Some((p, true)) => bsp.nodes[p as usize].front = index,
+        Some((p, false)) => bsp.nodes[p as usize].back = index,
+    }
+    bsp.depth = bsp.depth.max(depth);
+    work.push(Work {
+        fragments: back,
+        parent: Some((index, false)),
+        depth: depth + 1,
+    });
+    work.push(Work {
+        fragments: front,
+        parent: Some((index, true)),
+        depth: depth + 1,
+    });
+}
+
+/// An unordered node's parts (`Node::unordered`): up to [`GROUP`] fragments stay in the node
+/// (its plane then is the first one's centroid plane along x, which orders nothing); more
+/// are divided, whole, at the median of their centroids along the axis the centroids spread
+/// most on, the plane through that median suggesting which half is nearer. Returns
+/// `(plane, here, front, back)`.
+fn divide_whole(
+    mut fragments: Vec<u32>,
+    temp: &[Fragment],
+    points: &[DVec3],
+) -> (Plane, Vec<u32>, Vec<u32>, Vec<u32>) {
+    let centroid = |f: u32| {
+        let frag = temp[f as usize];
+        let p = &points[frag.first as usize..(frag.first + frag.count) as usize];
+        p.iter().copied().sum::<DVec3>() / p.len() as f64
+    };
+    if fragments.len() <= GROUP {
+        let plane = Plane {
+            normal: DVec3::X,
+            offset: centroid(fragments[0]).x,
+        };
+        return (plane, fragments, Vec::new(), Vec::new());
+    }
+    let bounds: Aabb = fragments.iter().map(|&f| centroid(f)).collect();
+    let axis = (bounds.max - bounds.min).max_position();
+    let mid = fragments.len() / 2;
+    fragments.select_nth_unstable_by(mid, |&a, &b| {
+        centroid(a)[axis].total_cmp(&centroid(b)[axis])
+    });
+    let mut normal = DVec3::ZERO;
+    normal[axis] = 1.0;
+    let plane = Plane {
+        normal,
+        offset: centroid(fragments[mid])[axis],
+    };
+    let front = fragments.split_off(mid);
+    (plane, Vec::new(), front, fragments)
 }
 
 /// Appends `sub` (built by [`Grow::subtree`] for `w`, with its own points) to `bsp`: its
@@ -439,6 +537,81 @@ fn median_plane(
                 && divides(fragments, &pts, &plane, eps)
             {
                 best = Some((sc, plane));
+            }
+        }
+    }
+    best.map(|b| b.1)
+}
+
+/// In a node where a convex shell has at least this many fragments beside others, a face of
+/// the shell's bounds that cuts few of the others divides the node: its shell then ends up
+/// alone in a node, kept whole (`Node::unordered`), instead of cut by the planes that
+/// balance the node (the 260k-triangle hall's statue: 102,542 fragments of its 64,956
+/// faces without this, none cut with it; the whole tree 152,485 fragments against 110,235).
+const SEPARATE_FROM: usize = 2 * GROUP;
+
+/// The face of the bounds of the node's largest convex shell (by fragments, if it has
+/// [`SEPARATE_FROM`] of them and the node holds others) that cuts the fewest of the node's
+/// fragments, if it divides the node (something on each side, or in it, beside the rest) and
+/// cuts at most an eighth as many fragments as the shell has. No fragment of the shell is
+/// cut: all lie within its bounds.
+fn separating_plane(
+    fragments: &[u32],
+    temp: &[Fragment],
+    points: &[DVec3],
+    unordered: &[u32],
+    eps: f64,
+) -> Option<Plane> {
+    if unordered.is_empty() {
+        return None;
+    }
+    let key = |f: u32| {
+        unordered
+            .get(temp[f as usize].source as usize)
+            .copied()
+            .unwrap_or(NONE)
+    };
+    let mut counts: std::collections::HashMap<u32, usize> = Default::default();
+    for &f in fragments {
+        let k = key(f);
+        if k != NONE {
+            *counts.entry(k).or_default() += 1;
+        }
+    }
+    let (&shell, &count) = counts
+        .iter()
+        .max_by_key(|(&k, &c)| (c, std::cmp::Reverse(k)))?;
+    if count < SEPARATE_FROM || count == fragments.len() {
+        return None;
+    }
+    let pts = |f: u32| {
+        let frag = temp[f as usize];
+        &points[frag.first as usize..(frag.first + frag.count) as usize]
+    };
+    let bounds: Aabb = fragments
+        .iter()
+        .filter(|&&f| key(f) == shell)
+        .flat_map(|&f| pts(f).iter().copied())
+        .collect();
+    let mut best: Option<(usize, Plane)> = None;
+    for axis in 0..3 {
+        for offset in [bounds.min[axis], bounds.max[axis]] {
+            let mut normal = DVec3::ZERO;
+            normal[axis] = 1.0;
+            let plane = Plane { normal, offset };
+            let (mut front, mut back, mut cuts) = (0, 0, 0);
+            for &f in fragments {
+                match classify(pts(f), &plane, eps) {
+                    Class::Front => front += 1,
+                    Class::Back => back += 1,
+                    Class::Spanning => cuts += 1,
+                    Class::Coplanar => {}
+                }
+            }
+            let n = fragments.len();
+            let divides = front + cuts < n && back + cuts < n;
+            if divides && 8 * cuts <= count && best.is_none_or(|b| cuts < b.0) {
+                best = Some((cuts, plane));
             }
         }
     }
@@ -616,8 +789,8 @@ mod tests {
             .collect();
         assert!(polys.len() > 2 * PARALLEL_BELOW, "{} polygons", polys.len());
         let h = SplitHeuristic::default();
-        let apart = build_in_parts(&polys, h, 0.0, &|| false, true).unwrap();
-        let whole = build_in_parts(&polys, h, 0.0, &|| false, false).unwrap();
+        let apart = build_in_parts(&polys, &[], h, 0.0, &|| false, true).unwrap();
+        let whole = build_in_parts(&polys, &[], h, 0.0, &|| false, false).unwrap();
         assert_eq!(apart.depth, whole.depth);
         assert_eq!(apart.nodes.len(), whole.nodes.len());
         assert_eq!(apart.fragments.len(), whole.fragments.len());

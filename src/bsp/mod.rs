@@ -12,7 +12,7 @@ mod split;
 mod traverse;
 mod validate;
 
-pub use build::{build, build_cancellable, build_with_noise, SplitHeuristic};
+pub use build::{build, build_cancellable, build_unordered, build_with_noise, SplitHeuristic};
 pub use split::{classify, Class};
 pub use traverse::Order;
 
@@ -71,6 +71,12 @@ pub struct Node {
     /// Its own fragments' groups: `Bsp::groups[first_group..][..group_count]`.
     pub first_group: u32,
     pub group_count: u32,
+    /// Its subtree holds the faces of one convex shell, none of which can hide another when
+    /// the shell's back faces are skipped from outside it (`visibility/closed.rs`): its
+    /// children and own fragments may be visited in any order, and its `plane` (through the
+    /// median of their centroids) divides nothing, only suggests a near-first order. Its
+    /// descendants are unordered too.
+    pub unordered: bool,
 }
 
 /// A spatially coherent run of one node's fragments (`group.rs`).

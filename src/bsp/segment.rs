@@ -54,6 +54,31 @@ fn inside(corners: &[DVec3], n: DVec3, p: DVec3) -> bool {
 }
 
 impl Bsp {
+    /// Whether the segment from `a` to `b` crosses fragment `f` (convex, in one plane)
+    /// strictly between its ends, as [`segment_blocked`](Self::segment_blocked) counts a
+    /// crossing of a node's plane.
+    fn fragment_crossed(&self, f: &super::Fragment, a: DVec3, b: DVec3) -> bool {
+        let pts = self.fragment_points(f);
+        let p0 = pts[0];
+        // The fan's summed cross products: no one corner triple of a split piece need be
+        // far from collinear.
+        let n = pts
+            .windows(2)
+            .map(|w| (w[0] - p0).cross(w[1] - p0))
+            .sum::<DVec3>()
+            .normalize_or_zero();
+        let (da, db) = (n.dot(a - p0), n.dot(b - p0));
+        let eps = self.epsilon;
+        if (da > eps && db > eps)
+            || (da < -eps && db < -eps)
+            || (da - db).abs() <= f64::MIN_POSITIVE
+        {
+            return false;
+        }
+        let t = da / (da - db);
+        (END_MARGIN..=1.0 - END_MARGIN).contains(&t) && inside(pts, n, a + (b - a) * t)
+    }
+
     /// Whether a fragment of an input polygon that `skip` does not accept crosses the segment
     /// from `a` to `b` strictly between its ends. Visits only the subtrees whose planes and
     /// bounds the segment reaches; `stack` is reused scratch.
@@ -71,6 +96,20 @@ impl Bsp {
         while let Some(index) = stack.pop() {
             let node = &self.nodes[index as usize];
             if !segment_meets(&node.bounds, a, b) {
+                continue;
+            }
+            if node.unordered {
+                // Its plane divides nothing: both children, and each own fragment in its
+                // own plane.
+                stack.extend([node.front, node.back].into_iter().filter(|&c| c != NONE));
+                let range = node.first_fragment as usize
+                    ..(node.first_fragment + node.fragment_count) as usize;
+                if self.fragments[range]
+                    .iter()
+                    .any(|f| !skip(f.source) && self.fragment_crossed(f, a, b))
+                {
+                    return true;
+                }
                 continue;
             }
             let (da, db) = (node.plane.distance(a), node.plane.distance(b));

@@ -1,6 +1,7 @@
 //! The tree's invariant, checked by tests: every fragment lies on the correct side of every
-//! ancestor plane, and in its own node's plane; each node's groups tile its fragments and
-//! bound them.
+//! ancestor plane, and in its own node's plane, but for unordered nodes' planes (which
+//! order nothing, and whose subtrees are unordered too); each node's groups tile its
+//! fragments and bound them.
 
 use super::{Bsp, NONE};
 
@@ -19,7 +20,12 @@ impl Bsp {
                 node.first_fragment as usize..(node.first_fragment + node.fragment_count) as usize;
             for (fi, f) in self.fragments[range.clone()].iter().enumerate() {
                 for &p in self.fragment_points(f) {
-                    let d = node.plane.distance(p);
+                    // An unordered node's plane holds none of its fragments.
+                    let d = if node.unordered {
+                        0.0
+                    } else {
+                        node.plane.distance(p)
+                    };
                     if d.abs() > tol {
                         return Err(format!(
                             "node {index}: fragment {} is {d:e} off its plane",
@@ -66,8 +72,15 @@ impl Bsp {
             }
             for (child, front) in [(node.front, true), (node.back, false)] {
                 if child != NONE {
+                    if node.unordered && !self.nodes[child as usize].unordered {
+                        return Err(format!("node {index}: unordered, with an ordered child"));
+                    }
+                    // An unordered node's plane divides its fragments by their centroids
+                    // only: its children may reach across it.
                     let mut a = ancestors.clone();
-                    a.push((index, front));
+                    if !node.unordered {
+                        a.push((index, front));
+                    }
                     stack.push((child, a));
                 }
             }

@@ -11,6 +11,7 @@
 use std::ops::ControlFlow;
 use std::sync::Arc;
 
+use super::closed::ShellSides;
 use super::coverage::{between_centres, box_hidden, centre_pixel, row_full, Coarse};
 use super::scene::below;
 use super::{Accum, VisScene, Visibility, ABSORBED};
@@ -40,6 +41,8 @@ pub struct BitBuffer {
     spans: Vec<(Span, f64, f64)>,
     /// Skip hidden subtrees and groups (on unless [`BitBuffer::without_culling`]).
     culling: bool,
+    /// Which closed shells the hemicube's eye is outside of.
+    sides: ShellSides,
     /// Fragments projected over all its hemicubes (what culling saves, against
     /// [`BitBuffer::without_culling`]).
     pub projected: u64,
@@ -57,6 +60,7 @@ impl BitBuffer {
             stack: Vec::new(),
             spans: Vec::new(),
             culling: true,
+            sides: ShellSides::default(),
             projected: 0,
         }
     }
@@ -213,9 +217,11 @@ impl Visibility for BitBuffer {
             stack,
             spans,
             culling,
+            sides,
             projected,
         } = self;
         projector.set_noise(scene.noise);
+        sides.begin(scene);
         let n = table.resolution();
         let wpr = words_per_row(n);
         faces.iter_mut().for_each(|f| f.fill(0));
@@ -269,12 +275,13 @@ impl Visibility for BitBuffer {
             |fi, f| {
                 let poly = &scene.fragment_polygons[fi as usize];
                 let points = scene.bsp.fragment_points(f);
-                // A closed shell's back face, seen from outside the shell's bounds, lies behind
-                // the shell's own front faces (`closed.rs`).
-                if *culling
-                    && poly.shell != u32::MAX
+                // A closed shell's back face, seen from outside the solid, lies behind the
+                // shell's own front faces (`closed.rs`). A convex shell's faces are unordered
+                // in the tree, so there its back faces must be skipped, culling or not.
+                if poly.shell != u32::MAX
+                    && (*culling || scene.is_convex(poly.shell))
                     && poly.normal.dot(frame.apex - points[0]) < 0.0
-                    && !scene.shells[poly.shell as usize].contains(frame.apex)
+                    && sides.outside(scene, poly.shell, frame.apex)
                 {
                     return ControlFlow::Continue(());
                 }

@@ -4,6 +4,7 @@
 use std::ops::ControlFlow;
 use std::sync::Arc;
 
+use super::closed::ShellSides;
 use super::idbuffer::{span_form_factor, IdBuffer};
 use super::scene::below;
 use super::{Accum, VisScene, ABSORBED};
@@ -16,6 +17,7 @@ pub struct BspIds {
     projector: Projector,
     ids: IdBuffer,
     stack: Vec<(u32, bool)>,
+    sides: ShellSides,
 }
 
 impl BspIds {
@@ -26,6 +28,7 @@ impl BspIds {
             ids: IdBuffer::new(n),
             table,
             stack: Vec::new(),
+            sides: ShellSides::default(),
         }
     }
 
@@ -44,14 +47,25 @@ impl BspIds {
             projector,
             ids,
             stack,
+            sides,
         } = self;
         projector.set_noise(scene.noise);
+        sides.begin(scene);
         ids.clear();
         let cull = |node: &crate::bsp::Node| below(&node.bounds, frame.apex, frame.n);
         scene.bsp.traverse(frame.apex, order, stack, cull, |f| {
             let poly = &scene.polygons[f.source as usize];
-            if let Some(side) = projector.prepare(frame, scene.bsp.fragment_points(f), poly.normal)
+            let points = scene.bsp.fragment_points(f);
+            // A convex shell's faces are unordered in the tree: its back faces, hidden from
+            // outside it behind its front faces, are skipped there (`closed.rs`).
+            if poly.shell != u32::MAX
+                && scene.is_convex(poly.shell)
+                && poly.normal.dot(frame.apex - points[0]) < 0.0
+                && sides.outside(scene, poly.shell, frame.apex)
             {
+                return ControlFlow::Continue(());
+            }
+            if let Some(side) = projector.prepare(frame, points, poly.normal) {
                 let id = scene.receiver(f.source, side);
                 let (mut covered, coverage) = (0.0, out.wants_coverage());
                 projector.spans(|s| {

@@ -11,6 +11,15 @@
 //! inward is a room: from outside it, a ray meets a back face first, and that back must
 //! stop it (a slab that goes through the room's wall has its outer part out there). Such
 //! shells are none.
+//!
+//! A shell that is also convex (every edge folds outward, or lies flat) needs no order among
+//! its own faces: from outside it a ray meets at most one front face (and its back faces,
+//! hidden behind it, are skipped), from inside it exactly one back face. The BSP tree keeps
+//! such a shell's faces whole, in subtrees that order nothing (`Node::unordered`), where a
+//! dense sphere would otherwise be cut by the planes that balance the tree (the hall's
+//! 65k-triangle statue became 111k fragments). A closed, connected surface that is convex
+//! at every edge bounds a convex solid (Hadamard's theorem for locally convex surfaces),
+//! so the test is per edge.
 
 use std::collections::HashMap;
 
@@ -22,9 +31,29 @@ use crate::mesh::Mesh;
 /// No shell.
 pub const NO_SHELL: u32 = u32::MAX;
 
-/// Each element's closed shell ([`NO_SHELL`] when it is on none, or double-sided), and each
-/// shell's bounds, relative to `centre`.
-pub fn closed_shells(mesh: &Mesh, centre: DVec3) -> (Vec<u32>, Vec<Aabb>) {
+/// An edge folds inward (the shell is not convex there) when the far corner of the face
+/// across it lies in front of this face's plane by more than this many times the larger
+/// coordinate of the two corners: glTF stores positions as f32, rounded to 6e-8 of their
+/// magnitude, and a dense sphere's faces near its poles fold by less than that rounding
+/// (the hall's 65k-triangle statue: folds inward up to ~1e-6 m at 17 m from the origin).
+/// Four roundings is a shell convex as far as its input can say: where two of its faces
+/// could overlap in a view, the overlap is within that distance of their edge (under a
+/// millionth of a radian seen from a millimetre away, far below any hemicube's pixel).
+const FOLD_ROUNDING: f64 = 4.0 * f32::EPSILON as f64;
+
+/// The closed shells of a mesh (`closed_shells`).
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct Shells {
+    /// Each element's shell ([`NO_SHELL`] when it is on none, or double-sided).
+    pub of_element: Vec<u32>,
+    /// Each shell's bounds, relative to the centre given.
+    pub bounds: Vec<Aabb>,
+    /// Whether each shell is convex (no edge folds inward by more than [`FOLD_ROUNDING`]).
+    pub convex: Vec<bool>,
+}
+
+/// The mesh's closed shells, with bounds relative to `centre`.
+pub fn closed_shells(mesh: &Mesh, centre: DVec3) -> Shells {
     let faces = &mesh.faces;
     let mut owner = vec![u32::MAX; faces.len()];
     for (i, e) in mesh.elements.iter().enumerate() {
@@ -61,16 +90,31 @@ pub fn closed_shells(mesh: &Mesh, centre: DVec3) -> (Vec<u32>, Vec<Aabb>) {
         x
     }
     let mut open = vec![false; faces.len()];
+    let mut folds_in = vec![false; faces.len()];
+    let position = |v: u32| mesh.positions[v as usize] - centre;
     for (f, face) in faces.iter().enumerate() {
         if owner[f] == u32::MAX {
             continue;
         }
+        let [p0, p1, p2] = face.vertices.map(position);
+        let normal = (p1 - p0).cross(p2 - p0);
         for k in 0..3 {
             let (a, b) = (face.vertices[k], face.vertices[(k + 1) % 3]);
             match edges.get(&(b, a)) {
                 Some(&g) => {
                     let (x, y) = (root(&mut parent, f as u32), root(&mut parent, g));
                     parent[x as usize] = y;
+                    // The corner of the face across the edge that is on neither end of it.
+                    if let Some(far) = faces[g as usize]
+                        .vertices
+                        .into_iter()
+                        .find(|&v| v != a && v != b)
+                    {
+                        let world = |v: u32| mesh.positions[v as usize].abs().max_element();
+                        let magnitude = world(a).max(world(far));
+                        let d = position(far) - position(a);
+                        folds_in[f] |= normal.dot(d) > FOLD_ROUNDING * magnitude * normal.length();
+                    }
                 }
                 None => open[f] = true,
             }
@@ -81,6 +125,7 @@ pub fn closed_shells(mesh: &Mesh, centre: DVec3) -> (Vec<u32>, Vec<Aabb>) {
     // `centre` to keep the terms small). Its sign is all that is read: a closed shell's
     // volume is no rounding residue unless the shell is flat, and a flat one culls nothing.
     let mut bad = vec![false; faces.len()];
+    let mut concave = vec![false; faces.len()];
     let mut volume = vec![0.0f64; faces.len()];
     for (f, face) in faces.iter().enumerate() {
         if owner[f] == u32::MAX {
@@ -90,6 +135,7 @@ pub fn closed_shells(mesh: &Mesh, centre: DVec3) -> (Vec<u32>, Vec<Aabb>) {
         if open[f] || broken[f] {
             bad[r] = true;
         }
+        concave[r] |= folds_in[f];
         let [a, b, c] = face.vertices.map(|v| mesh.positions[v as usize] - centre);
         volume[r] += a.dot(b.cross(c));
     }
@@ -100,6 +146,7 @@ pub fn closed_shells(mesh: &Mesh, centre: DVec3) -> (Vec<u32>, Vec<Aabb>) {
     }
     let mut shell_of_root: HashMap<u32, u32> = HashMap::new();
     let mut bounds: Vec<Aabb> = Vec::new();
+    let mut convex = Vec::new();
     let mut shells = vec![NO_SHELL; mesh.elements.len()];
     for (i, e) in mesh.elements.iter().enumerate() {
         if e.twin.is_some() {
@@ -113,6 +160,7 @@ pub fn closed_shells(mesh: &Mesh, centre: DVec3) -> (Vec<u32>, Vec<Aabb>) {
         let s = *shell_of_root.entry(r).or_insert(next);
         if s == next {
             bounds.push(Aabb::EMPTY);
+            convex.push(!concave[r as usize]);
         }
         for f in e.faces() {
             for w in faces[f].vertices {
@@ -121,7 +169,48 @@ pub fn closed_shells(mesh: &Mesh, centre: DVec3) -> (Vec<u32>, Vec<Aabb>) {
         }
         shells[i] = s;
     }
-    (shells, bounds)
+    Shells {
+        of_element: shells,
+        bounds,
+        convex,
+    }
+}
+
+/// Whether a hemicube's eye is outside each closed shell's solid
+/// ([`VisScene::outside_shell`](super::VisScene::outside_shell)): asked per back face,
+/// worked out once per shell and hemicube where the eye is inside the shell's bounds (the
+/// plane test of a convex shell reads every face).
+#[derive(Clone, Debug, Default)]
+pub struct ShellSides {
+    /// Per shell: 0 not asked yet this hemicube, 1 outside, 2 inside.
+    known: Vec<u8>,
+}
+
+impl ShellSides {
+    /// Forgets the last hemicube's answers.
+    pub fn begin(&mut self, scene: &super::VisScene) {
+        self.known.clear();
+        self.known.resize(scene.shells.len(), 0);
+    }
+
+    /// Whether `eye` (this hemicube's, the same since [`begin`](Self::begin)) is outside
+    /// shell `shell`'s solid.
+    #[inline]
+    pub fn outside(&mut self, scene: &super::VisScene, shell: u32, eye: DVec3) -> bool {
+        let s = shell as usize;
+        if !scene.shells[s].contains(eye) {
+            return true;
+        }
+        match self.known[s] {
+            1 => true,
+            2 => false,
+            _ => {
+                let outside = scene.outside_shell(shell, eye);
+                self.known[s] = if outside { 1 } else { 2 };
+                outside
+            }
+        }
+    }
 }
 
 /// The normals of a BSP subtree's fragments when they all lie on one closed shell: every
@@ -309,11 +398,57 @@ mod tests {
         assert_eq!(inside, 0);
     }
 
+    /// An octahedron (centred at (3, 4, 5), radius 1), its top apex at height `top` above
+    /// the centre, wound outward.
+    fn octahedron(top: f64) -> crate::scenes::SceneSpec {
+        let mut s = crate::scenes::SceneSpec::default();
+        let m = s.material("grey", [0.5; 3], [0.0; 3]);
+        let c = [3.0, 4.0, 5.0];
+        let at = |x: f64, y: f64, z: f64| [c[0] + x, c[1] + y, c[2] + z];
+        let positions = vec![
+            at(1.0, 0.0, 0.0),
+            at(0.0, 0.0, 1.0),
+            at(-1.0, 0.0, 0.0),
+            at(0.0, 0.0, -1.0),
+            at(0.0, top, 0.0),
+            at(0.0, -1.0, 0.0),
+        ];
+        let mut indices = Vec::new();
+        for i in 0..4u32 {
+            let j = (i + 1) % 4;
+            // Counter-clockwise seen from outside: the upper faces (i+1, i, top), the
+            // lower (i, i+1, bottom).
+            indices.extend([j, i, 4, i, j, 5]);
+        }
+        s.triangles("octahedron", positions, indices, m);
+        s
+    }
+
+    #[test]
+    fn a_convex_solid_is_convex_and_a_dented_one_is_not() {
+        let convex = closed_shells(&mesh(&octahedron(1.0), 0.0), DVec3::ZERO);
+        assert_eq!((convex.bounds.len(), convex.convex), (1, vec![true]));
+        // The top apex pushed down to half way into the solid: its four faces fold inward.
+        let dented = closed_shells(&mesh(&octahedron(-0.5), 0.0), DVec3::ZERO);
+        assert_eq!((dented.bounds.len(), dented.convex), (1, vec![false]));
+        // The hall's statue, a 32 × 64 sphere stored as f32: convex within its rounding.
+        let mut spec = crate::scenes::hall(4);
+        spec.surfaces.retain(|s| s.name == "statue");
+        let statue = closed_shells(&mesh(&spec, 0.2), DVec3::new(15.0, 2.0, 7.5));
+        assert_eq!(statue.convex, [true]);
+    }
+
     #[test]
     fn a_solid_box_is_one_shell_and_a_room_and_open_squares_are_none() {
         let spec = crate::scenes::slab_through_wall();
         let scene = mesh(&spec, 0.3);
-        let (shells, bounds) = closed_shells(&scene, DVec3::splat(2.0));
+        let Shells {
+            of_element: shells,
+            bounds,
+            convex,
+        } = closed_shells(&scene, DVec3::splat(2.0));
+        // A box: convex.
+        assert_eq!(convex, [true]);
         // The slab faces out; the room, closed too, faces in.
         assert_eq!(bounds.len(), 1);
         // glTF stores f32 positions: a few units' coordinates are within 1e-6.
@@ -323,10 +458,18 @@ mod tests {
         let on_shell = shells.iter().filter(|&&s| s == 0).count();
         assert!(on_shell > 0 && shells.iter().all(|&s| s == 0 || s == NO_SHELL));
         let room = mesh(&crate::scenes::closed_cube(0.5, 1.0), 0.3);
-        let (shells, bounds) = closed_shells(&room, DVec3::splat(0.5));
+        let Shells {
+            of_element: shells,
+            bounds,
+            ..
+        } = closed_shells(&room, DVec3::splat(0.5));
         assert!(bounds.is_empty() && shells.iter().all(|&s| s == NO_SHELL));
         let squares = mesh(&crate::scenes::parallel_squares(1.0), 0.3);
-        let (shells, bounds) = closed_shells(&squares, DVec3::ZERO);
+        let Shells {
+            of_element: shells,
+            bounds,
+            ..
+        } = closed_shells(&squares, DVec3::ZERO);
         assert!(bounds.is_empty() && shells.iter().all(|&s| s == NO_SHELL));
     }
 }

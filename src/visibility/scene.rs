@@ -74,6 +74,10 @@ pub struct VisScene {
     pub noise: f64,
     /// Bounds of each closed shell, centred like the polygons.
     pub shells: Vec<Aabb>,
+    /// Each convex closed shell's face planes `(normal, offset)`, empty for a shell that is not
+    /// convex: where the tree keeps its faces whole and unordered, and how a hemicube tells
+    /// an eye outside the solid from one inside it ([`VisScene::outside_shell`]).
+    pub hulls: Vec<Vec<(DVec3, f64)>>,
     /// Each tree node's normal cone, for the nodes whose subtree lies on one closed shell
     /// (`closed.rs`); empty without a tree.
     pub cones: Vec<super::closed::Cone>,
@@ -116,14 +120,34 @@ impl VisScene {
         cancelled: &(dyn Fn() -> bool + Sync),
     ) -> Option<VisScene> {
         let mut v = VisScene::without_tree(mesh);
-        v.set_tree(v.tree(heuristic, cancelled)?);
+        v.grow_tree(mesh, heuristic, cancelled)?;
+        Some(v)
+    }
+
+    /// Builds the tree of [`new`](Self::new) for `mesh` (this scene's), `None` when cancelled.
+    fn grow_tree(
+        &mut self,
+        mesh: &Mesh,
+        heuristic: SplitHeuristic,
+        cancelled: &(dyn Fn() -> bool + Sync),
+    ) -> Option<()> {
+        self.set_tree(self.tree(heuristic, cancelled)?);
         // A cluster's covered pixels are never read (its visible fraction is taken against
         // its closed form), so its split faces need not stop a hidden subtree's skip.
         if mesh.elements.iter().any(|e| e.face_count > 1) {
-            let loose = |s: u32| !mesh.is_single(v.polygons[s as usize].front as usize);
-            v.bsp.set_loose(&loose);
+            let polygons = &self.polygons;
+            let loose = |s: u32| !mesh.is_single(polygons[s as usize].front as usize);
+            self.bsp.set_loose(&loose);
         }
-        Some(v)
+        Some(())
+    }
+
+    /// Forgets which closed shells are convex and builds the tree again for `mesh` (this
+    /// scene's), ordering their faces as any other's: the tree without unordered subtrees,
+    /// that tests compare them against.
+    pub fn order_convex_shells(&mut self, mesh: &Mesh, heuristic: SplitHeuristic) {
+        self.hulls.iter_mut().for_each(Vec::clear);
+        self.grow_tree(mesh, heuristic, &|| false);
     }
 
     /// The scene whose receivers are groups of elements (`group[i]` is element `i`'s, of
@@ -142,7 +166,8 @@ impl VisScene {
         cancelled: &(dyn Fn() -> bool + Sync),
     ) -> Option<VisScene> {
         let centre = centre_of(mesh);
-        let (shell, shells) = super::closed::closed_shells(mesh, centre);
+        let shells = super::closed::closed_shells(mesh, centre);
+        let shell = &shells.of_element;
         // Faces by (front group, back group, shell), in order of first appearance.
         let mut keys: std::collections::HashMap<(u32, u32, u32), usize> = Default::default();
         let mut sets: Vec<((u32, u32, u32), Vec<usize>)> = Vec::new();
@@ -172,7 +197,7 @@ impl VisScene {
                 });
             }
         }
-        let mut v = VisScene::assemble(centre, polygons, groups, shells);
+        let mut v = VisScene::assemble(centre, polygons, groups, &shells);
         v.grouped = true;
         v.set_tree(v.tree(heuristic, cancelled)?);
         v.bsp.set_loose(&|_| true);
@@ -190,7 +215,40 @@ impl VisScene {
             .iter()
             .map(|p| (p.corners.clone(), p.normal))
             .collect();
-        bsp::build_cancellable(&input, heuristic, self.noise, cancelled)
+        // A convex shell's faces are kept whole and unordered (`closed.rs`).
+        let unordered: Vec<u32> = self
+            .polygons
+            .iter()
+            .map(|p| match self.hulls.get(p.shell as usize) {
+                Some(hull) if !hull.is_empty() => p.shell,
+                _ => bsp::NONE,
+            })
+            .collect();
+        bsp::build_unordered(&input, &unordered, heuristic, self.noise, cancelled)
+    }
+
+    /// Whether closed shell `shell` is convex (its faces are unordered in the tree).
+    #[inline]
+    pub fn is_convex(&self, shell: u32) -> bool {
+        self.hulls
+            .get(shell as usize)
+            .is_some_and(|h| !h.is_empty())
+    }
+
+    /// Whether `eye` is outside closed shell `shell`'s solid: outside its bounds, or, for a
+    /// convex shell, in front of one of its faces' planes by more than rounding. Then the
+    /// shell's back faces are hidden behind its front faces and may be skipped (`closed.rs`).
+    /// `false` for a shell that is not convex seen from inside its bounds (its back faces are
+    /// then drawn in the tree's order). The margin, 8 × the coordinates' rounding, is above
+    /// the rounding of the plane distance and below the projector's edge-on threshold (16 ×
+    /// it), so an eye taken for inside that is not sees the shell's front faces edge-on only,
+    /// and they are drawn as nothing.
+    pub fn outside_shell(&self, shell: u32, eye: DVec3) -> bool {
+        let s = shell as usize;
+        !self.shells[s].contains(eye)
+            || self.hulls[s]
+                .iter()
+                .any(|&(n, d)| n.dot(eye) - d > 8.0 * self.noise)
     }
 
     /// Takes `bsp` as the scene's tree, with what is derived from it and the polygons: the
@@ -232,7 +290,8 @@ impl VisScene {
     /// plan's `occlusion: false`), which no hemicube is drawn for.
     pub fn without_tree(mesh: &Mesh) -> VisScene {
         let centre = centre_of(mesh);
-        let (shell, shells) = super::closed::closed_shells(mesh, centre);
+        let shells = super::closed::closed_shells(mesh, centre);
+        let shell = &shells.of_element;
         let mut polygons = Vec::new();
         for (i, e) in mesh.elements.iter().enumerate() {
             let back = match e.twin {
@@ -252,7 +311,7 @@ impl VisScene {
                 });
             }
         }
-        VisScene::assemble(centre, polygons, mesh.elements.len(), shells)
+        VisScene::assemble(centre, polygons, mesh.elements.len(), &shells)
     }
 
     /// A scene of `polygons` (centred on `centre`) with an empty tree.
@@ -260,8 +319,16 @@ impl VisScene {
         centre: DVec3,
         polygons: Vec<Polygon>,
         receivers: usize,
-        shells: Vec<Aabb>,
+        shells: &super::closed::Shells,
     ) -> VisScene {
+        let mut hulls = vec![Vec::new(); shells.bounds.len()];
+        for p in &polygons {
+            if let (Some(hull), Some(&c)) = (hulls.get_mut(p.shell as usize), p.corners.first()) {
+                if shells.convex[p.shell as usize] {
+                    hull.push((p.normal, p.normal.dot(c)));
+                }
+            }
+        }
         // World coordinates carry rounding of ~1.1e-16 of their magnitude, which centring
         // does not remove: far from the origin it can exceed any epsilon relative to the
         // scene's own size.
@@ -277,7 +344,8 @@ impl VisScene {
             bsp: Bsp::default(),
             receivers,
             noise: magnitude * f64::EPSILON,
-            shells,
+            shells: shells.bounds.clone(),
+            hulls,
             cones: Vec::new(),
             fragment_polygons: Vec::new(),
             grouped: false,
