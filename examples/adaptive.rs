@@ -4,10 +4,12 @@
 //! `cargo run --release --example adaptive -- [cornell|crate|hall[:D]] [k=v ...]` bakes the
 //! scene at one preset (`quality=high` unless given) with its patches and hemicube fixed and
 //! the elements uniform at the preset's size h, h/2 and h/4, then from h with `refine` = 1, 2
-//! and 3. For each it prints the elements, the shots, the bake's wall time, and two errors:
+//! and 3. For each it prints the elements, the shots, the bake's wall time, and three errors:
 //! **per point**, the radiosity of the element holding each of 48 probe points per surface
 //! against the radiance traced at that point (RMS over points × channels, the probes' own
-//! noise taken out); and **per surface**, the area-weighted means against the traced means.
+//! noise taken out); **as baked**, the same with each probe's radiosity interpolated from the
+//! baked vertex colours of the triangle holding it, as a renderer shows the baked file; and
+//! **per surface**, the area-weighted means against the traced means.
 
 #[path = "../tests/reference/mod.rs"]
 mod reference;
@@ -87,8 +89,14 @@ fn main() {
     ];
     println!("h = {h:.4}, patch_size = {patch:.4}, {extra:?}");
     println!(
-        "{:<16} {:>9} {:>8} {:>8} {:>14} {:>22}",
-        "elements", "count", "shots", "wall s", "per point RMS", "per surface RMS / max"
+        "{:<16} {:>9} {:>8} {:>8} {:>14} {:>14} {:>22}",
+        "elements",
+        "count",
+        "shots",
+        "wall s",
+        "per point RMS",
+        "as baked",
+        "per surface RMS / max"
     );
     let mut noise = 0.0;
     for (label, pairs) in &runs {
@@ -97,15 +105,18 @@ fn main() {
         let solved = solve(&scene, &params, &Default::default()).expect("the bake");
         let wall = t.elapsed().as_secs_f64();
         let points = reference::compare_points(&probes, &scene, &solved);
+        let baked = reference::compare_points_baked(&probes, &scene, &solved);
         let surfaces = means.compare(&scene, &solved);
         assert_eq!(points.missed, 0, "every probe lies on an element");
+        assert_eq!(baked.missed, 0, "every probe lies on a baked triangle");
         noise = 100.0 * points.noise;
         println!(
-            "{label:<16} {:>9} {:>8} {:>8.2} {:>13.2}% {:>13.2}% / {:.2}%",
+            "{label:<16} {:>9} {:>8} {:>8.2} {:>13.2}% {:>13.2}% {:>13.2}% / {:.2}%",
             solved.mesh.elements.len(),
             solved.solution.shots,
             wall,
             100.0 * points.rms,
+            100.0 * baked.rms,
             100.0 * surfaces.surface_rms,
             100.0 * surfaces.surface_max,
         );

@@ -812,6 +812,50 @@ pub struct PointReport {
     pub missed: usize,
 }
 
+/// The barycentric weights of `p` in triangle `a b c` when `p` lies in its plane (within
+/// 1e-6 of `scale`) and inside it (a point on an edge belongs to either triangle: 1e-9 is
+/// the rounding of the coordinates, far below any face).
+fn inside_triangle(p: DVec3, [a, b, c]: [DVec3; 3], normal: DVec3, scale: f64) -> Option<[f64; 3]> {
+    if (p - a).dot(normal).abs() > 1e-6 * scale {
+        return None;
+    }
+    let (e0, e1, w) = (b - a, c - a, p - a);
+    let (d00, d01, d11) = (e0.dot(e0), e0.dot(e1), e1.dot(e1));
+    let (d20, d21) = (w.dot(e0), w.dot(e1));
+    let den = d00 * d11 - d01 * d01;
+    let v = (d11 * d20 - d01 * d21) / den;
+    let u = (d00 * d21 - d01 * d20) / den;
+    (v >= -1e-9 && u >= -1e-9 && u + v <= 1.0 + 1e-9).then_some([1.0 - u - v, v, u])
+}
+
+/// The report of `values` (hemibake's radiosity at each probe, `None` where none was found)
+/// against the probes.
+fn point_report(probes: &[Probe], values: &[Option<[f64; 3]>]) -> PointReport {
+    let brightest = probes.iter().flat_map(|p| p.mean).fold(0.0, f64::max);
+    let (mut sq, mut noise, mut count, mut missed) = (0.0, 0.0, 0, 0);
+    for (p, value) in probes.iter().zip(values) {
+        let Some(value) = value else {
+            missed += 1;
+            continue;
+        };
+        for ((&v, &mean), &stderr) in value.iter().zip(&p.mean).zip(&p.stderr) {
+            if mean > 1e-3 * brightest {
+                let e = v / mean - 1.0;
+                sq += e * e;
+                noise += (stderr / mean).powi(2);
+                count += 1;
+            }
+        }
+    }
+    let n = count.max(1) as f64;
+    PointReport {
+        rms: ((sq - noise) / n).max(0.0).sqrt(),
+        noise: (noise / n).sqrt(),
+        count,
+        missed,
+    }
+}
+
 /// Compares `solved` with `probes` element by element (piecewise constant, as solved): the
 /// element whose face, on the probe's node and facing its way, holds the point.
 pub fn compare_points(
@@ -828,7 +872,7 @@ pub fn compare_points(
         }
     }
     let diagonal = scene.bounds().diagonal();
-    let found: Vec<Option<usize>> = probes
+    let values: Vec<Option<[f64; 3]>> = probes
         .par_iter()
         .map(|p| {
             (0..mesh.faces.len()).find_map(|f| {
@@ -837,43 +881,63 @@ pub fn compare_points(
                 if groups.nodes[groups.group[i]].0 != p.node || face.normal.dot(p.normal) < 0.999 {
                     return None;
                 }
-                let [a, b, c] = mesh.face_corners(f);
-                if (p.point - a).dot(face.normal).abs() > 1e-6 * diagonal {
-                    return None;
-                }
-                // Barycentric coordinates in the face's plane; a point on an edge belongs to
-                // either face (1e-9: rounding of the coordinates, far below any face).
-                let (e0, e1, w) = (b - a, c - a, p.point - a);
-                let (d00, d01, d11) = (e0.dot(e0), e0.dot(e1), e1.dot(e1));
-                let (d20, d21) = (w.dot(e0), w.dot(e1));
-                let den = d00 * d11 - d01 * d01;
-                let v = (d11 * d20 - d01 * d21) / den;
-                let u = (d00 * d21 - d01 * d20) / den;
-                (v >= -1e-9 && u >= -1e-9 && u + v <= 1.0 + 1e-9).then_some(i)
+                inside_triangle(p.point, mesh.face_corners(f), face.normal, diagonal)
+                    .map(|_| solved.solution.radiosity[i])
             })
         })
         .collect();
-    let brightest = probes.iter().flat_map(|p| p.mean).fold(0.0, f64::max);
-    let (mut sq, mut noise, mut count, mut missed) = (0.0, 0.0, 0, 0);
-    for (p, i) in probes.iter().zip(&found) {
-        let Some(i) = *i else {
-            missed += 1;
-            continue;
-        };
-        for c in 0..3 {
-            if p.mean[c] > 1e-3 * brightest {
-                let e = solved.solution.radiosity[i][c] / p.mean[c] - 1.0;
-                sq += e * e;
-                noise += (p.stderr[c] / p.mean[c]).powi(2);
-                count += 1;
-            }
-        }
-    }
-    let n = count.max(1) as f64;
-    PointReport {
-        rms: ((sq - noise) / n).max(0.0).sqrt(),
-        noise: (noise / n).sqrt(),
-        count,
-        missed,
-    }
+    point_report(probes, &values)
+}
+
+/// Compares the baked vertex colours with `probes`: each probe's radiosity interpolated
+/// (barycentric) from the vertices of the baked triangle that holds it, as a renderer shows
+/// the baked file (`bake::bake_vertices`: each vertex the area-weighted mean of the elements
+/// around it on its surface, never across a crease).
+pub fn compare_points_baked(
+    probes: &[Probe],
+    scene: &hemibake::scene::Scene,
+    solved: &hemibake::solver::Solved,
+) -> PointReport {
+    let mesh = &solved.mesh;
+    let radiosity = &solved.solution.radiosity;
+    let surfaces: Vec<usize> = mesh
+        .elements
+        .iter()
+        .map(|e| scene.triangles[e.triangle as usize].surface as usize)
+        .collect();
+    let values = hemibake::bake::ElementValues {
+        radiosity,
+        colour: radiosity,
+    };
+    let prims =
+        hemibake::bake::bake_vertices(scene.surfaces.len(), &surfaces, mesh, &values, &|_, _| None);
+    let diagonal = scene.bounds().diagonal();
+    let values: Vec<Option<[f64; 3]>> = probes
+        .par_iter()
+        .map(|p| {
+            prims
+                .iter()
+                .filter(|prim| scene.surfaces[prim.surface].node == p.node)
+                .find_map(|prim| {
+                    prim.indices.chunks_exact(3).find_map(|t| {
+                        let corners = [0, 1, 2].map(|k| prim.positions[t[k] as usize]);
+                        let normal = (corners[1] - corners[0])
+                            .cross(corners[2] - corners[0])
+                            .normalize_or_zero();
+                        if normal.dot(p.normal) < 0.999 {
+                            return None;
+                        }
+                        let w = inside_triangle(p.point, corners, normal, diagonal)?;
+                        let mut value = [0.0; 3];
+                        for (k, &v) in t.iter().enumerate() {
+                            for (c, x) in value.iter_mut().enumerate() {
+                                *x += w[k] * prim.radiosity[v as usize][c];
+                            }
+                        }
+                        Some(value)
+                    })
+                })
+        })
+        .collect();
+    point_report(probes, &values)
 }
