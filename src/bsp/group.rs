@@ -1,8 +1,11 @@
 //! Groups of a node's own fragments: a node can hold thousands of coplanar fragments spread
 //! over the whole scene (the floors of every room of a building lie in one plane), so its
 //! fragments are sorted into spatially coherent groups of at most [`GROUP`], each with its
-//! bounds, which an occlusion test can skip one by one. The order of coplanar fragments does
-//! not matter to visibility (from off their plane none can hide another).
+//! bounds, which an occlusion test can skip. The groups are the leaves of the median splits
+//! that made them, and the splits are kept too, in pre-order, each with the bounds of all it
+//! holds: a test skips a hidden room's whole share of the floor at once, not group by group.
+//! The order of coplanar fragments does not matter to visibility (from off their plane none
+//! can hide another).
 
 use glam::DVec3;
 
@@ -32,7 +35,7 @@ impl Bsp {
             for (k, f) in order.iter().enumerate() {
                 self.fragments[range.start + k] = f.1;
             }
-            for (start, len) in spans {
+            for (start, len, span) in spans {
                 let first = range.start + start;
                 let mut bounds = Aabb::EMPTY;
                 for f in &self.fragments[first..first + len] {
@@ -45,6 +48,7 @@ impl Bsp {
                     count: len as u32,
                     bounds,
                     contained: false,
+                    span: span as u32,
                 });
             }
             self.nodes[i].first_group = first_group;
@@ -83,14 +87,17 @@ impl Bsp {
 }
 
 /// Splits `items[..]` (offset `at` in the node) at the median centroid along the longest
-/// extent until each part has at most [`GROUP`] fragments; pushes `(start, len)` of each part.
-fn split(items: &mut [(DVec3, super::Fragment)], at: usize, out: &mut Vec<(usize, usize)>) {
+/// extent until each part has at most [`GROUP`] fragments; pushes `(start, len, span)` of
+/// each split and part in pre-order, `span` the entries of its subtree (1 for a part).
+fn split(items: &mut [(DVec3, super::Fragment)], at: usize, out: &mut Vec<(usize, usize, usize)>) {
     if items.len() <= GROUP {
         if !items.is_empty() {
-            out.push((at, items.len()));
+            out.push((at, items.len(), 1));
         }
         return;
     }
+    let me = out.len();
+    out.push((at, items.len(), 0));
     let bounds: Aabb = items.iter().map(|i| i.0).collect();
     let e = bounds.max - bounds.min;
     let axis = if e.x >= e.y && e.x >= e.z {
@@ -105,4 +112,70 @@ fn split(items: &mut [(DVec3, super::Fragment)], at: usize, out: &mut Vec<(usize
     let (lo, hi) = items.split_at_mut(mid);
     split(lo, at, out);
     split(hi, at + mid, out);
+    out[me].2 = out.len() - me;
+}
+
+#[cfg(test)]
+mod tests {
+    use std::ops::ControlFlow;
+
+    use glam::DVec3;
+
+    use super::super::{build, Order, SplitHeuristic};
+
+    #[test]
+    fn a_rejected_split_skips_every_group_it_holds() {
+        // 8 × 8 unit squares in the plane z = 0, x and y in -4..4: one node of 64 fragments,
+        // 4 groups of 16 under 3 splits.
+        let squares: Vec<(Vec<DVec3>, DVec3)> = (0..64)
+            .map(|k| {
+                let (x, y) = ((k % 8) as f64 - 4.0, (k / 8) as f64 - 4.0);
+                let c = [[0.0, 0.0], [1.0, 0.0], [1.0, 1.0], [0.0, 1.0]];
+                let corners = c
+                    .iter()
+                    .map(|&[u, v]| DVec3::new(x + u, y + v, 0.0))
+                    .collect();
+                (corners, DVec3::Z)
+            })
+            .collect();
+        let bsp = build(&squares, SplitHeuristic::default());
+        bsp.assert_well_formed().unwrap();
+        assert_eq!(bsp.nodes.len(), 1);
+        let spans: Vec<(u32, u32)> = bsp.groups.iter().map(|g| (g.count, g.span)).collect();
+        assert_eq!(
+            spans,
+            [
+                (64, 7),
+                (32, 3),
+                (16, 1),
+                (16, 1),
+                (32, 3),
+                (16, 1),
+                (16, 1)
+            ]
+        );
+        // Rejecting what lies wholly at x < 0 visits exactly the other half, and tests no
+        // group under a rejected split.
+        let (mut visited, mut tested) = (Vec::new(), 0);
+        bsp.traverse_groups(
+            DVec3::new(0.5, 0.5, 3.0),
+            Order::FrontToBack,
+            &mut Vec::new(),
+            |_, _| false,
+            |g| {
+                tested += 1;
+                g.bounds.max.x <= 0.0
+            },
+            |_, f| {
+                visited.push(bsp.fragment_points(f)[0].x);
+                ControlFlow::Continue(())
+            },
+        );
+        assert_eq!(visited.len(), 32);
+        assert!(visited.iter().all(|&x| x >= 0.0));
+        assert_eq!(
+            tested, 5,
+            "the root split, one rejected split and one split's two groups"
+        );
+    }
 }

@@ -79,7 +79,8 @@ pub struct Node {
     pub unordered: bool,
 }
 
-/// A spatially coherent run of one node's fragments (`group.rs`).
+/// A spatially coherent run of one node's fragments (`group.rs`): a group, or a split of
+/// the node's fragments holding the entries after it.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Group {
     /// Its fragments are `Bsp::fragments[first..first + count]`.
@@ -88,6 +89,18 @@ pub struct Group {
     pub bounds: Aabb,
     /// Each of its polygons has all its fragments in it: it can be skipped whole.
     pub contained: bool,
+    /// Entries in its subtree, itself included: 1 for a group, whose fragments are visited;
+    /// more for a split, whose fragments are its next `span - 1` entries' (skipping it skips
+    /// them all).
+    pub span: u32,
+}
+
+impl Group {
+    /// Whether it is a group (its fragments visited here), not a split.
+    #[inline]
+    pub fn is_leaf(&self) -> bool {
+        self.span <= 1
+    }
 }
 
 /// The tree.

@@ -141,10 +141,19 @@ impl Bsp {
             }
             let p = a + (b - a) * t;
             // Only the groups whose bounds (widened by the plane's epsilon) hold the crossing.
-            let groups = node.first_group as usize..(node.first_group + node.group_count) as usize;
-            for g in &self.groups[groups] {
+            let (mut k, end) = (
+                node.first_group as usize,
+                (node.first_group + node.group_count) as usize,
+            );
+            while k < end {
+                let g = &self.groups[k];
                 let (lo, hi) = (g.bounds.min - eps, g.bounds.max + eps);
                 if p.cmplt(lo).any() || p.cmpgt(hi).any() {
+                    k += g.span.max(1) as usize;
+                    continue;
+                }
+                k += 1;
+                if !g.is_leaf() {
                     continue;
                 }
                 let range = g.first as usize..(g.first + g.count) as usize;

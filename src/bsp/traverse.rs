@@ -39,7 +39,8 @@ impl Bsp {
     }
 
     /// [`traverse`](Self::traverse) that also skips the groups of a node's own fragments
-    /// (`group.rs`) that `cull_group` rejects; `cull` is given each node's index with it,
+    /// (`group.rs`) that `cull_group` rejects (a split it rejects, with all the groups it
+    /// holds); `cull` is given each node's index with it,
     /// `visit` each fragment's (into [`Bsp::fragments`]).
     pub fn traverse_groups(
         &self,
@@ -57,10 +58,18 @@ impl Bsp {
         while let Some((index, expanded)) = stack.pop() {
             let node = &self.nodes[index as usize];
             if expanded {
-                let groups =
-                    node.first_group as usize..(node.first_group + node.group_count) as usize;
-                for g in &self.groups[groups] {
+                let (mut k, end) = (
+                    node.first_group as usize,
+                    (node.first_group + node.group_count) as usize,
+                );
+                while k < end {
+                    let g = &self.groups[k];
                     if cull_group(g) {
+                        k += g.span.max(1) as usize;
+                        continue;
+                    }
+                    k += 1;
+                    if !g.is_leaf() {
                         continue;
                     }
                     let fragments = g.first as usize..(g.first + g.count) as usize;

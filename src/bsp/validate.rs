@@ -53,7 +53,22 @@ impl Bsp {
             let groups = &self.groups
                 [node.first_group as usize..(node.first_group + node.group_count) as usize];
             let mut next = range.start;
-            for g in groups {
+            for (k, g) in groups.iter().enumerate() {
+                // A split's entries follow it: its span stays within the node's.
+                if g.span == 0 || k + g.span as usize > groups.len() {
+                    return Err(format!("node {index}: a split's span leaves its groups"));
+                }
+                let frags = &self.fragments[g.first as usize..(g.first + g.count) as usize];
+                if !frags
+                    .iter()
+                    .flat_map(|f| self.fragment_points(f))
+                    .all(|&p| g.bounds.contains(p))
+                {
+                    return Err(format!("node {index}: a split's bounds miss a fragment"));
+                }
+                if !g.is_leaf() {
+                    continue;
+                }
                 if g.first as usize != next || g.count == 0 {
                     return Err(format!("node {index}: groups do not tile its fragments"));
                 }
