@@ -37,8 +37,10 @@ pub const NO_SHELL: u32 = u32::MAX;
 /// magnitude, and a dense sphere's faces near its poles fold by less than that rounding
 /// (the hall's 65k-triangle statue: folds inward up to ~1e-6 m at 17 m from the origin).
 /// Four roundings is a shell convex as far as its input can say: where two of its faces
-/// could overlap in a view, the overlap is within that distance of their edge (under a
-/// millionth of a radian seen from a millimetre away, far below any hemicube's pixel).
+/// could overlap in a view, the overlap is within that distance of their edge, 4.8e-7 of
+/// the coordinates' magnitude (8e-6 m at 17 m): under a pixel of the finest hemicube
+/// (N = 4096, ~5e-4 rad at the top face's centre) from any eye farther from it than a
+/// thousandth of that magnitude.
 const FOLD_ROUNDING: f64 = 4.0 * f32::EPSILON as f64;
 
 /// The closed shells of a mesh (`closed_shells`).
