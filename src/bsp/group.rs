@@ -7,6 +7,8 @@
 //! The order of coplanar fragments does not matter to visibility (from off their plane none
 //! can hide another).
 
+use std::ops::ControlFlow;
+
 use glam::DVec3;
 
 use super::{Bsp, Group};
@@ -55,6 +57,34 @@ impl Bsp {
             self.nodes[i].group_count = self.groups.len() as u32 - first_group;
         }
         self.mark_groups_contained(&|_| false);
+    }
+
+    /// Passes each of `node`'s groups to `leaf`, in order, until `leaf` breaks, skipping what
+    /// `reject` says: a rejected group, or a rejected split with every group it holds (which
+    /// are then not tested).
+    #[inline]
+    pub(super) fn node_groups(
+        &self,
+        node: &super::Node,
+        mut reject: impl FnMut(&Group) -> bool,
+        mut leaf: impl FnMut(&Group) -> ControlFlow<()>,
+    ) -> ControlFlow<()> {
+        let (mut k, end) = (
+            node.first_group as usize,
+            (node.first_group + node.group_count) as usize,
+        );
+        while k < end {
+            let g = &self.groups[k];
+            if reject(g) {
+                k += g.span.max(1) as usize;
+                continue;
+            }
+            k += 1;
+            if g.is_leaf() {
+                leaf(g)?;
+            }
+        }
+        ControlFlow::Continue(())
     }
 
     /// A group is contained when each of its polygons (but the loose ones) has all its

@@ -1,6 +1,8 @@
 //! Whether anything in the tree crosses a segment: exact point-to-point visibility (a shadow
 //! ray), for punctual lights.
 
+use std::ops::ControlFlow;
+
 use glam::DVec3;
 
 use super::{Bsp, NONE};
@@ -141,27 +143,23 @@ impl Bsp {
             }
             let p = a + (b - a) * t;
             // Only the groups whose bounds (widened by the plane's epsilon) hold the crossing.
-            let (mut k, end) = (
-                node.first_group as usize,
-                (node.first_group + node.group_count) as usize,
-            );
-            while k < end {
-                let g = &self.groups[k];
+            let away = |g: &super::Group| {
                 let (lo, hi) = (g.bounds.min - eps, g.bounds.max + eps);
-                if p.cmplt(lo).any() || p.cmpgt(hi).any() {
-                    k += g.span.max(1) as usize;
-                    continue;
-                }
-                k += 1;
-                if !g.is_leaf() {
-                    continue;
-                }
+                p.cmplt(lo).any() || p.cmpgt(hi).any()
+            };
+            let crossed = self.node_groups(node, away, |g| {
                 let range = g.first as usize..(g.first + g.count) as usize;
-                for f in &self.fragments[range] {
-                    if !skip(f.source) && inside(self.fragment_points(f), node.plane.normal, p) {
-                        return true;
-                    }
+                let hit = self.fragments[range].iter().any(|f| {
+                    !skip(f.source) && inside(self.fragment_points(f), node.plane.normal, p)
+                });
+                if hit {
+                    ControlFlow::Break(())
+                } else {
+                    ControlFlow::Continue(())
                 }
+            });
+            if crossed.is_break() {
+                return true;
             }
         }
         false

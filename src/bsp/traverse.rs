@@ -58,26 +58,15 @@ impl Bsp {
         while let Some((index, expanded)) = stack.pop() {
             let node = &self.nodes[index as usize];
             if expanded {
-                let (mut k, end) = (
-                    node.first_group as usize,
-                    (node.first_group + node.group_count) as usize,
-                );
-                while k < end {
-                    let g = &self.groups[k];
-                    if cull_group(g) {
-                        k += g.span.max(1) as usize;
-                        continue;
-                    }
-                    k += 1;
-                    if !g.is_leaf() {
-                        continue;
-                    }
+                let done = self.node_groups(node, &mut cull_group, |g| {
                     let fragments = g.first as usize..(g.first + g.count) as usize;
                     for (i, f) in fragments.clone().zip(&self.fragments[fragments]) {
-                        if visit(i as u32, f).is_break() {
-                            return;
-                        }
+                        visit(i as u32, f)?;
                     }
+                    ControlFlow::Continue(())
+                });
+                if done.is_break() {
+                    return;
                 }
                 continue;
             }
