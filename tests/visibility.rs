@@ -252,9 +252,31 @@ fn a_convex_shell_is_kept_whole_and_seen_as_through_an_ordered_tree() {
         DVec3::X,
         0.7,
     ));
-    for method in Method::ALL {
-        let table = Arc::new(DeltaTable::new(128));
-        let (mut a, mut b) = (workspace(method, table.clone()), workspace(method, table));
+    // The methods that draw through the tree (the Z-buffer does not), and the bit buffer
+    // without culling, whose skip of a convex shell's back faces is its own branch.
+    let table = Arc::new(DeltaTable::new(128));
+    type Make = Box<dyn Fn() -> Box<dyn hemibake::visibility::Visibility>>;
+    let mut methods: Vec<(String, Make)> = [
+        Method::Bitbuffer,
+        Method::BspFrontToBack,
+        Method::BspBackToFront,
+    ]
+    .into_iter()
+    .map(|m| {
+        let t = table.clone();
+        (
+            m.to_string(),
+            Box::new(move || workspace(m, t.clone())) as Make,
+        )
+    })
+    .collect();
+    let t = table.clone();
+    methods.push((
+        "bitbuffer without culling".into(),
+        Box::new(move || Box::new(hemibake::visibility::BitBuffer::without_culling(t.clone()))),
+    ));
+    for (method, make) in &methods {
+        let (mut a, mut b) = (make(), make());
         let (mut acc_a, mut acc_b) = (
             Accum::new(mesh.elements.len()),
             Accum::new(mesh.elements.len()),

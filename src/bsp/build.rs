@@ -4,7 +4,7 @@ use glam::DVec3;
 
 use super::group::GROUP;
 use super::split::{classify, split, Class};
-use super::{Bsp, Fragment, Node, Plane, NONE};
+use super::{corner_mean, Bsp, Fragment, Node, Plane, NONE};
 use crate::geometry::Aabb;
 
 /// How a node's splitting plane is chosen among the planes of its polygons.
@@ -424,36 +424,38 @@ fn push_node(
 /// most on, the plane through that median suggesting which half is nearer. Returns
 /// `(plane, here, front, back)`.
 fn divide_whole(
-    mut fragments: Vec<u32>,
+    fragments: Vec<u32>,
     temp: &[Fragment],
     points: &[DVec3],
 ) -> (Plane, Vec<u32>, Vec<u32>, Vec<u32>) {
-    let centroid = |f: u32| {
-        let frag = temp[f as usize];
-        let p = &points[frag.first as usize..(frag.first + frag.count) as usize];
-        p.iter().copied().sum::<DVec3>() / p.len() as f64
-    };
-    if fragments.len() <= GROUP {
+    let mut centred: Vec<(DVec3, u32)> = fragments
+        .iter()
+        .map(|&f| {
+            let frag = temp[f as usize];
+            let p = &points[frag.first as usize..(frag.first + frag.count) as usize];
+            (corner_mean(p), f)
+        })
+        .collect();
+    if centred.len() <= GROUP {
         let plane = Plane {
             normal: DVec3::X,
-            offset: centroid(fragments[0]).x,
+            offset: centred[0].0.x,
         };
         return (plane, fragments, Vec::new(), Vec::new());
     }
-    let bounds: Aabb = fragments.iter().map(|&f| centroid(f)).collect();
+    let bounds: Aabb = centred.iter().map(|c| c.0).collect();
     let axis = (bounds.max - bounds.min).max_position();
-    let mid = fragments.len() / 2;
-    fragments.select_nth_unstable_by(mid, |&a, &b| {
-        centroid(a)[axis].total_cmp(&centroid(b)[axis])
-    });
+    let mid = centred.len() / 2;
+    centred.select_nth_unstable_by(mid, |a, b| a.0[axis].total_cmp(&b.0[axis]));
     let mut normal = DVec3::ZERO;
     normal[axis] = 1.0;
     let plane = Plane {
         normal,
-        offset: centroid(fragments[mid])[axis],
+        offset: centred[mid].0[axis],
     };
-    let front = fragments.split_off(mid);
-    (plane, Vec::new(), front, fragments)
+    let (back, front) = centred.split_at(mid);
+    let ids = |part: &[(DVec3, u32)]| part.iter().map(|c| c.1).collect();
+    (plane, Vec::new(), ids(front), ids(back))
 }
 
 /// Appends `sub` (built by [`Grow::subtree`] for `w`, with its own points) to `bsp`: its
@@ -505,13 +507,7 @@ fn median_plane(
         let frag = temp[f as usize];
         &points[frag.first as usize..(frag.first + frag.count) as usize]
     };
-    let centroids: Vec<DVec3> = fragments
-        .iter()
-        .map(|&f| {
-            let p = pts(f);
-            p.iter().copied().sum::<DVec3>() / p.len() as f64
-        })
-        .collect();
+    let centroids: Vec<DVec3> = fragments.iter().map(|&f| corner_mean(pts(f))).collect();
     let mut best: Option<(f64, Plane)> = None;
     let mut coords = Vec::with_capacity(centroids.len());
     for axis in 0..3 {

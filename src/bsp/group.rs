@@ -29,7 +29,7 @@ impl Bsp {
             order.clear();
             for f in &self.fragments[range.clone()] {
                 let p = self.fragment_points(f);
-                order.push((p.iter().copied().sum::<DVec3>() / p.len() as f64, *f));
+                order.push((super::corner_mean(p), *f));
             }
             let first_group = self.groups.len() as u32;
             let mut spans = Vec::new();

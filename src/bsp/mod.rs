@@ -132,6 +132,11 @@ impl Default for Bsp {
     }
 }
 
+/// The mean of a fragment's corners: where the build and the groups place it.
+pub(crate) fn corner_mean(points: &[DVec3]) -> DVec3 {
+    points.iter().copied().sum::<DVec3>() / points.len() as f64
+}
+
 impl Bsp {
     pub fn fragment_points(&self, f: &Fragment) -> &[DVec3] {
         &self.points[f.first as usize..(f.first + f.count) as usize]

@@ -278,10 +278,8 @@ impl Visibility for BitBuffer {
                 // A closed shell's back face, seen from outside the solid, lies behind the
                 // shell's own front faces (`closed.rs`). A convex shell's faces are unordered
                 // in the tree, so there its back faces must be skipped, culling or not.
-                if poly.shell != u32::MAX
-                    && (*culling || scene.is_convex(poly.shell))
-                    && poly.normal.dot(frame.apex - points[0]) < 0.0
-                    && sides.outside(scene, poly.shell, frame.apex)
+                if (*culling || scene.is_convex(poly.shell))
+                    && sides.hides_back(scene, poly.shell, poly.normal, points[0], frame.apex)
                 {
                     return ControlFlow::Continue(());
                 }
@@ -297,11 +295,11 @@ impl Visibility for BitBuffer {
                 // marked: the reads, cache misses at high N, overlap instead of waiting on
                 // each row's marking (`bench_methods` at N = 2048, alternated: 9.5 against
                 // 10.4 ms a hemicube). A loop of their own, not the scan's callback: the
-                // evaluations then run back to back (N = 4096: 13.6 against 14.2 ms). They are read even where a span turns out occupied
-                // and no covered sum is wanted: putting them off until a free run needs them
-                // was slower (14.3 against 8.4 ms at N = 1024 with the tables, 19.7 against
-                // 17.7 at 2048 with the polynomials). So the covered sum, one subtraction
-                // more, is always taken.
+                // evaluations then run back to back (N = 4096: 13.6 against 14.2 ms). They
+                // are read even where a span turns out occupied and no covered sum is wanted:
+                // putting them off until a free run needs them was slower (14.3 against 8.4
+                // ms at N = 1024 with the tables, 19.7 against 17.7 at 2048 with the
+                // polynomials). So the covered sum, one subtraction more, is always taken.
                 spans.clear();
                 projector.spans(|s: &Span| spans.push((*s, 0.0, 0.0)));
                 for (s, p0, p1) in spans.iter_mut() {

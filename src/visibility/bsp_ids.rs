@@ -58,10 +58,8 @@ impl BspIds {
             let points = scene.bsp.fragment_points(f);
             // A convex shell's faces are unordered in the tree: its back faces, hidden from
             // outside it behind its front faces, are skipped there (`closed.rs`).
-            if poly.shell != u32::MAX
-                && scene.is_convex(poly.shell)
-                && poly.normal.dot(frame.apex - points[0]) < 0.0
-                && sides.outside(scene, poly.shell, frame.apex)
+            if scene.is_convex(poly.shell)
+                && sides.hides_back(scene, poly.shell, poly.normal, points[0], frame.apex)
             {
                 return ControlFlow::Continue(());
             }

@@ -195,10 +195,25 @@ impl ShellSides {
         self.known.resize(scene.shells.len(), 0);
     }
 
+    /// Whether a face of closed shell `shell` (a corner `corner`, normal `normal`; any face
+    /// for [`NO_SHELL`]: no) is a back face hidden behind the shell's front faces from `eye`:
+    /// seen from behind, from outside the solid.
+    #[inline]
+    pub fn hides_back(
+        &mut self,
+        scene: &super::VisScene,
+        shell: u32,
+        normal: DVec3,
+        corner: DVec3,
+        eye: DVec3,
+    ) -> bool {
+        shell != NO_SHELL && normal.dot(eye - corner) < 0.0 && self.outside(scene, shell, eye)
+    }
+
     /// Whether `eye` (this hemicube's, the same since [`begin`](Self::begin)) is outside
     /// shell `shell`'s solid.
     #[inline]
-    pub fn outside(&mut self, scene: &super::VisScene, shell: u32, eye: DVec3) -> bool {
+    fn outside(&mut self, scene: &super::VisScene, shell: u32, eye: DVec3) -> bool {
         let s = shell as usize;
         if !scene.shells[s].contains(eye) {
             return true;
