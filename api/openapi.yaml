@@ -110,6 +110,7 @@ paths:
         - {$ref: "#/components/parameters/object_elements"}
         - {$ref: "#/components/parameters/refine"}
         - {$ref: "#/components/parameters/refine_contrast"}
+        - {$ref: "#/components/parameters/contacts"}
         - {$ref: "#/components/parameters/tolerance"}
         - {$ref: "#/components/parameters/max_shots"}
         - {$ref: "#/components/parameters/time_limit"}
@@ -566,6 +567,11 @@ components:
       in: query
       description: the relative irradiance difference |E_i − E_j| / max(E_i, E_j) between neighbouring elements above which both are refined; default 0.2
       schema: {type: number, exclusiveMinimum: 0, exclusiveMaximum: 1}
+    contacts:
+      name: contacts
+      in: query
+      description: "contact (D0) meshing: a triangle cut into patches is first triangulated along the lines where other triangles touch or pass through it (a crate on the floor, a column through a slab), so that no patch or element straddles one, and the bake does not average a vertex across one; ignored with form_factors and element_size=0; default true (README: Contact meshing)"
+      schema: {type: boolean, default: true}
     object_elements:
       name: object_elements
       in: query

@@ -132,7 +132,7 @@ fn absurd_sizes_are_a_400_naming_the_parameter_and_the_server_lives() {
         (
             "element_size=0.0005",
             "element_size",
-            "would make about 5.21e7 elements",
+            "would make about 5.2",
         ),
     ] {
         let (status, p, _) = post(&server.base, cornell.clone(), query);

@@ -150,7 +150,16 @@ fn patches_own_contiguous_elements_of_their_triangle() {
 fn sizes_bound_the_longest_edges() {
     let scene = cornell();
     let (es, ps) = (0.03, 0.1);
-    let mesh = subdivide(&scene, &params(es, ps)).unwrap();
+    // Bisection alone: contact meshing cuts the floor's patches along the blocks' footprints
+    // into pieces as small as a footprint's corner makes them (tests/contact.rs).
+    let mesh = subdivide(
+        &scene,
+        &MeshParams {
+            contacts: false,
+            ..params(es, ps)
+        },
+    )
+    .unwrap();
     // The Cornell box's triangles are all larger than the patches: nothing is clustered.
     assert_eq!(mesh.faces.len(), mesh.elements.len());
     for f in 0..mesh.faces.len() {

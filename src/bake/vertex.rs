@@ -1,6 +1,7 @@
 //! Radiosity at vertices: the area-weighted mean of the faces around each vertex (each
 //! carrying its element's radiosity), within one surface and one face side, never across a
-//! crease. The baked triangles are the mesh's faces: where the input was dense enough to be
+//! crease, nor across a contact line (`Mesh::contact_sectors`: the floor beside a crate gets
+//! its own vertices along the crate's footprint, not the mean with the black under it). The baked triangles are the mesh's faces: where the input was dense enough to be
 //! clustered, its own triangles and vertices.
 
 use std::collections::HashMap;
@@ -54,6 +55,7 @@ pub fn bake_vertices(
     values: &ElementValues<'_>,
     texcoord: Texcoord<'_>,
 ) -> Vec<BakedPrimitive> {
+    let sectors = mesh.contact_sectors();
     // Elements of each (surface, side), in element order.
     let mut groups: Vec<Vec<usize>> = vec![Vec::new(); 2 * surfaces];
     for (i, e) in mesh.elements.iter().enumerate() {
@@ -64,7 +66,7 @@ pub fn bake_vertices(
         .into_iter()
         .enumerate()
         .filter(|(_, g)| !g.is_empty())
-        .map(|(k, g)| bake_group(k / 2, k % 2 == 1, &g, mesh, values, texcoord))
+        .map(|(k, g)| bake_group(k / 2, k % 2 == 1, &g, mesh, &sectors, values, texcoord))
         .collect()
 }
 
@@ -73,34 +75,37 @@ fn bake_group(
     back: bool,
     elements: &[usize],
     mesh: &Mesh,
+    sectors: &HashMap<(u32, u32), u32>,
     values: &ElementValues<'_>,
     texcoord: Texcoord<'_>,
 ) -> BakedPrimitive {
-    // Per welded vertex: the baked vertices made for it so far, with their normals and
-    // texture coordinates.
-    type Slot = (DVec3, Option<[f64; 2]>, u32);
+    // Per welded vertex: the baked vertices made for it so far, with their normals, texture
+    // coordinates and, on a contact line, the side of it (the faces' sector there).
+    type Slot = (DVec3, Option<[f64; 2]>, Option<u32>, u32);
     let mut made: HashMap<u32, Vec<Slot>> = HashMap::new();
     let mut positions = Vec::new();
     let mut texcoords = Vec::new();
     let mut sums: Vec<([f64; 3], [f64; 3], f64)> = Vec::new();
     let mut indices = Vec::with_capacity(elements.len() * 3);
     for &i in elements {
-        for face in mesh.faces_of(i) {
+        for f in mesh.elements[i].faces() {
+            let face = &mesh.faces[f];
             for &w in &face.vertices {
                 let p = mesh.positions[w as usize];
                 let uv = texcoord(face.triangle, p);
+                let sector = sectors.get(&(w, f as u32)).copied();
                 let slots = made.entry(w).or_default();
-                let found = slots
-                    .iter()
-                    .find(|(n, t, _)| n.dot(face.normal) >= CREASE_COS && *t == uv);
+                let found = slots.iter().find(|(n, t, s, _)| {
+                    n.dot(face.normal) >= CREASE_COS && *t == uv && *s == sector
+                });
                 let local = match found {
-                    Some(&(_, _, v)) => v,
+                    Some(&(_, _, _, v)) => v,
                     None => {
                         let v = positions.len() as u32;
                         positions.push(p);
                         texcoords.extend(uv);
                         sums.push(([0.0; 3], [0.0; 3], 0.0));
-                        slots.push((face.normal, uv, v));
+                        slots.push((face.normal, uv, sector, v));
                         v
                     }
                 };

@@ -132,6 +132,10 @@ pub struct SolveArgs {
     /// in (0, 1) [default: 0.2]
     #[arg(long, allow_hyphen_values = true)]
     pub refine_contrast: Option<String>,
+    /// Contact meshing: cut surfaces along the lines where others touch or pass through them,
+    /// so no patch or element straddles one (true or false) [default: true]
+    #[arg(long, allow_hyphen_values = true)]
+    pub contacts: Option<String>,
 }
 
 impl SolveArgs {
@@ -162,6 +166,7 @@ impl SolveArgs {
             lightmap_texels: self.lightmap_texels.clone(),
             refine: self.refine.clone(),
             refine_contrast: self.refine_contrast.clone(),
+            contacts: self.contacts.clone(),
         }
     }
 

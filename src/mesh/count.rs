@@ -49,14 +49,24 @@ impl Over {
 }
 
 /// Counts the mesh of `scene` at `params`, or says which size makes it too large, with an
-/// estimate of the full count (extrapolated from the area counted so far).
+/// estimate of the full count (extrapolated from the area counted so far). Triangles cut
+/// along contact lines (`mesh::contact`) are counted as their pieces.
 pub fn count(scene: &Scene, params: &MeshParams) -> Result<MeshCount, MeshError> {
+    count_with(scene, params, &super::subdivide::contacts(scene, params))
+}
+
+/// [`count`] with the contacts found already.
+pub(super) fn count_with(
+    scene: &Scene,
+    params: &MeshParams,
+    contacts: &super::Contacts,
+) -> Result<MeshCount, MeshError> {
     let (scene_patch, scene_element) = layout(params);
     let scales = surface_scales(scene, params);
     let limit = params.max_elements as u64;
     let mut c = MeshCount::default();
     let mut area = 0.0;
-    for tri in &scene.triangles {
+    for (ti, tri) in scene.triangles.iter().enumerate() {
         let scale = scales[tri.surface as usize];
         let (patch_size, element_size) = (scene_patch * scale, scene_element * scale);
         let sides: u64 = if scene.material_of(tri).double_sided {
@@ -65,7 +75,7 @@ pub fn count(scene: &Scene, params: &MeshParams) -> Result<MeshCount, MeshError>
             1
         };
         let (mut patches, mut elements, mut tri_area) = (0u64, 0u64, 0.0);
-        let walked = bisect(tri.vertices, patch_size, &mut |p| {
+        let mut walk = |p: [glam::DVec3; 3]| {
             patches += 1;
             if c.patches + patches * sides > limit {
                 return Err(Over::new(
@@ -87,6 +97,9 @@ pub fn count(scene: &Scene, params: &MeshParams) -> Result<MeshCount, MeshError>
             // Bisection keeps area: the patch's leaves cover the patch.
             tri_area += triangle_area(&p);
             Ok(())
+        };
+        let walked = bisect(tri.vertices, patch_size, &mut |corners| {
+            contacts.cut(ti as u32, corners, &mut walk)
         });
         if let Err(over) = walked {
             return Err(too_many(scene, params, over));

@@ -21,6 +21,7 @@
 
 mod bisect;
 mod cluster;
+mod contact;
 mod count;
 mod model;
 mod outline;
@@ -32,6 +33,7 @@ mod subdivide;
 mod weld;
 
 pub use cluster::{Adjacency, CONE_COS};
+pub use contact::{ContactLine, Contacts, MAX_LINES};
 pub use count::{count, MeshCount};
 pub use model::{Element, Face, Mesh, Patch, Span};
 pub use pairs::{COPLANAR, STRAIGHT};

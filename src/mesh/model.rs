@@ -24,6 +24,16 @@ pub struct Mesh {
     /// factors), as ranges of `loop_points`.
     pub loops: Vec<Span>,
     pub loop_points: Vec<DVec3>,
+    /// Per scene triangle cut along contact lines (`mesh::contact`): its lines.
+    pub contact_lines: std::collections::HashMap<u32, Vec<super::ContactLine>>,
+    /// Per scene triangle, the glTF node that places it: which object a face is of, where
+    /// contact meshing makes two objects share an edge (a slab's end flush with a wall, the
+    /// wall cut along it), for the closed shells (`visibility::closed`), which are each
+    /// of one object.
+    pub objects: Vec<u32>,
+    /// The edges of faces that lie on a contact line, as welded vertex pairs, lower first:
+    /// light is not averaged across them ([`Mesh::contact_sectors`]).
+    pub contact_edges: std::collections::HashSet<[u32; 2]>,
     /// The sizes the mesh was made with.
     pub params: MeshParams,
 }
@@ -197,6 +207,58 @@ impl Mesh {
     /// Total receiving area: both faces of double-sided surfaces count.
     pub fn area(&self) -> f64 {
         self.elements.iter().map(|e| e.area).sum()
+    }
+
+    /// The sides of contact lines at their vertices: for each face with a corner on a contact
+    /// edge, keyed by (that vertex, the face), the sector of the faces around the vertex it
+    /// belongs to, named by the sector's lowest face. Faces around a vertex are one sector
+    /// where they are joined, face to face, across edges that do not lie on a contact line:
+    /// the lit floor beside a crate is one sector at a corner of its footprint, the floor
+    /// under it another. Empty where the mesh has no contact lines.
+    pub fn contact_sectors(&self) -> std::collections::HashMap<(u32, u32), u32> {
+        let mut out = std::collections::HashMap::new();
+        if self.contact_edges.is_empty() {
+            return out;
+        }
+        let on: std::collections::HashSet<u32> =
+            self.contact_edges.iter().flatten().copied().collect();
+        let mut around: std::collections::HashMap<u32, Vec<u32>> = Default::default();
+        for (f, face) in self.faces.iter().enumerate() {
+            for &w in face.vertices.iter().filter(|w| on.contains(w)) {
+                around.entry(w).or_default().push(f as u32);
+            }
+        }
+        fn root(parent: &mut [usize], mut i: usize) -> usize {
+            while parent[i] != i {
+                parent[i] = parent[parent[i]];
+                i = parent[i];
+            }
+            i
+        }
+        for (w, faces) in around {
+            let mut parent: Vec<usize> = (0..faces.len()).collect();
+            for i in 0..faces.len() {
+                let a = self.faces[faces[i] as usize].vertices;
+                for j in i + 1..faces.len() {
+                    let b = self.faces[faces[j] as usize].vertices;
+                    let joined = a.iter().any(|&q| {
+                        q != w
+                            && b.contains(&q)
+                            && !self.contact_edges.contains(&[w.min(q), w.max(q)])
+                    });
+                    if joined {
+                        let (ri, rj) = (root(&mut parent, i), root(&mut parent, j));
+                        // The lower root stays: a sector is named by its lowest face.
+                        parent[ri.max(rj)] = ri.min(rj);
+                    }
+                }
+            }
+            for (i, &f) in faces.iter().enumerate() {
+                let r = root(&mut parent, i);
+                out.insert((w, f), faces[r]);
+            }
+        }
+        out
     }
 
     /// Whether element `i` is a single face.

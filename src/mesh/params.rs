@@ -69,6 +69,11 @@ pub struct MeshParams {
     /// output is per node; off elsewhere, where API.md makes each triangle one element.
     #[serde(skip)]
     pub polygons: bool,
+    /// Whether triangles cut into patches are first cut along their contact lines (where
+    /// another surface touches or passes through them, `mesh::contact`), so that no patch or
+    /// element straddles one (the default); off for form-factor jobs, whose elements are
+    /// per triangle, and with `contacts=false`.
+    pub contacts: bool,
 }
 
 /// The default limit on elements: far beyond what a hemicube solve can afford, small enough
@@ -118,6 +123,7 @@ impl MeshParams {
             patch_size_given: patch_size_given && patch_size > 0.0,
             cluster: true,
             polygons: false,
+            contacts: true,
         })
     }
 }

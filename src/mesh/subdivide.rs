@@ -6,7 +6,8 @@ use glam::DVec3;
 
 use super::bisect::bisect;
 use super::cluster::{Adjacency, Grower, Unit};
-use super::count::{count, layout};
+use super::contact::{self, Contacts};
+use super::count::{count_with, layout};
 use super::model::{Face, Span};
 
 use super::outline::boundary;
@@ -48,9 +49,10 @@ pub fn subdivide_refined(
     params: &MeshParams,
     refinement: &Refinement,
 ) -> Result<Mesh, MeshError> {
-    let counted = count(scene, params)?;
+    let contacts = contacts(scene, params);
+    let counted = count_with(scene, params, &contacts)?;
     if refinement.is_empty() {
-        return Ok(build(scene, params, &counted, refinement, None));
+        return Ok(build(scene, params, &counted, &contacts, refinement, None));
     }
     let too_many = |elements: usize| MeshError::TooMany {
         name: "element_size",
@@ -59,7 +61,7 @@ pub fn subdivide_refined(
         estimated: elements as f64,
         limit: params.max_elements,
     };
-    let open = build(scene, params, &counted, refinement, None);
+    let open = build(scene, params, &counted, &contacts, refinement, None);
     if open.elements.len() > params.max_elements {
         return Err(too_many(open.elements.len()));
     }
@@ -67,12 +69,35 @@ pub fn subdivide_refined(
         open.positions.iter().map(|&p| key(p)).collect();
     drop(open);
     let is_vertex = |p: DVec3| vertices.contains(&key(p));
-    let closed = build(scene, params, &counted, refinement, Some(&is_vertex));
+    let closed = build(
+        scene,
+        params,
+        &counted,
+        &contacts,
+        refinement,
+        Some(&is_vertex),
+    );
     // The closure's pieces are elements too.
     if closed.elements.len() > params.max_elements {
         return Err(too_many(closed.elements.len()));
     }
     Ok(closed)
+}
+
+/// The contact lines of `scene` on the triangles `params` cuts into patches (not those
+/// clustered, and none without subdivision or with `params.contacts` off; `mesh::contact`).
+pub(super) fn contacts(scene: &Scene, params: &MeshParams) -> Contacts {
+    let (scene_patch, _) = layout(params);
+    if !params.contacts || scene_patch == 0.0 {
+        return Contacts::default();
+    }
+    let scales = surface_scales(scene, params);
+    let clustering = params.cluster;
+    contact::find(scene, |t| {
+        let tri = &scene.triangles[t];
+        let patch_size = scene_patch * scales[tri.surface as usize];
+        !(clustering && longest_edge(&tri.vertices) <= patch_size * FITS)
+    })
 }
 
 /// One meshing pass: `closure`, where given, says which points are vertices of the refined
@@ -81,6 +106,7 @@ fn build(
     scene: &Scene,
     params: &MeshParams,
     counted: &super::MeshCount,
+    contacts: &Contacts,
     refinement: &Refinement,
     closure: Option<&dyn Fn(DVec3) -> bool>,
 ) -> Mesh {
@@ -96,6 +122,13 @@ fn build(
             faces: Vec::with_capacity(counted.elements as usize),
             loops: Vec::new(),
             loop_points: Vec::new(),
+            contact_lines: contacts.lines.clone(),
+            objects: scene
+                .triangles
+                .iter()
+                .map(|t| scene.surfaces[t.surface as usize].node as u32)
+                .collect(),
+            contact_edges: Default::default(),
             params: *params,
         },
     };
@@ -184,7 +217,10 @@ fn build(
             b.patch(first, Some(corners));
             Ok(())
         };
-        let Ok(()) = bisect(tri.vertices, patch_size, &mut patch_leaf);
+        // Each patch cut along the triangle's contact lines: the pieces are the patches.
+        let Ok(()) = bisect(tri.vertices, patch_size, &mut |corners| {
+            contacts.cut(triangle, corners, &mut patch_leaf)
+        });
         if scene.material_of(tri).double_sided {
             b.back_faces(first_patch);
         }
@@ -194,7 +230,30 @@ fn build(
     }
     let mut mesh = b.mesh;
     mesh.positions = b.welder.positions;
+    mesh.contact_edges = contact_edges(scene, &mesh);
     mesh
+}
+
+/// The edges of `mesh`'s faces that lie on a contact line of their source triangle.
+fn contact_edges(scene: &Scene, mesh: &Mesh) -> std::collections::HashSet<[u32; 2]> {
+    let mut edges = std::collections::HashSet::new();
+    if mesh.contact_lines.is_empty() {
+        return edges;
+    }
+    for face in &mesh.faces {
+        let Some(lines) = mesh.contact_lines.get(&face.triangle) else {
+            continue;
+        };
+        let tol = Contacts::tolerance(scene, face.triangle);
+        for i in 0..3 {
+            let (a, b) = (face.vertices[i], face.vertices[(i + 1) % 3]);
+            let (p, q) = (mesh.positions[a as usize], mesh.positions[b as usize]);
+            if lines.iter().any(|l| l.holds(p, tol) && l.holds(q, tol)) {
+                edges.insert([a.min(b), a.max(b)]);
+            }
+        }
+    }
+    edges
 }
 
 struct Builder {

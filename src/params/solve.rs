@@ -45,6 +45,7 @@ pub const NAMES: &[&str] = &[
     "lightmap_texels",
     "refine",
     "refine_contrast",
+    "contacts",
 ];
 
 /// Parameters as they arrive: text, unvalidated; `None` means "the default".
@@ -74,6 +75,7 @@ pub struct RawParams {
     pub lightmap_texels: Option<String>,
     pub refine: Option<String>,
     pub refine_contrast: Option<String>,
+    pub contacts: Option<String>,
 }
 
 /// How radiosity maps to the clamped `COLOR_0` of the baked file.
@@ -248,6 +250,7 @@ impl RawParams {
             "lightmap_texels" => &mut self.lightmap_texels,
             "refine" => &mut self.refine,
             "refine_contrast" => &mut self.refine_contrast,
+            "contacts" => &mut self.contacts,
             _ => return None,
         })
     }
@@ -413,6 +416,7 @@ impl RawParams {
         let refine_contrast =
             in_unit("refine_contrast", &self.refine_contrast)?.unwrap_or(DEFAULT_REFINE_CONTRAST);
         let keep_transport = boolean("keep_transport", &self.keep_transport)?.unwrap_or(false);
+        let contacts = boolean("contacts", &self.contacts)?.unwrap_or(true);
         // Asking for a form-factor output asks for the form factors.
         let form_factors =
             form_factors || aggregate != Aggregate::None || ff_format != FfFormat::Json;
@@ -428,6 +432,7 @@ impl RawParams {
         let mesh = MeshParams {
             cluster: !form_factors,
             polygons: aggregate == Aggregate::Node,
+            contacts: contacts && !form_factors,
             ..mesh
         };
         Ok(SolveParams {

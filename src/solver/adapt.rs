@@ -63,6 +63,9 @@ pub(super) fn mark(
     }
     let faces = Adjacency::of(mesh.faces.iter().map(|f| f.vertices), mesh.positions.len());
     let surface = |i: usize| scene.triangles[mesh.elements[i].triangle as usize].surface;
+    // Elements on two sides of a contact line are not neighbours: the jump is meshed.
+    let sectors = mesh.contact_sectors();
+    let sector = |v: u32, f: usize| sectors.get(&(v, f as u32)).copied();
     let mut score = vec![0.0f64; n];
     for (i, e) in mesh.elements.iter().enumerate() {
         for f in e.faces() {
@@ -70,6 +73,7 @@ pub(super) fn mark(
                 for &k in faces.around(v) {
                     let j = element_of_face[k as usize] as usize;
                     if j <= i
+                        || sector(v, f) != sector(v, k as usize)
                         || surface(i) != surface(j)
                         || e.normal.dot(mesh.elements[j].normal) < NEIGHBOUR_COS
                     {

@@ -65,16 +65,18 @@ pub fn closed_shells(mesh: &Mesh, centre: DVec3) -> Shells {
             }
         }
     }
-    // Directed edges of the single-sided faces; an edge used twice the same way is not
-    // manifold, and its faces can be on no shell.
-    let mut edges: HashMap<(u32, u32), u32> = HashMap::with_capacity(faces.len() * 3);
+    // Directed edges of the single-sided faces, within one object (a slab's end flush with a
+    // wall shares its edges with the wall's pieces once contact meshing cuts the wall along
+    // it); an edge used twice the same way is not manifold, and its faces can be on no shell.
+    let object = |f: usize| mesh.objects.get(faces[f].triangle as usize).copied();
+    let mut edges: HashMap<(Option<u32>, u32, u32), u32> = HashMap::with_capacity(faces.len() * 3);
     let mut broken = vec![false; faces.len()];
     for (f, face) in faces.iter().enumerate() {
         if owner[f] == u32::MAX {
             continue;
         }
         for k in 0..3 {
-            let key = (face.vertices[k], face.vertices[(k + 1) % 3]);
+            let key = (object(f), face.vertices[k], face.vertices[(k + 1) % 3]);
             if let Some(&g) = edges.get(&key) {
                 broken[f] = true;
                 broken[g as usize] = true;
@@ -102,7 +104,7 @@ pub fn closed_shells(mesh: &Mesh, centre: DVec3) -> Shells {
         let normal = (p1 - p0).cross(p2 - p0);
         for k in 0..3 {
             let (a, b) = (face.vertices[k], face.vertices[(k + 1) % 3]);
-            match edges.get(&(b, a)) {
+            match edges.get(&(object(f), b, a)) {
                 Some(&g) => {
                     let (x, y) = (root(&mut parent, f as u32), root(&mut parent, g));
                     parent[x as usize] = y;

@@ -1,0 +1,198 @@
+//! Contact (D0) meshing: a surface another stands on or passes through is meshed along the
+//! line where they meet, so that no patch or element straddles it, the bake keeps the two
+//! sides' light apart, and the Cornell box's floor comes nearer the path-traced reference.
+
+mod common;
+mod reference;
+
+use common::solve_spec;
+use glam::DVec3;
+use hemibake::bake::{bake_vertices, ElementValues};
+use hemibake::mesh::{subdivide, Mesh};
+use hemibake::params::RawParams;
+use hemibake::scene::Scene;
+use hemibake::scenes::{self, SceneSpec};
+
+fn mesh_of(spec: &SceneSpec, pairs: &[(&str, &str)]) -> (Scene, Mesh) {
+    let scene = common::load(&spec.to_glb()).unwrap();
+    let params = RawParams::from_pairs(pairs.iter().copied())
+        .unwrap()
+        .validate(scene.bounds().diagonal())
+        .unwrap();
+    let mesh = subdivide(&scene, &params.mesh).unwrap();
+    (scene, mesh)
+}
+
+fn node_of(scene: &Scene, triangle: u32) -> &str {
+    &scene.surfaces[scene.triangles[triangle as usize].surface as usize].node_name
+}
+
+/// The Cornell box's block footprints: the edges of the blocks' faces that lie on the floor.
+fn footprints(scene: &Scene) -> Vec<[DVec3; 2]> {
+    let floor_y = |p: DVec3| p.y == 0.0;
+    let mut edges = Vec::new();
+    for (t, tri) in scene.triangles.iter().enumerate() {
+        if !node_of(scene, t as u32).ends_with("_block") {
+            continue;
+        }
+        let v = tri.vertices;
+        for i in 0..3 {
+            let (a, b) = (v[i], v[(i + 1) % 3]);
+            if floor_y(a) && floor_y(b) {
+                edges.push([a, b]);
+            }
+        }
+    }
+    edges
+}
+
+/// How many points along the footprints lie strictly inside a floor face (the face then
+/// straddles the contact line), out of how many.
+fn straddled(scene: &Scene, mesh: &Mesh) -> (usize, usize) {
+    let floor: Vec<[DVec3; 3]> = (0..mesh.faces.len())
+        .filter(|&f| node_of(scene, mesh.faces[f].triangle) == "floor")
+        .map(|f| mesh.face_corners(f))
+        .collect();
+    let up = DVec3::Y;
+    let inside = |q: DVec3, p: &[DVec3; 3]| {
+        (0..3).all(|i| {
+            let e = p[(i + 1) % 3] - p[i];
+            e.cross(q - p[i]).dot(up) > 1e-9 * e.length()
+        })
+    };
+    let edges = footprints(scene);
+    let (mut hit, mut all) = (0, 0);
+    for [a, b] in &edges {
+        for k in 1..16 {
+            let q = a.lerp(*b, k as f64 / 16.0);
+            all += 1;
+            hit += floor.iter().any(|p| inside(q, p)) as usize;
+        }
+    }
+    (hit, all)
+}
+
+#[test]
+fn the_floor_is_meshed_along_the_blocks_footprints() {
+    let spec = scenes::cornell_box();
+    let (scene, with) = mesh_of(&spec, &[("quality", "medium")]);
+    let (_, without) = mesh_of(&spec, &[("quality", "medium"), ("contacts", "false")]);
+    assert_eq!(footprints(&scene).len(), 8, "two blocks of four sides");
+    let (hit, all) = straddled(&scene, &with);
+    assert_eq!(
+        hit, 0,
+        "{hit} of {all} footprint points inside a floor face"
+    );
+    // Without contact meshing most of the footprint runs through faces.
+    let (hit, all) = straddled(&scene, &without);
+    assert!(hit > all / 2, "{hit} of {all}");
+    // The floor keeps its area and its orientation, and each patch lies on one side.
+    let floor_area = |m: &Mesh| -> f64 {
+        (0..m.faces.len())
+            .filter(|&f| node_of(&scene, m.faces[f].triangle) == "floor")
+            .map(|f| m.faces[f].area)
+            .sum()
+    };
+    let (a, b) = (floor_area(&with), floor_area(&without));
+    assert!((a - b).abs() <= 1e-9 * b, "{a} against {b}");
+    assert!(with
+        .faces
+        .iter()
+        .filter(|f| node_of(&scene, f.triangle) == "floor")
+        .all(|f| f.normal.dot(DVec3::Y) > 0.999_999));
+    assert!(with.contact_edges.len() >= 8);
+    assert!(without.contact_edges.is_empty() && without.contact_lines.is_empty());
+    // Walls meeting the floor at its edges cut nothing: only the floor has lines.
+    for &t in with.contact_lines.keys() {
+        assert_eq!(node_of(&scene, t), "floor");
+    }
+}
+
+#[test]
+fn contact_lines_do_not_depend_on_the_unit() {
+    let count = |k: f64| {
+        let (_, m) = mesh_of(&scenes::cornell_box().scaled(k), &[("quality", "medium")]);
+        (m.faces.len(), m.contact_edges.len(), m.contact_lines.len())
+    };
+    let one = count(1.0);
+    assert!(one.1 > 0);
+    for k in [1e-4, 1e4] {
+        assert_eq!(count(k), one, "scaled by {k}");
+    }
+}
+
+#[test]
+fn the_bake_keeps_the_lit_side_of_a_contact_line_apart_from_the_dark() {
+    let spec = scenes::cornell_box();
+    // A corner of the tall block's footprint: the lit floor meets the floor under it.
+    let scene = common::load(&spec.to_glb()).unwrap();
+    let corner = footprints(&scene)
+        .iter()
+        .flatten()
+        .copied()
+        .find(|&p| {
+            scene.triangles.iter().enumerate().any(|(t, tri)| {
+                node_of(&scene, t as u32) == "tall_block" && tri.vertices.contains(&p)
+            })
+        })
+        .unwrap();
+    let at_corner = |pairs: &[(&str, &str)]| -> Vec<f64> {
+        let (scene, solved) = solve_spec(&spec, pairs);
+        let mesh = &solved.mesh;
+        let surface: Vec<usize> = mesh
+            .elements
+            .iter()
+            .map(|e| scene.triangles[e.triangle as usize].surface as usize)
+            .collect();
+        let r = &solved.solution.radiosity;
+        let values = ElementValues {
+            radiosity: r,
+            colour: r,
+        };
+        let prims = bake_vertices(scene.surfaces.len(), &surface, mesh, &values, &|_, _| None);
+        let floor = scene
+            .surfaces
+            .iter()
+            .position(|s| s.node_name == "floor")
+            .unwrap();
+        prims
+            .iter()
+            .filter(|p| p.surface == floor && !p.back)
+            .flat_map(|p| {
+                p.positions
+                    .iter()
+                    .zip(&p.radiosity)
+                    .filter(|(q, _)| q.distance(corner) <= 1e-9 * corner.length())
+                    .map(|(_, l)| l[0] + l[1] + l[2])
+            })
+            .collect()
+    };
+    let with = at_corner(&[("quality", "medium")]);
+    let without = at_corner(&[("quality", "medium"), ("contacts", "false")]);
+    // Without contact meshing the footprint's corner is no vertex of the floor at all.
+    assert!(without.is_empty(), "{without:?}");
+    // With it, the floor around the corner, inside and outside the footprint, gets vertices
+    // of its own: the lit one is not averaged with the floor under the block.
+    assert!(with.len() >= 2, "{with:?}");
+    let (lo, hi) = with
+        .iter()
+        .fold((f64::MAX, 0.0f64), |(lo, hi), &x| (lo.min(x), hi.max(x)));
+    assert!(lo < 0.2 * hi, "the dark side {lo} against the lit {hi}");
+}
+
+#[test]
+fn contact_meshing_brings_the_cornell_box_nearer_the_path_traced_reference() {
+    // Measured (examples/against_reference.rs, 200k paths): `medium` 0.88% → 0.68% RMS per
+    // surface, the floor +0.85% → +0.4%; `high` 0.61% → 0.48%.
+    let spec = scenes::cornell_box();
+    let r = reference::trace(&spec.to_glb(), 100_000, 1);
+    let (scene, with) = solve_spec(&spec, &[("quality", "medium")]);
+    let (_, without) = solve_spec(&spec, &[("quality", "medium"), ("contacts", "false")]);
+    let (a, b) = (r.compare(&scene, &with), r.compare(&scene, &without));
+    println!(
+        "per surface RMS {:.2}% with contact meshing, {:.2}% without",
+        100.0 * a.surface_rms,
+        100.0 * b.surface_rms
+    );
+    assert!(a.surface_rms < b.surface_rms && a.node_rms < b.node_rms);
+}
