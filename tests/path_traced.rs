@@ -185,20 +185,15 @@ fn one_refinement_pass_brings_the_cornell_box_nearer_the_reference_with_half_the
         100.0 * b.surface_rms,
         100.0 * b.surface_max
     );
-    // Nearer in RMS; the worst surface stays within the bound below. Since near receivers
-    // are integrated over several points (`solver::shoot::receiver_points`) the unrefined
-    // box is at 1.04% / 2.50% and the refined at 0.97% / 2.78% (its worst, a block's dark
-    // side, moved within the reference's own 1.3% noise).
     assert!(
-        b.surface_rms < a.surface_rms,
+        b.surface_rms < a.surface_rms && b.surface_max < a.surface_max,
         "per surface RMS {:.2}% → {:.2}%, max {:.2}% → {:.2}%",
         100.0 * a.surface_rms,
         100.0 * b.surface_rms,
         100.0 * a.surface_max,
         100.0 * b.surface_max
     );
-    // At these 100,000 paths, before contact meshing and the receivers' points: 1.44% /
-    // 3.70% unrefined, 1.30% / 2.93% refined.
+    // At these 100,000 paths: 1.44% / 3.70% unrefined, 1.30% / 2.93% refined.
     assert_surfaces_within(&b, 0.015, 0.03);
     let (n0, n1) = (flat.mesh.elements.len(), refined.mesh.elements.len());
     assert!(n1 > n0 * 5 / 4 && n1 < n0 * 5 / 2, "{n0} → {n1} elements");

@@ -1,8 +1,9 @@
 //! Radiosity at vertices: the area-weighted mean of the faces around each vertex (each
 //! carrying its element's radiosity), within one surface and one face side, never across a
 //! crease, nor across a contact line (`Mesh::contact_sectors`: the floor beside a crate gets
-//! its own vertices along the crate's footprint, not the mean with the black under it). The baked triangles are the mesh's faces: where the input was dense enough to be
-//! clustered, its own triangles and vertices.
+//! its own vertices along the crate's footprint, not the mean with the black under it). The
+//! baked triangles are the mesh's faces: where the input was dense enough to be clustered,
+//! its own triangles and vertices.
 
 use std::collections::HashMap;
 

@@ -350,10 +350,6 @@ pub(super) struct Slot {
     /// distances while they are chosen, then an element transfer's factors.
     fine: Vec<u32>,
     near: Vec<(f64, u32)>,
-    /// A near receiver's quadrature points (position, normal, weight: [`receiver_points`]),
-    /// and the factors summed over them, per element of the patch.
-    receiver: Vec<(glam::DVec3, glam::DVec3, f64)>,
-    factors: Vec<f64>,
     /// The shot's transfers, linear in the patch's unshot radiance: `(receiver, source,
     /// coefficient)`, the receiver's `Σ F ΔB` growing by `coefficient × ΔB̄` (the patch's
     /// mean) when `source` is [`MEAN`], else by `coefficient × ΔB` of the patch's element
@@ -747,126 +743,55 @@ fn element_transfer(p: &Problem, patch: &crate::mesh::Patch, slot: &mut Slot, j:
     let vis = p.vis();
     let (jl, jc) = p.spans[j];
     let first = patch.first_element as usize;
-    receiver_points(mesh, patch, j, &mut slot.receiver);
-    slot.factors.clear();
-    slot.factors.resize(patch.element_count as usize, 0.0);
-    for &(x, n, weight) in &slot.receiver {
-        // Each facing element's factor, closed or differential, in `slot.near` (free once
-        // the receivers are chosen): (factor, element within the patch).
-        slot.near.clear();
-        let mut sum = 0.0;
-        for k in patch.elements() {
-            let ek = &mesh.elements[k];
-            let r = ek.anchor - x;
-            if r.dot(ek.normal) >= 0.0 || r.dot(n) <= 0.0 {
-                continue;
-            }
-            let r2 = r.length_squared();
-            let f = if r2 > FAR_ELEMENT * FAR_ELEMENT * ek.area {
-                n.dot(r) * -ek.normal.dot(r) * ek.area / (std::f64::consts::PI * r2 * r2)
-            } else {
-                point_to_outline(x, n, mesh.outline(ek.outline), &mut slot.scratch)
-            };
-            if f > 0.0 {
-                sum += f;
-                slot.near.push((f, (k - first) as u32));
-            }
-        }
-        if sum <= 0.0 {
+    // Each facing element's factor, closed or differential, in `slot.near` (free once the
+    // receivers are chosen): (factor, element within the patch).
+    slot.near.clear();
+    let mut sum = 0.0;
+    for k in patch.elements() {
+        let ek = &mesh.elements[k];
+        let r = ek.anchor - e.centroid;
+        if r.dot(ek.normal) >= 0.0 || r.dot(e.normal) <= 0.0 {
             continue;
         }
-        // Scaled to the closed form to the whole patch, which the elements' outlines tile:
-        // where nothing hides anything the transfer is the patch's exactly, whatever the
-        // differential factors' error (up to 1% each; unscaled, the closed cube's rows moved
-        // by 4e-3).
-        let whole = point_to_outline(x, n, mesh.outline(patch.outline), &mut slot.scratch);
-        let scale = weight * whole / sum;
-        for &(f, k) in &slot.near {
-            slot.factors[k as usize] += f * scale;
+        let r2 = r.length_squared();
+        let f = if r2 > FAR_ELEMENT * FAR_ELEMENT * ek.area {
+            e.normal.dot(r) * -ek.normal.dot(r) * ek.area / (std::f64::consts::PI * r2 * r2)
+        } else {
+            point_to_outline(
+                e.centroid,
+                e.normal,
+                mesh.outline(ek.outline),
+                &mut slot.scratch,
+            )
+        };
+        if f > 0.0 {
+            sum += f;
+            slot.near.push((f, (k - first) as u32));
         }
     }
-    for (k, &f) in slot.factors.iter().enumerate() {
-        if f <= 0.0 {
-            continue;
-        }
-        let (kl, kc) = p.spans[first + k];
+    if sum <= 0.0 {
+        return;
+    }
+    // Scaled to the closed form to the whole patch, which the elements' outlines tile: where
+    // nothing hides anything the transfer is the patch's exactly, whatever the differential
+    // factors' error (up to 1% each; unscaled, the closed cube's rows moved by 4e-3).
+    let whole = point_to_outline(
+        e.centroid,
+        e.normal,
+        mesh.outline(patch.outline),
+        &mut slot.scratch,
+    );
+    let scale = whole / sum;
+    for i in 0..slot.near.len() {
+        let (f, k) = slot.near[i];
+        let (kl, kc) = p.spans[first + k as usize];
         let own = |s: u32| (s >= kl && s - kl < kc) || (s >= jl && s - jl < jc);
-        let from = mesh.elements[first + k].anchor - vis.centre;
+        let from = mesh.elements[first + k as usize].anchor - vis.centre;
         if !vis
             .bsp
             .segment_blocked(from, e.centroid - vis.centre, own, &mut slot.stack)
         {
-            slot.coefs.push((j as u32, k as u32, f));
-        }
-    }
-}
-
-/// A receiver whose distance to one of the shooting patch's elements is under this many of
-/// its own sizes (the square root of its area, plus the element's) is integrated over
-/// several points ([`receiver_points`]), not read at its centroid: there the factor varies
-/// across the receiver, and its centroid's is not the mean. Two faces facing each other
-/// across a gap much narrower than they are (two crates side by side) see each other almost
-/// whole from their centres and much less from their edges, and the centroid rule then
-/// multiplies the light between them bounce after bounce. Measured against the path-traced
-/// reference (`examples/against_reference.rs`, 200k paths, 2 cores): the hall lit by its sky,
-/// per node RMS, `high` 1.33% → 1.21% (1.77% → 1.57% with contact meshing), `medium` 2.55%
-/// → 2.48%; the Cornell box per surface, `medium` 0.71% → 0.66%; `crate_by_pillar` at
-/// `high` 0.29% → 0.27%, its worst surface 0.75% → 0.48%; at about the same time. Within 4
-/// sizes the hall at `high` reached 1.46% (with contact meshing), but the points then
-/// stand in for receivers the hemicube of the same shot also reaches from its one point,
-/// and the closed cube at ρ = 0.9 (`tests/solve.rs`) came out 1.3% above E / (1 − ρ).
-const RECEIVER_NEAR: f64 = 1.0;
-
-/// The most points a near receiver is integrated over ([`receiver_points`]): 4 per face of
-/// an element of up to 4 faces (the presets' leaves and quads), one per face, strided,
-/// beyond.
-const MAX_RECEIVER_POINTS: usize = 16;
-
-/// Points spread over receiver `j` (each face's four midpoint-subdivision centroids,
-/// weighted by area), where one of `patch`'s elements is within [`RECEIVER_NEAR`] of it;
-/// else its centroid alone. With the normal each point's face has.
-fn receiver_points(
-    mesh: &crate::mesh::Mesh,
-    patch: &crate::mesh::Patch,
-    j: usize,
-    out: &mut Vec<(glam::DVec3, glam::DVec3, f64)>,
-) {
-    let e = &mesh.elements[j];
-    out.clear();
-    let reach2 = RECEIVER_NEAR * RECEIVER_NEAR * e.area;
-    let close = patch.elements().any(|k| {
-        let ek = &mesh.elements[k];
-        ek.anchor.distance_squared(e.centroid) < reach2 + ek.area
-    });
-    if !close {
-        out.push((e.centroid, e.normal, 1.0));
-        return;
-    }
-    if e.face_count as usize > MAX_RECEIVER_POINTS / 4 {
-        // A cluster of many faces: its faces' centroids, at most this many evenly through
-        // its faces, weighted by the area of those taken.
-        let step = (e.face_count as usize).div_ceil(MAX_RECEIVER_POINTS);
-        let taken: f64 = e.faces().step_by(step).map(|f| mesh.faces[f].area).sum();
-        for f in e.faces().step_by(step) {
-            let face = &mesh.faces[f];
-            let n = if e.flat { e.normal } else { face.normal };
-            out.push((face.centroid, n, face.area / taken));
-        }
-        return;
-    }
-    for f in e.faces() {
-        let face = &mesh.faces[f];
-        let [a, b, c] = mesh.face_corners(f);
-        let n = if e.flat { e.normal } else { face.normal };
-        let w = face.area / e.area / 4.0;
-        // The centroids of the four triangles cut at the edges' midpoints.
-        for x in [
-            (4.0 * a + b + c) / 6.0,
-            (a + 4.0 * b + c) / 6.0,
-            (a + b + 4.0 * c) / 6.0,
-            (a + b + c) / 3.0,
-        ] {
-            out.push((x, n, w));
+            slot.coefs.push((j as u32, k, f * scale));
         }
     }
 }
@@ -922,16 +847,7 @@ fn closed_form_row(p: &Problem, pi: usize, slot: &mut Slot) {
         if own.contains(&j) {
             continue;
         }
-        // Over the receiver's points where the patch is near it, as the element transfer
-        // takes a near receiver in a drawn row ([`receiver_points`]).
-        let Slot {
-            receiver, scratch, ..
-        } = &mut *slot;
-        receiver_points(mesh, patch, j, receiver);
-        let c: f64 = receiver
-            .iter()
-            .map(|&(x, n, w)| w * point_to_outline(x, n, mesh.outline(patch.outline), scratch))
-            .sum();
+        let c = incident(mesh, patch, slot, j, 1.0);
         if c > 0.0 {
             slot.coefs.push((j as u32, MEAN, c));
         }
