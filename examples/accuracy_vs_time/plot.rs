@@ -19,6 +19,18 @@ fn range(points: impl Iterator<Item = f64>) -> std::ops::Range<f64> {
     (lo / 1.5).max(1e-12)..(hi * 1.5).max(lo * 2.0)
 }
 
+/// A tick label as a reader writes it: 0.1, 1, 10, 1000; powers of ten beyond.
+fn plain(v: f64) -> String {
+    if (1e-3..1e6).contains(&v.abs()) {
+        // The shortest of a few significant digits, without trailing zeros.
+        let s = format!("{v:.3}");
+        let s = s.trim_end_matches('0').trim_end_matches('.');
+        s.to_string()
+    } else {
+        format!("{v:.0e}")
+    }
+}
+
 fn panel(
     area: &DrawingArea<SVGBackend<'_>, plotters::coord::Shift>,
     title: &str,
@@ -42,7 +54,7 @@ fn panel(
         .x_labels(6)
         .y_labels(6)
         .max_light_lines(1)
-        .x_label_formatter(&|v| format!("{v:.3}"))
+        .x_label_formatter(&|v| plain(*v))
         .y_label_formatter(&|v| format!("{v:.0e}"))
         .draw()?;
     for (k, (name, points)) in series.iter().enumerate() {
