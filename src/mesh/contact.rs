@@ -51,11 +51,13 @@ const ON_PLANE: f64 = 4.0 * f32::EPSILON as f64;
 /// (each line adds at most a few pieces, and each crossing of two lines one vertex).
 pub const MAX_LINES: usize = 256;
 
-/// The most box tests the search for contacts makes: a scene of many large triangles piled
-/// in one place (what no modelled scene is, but a request can be) would otherwise cost the
-/// product of their counts. Past it the remaining triangles are left whole; 10⁸ tests take
-/// about a second.
+/// The most box tests the search for contacts makes, and the most pairs whose boxes meet it
+/// keeps for the exact test: a scene of many large triangles piled in one place (what no
+/// modelled scene is, but a request can be) would otherwise cost the product of their
+/// counts in time and in memory. Past either the remaining triangles are left whole; 10⁸
+/// tests take about a second, 10⁷ pairs 40 MB.
 const MAX_BOX_TESTS: usize = 100_000_000;
+const MAX_PAIRS: usize = 10_000_000;
 
 /// The pieces a triangle's triangulation may lose to rounding (slivers thinner than the
 /// tolerance, dropped) before it is refused and the triangle left whole: a relative area.
@@ -141,7 +143,7 @@ pub fn find(scene: &Scene, cut: impl Fn(usize) -> bool + Sync) -> Contacts {
             (v[0].min(v[1]).min(v[2]), v[0].max(v[1]).max(v[2]))
         })
         .collect();
-    let near = overlapping(&boxes, &candidates);
+    let near = overlapping(&boxes, &candidates, MAX_BOX_TESTS, MAX_PAIRS);
     let found: Vec<(u32, Vec<ContactLine>)> = near
         .into_par_iter()
         .filter_map(|(b, others)| {
@@ -168,8 +170,14 @@ fn same_segment(a: &ContactLine, b: &ContactLine) -> bool {
 }
 
 /// For each candidate, the other triangles whose boxes meet its box (grown by the on-plane
-/// tolerance): a sweep along x over both sets.
-fn overlapping(boxes: &[(DVec3, DVec3)], candidates: &[u32]) -> Vec<(u32, Vec<u32>)> {
+/// tolerance): a sweep along x over both sets, stopped once past `max_tests` box tests or
+/// `max_pairs` pairs.
+fn overlapping(
+    boxes: &[(DVec3, DVec3)],
+    candidates: &[u32],
+    max_tests: usize,
+    max_pairs: usize,
+) -> Vec<(u32, Vec<u32>)> {
     let grow = |i: usize| {
         let (lo, hi) = boxes[i];
         let tol = ON_PLANE * lo.abs().max(hi.abs()).max_element();
@@ -180,7 +188,7 @@ fn overlapping(boxes: &[(DVec3, DVec3)], candidates: &[u32]) -> Vec<(u32, Vec<u3
     let mut by_candidate: Vec<u32> = candidates.to_vec();
     by_candidate.sort_by(|&i, &j| boxes[i as usize].0.x.total_cmp(&boxes[j as usize].0.x));
     let mut out: HashMap<u32, Vec<u32>> = HashMap::new();
-    let mut tests = 0usize;
+    let (mut tests, mut pairs) = (0usize, 0usize);
     // Both lists in order of their boxes' low x: each candidate meets the triangles that
     // start before it ends, among those that have not ended before it starts.
     let mut active: Vec<u32> = Vec::new();
@@ -193,7 +201,7 @@ fn overlapping(boxes: &[(DVec3, DVec3)], candidates: &[u32]) -> Vec<(u32, Vec<u3
         }
         active.retain(|&a| grow(a as usize).1.x >= blo.x);
         tests += active.len();
-        if tests > MAX_BOX_TESTS {
+        if tests > max_tests || pairs > max_pairs {
             break;
         }
         let list = out.entry(b).or_default();
@@ -206,6 +214,7 @@ fn overlapping(boxes: &[(DVec3, DVec3)], candidates: &[u32]) -> Vec<(u32, Vec<u3
                 list.push(a);
             }
         }
+        pairs += list.len();
     }
     let mut v: Vec<(u32, Vec<u32>)> = out.into_iter().filter(|(_, l)| !l.is_empty()).collect();
     v.sort_by_key(|(b, _)| *b);
@@ -405,6 +414,30 @@ mod tests {
 
     fn v(x: f64, y: f64, z: f64) -> DVec3 {
         DVec3::new(x, y, z)
+    }
+
+    #[test]
+    fn the_box_sweep_finds_every_meeting_pair_and_stops_at_its_budget() {
+        // A row of unit boxes along x, each meeting its neighbours, and a pile of 50 equal
+        // boxes elsewhere: every candidate meets every other of the pile.
+        let mut boxes: Vec<(DVec3, DVec3)> = (0..20)
+            .map(|i| (v(i as f64, 0.0, 0.0), v(i as f64 + 1.0, 1.0, 1.0)))
+            .collect();
+        boxes.extend((0..50).map(|_| (v(100.0, 0.0, 0.0), v(101.0, 1.0, 1.0))));
+        let all: Vec<u32> = (0..boxes.len() as u32).collect();
+        let near = overlapping(&boxes, &all, usize::MAX, usize::MAX);
+        let of = |b: u32| &near.iter().find(|(c, _)| *c == b).unwrap().1;
+        let mut five = of(5).clone();
+        five.sort();
+        assert_eq!(five, [4, 6]);
+        assert_eq!(of(30).len(), 49);
+        let pairs = |n: &[(u32, Vec<u32>)]| n.iter().map(|(_, l)| l.len()).sum::<usize>();
+        assert_eq!(pairs(&near), 2 * 19 + 50 * 49);
+        // Budgets stop the sweep: a few hundred pairs (and one candidate's more), or tests.
+        let cut = overlapping(&boxes, &all, usize::MAX, 300);
+        assert!(pairs(&cut) <= 300 + 49, "{}", pairs(&cut));
+        let cut = overlapping(&boxes, &all, 100, usize::MAX);
+        assert!(pairs(&cut) <= 100, "{}", pairs(&cut));
     }
 
     #[test]
