@@ -101,9 +101,15 @@ fn the_floor_is_meshed_along_the_blocks_footprints() {
         .filter(|f| node_of(&scene, f.triangle) == "floor")
         .all(|f| f.normal.dot(DVec3::Y) > 0.999_999));
     assert!(with.contact_edges.len() >= 8);
-    assert!(without.contact_edges.is_empty() && without.contact_lines.is_empty());
+    assert!(without.contact_edges.is_empty());
     // Walls meeting the floor at its edges cut nothing: only the floor has lines.
-    for &t in with.contact_lines.keys() {
+    let params = RawParams::from_pairs([("quality", "medium")])
+        .unwrap()
+        .validate(scene.bounds().diagonal())
+        .unwrap();
+    let lines = hemibake::mesh::contacts(&scene, &params.mesh).lines;
+    assert!(!lines.is_empty());
+    for &t in lines.keys() {
         assert_eq!(node_of(&scene, t), "floor");
     }
 }
@@ -112,7 +118,7 @@ fn the_floor_is_meshed_along_the_blocks_footprints() {
 fn contact_lines_do_not_depend_on_the_unit() {
     let count = |k: f64| {
         let (_, m) = mesh_of(&scenes::cornell_box().scaled(k), &[("quality", "medium")]);
-        (m.faces.len(), m.contact_edges.len(), m.contact_lines.len())
+        (m.faces.len(), m.patches.len(), m.contact_edges.len())
     };
     let one = count(1.0);
     assert!(one.1 > 0);
@@ -182,8 +188,8 @@ fn the_bake_keeps_the_lit_side_of_a_contact_line_apart_from_the_dark() {
 
 #[test]
 fn contact_meshing_brings_the_cornell_box_nearer_the_path_traced_reference() {
-    // Measured (examples/against_reference.rs, 200k paths): `medium` 0.88% → 0.68% RMS per
-    // surface, the floor +0.85% → +0.4%; `high` 0.61% → 0.48%.
+    // Measured (examples/against_reference.rs, 200k paths): `medium` 0.88% → 0.71% RMS per
+    // surface, the floor +1.0–1.1% → −0.3–+0.1%; `high` 0.61% → 0.52%.
     let spec = scenes::cornell_box();
     let r = reference::trace(&spec.to_glb(), 100_000, 1);
     let (scene, with) = solve_spec(&spec, &[("quality", "medium")]);

@@ -193,7 +193,8 @@ fn one_refinement_pass_brings_the_cornell_box_nearer_the_reference_with_half_the
         100.0 * a.surface_max,
         100.0 * b.surface_max
     );
-    // At these 100,000 paths: 1.44% / 3.70% unrefined, 1.30% / 2.93% refined.
+    // At these 100,000 paths: 1.07% / 2.46% unrefined, 0.96% / 2.43% refined (2026-12-24;
+    // 1.44% / 3.70% and 1.30% / 2.93% when the test was written).
     assert_surfaces_within(&b, 0.015, 0.03);
     let (n0, n1) = (flat.mesh.elements.len(), refined.mesh.elements.len());
     assert!(n1 > n0 * 5 / 4 && n1 < n0 * 5 / 2, "{n0} → {n1} elements");

@@ -11,14 +11,15 @@
 //! contact line on `B`. A line along `B`'s own edge (a wall meeting the floor at the floor's
 //! edge, two faces of one mesh) cuts nothing and is not one.
 //!
-//! **Conforming to them.** `B` is triangulated with its contact lines as constraints (a
-//! constrained Delaunay triangulation, `spade`, with crossing lines split where they cross),
-//! and each piece is then bisected into patches and elements as any triangle is. The pieces'
-//! corners are the points the intersection computed, never recomputed from the 2D
-//! triangulation (only a crossing of two lines is), and where a line crosses an edge of `B`
-//! the point is computed from that edge alone, in a canonical order of its ends: the
-//! neighbour across the edge, crossed by the same line, gets the bit-identical point, so the
-//! two meshes weld there as bisection's midpoints do.
+//! **Conforming to them.** `B` is bisected into patches as any triangle is, and each patch a
+//! line crosses is triangulated with the lines clipped to it as constraints (a constrained
+//! Delaunay triangulation, `spade`, with crossing lines split where they cross) ([`Contacts::cut`]);
+//! each piece is a patch, bisected into elements. The pieces' corners are the points the
+//! intersection computed, never recomputed from the 2D triangulation (only a crossing of two
+//! lines is), and where a line crosses an edge (of `B`, or of a patch) the point is computed
+//! from that edge alone, in a canonical order of its ends: the neighbour across the edge,
+//! crossed by the same line, gets the bit-identical point, so the two meshes weld there as
+//! bisection's midpoints do. Patches no line crosses stay as bisection made them.
 //!
 //! **Both sides.** The mesh records which of its edges lie on a contact line
 //! ([`super::Mesh::contact_sectors`]): the bake never averages a vertex across one (the lit
@@ -35,7 +36,7 @@ use glam::DVec3;
 use rayon::prelude::*;
 use spade::{ConstrainedDelaunayTriangulation, HasPosition, Point2, Triangulation};
 
-use crate::geometry::{triangle_area, triangle_normal};
+use crate::geometry::{longest_edge, triangle_area, triangle_normal};
 use crate::scene::Scene;
 
 /// A vertex lies on a plane when its distance is within this many f32 roundings of the
@@ -49,7 +50,7 @@ const ON_PLANE: f64 = 4.0 * f32::EPSILON as f64;
 /// mesh (a tessellated statue through a slab) has one line per crossing face; beyond this
 /// many the triangle is left whole rather than cut into more pieces than meshing bounds
 /// (each line adds at most a few pieces, and each crossing of two lines one vertex).
-pub const MAX_LINES: usize = 256;
+const MAX_LINES: usize = 256;
 
 /// The most box tests the search for contacts makes, and the most pairs whose boxes meet it
 /// keeps for the exact test: a scene of many large triangles piled in one place (what no
@@ -68,8 +69,8 @@ const AREA_SLACK: f64 = 1e-6;
 pub struct ContactLine {
     /// The segment's ends, on `B`.
     pub ends: [DVec3; 2],
-    /// `A`'s unit normal and a point of its plane: which side of the line a piece of `B` lies
-    /// on.
+    /// `A`'s unit normal and a point of its plane, which clips the line to a patch of `B`
+    /// ([`Contacts::cut`]).
     pub normal: DVec3,
     pub origin: DVec3,
 }
@@ -127,11 +128,11 @@ fn magnitude(points: &[DVec3]) -> f64 {
         .fold(0.0, f64::max)
 }
 
-/// Finds the contact lines on the triangles `cut` selects.
-pub fn find(scene: &Scene, cut: impl Fn(usize) -> bool + Sync) -> Contacts {
+/// Finds the contact lines on the triangles `candidate` selects.
+pub fn find(scene: &Scene, candidate: impl Fn(usize) -> bool) -> Contacts {
     let tris = &scene.triangles;
     let candidates: Vec<u32> = (0..tris.len() as u32)
-        .filter(|&t| cut(t as usize))
+        .filter(|&t| candidate(t as usize))
         .collect();
     if candidates.is_empty() {
         return Contacts::default();
@@ -386,9 +387,7 @@ fn triangulate(b: &[DVec3; 3], lines: &[ContactLine]) -> Option<Vec<[DVec3; 3]>>
         }
     }
     let area = triangle_area(b);
-    let longest = (0..3)
-        .map(|i| b[i].distance(b[(i + 1) % 3]))
-        .fold(0.0, f64::max);
+    let longest = longest_edge(b);
     let mut pieces = Vec::with_capacity(cdt.num_inner_faces());
     let mut covered = 0.0;
     for f in cdt.inner_faces() {

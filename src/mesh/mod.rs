@@ -33,11 +33,11 @@ mod subdivide;
 mod weld;
 
 pub use cluster::{Adjacency, CONE_COS};
-pub use contact::{ContactLine, Contacts, MAX_LINES};
+pub use contact::{ContactLine, Contacts};
 pub use count::{count, MeshCount};
 pub use model::{Element, Face, Mesh, Patch, Span};
 pub use pairs::{COPLANAR, STRAIGHT};
 pub use params::{MeshError, MeshParams};
 pub use refine::{Leaf, Refinement, MAX_LEVELS};
 pub use sizes::{surface_scales, MAX_REFINEMENT};
-pub use subdivide::{subdivide, subdivide_refined};
+pub use subdivide::{contacts, subdivide, subdivide_refined};

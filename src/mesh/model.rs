@@ -24,8 +24,6 @@ pub struct Mesh {
     /// factors), as ranges of `loop_points`.
     pub loops: Vec<Span>,
     pub loop_points: Vec<DVec3>,
-    /// Per scene triangle cut along contact lines (`mesh::contact`): its lines.
-    pub contact_lines: std::collections::HashMap<u32, Vec<super::ContactLine>>,
     /// Per scene triangle, the glTF node that places it: which object a face is of, where
     /// contact meshing makes two objects share an edge (a slab's end flush with a wall, the
     /// wall cut along it), for the closed shells (`visibility::closed`), which are each

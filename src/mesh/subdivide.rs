@@ -85,8 +85,9 @@ pub fn subdivide_refined(
 }
 
 /// The contact lines of `scene` on the triangles `params` cuts into patches (not those
-/// clustered, and none without subdivision or with `params.contacts` off; `mesh::contact`).
-pub(super) fn contacts(scene: &Scene, params: &MeshParams) -> Contacts {
+/// clustered, and none without subdivision or with `params.contacts` off; `mesh::contact`):
+/// what [`subdivide`] and [`super::count`] cut the patches along.
+pub fn contacts(scene: &Scene, params: &MeshParams) -> Contacts {
     let (scene_patch, _) = layout(params);
     if !params.contacts || scene_patch == 0.0 {
         return Contacts::default();
@@ -122,7 +123,6 @@ fn build(
             faces: Vec::with_capacity(counted.elements as usize),
             loops: Vec::new(),
             loop_points: Vec::new(),
-            contact_lines: contacts.lines.clone(),
             objects: scene
                 .triangles
                 .iter()
@@ -230,18 +230,22 @@ fn build(
     }
     let mut mesh = b.mesh;
     mesh.positions = b.welder.positions;
-    mesh.contact_edges = contact_edges(scene, &mesh);
+    mesh.contact_edges = contact_edges(scene, &mesh, contacts);
     mesh
 }
 
 /// The edges of `mesh`'s faces that lie on a contact line of their source triangle.
-fn contact_edges(scene: &Scene, mesh: &Mesh) -> std::collections::HashSet<[u32; 2]> {
+fn contact_edges(
+    scene: &Scene,
+    mesh: &Mesh,
+    contacts: &Contacts,
+) -> std::collections::HashSet<[u32; 2]> {
     let mut edges = std::collections::HashSet::new();
-    if mesh.contact_lines.is_empty() {
+    if contacts.lines.is_empty() {
         return edges;
     }
     for face in &mesh.faces {
-        let Some(lines) = mesh.contact_lines.get(&face.triangle) else {
+        let Some(lines) = contacts.lines.get(&face.triangle) else {
             continue;
         };
         let tol = Contacts::tolerance(scene, face.triangle);
