@@ -20,6 +20,7 @@ mod measure;
 mod plot;
 #[path = "../../tests/reference/mod.rs"]
 mod reference;
+mod study;
 
 use std::fmt::Write as _;
 use std::path::PathBuf;
@@ -27,6 +28,7 @@ use std::time::Instant;
 
 use hemibake::params::{Method, Quality};
 use measure::{CubeRun, FfRun};
+use study::{sweep, Study, Target};
 
 /// The closed cube's reflectance: B = 1 / (1 − ρ) = 2.
 const RHO: f64 = 0.5;
@@ -138,22 +140,26 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     cube.push(measure::cube(RHO, 256, 1, false, true));
     eprintln!("closed cube [{:.0} s]", started.elapsed().as_secs_f64());
 
-    // 3. The Cornell box at each preset.
+    // 3. The Cornell box and the level: each preset, and settings one parameter away from
+    //    one, against the path tracer.
     let presets: &[Quality] = if quick {
         &[Quality::Draft, Quality::Medium]
     } else {
         &Quality::ALL
     };
-    let cornell: Vec<measure::CornellRun> = presets.iter().map(|&q| measure::cornell(q)).collect();
-    eprintln!("Cornell box [{:.0} s]", started.elapsed().as_secs_f64());
-    let reference = cornell.last().expect("a preset ran");
     let traced_paths = if quick { 20_000 } else { 200_000 };
-    let traced_start = Instant::now();
     let cornell_glb = hemibake::scenes::cornell_box().to_glb();
-    let traced = reference::trace(&cornell_glb, traced_paths, 1);
-    let traced_seconds = traced_start.elapsed().as_secs_f64();
     let cornell_scene =
         hemibake::scene::import(&cornell_glb, &Default::default()).expect("the Cornell box");
+    let cornell: Vec<measure::Bake> = presets
+        .iter()
+        .map(|&q| measure::bake(&cornell_scene, q, &[]))
+        .collect();
+    eprintln!("Cornell box [{:.0} s]", started.elapsed().as_secs_f64());
+    let reference = cornell.last().expect("a preset ran");
+    let traced_start = Instant::now();
+    let traced = reference::trace(&cornell_glb, traced_paths, 1);
+    let traced_seconds = traced_start.elapsed().as_secs_f64();
     let reports: Vec<reference::Report> = cornell
         .iter()
         .map(|r| traced.compare(&cornell_scene, &r.solved))
@@ -162,6 +168,43 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         "path-traced reference [{:.0} s]",
         started.elapsed().as_secs_f64()
     );
+    let mut cornell_study = Study::new(
+        "Cornell box",
+        "RMS per surface",
+        Target::Surface,
+        &[(Quality::Medium, 0.02), (Quality::High, 0.01)],
+    );
+    for (bake, report) in cornell.iter().zip(&reports) {
+        cornell_study.add(bake, report);
+    }
+    for (q, overrides) in sweep::cornell(quick) {
+        let bake = measure::bake(&cornell_scene, q, &overrides);
+        let report = traced.compare(&cornell_scene, &bake.solved);
+        cornell_study.add(&bake, &report);
+    }
+    eprintln!(
+        "Cornell box, the settings around the presets [{:.0} s]",
+        started.elapsed().as_secs_f64()
+    );
+    let mut hall = hemibake::scenes::hall(1);
+    hall.lights.clear();
+    let hall_glb = hall.to_glb();
+    let hall_scene = hemibake::scene::import(&hall_glb, &Default::default()).expect("the hall");
+    let hall_start = Instant::now();
+    let hall_traced = reference::trace(&hall_glb, traced_paths, 1);
+    let hall_traced_seconds = hall_start.elapsed().as_secs_f64();
+    let mut level_study = Study::new(
+        "the level (its sky panel alone)",
+        "RMS per node",
+        Target::Node,
+        &[(Quality::Medium, 0.03), (Quality::High, 0.015)],
+    );
+    for (q, overrides) in sweep::level(quick) {
+        let bake = measure::bake(&hall_scene, q, &overrides);
+        let report = hall_traced.compare(&hall_scene, &bake.solved);
+        level_study.add(&bake, &report);
+    }
+    eprintln!("the level [{:.0} s]", started.elapsed().as_secs_f64());
 
     // 4. The paper's figure: time per hemicube against resolution.
     let fig_n: &[usize] = if quick {
@@ -365,6 +408,29 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     writeln!(md)?;
     writeln!(
         md,
+        "## Error against wall time: the Cornell box and the level"
+    )?;
+    writeln!(md)?;
+    writeln!(
+        md,
+        "Each preset as it stands (in bold) and settings one parameter away from one, baked on \
+         {} threads (wall time of the solve), against the path tracer: the Cornell box's \
+         reference above, and the level (`scenes::hall(1)`, {} triangles, its sky panel \
+         alone) traced the same way, {traced_paths} paths per surface in \
+         {hall_traced_seconds:.1} s. The Cornell box is judged per surface, the level per node \
+         (the accuracy issue's measures); the front is the settings no other beats in both.",
+        rayon::current_num_threads(),
+        hall_scene.triangles.len()
+    )?;
+    for study in [&cornell_study, &level_study] {
+        writeln!(md)?;
+        writeln!(md, "### {}", study.name)?;
+        writeln!(md)?;
+        study.markdown(&mut md)?;
+    }
+    writeln!(md)?;
+    writeln!(
+        md,
         "## Time per hemicube and memory against resolution (the paper's figure)"
     )?;
     writeln!(md)?;
@@ -394,13 +460,38 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     }
     std::fs::write(out.join("accuracy.md"), md)?;
 
+    let study_plot = |study: &Study| {
+        let at = |p: &study::Point| (p.seconds, 100.0 * study.error(p));
+        plot::StudyPlot {
+            title: format!("{}: error vs wall time", study.name),
+            y_desc: format!("{} vs the path tracer (%)", study.measure),
+            presets: study
+                .points
+                .iter()
+                .filter(|p| p.preset)
+                .map(|p| (p.label.clone(), at(p)))
+                .collect(),
+            others: study
+                .points
+                .iter()
+                .filter(|p| !p.preset && p.same_as.is_none())
+                .map(at)
+                .collect(),
+            front: study
+                .front()
+                .into_iter()
+                .map(|k| at(&study.points[k]))
+                .collect(),
+        }
+    };
     let figure = plot::Figure {
+        studies: vec![study_plot(&cornell_study), study_plot(&level_study)],
         error_vs_time: Method::ALL
             .iter()
             .map(|&m| {
                 let mut pts: Vec<(f64, f64)> = settings
                     .iter()
-                    .filter(|s| s.method == m && s.element == elements[elements.len() - 1])
+                    .filter(|s| s.method == m)
                     .map(|s| (s.seconds, s.error.max(1e-9)))
                     .collect();
                 pts.sort_by(|a, b| a.0.total_cmp(&b.0));

@@ -226,9 +226,11 @@ pub fn cube(rho: f64, n: usize, samples: u32, rotate: bool, planned: bool) -> Cu
     }
 }
 
-/// One Cornell-box run at a preset.
-pub struct CornellRun {
+/// One bake of a study scene (the Cornell box, the level) with a preset and overrides.
+pub struct Bake {
+    /// The preset the run starts from; `overrides` change it.
     pub quality: Quality,
+    pub overrides: Vec<(&'static str, String)>,
     pub solved: Solved,
     pub names: Vec<String>,
     /// Area-weighted mean radiosity per node.
@@ -237,14 +239,31 @@ pub struct CornellRun {
     pub peak_mib: Option<f64>,
 }
 
-pub fn cornell(quality: Quality) -> CornellRun {
-    let scene = load(&scenes::cornell_box());
-    let p = params(&scene, &[("quality", quality.name().to_string())]);
+impl Bake {
+    /// The setting as a reader writes it: `medium`, `medium, resolution=256`.
+    pub fn label(&self) -> String {
+        std::iter::once(self.quality.name().to_string())
+            .chain(self.overrides.iter().map(|(k, v)| format!("{k}={v}")))
+            .collect::<Vec<_>>()
+            .join(", ")
+    }
+
+    /// A preset as it stands, no override.
+    pub fn is_preset(&self) -> bool {
+        self.overrides.is_empty()
+    }
+}
+
+/// Bakes `scene` at `quality` with `overrides`, timing the solve (import excluded).
+pub fn bake(scene: &Scene, quality: Quality, overrides: &[(&'static str, String)]) -> Bake {
+    let mut pairs = vec![("quality", quality.name().to_string())];
+    pairs.extend(overrides.iter().cloned());
+    let p = params(scene, &pairs);
     reset_peak();
     let start = Instant::now();
-    let solved = solve(&scene, &p, &Default::default()).unwrap();
+    let solved = solve(scene, &p, &Default::default()).unwrap();
     let seconds = start.elapsed().as_secs_f64();
-    let nodes = hemibake::solver::NodeGroups::new(&scene, &solved.mesh);
+    let nodes = hemibake::solver::NodeGroups::new(scene, &solved.mesh);
     let mut sums = vec![([0.0; 3], 0.0); nodes.nodes.len()];
     for (i, e) in solved.mesh.elements.iter().enumerate() {
         let (s, a) = &mut sums[nodes.group[i]];
@@ -253,8 +272,9 @@ pub fn cornell(quality: Quality) -> CornellRun {
         }
         *a += e.area;
     }
-    CornellRun {
+    Bake {
         quality,
+        overrides: overrides.to_vec(),
         names: nodes.nodes.iter().map(|n| n.1.clone()).collect(),
         means: sums.iter().map(|(s, a)| s.map(|v| v / a)).collect(),
         solved,
