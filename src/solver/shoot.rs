@@ -856,6 +856,30 @@ fn closed_form_row(p: &Problem, pi: usize, slot: &mut Slot) {
 
 /// `F(j → patch)` times `visible` (the fraction of the patch receiver `j` sees): the closed
 /// form to the whole patch, the coefficient of its mean unshot radiance.
+///
+/// Taken at the receiver's centroid for every shooter alike (here and as the total of the
+/// element transfers, [`element_transfer`]), so a receiver's factors to all the patches
+/// around it sum to exactly what its centroid sees (1 in a closed room): a uniform closed
+/// room comes out exact whatever the elements. What the centroid rule does not keep is a
+/// row's sum, the power one shot delivers (±1% per patch in the closed cube at 4 elements
+/// per edge). Tried on 2026-12-24 and left out, each against the path tracer and the closed
+/// cube of `tests/solve.rs`:
+/// - more points on receivers near the shooter only (4 or 16 per triangle by distance): a
+///   receiver then takes near and far shooters at different points, its factors no longer
+///   sum to 1, and the cube at ρ = 0.9 (hemicube rows) comes out 1.2% dark;
+/// - 4 points on every single-loop receiver, for every shooter (and as the element
+///   transfers' total): the cube stays exact, the sky-lit hall at `high` goes from 1.66% to
+///   1.56% per node and the Cornell box at `medium` from 0.71% to 0.74% per surface, at
+///   1.5–2× the time;
+/// - each shot's closed forms capped at what its hemicube drew: the hall 1.29%, but
+///   clipping the rows' errors on one side darkens the cube (ρ = 0.9: −1.1%) and the Cornell
+///   box (`medium` 0.85%); scaled to the hemicube's row sum both ways: the hall 1.83%, the
+///   Cornell box at `high` 0.52% → 0.66%.
+///
+/// The hall's surplus (1.4% of the emitted power delivered beyond what was shot) is not in
+/// the receivers taken whole: on a shaft wall's patch beside the sky panel, which books 3%
+/// more than it shoots, those give 0.4709 of its power against the hemicube's 0.4714; it is
+/// in the near receivers' element transfers.
 fn incident(
     mesh: &crate::mesh::Mesh,
     patch: &crate::mesh::Patch,
