@@ -44,12 +44,16 @@ const COEFFS: usize = DEGREE + 1;
 const _: () = assert!(COEFFS == 8);
 
 /// Resolutions from which the bit buffer reads the rows' polynomials instead of the tables.
-/// It reads only the left half of a row's table ([`RowFit::at`]), so at N = 2048 what it
-/// touches (17 MiB) stays in the L3 cache, and the table beats the polynomials there: 6.8–6.9
-/// against 7.9 ms a hemicube; at N = 4096 the half tables (67 MiB) do not, and the
-/// polynomials win: 23.7 ms (8 pieces of degree 13, before the present ones) against 26.6–27.4
-/// (`bench_methods`' scene, alternated).
-pub const FIT_FROM: usize = 4096;
+/// It reads only the left half of a row's table ([`RowFit::at`]): 17 MiB at N = 2048, 67 MiB
+/// at 4096. Whether 17 MiB stays in cache depends on the host: on the machine of the first
+/// measurement the table beat the polynomials at 2048 (6.8–6.9 against 7.9 ms a hemicube);
+/// on the 2-core EPYC of 2026-12-24 (32 MiB of L3 shared with the host's other tenants) it
+/// does not, 9.6–9.8 against 7.6–8.1 ms, while at 1024 (4 MiB) the table wins there too,
+/// 3.35 against 4.0–4.1 ms (one thread, 400 shots over `bench_methods`' scene, each build
+/// run three times). At 4096 the polynomials won on both: 23.7 ms (8 pieces of degree 13,
+/// before the present ones) against 26.6–27.4. The sums agree within 8e-13 / N either way
+/// ([`tests::fits_agree_with_the_exact_prefix_sums`]).
+pub const FIT_FROM: usize = 2048;
 
 /// Delta form factor prefix sums for one resolution, shared read-only by every hemicube.
 ///
