@@ -866,7 +866,7 @@ fn closed_form_row(p: &Problem, pi: usize, slot: &mut Slot) {
 /// cube of `tests/solve.rs`:
 /// - more points on receivers near the shooter only (4 or 16 per triangle by distance): a
 ///   receiver then takes near and far shooters at different points, its factors no longer
-///   sum to 1, and the cube at ρ = 0.9 (hemicube rows) comes out 1.2% dark;
+///   sum to 1, and the cube at ρ = 0.9 comes out 1.2% dark;
 /// - 4 points on every single-loop receiver, for every shooter (and as the element
 ///   transfers' total): the cube stays exact, the sky-lit hall at `high` goes from 1.66% to
 ///   1.56% per node and the Cornell box at `medium` from 0.71% to 0.74% per surface, at
