@@ -200,43 +200,51 @@ pub mod sweep {
         (q, vec![(k, v.to_string())])
     }
 
-    /// Around the Cornell box's presets (run as they stand beside these).
+    /// What both scenes sweep: the hemicube's resolution halved or doubled around the
+    /// presets, and contact meshing off.
+    fn shared() -> Vec<Setting> {
+        use Quality::*;
+        vec![
+            one(Draft, "resolution", "128"),
+            one(Medium, "resolution", "64"),
+            one(Medium, "resolution", "256"),
+            one(Medium, "contacts", "false"),
+            one(High, "resolution", "128"),
+            one(High, "contacts", "false"),
+        ]
+    }
+
+    /// Around the Cornell box's presets (run as they stand beside these): the shared
+    /// settings, element sizes between the presets' (0.080, 0.048, 0.024) and a looser
+    /// tolerance at `high`.
     pub fn cornell(quick: bool) -> Vec<Setting> {
         use Quality::*;
         if quick {
             return vec![one(Medium, "resolution", "64")];
         }
-        vec![
-            one(Draft, "resolution", "128"),
+        let mut settings = shared();
+        settings.extend([
             one(Draft, "element_size", "0.06"),
-            one(Medium, "resolution", "64"),
-            one(Medium, "resolution", "256"),
             one(Medium, "element_size", "0.035"),
-            one(Medium, "contacts", "false"),
-            one(High, "resolution", "128"),
             one(High, "element_size", "0.032"),
             one(High, "tolerance", "3e-3"),
-            one(High, "contacts", "false"),
-        ]
+        ]);
+        settings
     }
 
-    /// The level's presets and the settings around them (its `reference` preset is left
-    /// out: minutes for what `high` shows).
+    /// The level's presets and the shared settings around them (its `reference` preset is
+    /// left out: minutes for what `high` shows).
     pub fn level(quick: bool) -> Vec<Setting> {
         use Quality::*;
-        if quick {
-            return vec![(Draft, vec![]), (Medium, vec![])];
+        let presets = if quick {
+            vec![Draft, Medium]
+        } else {
+            vec![Draft, Medium, High]
+        };
+        let mut settings: Vec<Setting> = presets.into_iter().map(|q| (q, vec![])).collect();
+        if !quick {
+            settings.extend(shared());
         }
-        vec![
-            (Draft, vec![]),
-            (Medium, vec![]),
-            (High, vec![]),
-            one(Draft, "resolution", "128"),
-            one(Medium, "resolution", "64"),
-            one(Medium, "resolution", "256"),
-            one(Medium, "contacts", "false"),
-            one(High, "resolution", "128"),
-            one(High, "contacts", "false"),
-        ]
+        settings
     }
 }
