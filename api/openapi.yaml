@@ -111,6 +111,7 @@ paths:
         - {$ref: "#/components/parameters/refine"}
         - {$ref: "#/components/parameters/refine_contrast"}
         - {$ref: "#/components/parameters/contacts"}
+        - {$ref: "#/components/parameters/resample"}
         - {$ref: "#/components/parameters/tolerance"}
         - {$ref: "#/components/parameters/max_shots"}
         - {$ref: "#/components/parameters/time_limit"}
@@ -572,6 +573,11 @@ components:
       in: query
       description: "contact (D0) meshing: a triangle cut into patches is first triangulated along the lines where other triangles touch or pass through it (a crate on the floor, a column through a slab), so that no patch or element straddles one, and the bake does not average a vertex across one; ignored with form_factors and element_size=0; default true (README: Contact meshing)"
       schema: {type: boolean, default: true}
+    resample:
+      name: resample
+      in: query
+      description: "with one sample point per shooting patch (samples=1), a row whose near receivers' element transfers and what its one hemicube drew of them differ by more than 2% of the row is drawn again from 2 × 2 points: the one point stands where the patch's near geometry looks other than from most of the patch (a sliver of floor along a crate, a wall patch across a slab); default true at quality high and reference, else false (README: Resampled rows)"
+      schema: {type: boolean}
     object_elements:
       name: object_elements
       in: query

@@ -138,6 +138,28 @@ fn the_sky_lit_hall_books_little_excess_energy() {
 }
 
 #[test]
+fn resampled_rows_book_less_energy_out_of_balance_on_the_hall() {
+    // The hall is closed: each shot's transfers should deliver what it shot. Rows drawn from
+    // one point deliver more or less where that point misjudges the patch's near field (a
+    // sliver of floor along a crate, a wall patch across the gallery slab); `resample` draws
+    // those again from four points.
+    let mut spec = scenes::hall(1);
+    spec.lights.clear();
+    let booked = |resample: &str| {
+        let (_, solved) = solve_spec(&spec, &[("quality", "medium"), ("resample", resample)]);
+        let e = solved.solution.energy;
+        (e.excess + e.escaped) / e.emitted
+    };
+    let (one, resampled) = (booked("false"), booked("true"));
+    assert!(
+        resampled < 0.85 * one,
+        "out of balance: {:.2}% from one point, {:.2}% resampled",
+        100.0 * one,
+        100.0 * resampled
+    );
+}
+
+#[test]
 fn a_crate_between_a_pillar_and_one_large_floor_patch_gets_its_light() {
     // The floor is one patch of 16 elements: its hemicube stands near its centre (under the
     // crate, moved off to a lit element), and the crate's +z side, facing the pillar 0.5 m

@@ -201,7 +201,7 @@ pub mod sweep {
     }
 
     /// What both scenes sweep: the hemicube's resolution halved or doubled around the
-    /// presets, and contact meshing off.
+    /// presets, contact meshing off, and resampled rows on at `medium` and off at `high`.
     fn shared() -> Vec<Setting> {
         use Quality::*;
         vec![
@@ -209,8 +209,10 @@ pub mod sweep {
             one(Medium, "resolution", "64"),
             one(Medium, "resolution", "256"),
             one(Medium, "contacts", "false"),
+            one(Medium, "resample", "true"),
             one(High, "resolution", "128"),
             one(High, "contacts", "false"),
+            one(High, "resample", "false"),
         ]
     }
 

@@ -136,6 +136,11 @@ pub struct SolveArgs {
     /// so no patch or element straddles one (true or false) [default: true]
     #[arg(long, allow_hyphen_values = true)]
     pub contacts: Option<String>,
+    /// Where one sample point's row disagrees with its near receivers' element transfers by
+    /// more than 2%, draw it again from 2 × 2 points (true or false) [default: true from
+    /// quality high, else false]
+    #[arg(long, allow_hyphen_values = true)]
+    pub resample: Option<String>,
 }
 
 impl SolveArgs {
@@ -167,6 +172,7 @@ impl SolveArgs {
             refine: self.refine.clone(),
             refine_contrast: self.refine_contrast.clone(),
             contacts: self.contacts.clone(),
+            resample: self.resample.clone(),
         }
     }
 

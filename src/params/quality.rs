@@ -37,6 +37,11 @@ pub struct Preset {
     /// that shoot to them, not their own elements.
     pub object_elements: f64,
     pub samples: u32,
+    /// `resample`: one-point rows that their near receivers' element transfers disagree
+    /// with are drawn again from four points (`solver::shoot::ROW_MISMATCH`). From `high`:
+    /// at `medium` it leaves the sky-lit hall worse, per node against the path-traced
+    /// reference (2.55% → 3.35% RMS).
+    pub resample: bool,
     pub tolerance: f64,
 }
 
@@ -61,6 +66,7 @@ impl Quality {
             elements_per_diagonal,
             object_elements,
             samples,
+            resample: matches!(self, Quality::High | Quality::Reference),
             tolerance,
         }
     }

@@ -46,6 +46,7 @@ pub const NAMES: &[&str] = &[
     "refine",
     "refine_contrast",
     "contacts",
+    "resample",
 ];
 
 /// Parameters as they arrive: text, unvalidated; `None` means "the default".
@@ -76,6 +77,7 @@ pub struct RawParams {
     pub refine: Option<String>,
     pub refine_contrast: Option<String>,
     pub contacts: Option<String>,
+    pub resample: Option<String>,
 }
 
 /// How radiosity maps to the clamped `COLOR_0` of the baked file.
@@ -150,6 +152,9 @@ pub struct SolveParams {
     /// Hemicube sample points per shooting patch: n² for n = 1..=8, at the centroids of the
     /// patch's n² congruent sub-triangles.
     pub samples: u32,
+    /// With one sample point, draw a row again from 2 × 2 points where its near receivers'
+    /// element transfers disagree with its hemicube (`solver::shoot::ROW_MISMATCH`).
+    pub resample: bool,
     /// Turn each shot's hemicube by a pseudo-random angle about the normal (from `seed`).
     pub rotate: bool,
     pub seed: u64,
@@ -251,6 +256,7 @@ impl RawParams {
             "refine" => &mut self.refine,
             "refine_contrast" => &mut self.refine_contrast,
             "contacts" => &mut self.contacts,
+            "resample" => &mut self.resample,
             _ => return None,
         })
     }
@@ -337,6 +343,8 @@ impl RawParams {
                 n as u32
             }
         };
+        let resample =
+            boolean("resample", &self.resample)?.unwrap_or(preset.is_some_and(|p| p.resample));
         let rotate = boolean("rotate", &self.rotate)?.unwrap_or(preset.is_some_and(|p| p.rotate));
         let seed = match &self.seed {
             Some(s) => s
@@ -443,6 +451,7 @@ impl RawParams {
             max_shots,
             time_limit,
             samples,
+            resample,
             rotate,
             seed,
             batch,

@@ -461,7 +461,9 @@ const INSIDE_ABSORBED: f64 = 0.5;
 /// points outside. Where every point is inside, a finer stratification of the patch is
 /// tried (twice the points per side, [`HEAVY_SIDE`] to [`MAX_HEAVY_SIDE`]), so that a patch
 /// whose one point, its centroid, falls inside shoots from where it is lit; a patch wholly
-/// inside shoots from its own points, as it would without the test.
+/// inside shoots from its own points, as it would without the test. With `resample`, a row
+/// drawn from one point that its element transfers disagree with is drawn again from four
+/// ([`ROW_MISMATCH`]).
 #[allow(clippy::too_many_arguments)]
 pub(super) fn row_coefficients(
     p: &Problem,
@@ -491,6 +493,77 @@ pub(super) fn row_coefficients(
     if heavy {
         side = side.max(p.heavy_side);
     }
+    draw_row(
+        p,
+        params,
+        pi,
+        shot,
+        (&mut *ws, &mut *acc, &mut *stage),
+        slot,
+        side,
+        rows,
+    );
+    if params.resample && side == 1 && disagrees(p, patch, slot) {
+        draw_row(p, params, pi, shot, (ws, acc, stage), slot, 2, rows);
+    }
+}
+
+/// With `resample`, a one-point row is drawn again from 2 × 2 points when its near
+/// receivers' element transfers ([`element_transfer`], each element of the patch seen by
+/// itself) and what its one hemicube drew of those receivers differ by more than this share
+/// of the hemicube's whole row: the one point then stands where the patch's near geometry
+/// looks other than from most of the patch, and what it shows of the far field (behind a
+/// crate that a sliver of floor runs along, or across a gallery slab from a wall patch that
+/// straddles it) is as unrepresentative. A ratio of form factors: it decides nothing by
+/// scale. Measured against the path-traced reference (`examples/against_reference.rs`), the
+/// hall lit by its sky at `high`, per node: 1.66% RMS → 1.43% (2% here; 5% left most rows
+/// alone and gave 1.61%), the Cornell box at `high` unchanged (0.52% per surface), each at
+/// 1.3–1.4× the time. At `medium` it makes the hall worse (2.55% → 3.35%): its coarser
+/// rows' shortfalls on patches that straddle occluders had been offsetting the surplus of
+/// others, so the presets turn it on from `high` (`params::Quality`).
+const ROW_MISMATCH: f64 = 0.02;
+
+/// Whether the row in `slot`, drawn from one point, disagrees with its element transfers by
+/// more than [`ROW_MISMATCH`] (see there).
+fn disagrees(p: &Problem, patch: &crate::mesh::Patch, slot: &Slot) -> bool {
+    if slot.points.is_empty() || slot.fine.is_empty() {
+        return false;
+    }
+    let mesh = p.mesh;
+    let weight = 1.0 / slot.points.len() as f64;
+    let drawn: f64 = slot.coverage.iter().map(|c| c.1).sum::<f64>() * weight;
+    let near_drawn: f64 = slot
+        .coverage
+        .iter()
+        .filter(|c| slot.fine.binary_search(&c.0).is_ok())
+        .map(|c| c.1)
+        .sum::<f64>()
+        * weight;
+    let near: f64 = slot
+        .coefs
+        .iter()
+        .filter(|c| c.1 != MEAN)
+        .map(|&(j, _, c)| c * mesh.elements[j as usize].area)
+        .sum::<f64>()
+        / patch.area;
+    (near - near_drawn).abs() > ROW_MISMATCH * drawn
+}
+
+/// The row of [`row_coefficients`] drawn from `side`² points of the patch.
+#[allow(clippy::too_many_arguments)]
+fn draw_row(
+    p: &Problem,
+    params: &SolveParams,
+    pi: usize,
+    shot: u64,
+    (ws, acc, stage): (&mut dyn Visibility, &mut Accum, &mut Accum),
+    slot: &mut Slot,
+    side: usize,
+    rows: Rows,
+) {
+    let patch = &p.mesh.patches[pi];
+    slot.coefs.clear();
+    slot.fine.clear();
     patch_samples(p.mesh, pi, side, &mut slot.points);
     if rows == Rows::Kept {
         move_off_dark_elements(p.mesh, patch, &slot.dl, &slot.mean, &mut slot.points);
