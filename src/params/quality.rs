@@ -40,7 +40,7 @@ pub struct Preset {
     /// `resample`: one-point rows that their near receivers' element transfers disagree
     /// with are drawn again from four points (`solver::shoot::ROW_MISMATCH`). From `high`:
     /// at `medium` it leaves the sky-lit hall worse, per node against the path-traced
-    /// reference (2.55% → 3.35% RMS).
+    /// reference (2.55% → 3.28% RMS).
     pub resample: bool,
     pub tolerance: f64,
 }
