@@ -234,8 +234,9 @@ pub mod sweep {
         settings
     }
 
-    /// The level's presets and the shared settings around them (its `reference` preset is
-    /// left out: minutes for what `high` shows).
+    /// The level's presets, the shared settings around them, and `object_elements` off and
+    /// doubled at `medium` and `high` (its `reference` preset is left out: minutes for what
+    /// `high` shows).
     pub fn level(quick: bool) -> Vec<Setting> {
         use Quality::*;
         let presets = if quick {
@@ -246,6 +247,12 @@ pub mod sweep {
         let mut settings: Vec<Setting> = presets.into_iter().map(|q| (q, vec![])).collect();
         if !quick {
             settings.extend(shared());
+            settings.extend([
+                one(Medium, "object_elements", "0"),
+                one(Medium, "object_elements", "4"),
+                one(High, "object_elements", "0"),
+                one(High, "object_elements", "8"),
+            ]);
         }
         settings
     }

@@ -30,11 +30,17 @@ pub struct Preset {
     pub rotate: bool,
     /// `element_size` = bounding-box diagonal / this.
     pub elements_per_diagonal: f64,
-    /// `object_elements`: a node is meshed at most at its own diagonal / this. Off (0) in
-    /// every preset for now: on the hall at `medium`, 6 doubled the elements and the time
-    /// and left the crates as dark against the path-traced reference (per-node RMS 4.6% →
-    /// 5.5%), since what darkens them is the near field of the 7 m floor and wall patches
-    /// that shoot to them, not their own elements.
+    /// `object_elements`: a node is meshed at most at its own diagonal / this, so an object
+    /// small beside the scene (a 0.65 m crate in a 35 m hall, whose `high` elements are
+    /// 0.9 m: four elements to a face) gets elements that resolve the light across it. From
+    /// `medium` (2) and `high` (4). Against the path-traced reference, the sky-lit hall per
+    /// node and per surface: `medium` 2.55% / 14.7% → 2.29% / 4.96% (1.2 → 1.4 s), `high`
+    /// 1.43% / 5.69% → 1.10% / 2.78% (22 → 25 s; 8: 0.97% / 1.69% in 55 s); the worst
+    /// surface, a crate's side 3.4 cm from the next crate, +86% → +33% at `high`: its four
+    /// elements' centroids had put 40% of one element in the open that is in the gap. The
+    /// Cornell box's blocks are large enough already (no element changes at `high`). Off at
+    /// `draft`. (An earlier test at `medium`, before the near receivers were taken element
+    /// by element, found 6 doubling the time and leaving the crates dark.)
     pub object_elements: f64,
     pub samples: u32,
     /// `resample`: one-point rows that their near receivers' element transfers disagree
@@ -56,9 +62,9 @@ impl Quality {
     pub fn preset(self) -> Preset {
         let (resolution, elements_per_diagonal, object_elements, samples, tolerance) = match self {
             Quality::Draft => (64, 12.0, 0.0, 1, 1e-2),
-            Quality::Medium => (128, 20.0, 0.0, 1, 3e-3),
-            Quality::High => (256, 40.0, 0.0, 1, 1e-3),
-            Quality::Reference => (512, 48.0, 0.0, 1, 1e-4),
+            Quality::Medium => (128, 20.0, 2.0, 1, 3e-3),
+            Quality::High => (256, 40.0, 4.0, 1, 1e-3),
+            Quality::Reference => (512, 48.0, 4.0, 1, 1e-4),
         };
         Preset {
             resolution,

@@ -586,13 +586,18 @@ mod tests {
             e,
             "quality = best is out of range: expected draft, medium, high or reference"
         );
-        // `high` is the API defaults, with rotation.
+        // `high` is the API defaults, with rotation, resampled rows and object_elements = 4.
         let (h, d) = (raw(&[("quality", "high")]).unwrap(), raw(&[]).unwrap());
+        let d_mesh = crate::mesh::MeshParams {
+            object_elements: 4.0,
+            ..d.mesh
+        };
         assert_eq!(
             (h.resolution, h.mesh, h.samples, h.tolerance),
-            (d.resolution, d.mesh, d.samples, d.tolerance)
+            (d.resolution, d_mesh, d.samples, d.tolerance)
         );
         assert!(h.rotate && !d.rotate);
+        assert!(h.resample && !d.resample);
         assert!(
             !raw(&[("quality", "high"), ("rotate", "false")])
                 .unwrap()
