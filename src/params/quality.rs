@@ -45,8 +45,9 @@ pub struct Preset {
     pub samples: u32,
     /// `resample`: one-point rows that their near receivers' element transfers disagree
     /// with are drawn again from four points (`solver::shoot::ROW_MISMATCH`). From `high`:
-    /// at `medium` it leaves the sky-lit hall worse, per node against the path-traced
-    /// reference (2.55% → 3.28% RMS).
+    /// at `medium`, per node against the path-traced reference on the sky-lit hall, it made
+    /// it worse before `object_elements` (2.55% → 3.28% RMS), and with it gains little for
+    /// twice the time (2.29% → 2.19%, 2.1 → 4.5 s).
     pub resample: bool,
     pub tolerance: f64,
 }

@@ -518,9 +518,11 @@ pub(super) fn row_coefficients(
 /// scale. Measured against the path-traced reference (`examples/against_reference.rs`), the
 /// hall lit by its sky at `high`, per node: 1.66% RMS → 1.43% (2% here; 5% left most rows
 /// alone and gave 1.61%), the Cornell box at `high` unchanged (0.52% per surface), each at
-/// 1.3–1.4× the time. At `medium` it makes the hall worse (2.55% → 3.28%): its coarser
+/// 1.3–1.4× the time. At `medium` it made the hall worse (2.55% → 3.28%): its coarser
 /// rows' shortfalls on patches that straddle occluders had been offsetting the surplus of
-/// others, so the presets turn it on from `high` (`params::Quality`).
+/// others. With the presets' `object_elements` since: `high` 1.38% → 1.10%, `medium`
+/// 2.29% → 2.19% at twice the time, so the presets turn it on from `high`
+/// (`params::Quality`).
 const ROW_MISMATCH: f64 = 0.02;
 
 /// Whether the row in `slot`, drawn from one point, disagrees with its element transfers by
