@@ -581,7 +581,7 @@ components:
     object_elements:
       name: object_elements
       in: query
-      description: elements at least per glTF node's bounding-box diagonal; a node smaller than this many element sizes is meshed at its own diagonal / object_elements (never finer than element_size / 8, patches in proportion); 0 = off; default the preset's (0 in every preset), else 0
+      description: elements at least per glTF node's bounding-box diagonal; a node smaller than this many element sizes is meshed at its own diagonal / object_elements (never finer than element_size / 8, patches in proportion); 0 = off; default the preset's (draft 0, medium 2, high and reference 4), else 0
       schema: {type: number, minimum: 0, default: 0}
       example: 6
     tolerance:

@@ -15,7 +15,8 @@
 //! before it is written (glTF's f32 positions then round its flat surfaces off their planes,
 //! as a level modelled off the axes is): the same shapes, what orientation costs.
 //!
-//! `cargo run --release --example scale [-- --shots N --max-density D --repeat R --turn DEG]`
+//! `cargo run --release --example scale [-- --shots N --max-density D --repeat R --turn DEG
+//! k=v ...]`, the `k=v` pairs (e.g. `object_elements=0`) added to the preset's parameters.
 
 use std::time::Instant;
 
@@ -98,6 +99,8 @@ fn main() {
         if shots > 0 {
             pairs.push(("max_shots", shots_text.as_str()));
         }
+        let given: Vec<String> = std::env::args().filter(|a| a.contains('=')).collect();
+        pairs.extend(given.iter().filter_map(|a| a.split_once('=')));
         let raw = RawParams::from_pairs(pairs).unwrap();
         let params = raw.validate(scene.bounds().diagonal()).unwrap();
         let mesh = hemibake::mesh::subdivide(&scene, &params.mesh).unwrap();
