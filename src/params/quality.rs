@@ -36,8 +36,9 @@ pub struct Preset {
     /// `medium` (2) and `high` (4). Against the path-traced reference, the sky-lit hall per
     /// node and per surface: `medium` 2.55% / 14.7% → 2.29% / 4.96% (1.2 → 1.4 s), `high`
     /// 1.43% / 5.69% → 1.10% / 2.78% (22 → 25 s; 8: 0.97% / 1.69% in 55 s); the worst
-    /// surface, a crate's side 3.4 cm from the next crate, +86% → +33% at `high`: its four
-    /// elements' centroids had put 40% of one element in the open that is in the gap. The
+    /// surface, crate_10's side 3.4 cm from crate_7, +86% → +27% in red at `high` (50,000
+    /// paths; the largest surface error at 200,000 is 33%): it had four elements, one with
+    /// its centroid in the open strip beside the gap and part of it in the gap. The
     /// Cornell box's blocks are large enough already (no element changes at `high`). Off at
     /// `draft`. (An earlier test at `medium`, before the near receivers were taken element
     /// by element, found 6 doubling the time and leaving the crates dark.)
