@@ -15,4 +15,4 @@ mod raster;
 pub use delta::{DeltaTable, RowFit, FIT_FROM};
 pub use face::{Face, FACES};
 pub use frame::{Frame, GENERIC_TURN};
-pub use project::{face_of, holds_centre, Projector, Side, Span};
+pub use project::{face_of, holds_centre, PixelRect, Projector, Side, Span};

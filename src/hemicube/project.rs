@@ -5,7 +5,7 @@ use glam::{DVec2, DVec3};
 
 use super::face::{Face, FACES};
 use super::frame::Frame;
-use super::raster::spans;
+use super::raster::{first_centre_at_or_after, spans};
 use crate::geometry::clip;
 
 /// A polygon whose plane passes within `EDGE_ON × R` of the apex (R: its farthest vertex) is
@@ -30,6 +30,16 @@ pub struct Span {
     pub row: usize,
     pub c0: usize,
     pub c1: usize,
+}
+
+/// The pixels a polygon can cover on one face: columns `c0..c1` of rows `r0..r1`.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct PixelRect {
+    pub face: Face,
+    pub c0: usize,
+    pub c1: usize,
+    pub r0: usize,
+    pub r1: usize,
 }
 
 /// Scratch buffers for projecting one polygon at a time; one per hemicube workspace, reused
@@ -160,7 +170,21 @@ impl Projector {
     }
 
     /// Calls `emit` with every span the prepared polygon covers, face by face.
-    pub fn spans(&mut self, mut emit: impl FnMut(&Span)) {
+    pub fn spans(&mut self, emit: impl FnMut(&Span)) {
+        self.spans_unless(|_| false, emit);
+    }
+
+    /// [`spans`](Self::spans), unless the polygon lies in one face's cone and `hidden` says
+    /// that every pixel of the rectangle it can cover there is occupied: then it emits
+    /// nothing. The rectangle holds the pixel centres of the polygon's screen box, so every
+    /// pixel a span would cover is in it. `hidden` is asked once at most, before the scan
+    /// conversion, and only for a polygon on one face, so a polygon is either drawn whole or
+    /// not at all.
+    pub fn spans_unless(
+        &mut self,
+        hidden: impl FnOnce(PixelRect) -> bool,
+        mut emit: impl FnMut(&Span),
+    ) {
         // Each face sees a convex cone: when every corner lies in one, so does the polygon,
         // and the other four faces need no work (the common case for small polygons).
         let first = face_of(self.above[0]);
@@ -168,7 +192,7 @@ impl Projector {
             // Inside one face's closed cone is inside its frustum: no clipping to do.
             self.a.clear();
             self.a.extend(self.above.iter().map(|&p| first.view(p)));
-            self.screen_spans(first, &mut emit);
+            self.screen_spans(first, hidden, &mut emit);
             return;
         }
         for face in FACES {
@@ -208,12 +232,17 @@ impl Projector {
             clip(&self.a, plane, &mut self.b);
             std::mem::swap(&mut self.a, &mut self.b);
         }
-        self.screen_spans(face, emit);
+        self.screen_spans(face, |_| false, emit);
     }
 
     /// Projects the face-local polygon in `self.a` (inside the face's frustum) to pixels and
     /// emits its spans.
-    fn screen_spans(&mut self, face: Face, emit: &mut impl FnMut(&Span)) {
+    fn screen_spans(
+        &mut self,
+        face: Face,
+        hidden: impl FnOnce(PixelRect) -> bool,
+        emit: &mut impl FnMut(&Span),
+    ) {
         let n = self.n;
         if self.a.len() < 3 {
             return;
@@ -233,6 +262,18 @@ impl Projector {
             |(lo, hi), &p| (lo.min(p), hi.max(p)),
         );
         if !holds_centre(lo.x, hi.x) || !holds_centre(lo.y, hi.y) {
+            return;
+        }
+        // The pixels whose centres the box holds: the scan conversion's rows and each row's
+        // crossings lie inside the box, and it rounds them to centres the same way.
+        let rect = PixelRect {
+            face,
+            c0: first_centre_at_or_after(lo.x, n),
+            c1: first_centre_at_or_after(hi.x, n),
+            r0: first_centre_at_or_after(lo.y, rows),
+            r1: first_centre_at_or_after(hi.y, rows),
+        };
+        if rect.c0 < rect.c1 && rect.r0 < rect.r1 && hidden(rect) {
             return;
         }
         spans(&self.screen, n, rows, &mut self.rows, |row, c0, c1| {
@@ -330,6 +371,65 @@ mod tests {
         assert!(
             ended > 1000 && drawn > 1000,
             "{ended} ended early, {drawn} drawn"
+        );
+    }
+
+    /// The rectangle [`Projector::spans_unless`] asks about holds every span the polygon
+    /// covers (so a polygon skipped on an occupied rectangle had no free pixel), it is asked
+    /// only about polygons on one face, and a polygon it calls hidden emits nothing.
+    #[test]
+    fn the_rectangle_asked_about_holds_every_covered_pixel() {
+        let n = 64;
+        let frame = Frame::new(DVec3::new(0.1, 0.2, -0.3), DVec3::new(-0.2, 0.1, 0.95), 0.7);
+        let mut counter = 7u64;
+        let mut next = || {
+            counter += 1;
+            (crate::solver::splitmix(counter) >> 11) as f64 / (1u64 << 53) as f64
+        };
+        let mut p = Projector::new(n);
+        let (mut asked, mut one_face) = (0, 0);
+        for k in 0..5_000 {
+            let dir = DVec3::new(next() - 0.5, next() - 0.5, next() - 0.2).normalize();
+            let size = if k % 2 == 0 { 0.05 } else { 1.5 } * (0.2 + next());
+            let at = frame.apex + dir * (1.0 + 2.0 * next());
+            let jitter = |r: f64, s: f64| DVec3::new(r - 0.5, s - 0.5, r * s - 0.25) * size;
+            let tri = [at, at + jitter(next(), next()), at + jitter(next(), next())];
+            let Some(normal) = (tri[1] - tri[0]).cross(tri[2] - tri[0]).try_normalize() else {
+                continue;
+            };
+            if p.prepare(&frame, &tri, normal).is_none() {
+                continue;
+            }
+            let mut all = Vec::new();
+            p.spans(|s| all.push(*s));
+            let faces: std::collections::BTreeSet<_> = all.iter().map(|s| s.face.index()).collect();
+            let mut rect = None;
+            let mut drawn = Vec::new();
+            p.spans_unless(
+                |r| {
+                    rect = Some(r);
+                    false
+                },
+                |s| drawn.push(*s),
+            );
+            assert_eq!(drawn, all, "triangle {k}");
+            if let Some(r) = rect {
+                asked += 1;
+                assert!(faces.len() <= 1, "asked about a polygon on {faces:?}");
+                for s in &all {
+                    assert_eq!(s.face, r.face, "{s:?} {r:?}");
+                    assert!(r.r0 <= s.row && s.row < r.r1, "{s:?} outside {r:?}");
+                    assert!(r.c0 <= s.c0 && s.c1 <= r.c1, "{s:?} outside {r:?}");
+                }
+                let mut none = Vec::new();
+                p.spans_unless(|_| true, |s| none.push(*s));
+                assert!(none.is_empty());
+            }
+            one_face += usize::from(faces.len() == 1);
+        }
+        assert!(
+            asked > 1000 && one_face > asked / 2,
+            "{asked} asked, {one_face} on one face"
         );
     }
 

@@ -68,7 +68,7 @@ pub fn spans(
 /// without SSE4.1, and through `i64` (one truncating conversion each way, where `usize`'s
 /// saturating conversions take a dozen instructions: this runs twice per span).
 #[inline]
-fn first_centre_at_or_after(t: f64, limit: usize) -> usize {
+pub(super) fn first_centre_at_or_after(t: f64, limit: usize) -> usize {
     let u = t - 0.5;
     // `u > 0` is false for NaN too.
     if u.partial_cmp(&0.0) != Some(std::cmp::Ordering::Greater) {

@@ -12,12 +12,12 @@ use std::ops::ControlFlow;
 use std::sync::Arc;
 
 use super::closed::ShellSides;
-use super::coverage::{between_centres, box_hidden, centre_pixel, row_full, Coarse};
+use super::coverage::{between_centres, box_hidden, centre_pixel, row_full, Coarse, Rect};
 use super::scene::below;
 use super::{Accum, VisScene, Visibility, ABSORBED};
 use crate::bsp::{Group, Node, Order};
 use crate::geometry::Aabb;
-use crate::hemicube::{DeltaTable, Frame, Projector, RowFit, Span, FACES};
+use crate::hemicube::{DeltaTable, Frame, PixelRect, Projector, RowFit, Span, FACES};
 
 /// Words per row at resolution `n`.
 fn words_per_row(n: usize) -> usize {
@@ -301,7 +301,26 @@ impl Visibility for BitBuffer {
                 // ms at N = 1024 with the tables, 19.7 against 17.7 at 2048 with the
                 // polynomials). So the covered sum, one subtraction more, is always taken.
                 spans.clear();
-                projector.spans(|s: &Span| spans.push((*s, 0.0, 0.0)));
+                // A polygon on one face whose pixel rectangle is occupied already is hidden
+                // whole: the subtree test at the scale of one polygon, before its scan
+                // conversion, and exact for the same reason (taken only where the fragment is
+                // all of its polygon, whose covered sum then goes unread: it shows nothing).
+                let hidden = |r: PixelRect| {
+                    let rect = Rect {
+                        c0: r.c0,
+                        c1: r.c1 - 1,
+                        r0: r.r0,
+                        r1: r.r1 - 1,
+                    };
+                    coarse.full(r.face, &faces[r.face.index()], wpr, rect)
+                };
+                let push = |s: &Span| spans.push((*s, 0.0, 0.0));
+                if *culling && poly.whole {
+                    projector.spans_unless(hidden, push);
+                } else {
+                    // Without the rectangle's set-up: the paper's method as it is.
+                    projector.spans(push);
+                }
                 for (s, p0, p1) in spans.iter_mut() {
                     let fit = table.row_fit(s.face.is_top(), s.row);
                     (*p0, *p1) = (fit.at(s.c0), fit.at(s.c1));

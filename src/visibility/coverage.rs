@@ -146,13 +146,22 @@ impl Footprint {
     /// that is not full.
     pub fn rows(&self, mut full: impl FnMut(usize, usize, usize) -> bool) -> bool {
         let (points, len) = hull(&self.corners);
-        let hull = &points[..len];
+        // Each edge a–b with the reciprocal of its rise, taken once for all rows (a division
+        // per edge and row otherwise); 0 for a level edge.
+        let mut edges = [((0.0, 0.0), (0.0, 0.0), 0.0); 17];
+        for k in 0..len {
+            let (a, b) = (points[k], points[(k + 1) % len]);
+            let inv = if a.1 == b.1 { 0.0 } else { 1.0 / (b.1 - a.1) };
+            edges[k] = (a, b, inv);
+        }
+        let edges = &edges[..len];
         for row in self.rect.r0..=self.rect.r1 {
             let (y0, y1) = (row as f64 - 1.0, row as f64 + 2.0);
             let (mut lo, mut hi) = (f64::INFINITY, -f64::INFINITY);
-            for k in 0..hull.len() {
-                let (a, b) = (hull[k], hull[(k + 1) % hull.len()]);
-                // The part of edge a–b within the band y0..y1.
+            for &(a, b, inv) in edges {
+                // The part of edge a–b within the band y0..y1 (rounded differently from a
+                // division by the rise: ~1e-16 of a pixel, against the pixel of widening
+                // below).
                 let (ya, yb) = (a.1, b.1);
                 let (t0, t1) = if ya == yb {
                     if ya < y0 || ya > y1 {
@@ -160,7 +169,7 @@ impl Footprint {
                     }
                     (0.0, 1.0)
                 } else {
-                    let (mut t0, mut t1) = ((y0 - ya) / (yb - ya), (y1 - ya) / (yb - ya));
+                    let (mut t0, mut t1) = ((y0 - ya) * inv, (y1 - ya) * inv);
                     if t0 > t1 {
                         std::mem::swap(&mut t0, &mut t1);
                     }

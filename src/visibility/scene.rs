@@ -35,16 +35,22 @@ pub struct FragmentPolygon {
     pub front: u32,
     pub back: u32,
     pub shell: u32,
+    /// Whether skipping this fragment alone changes no sum a hemicube reads: it is the whole
+    /// of its polygon (the tree did not split it), or its polygon's covered pixels are never
+    /// read (a loose polygon, `bsp/contained.rs`). The bit buffer's test of one polygon's
+    /// rectangle skips only such fragments, as its subtree test skips only contained ones.
+    pub whole: bool,
 }
 
 impl FragmentPolygon {
     #[inline]
-    fn of(p: &Polygon) -> FragmentPolygon {
+    fn of(p: &Polygon, whole: bool) -> FragmentPolygon {
         FragmentPolygon {
             normal: p.normal,
             front: p.front,
             back: p.back,
             shell: p.shell,
+            whole,
         }
     }
 
@@ -135,9 +141,9 @@ impl VisScene {
         // A cluster's covered pixels are never read (its visible fraction is taken against
         // its closed form), so its split faces need not stop a hidden subtree's skip.
         if mesh.elements.iter().any(|e| e.face_count > 1) {
-            let polygons = &self.polygons;
-            let loose = |s: u32| !mesh.is_single(polygons[s as usize].front as usize);
-            self.bsp.set_loose(&loose);
+            let fronts: Vec<u32> = self.polygons.iter().map(|p| p.front).collect();
+            let loose = |s: u32| !mesh.is_single(fronts[s as usize] as usize);
+            self.set_loose(&loose);
         }
         Some(())
     }
@@ -200,7 +206,7 @@ impl VisScene {
         let mut v = VisScene::assemble(centre, polygons, groups, &shells);
         v.grouped = true;
         v.set_tree(v.tree(heuristic, cancelled)?);
-        v.bsp.set_loose(&|_| true);
+        v.set_loose(&|_| true);
         Some(v)
     }
 
@@ -261,11 +267,26 @@ impl VisScene {
 
     /// [`fragment_polygons`](Self::fragment_polygons) of the tree.
     fn fragment_polygons(&self) -> Vec<FragmentPolygon> {
+        let mut pieces = vec![0u32; self.polygons.len()];
+        for f in &self.bsp.fragments {
+            pieces[f.source as usize] += 1;
+        }
         self.bsp
             .fragments
             .iter()
-            .map(|f| FragmentPolygon::of(&self.polygons[f.source as usize]))
+            .map(|f| {
+                let s = f.source as usize;
+                FragmentPolygon::of(&self.polygons[s], pieces[s] == 1)
+            })
             .collect()
+    }
+
+    /// The tree's [`Bsp::set_loose`], and the fragments of loose polygons marked whole.
+    fn set_loose(&mut self, loose: &dyn Fn(u32) -> bool) {
+        self.bsp.set_loose(loose);
+        for (fp, f) in self.fragment_polygons.iter_mut().zip(&self.bsp.fragments) {
+            fp.whole |= loose(f.source);
+        }
     }
 
     /// The tree's normal cones (`closed::subtree_cones`).
@@ -355,7 +376,7 @@ impl VisScene {
     /// The receiver a polygon credits when seen from `side`.
     #[inline]
     pub fn receiver(&self, polygon: u32, side: crate::hemicube::Side) -> u32 {
-        FragmentPolygon::of(&self.polygons[polygon as usize]).receiver(side)
+        FragmentPolygon::of(&self.polygons[polygon as usize], true).receiver(side)
     }
 }
 
