@@ -544,7 +544,7 @@ components:
     resolution:
       name: resolution
       in: query
-      description: hemicube top face N × N, side faces N × N/2; even
+      description: "hemicube top face N × N, side faces N × N/2; even. Default: the preset's (256 without one), doubled for each halving of an explicit element_size below the preset's (or the defaults' diagonal / 40), up to 1024"
       schema: {type: integer, minimum: 8, maximum: 4096, multipleOf: 2, default: 256}
       example: 64
     element_size:

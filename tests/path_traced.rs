@@ -228,3 +228,50 @@ fn one_refinement_pass_brings_the_cornell_box_nearer_the_reference_with_half_the
         Some(hemibake::solver::StopReason::Converged)
     );
 }
+
+#[test]
+fn halved_elements_get_a_hemicube_fine_enough_for_them() {
+    // `medium` with its elements halved (and its patches kept): with the resolution the
+    // preset gives (128) the halved elements are worth about a pixel each seen from the
+    // light, and each takes its visible fraction from whether a pixel centre falls on it;
+    // when `resolution` is not given it follows the element size (256). Per point against
+    // the path-traced probes (`examples/adaptive.rs`, 48 probes a surface of 16,384 paths):
+    // 3.00% at N = 128, 1.94% at 256 (uniform h: 3.73%).
+    let spec = scenes::cornell_box();
+    let glb = spec.to_glb();
+    let probes = reference::probe(&glb, 24, 4096, 2);
+    let scene = common::load(&glb).unwrap();
+    let validate = |pairs: &[(&str, &str)]| {
+        hemibake::params::RawParams::from_pairs(pairs.iter().copied())
+            .and_then(|r| r.validate(scene.bounds().diagonal()))
+            .unwrap()
+    };
+    let medium = validate(&[("quality", "medium")]);
+    let half = (medium.mesh.element_size / 2.0).to_string();
+    let patch = medium.mesh.patch_size.to_string();
+    let sizes = [
+        ("quality", "medium"),
+        ("element_size", &half),
+        ("patch_size", &patch),
+    ];
+    let (_, followed) = solve_spec(&spec, &sizes);
+    let pinned = [sizes[0], sizes[1], sizes[2], ("resolution", "128")];
+    let (_, fixed) = solve_spec(&spec, &pinned);
+    assert_eq!(validate(&sizes).resolution, 256);
+    let (a, b) = (
+        reference::compare_points(&probes, &scene, &fixed),
+        reference::compare_points(&probes, &scene, &followed),
+    );
+    println!(
+        "per point RMS: {:.2}% at N = 128, {:.2}% at N = 256 (probe noise {:.2}%)",
+        100.0 * a.rms,
+        100.0 * b.rms,
+        100.0 * b.noise
+    );
+    assert!(
+        b.rms < 0.8 * a.rms,
+        "{:.2}% → {:.2}%",
+        100.0 * a.rms,
+        100.0 * b.rms
+    );
+}

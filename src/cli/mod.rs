@@ -67,7 +67,9 @@ pub struct SolveArgs {
     /// [default: bitbuffer]
     #[arg(long)]
     pub method: Option<String>,
-    /// Hemicube resolution N (even, 8..=4096): top face N × N, sides N × N/2 [default: 256]
+    /// Hemicube resolution N (even, 8..=4096): top face N × N, sides N × N/2 [default: the
+    /// preset's, 256 without one; doubled for each halving of an explicit --element-size
+    /// below the preset's, up to 1024]
     #[arg(long, allow_hyphen_values = true)]
     pub resolution: Option<String>,
     #[command(flatten)]

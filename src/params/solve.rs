@@ -270,10 +270,6 @@ impl RawParams {
         let quality: Option<super::Quality> =
             self.quality.as_deref().map(str::parse).transpose()?;
         let preset = quality.map(super::Quality::preset);
-        let resolution = match &self.resolution {
-            Some(r) => check_resolution(int("resolution", r, "an even integer in 8..=4096")?)?,
-            None => preset.map_or(DEFAULT_RESOLUTION, |p| p.resolution),
-        };
         let size = |name: &'static str, v: &Option<String>| -> Result<Option<f64>, ParamError> {
             v.as_deref()
                 .map(|s| number(name, s, "a finite number ≥ 0 (scene units)"))
@@ -300,6 +296,21 @@ impl RawParams {
         let mesh = MeshParams {
             object_elements,
             ..mesh
+        };
+        let resolution = match &self.resolution {
+            Some(r) => check_resolution(int("resolution", r, "an even integer in 8..=4096")?)?,
+            None => {
+                // The element size the preset (or the defaults) would have meshed with.
+                let base = match preset {
+                    Some(p) => bounds_diagonal / p.elements_per_diagonal,
+                    None => MeshParams::resolve(None, None, bounds_diagonal)?.element_size,
+                };
+                followed_resolution(
+                    preset.map_or(DEFAULT_RESOLUTION, |p| p.resolution),
+                    base,
+                    mesh.element_size,
+                )
+            }
         };
         let tolerance = in_unit("tolerance", &self.tolerance)?
             .unwrap_or(preset.map_or(DEFAULT_TOLERANCE, |p| p.tolerance));
@@ -508,6 +519,28 @@ fn boolean(name: &'static str, v: &Option<String>) -> Result<Option<bool>, Param
     }
 }
 
+/// The most a resolution is raised to follow a finer `element_size` ([`followed_resolution`]):
+/// a hemicube of 3 × 1024² bits (384 KiB) a worker and delta tables of 25 MiB, where an
+/// element finer than the preset's by 8× or more costs more in its elements than in its
+/// hemicubes anyway.
+pub const MAX_FOLLOWED_RESOLUTION: u32 = 1024;
+
+/// The hemicube resolution when `resolution` is not given: the preset's (or the default's)
+/// `base`, doubled for each halving of the element size below the `base_size` that preset
+/// meshes with (the nearest power of two of the ratio), up to [`MAX_FOLLOWED_RESOLUTION`].
+/// A receiver finer than a pixel takes its visible fraction from whether a pixel centre falls
+/// on it, so halving the elements at a fixed resolution made the Cornell box worse per point
+/// against the path tracer at `medium` (3.00% at h/2, 5.09% at h/4 with N = 128; 1.83% and
+/// 1.69% with N = 512: `examples/adaptive.rs`). A ratio of sizes: unit-free.
+pub fn followed_resolution(base: u32, base_size: f64, element_size: f64) -> u32 {
+    if !(element_size > 0.0 && base_size > element_size) {
+        return base;
+    }
+    let doublings = (base_size / element_size).log2().round().clamp(0.0, 16.0) as u32;
+    let limit = MAX_FOLLOWED_RESOLUTION.max(base);
+    (u64::from(base) << doublings).min(u64::from(limit)) as u32
+}
+
 /// Checks a hemicube resolution: an even integer in 8..=4096.
 pub fn check_resolution(n: i64) -> Result<u32, ParamError> {
     if (MIN_RESOLUTION as i64..=MAX_RESOLUTION as i64).contains(&n) && n % 2 == 0 {
@@ -527,6 +560,50 @@ mod tests {
 
     fn raw(pairs: &[(&str, &str)]) -> Result<SolveParams, ParamError> {
         RawParams::from_pairs(pairs.iter().copied())?.validate(4.0)
+    }
+
+    #[test]
+    fn the_resolution_follows_a_finer_element_size_unless_given() {
+        let diag = 3.0;
+        let validate = |pairs: &[(&str, &str)], diag: f64| {
+            RawParams::from_pairs(pairs.iter().copied())
+                .and_then(|r| r.validate(diag))
+                .unwrap()
+        };
+        let at = |pairs: &[(&str, &str)]| validate(pairs, diag).resolution;
+        // medium: N = 128 at diag / 20 = 0.15.
+        assert_eq!(at(&[("quality", "medium")]), 128);
+        assert_eq!(at(&[("quality", "medium"), ("element_size", "0.15")]), 128);
+        assert_eq!(at(&[("quality", "medium"), ("element_size", "0.3")]), 128);
+        assert_eq!(at(&[("quality", "medium"), ("element_size", "0.075")]), 256);
+        assert_eq!(
+            at(&[("quality", "medium"), ("element_size", "0.0375")]),
+            512
+        );
+        assert_eq!(
+            at(&[("quality", "medium"), ("element_size", "0.001")]),
+            1024
+        );
+        assert_eq!(at(&[("quality", "medium"), ("element_size", "0")]), 128);
+        let pinned = [
+            ("quality", "medium"),
+            ("element_size", "0.0375"),
+            ("resolution", "64"),
+        ];
+        assert_eq!(at(&pinned), 64);
+        // Without a preset: N = 256 at the defaults' diag / 40.
+        assert_eq!(at(&[("element_size", "0.0375")]), 512);
+        assert_eq!(at(&[]), 256);
+        // The same in any unit.
+        for scale in [1e-4, 1e4] {
+            let size = (0.075 * scale).to_string();
+            let p = validate(
+                &[("quality", "medium"), ("element_size", &size)],
+                diag * scale,
+            );
+            assert_eq!(p.resolution, 256, "{scale}");
+        }
+        assert_eq!(followed_resolution(2048, 1.0, 0.25), 2048);
     }
 
     #[test]
