@@ -196,9 +196,24 @@ fn one_refinement_pass_brings_the_cornell_box_nearer_the_reference_with_half_the
     // 3.38% (the short block's dark −z side, 1.3% noise, −3.2%).
     let spec = scenes::cornell_box();
     let r = reference::trace(&spec.to_glb(), 100_000, 1);
-    let flat_params = [("quality", "medium"), ("contacts", "false")];
+    // At the first pass's resolution throughout, as when this was measured: the marks are
+    // what is tested here (with the resolution following the refined elements, the default,
+    // 1.07% / 2.46% → 0.94% / 2.52%: per point, what the resolution is for, the next test).
+    let flat_params = [
+        ("quality", "medium"),
+        ("contacts", "false"),
+        ("resolution", "128"),
+    ];
     let (scene, flat) = solve_spec(&spec, &flat_params);
-    let (_, refined) = solve_spec(&spec, &[flat_params[0], flat_params[1], ("refine", "1")]);
+    let (_, refined) = solve_spec(
+        &spec,
+        &[
+            flat_params[0],
+            flat_params[1],
+            flat_params[2],
+            ("refine", "1"),
+        ],
+    );
     let (a, b) = (r.compare(&scene, &flat), r.compare(&scene, &refined));
     println!(
         "per surface RMS / max: {:.2}% / {:.2}% unrefined, {:.2}% / {:.2}% refined",
@@ -230,7 +245,7 @@ fn one_refinement_pass_brings_the_cornell_box_nearer_the_reference_with_half_the
 }
 
 #[test]
-fn halved_elements_get_a_hemicube_fine_enough_for_them() {
+fn halved_and_refined_elements_get_a_hemicube_fine_enough_for_them() {
     // `medium` with its elements halved (and its patches kept): with the resolution the
     // preset gives (128) the halved elements are worth about a pixel each seen from the
     // light, and each takes its visible fraction from whether a pixel centre falls on it;
@@ -267,6 +282,28 @@ fn halved_elements_get_a_hemicube_fine_enough_for_them() {
         100.0 * a.rms,
         100.0 * b.rms,
         100.0 * b.noise
+    );
+    assert!(
+        b.rms < 0.8 * a.rms,
+        "{:.2}% → {:.2}%",
+        100.0 * a.rms,
+        100.0 * b.rms
+    );
+    // Refinement passes halve the elements they mark, and the resolution follows each pass
+    // (two passes: 128, 256, 512). Measured with the example's probes: 4.09% per point at a
+    // fixed 128, 2.28% following (one pass: 3.17%, 2.37%; unrefined 3.73%).
+    let refined = [("quality", "medium"), ("refine", "2")];
+    let (_, followed) = solve_spec(&spec, &refined);
+    let (_, fixed) = solve_spec(&spec, &[refined[0], refined[1], ("resolution", "128")]);
+    assert_eq!(validate(&refined).max_resolution(), 512);
+    let (a, b) = (
+        reference::compare_points(&probes, &scene, &fixed),
+        reference::compare_points(&probes, &scene, &followed),
+    );
+    println!(
+        "two refinement passes, per point RMS: {:.2}% at N = 128, {:.2}% following",
+        100.0 * a.rms,
+        100.0 * b.rms
     );
     assert!(
         b.rms < 0.8 * a.rms,

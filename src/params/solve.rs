@@ -142,6 +142,10 @@ pub struct SolveParams {
     pub method: Method,
     /// Top face N × N pixels, side faces N × N/2; even, 8..=4096.
     pub resolution: u32,
+    /// `resolution` was not given, so it follows the element size: each refinement pass,
+    /// whose finest elements are half the last's, doubles it ([`SolveParams::pass_resolution`]).
+    #[serde(skip)]
+    pub resolution_follows: bool,
     #[serde(flatten)]
     pub mesh: MeshParams,
     /// Stop when unshot power < tolerance × emitted power; in (0, 1).
@@ -192,6 +196,22 @@ pub struct SolveParams {
 }
 
 impl SolveParams {
+    /// The hemicube resolution of refinement pass `pass` (0: the unrefined mesh), whose
+    /// finest elements are `element_size / 2^pass`: `resolution` when it was given, else
+    /// doubled per pass as [`followed_resolution`] doubles it per halving.
+    pub fn pass_resolution(&self, pass: u32) -> u32 {
+        if self.resolution_follows {
+            followed_resolution(self.resolution, f64::from(1u32 << pass.min(16)), 1.0)
+        } else {
+            self.resolution
+        }
+    }
+
+    /// The finest resolution any pass of this solve uses.
+    pub fn max_resolution(&self) -> u32 {
+        self.pass_resolution(self.refine_passes())
+    }
+
     /// How many refinement passes this solve makes: `refine`, where it applies at all.
     pub fn refine_passes(&self) -> u32 {
         if self.form_factors || self.keep_transport || self.mesh.element_size == 0.0 {
@@ -457,6 +477,7 @@ impl RawParams {
         Ok(SolveParams {
             method,
             resolution,
+            resolution_follows: self.resolution.is_none(),
             mesh,
             tolerance,
             max_shots,
@@ -604,6 +625,19 @@ mod tests {
             assert_eq!(p.resolution, 256, "{scale}");
         }
         assert_eq!(followed_resolution(2048, 1.0, 0.25), 2048);
+        // Refinement passes halve the finest elements: the resolution follows them, unless
+        // it was given.
+        let refined = validate(&[("quality", "medium"), ("refine", "3")], diag);
+        let passes: Vec<u32> = (0..=3).map(|k| refined.pass_resolution(k)).collect();
+        assert_eq!(passes, [128, 256, 512, 1024]);
+        assert_eq!(refined.max_resolution(), 1024);
+        let pinned = validate(&[("refine", "2"), ("resolution", "128")], diag);
+        assert_eq!(
+            [pinned.pass_resolution(2), pinned.max_resolution()],
+            [128, 128]
+        );
+        let form_factors = validate(&[("refine", "2"), ("form_factors", "true")], diag);
+        assert_eq!(form_factors.max_resolution(), 256);
     }
 
     #[test]

@@ -86,7 +86,7 @@ fn rows_bound(patches: u64, elements: u64, params: &SolveParams) -> u64 {
 /// One hemicube row's entries: see [`rows_bound`].
 fn entries_per_row(elements: u64, params: &SolveParams) -> u64 {
     let samples = (params.samples as u64).max(16);
-    let pixels = (hemicube_pixels(params.resolution as usize) as u64).saturating_mul(samples);
+    let pixels = (hemicube_pixels(params.max_resolution() as usize) as u64).saturating_mul(samples);
     elements.min(pixels).saturating_mul(2)
 }
 
@@ -139,7 +139,8 @@ pub fn estimate(
     let solve = count
         .elements
         .saturating_mul(SOLVE_BYTES_PER_ELEMENT.saturating_add(accumulators));
-    let n = params.resolution as usize;
+    // A refined pass may draw finer hemicubes than the first (`SolveParams::pass_resolution`).
+    let n = params.max_resolution() as usize;
     let tables = DeltaTable::bytes_at(n) as u64;
     let hemicubes = tables + (threads.max(1) as u64) * hemicube_bytes(params.method, n) as u64;
     let form_factors = if params.form_factors {
@@ -223,6 +224,15 @@ mod tests {
             vertices: 4 * count.vertices,
             ..count
         };
-        assert_eq!(refined, estimate(100, 0, &grown, &params(&[]), 2));
+        // ... and the hemicubes of its last pass, whose resolution doubles per pass (256,
+        // 512, 1024) where it was not given.
+        let last = params(&[("resolution", "1024")]);
+        assert_eq!(refined, estimate(100, 0, &grown, &last, 2));
+        assert!(refined.hemicubes > base.hemicubes);
+        let pinned = params(&[("refine", "2"), ("resolution", "256")]);
+        assert_eq!(
+            estimate(100, 0, &count, &pinned, 2),
+            estimate(100, 0, &grown, &params(&[]), 2)
+        );
     }
 }

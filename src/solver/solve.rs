@@ -78,13 +78,20 @@ pub fn solve_meshed(
     let mut shots = 0;
     let mut mesh = mesh;
     let mut solved = None;
+    // The pass whose mesh `solved` holds, and the parameters a pass solves with: its finer
+    // elements get a finer hemicube where the resolution follows them.
+    let mut standing = 0;
+    let at_pass = |pass: u32, base: &SolveParams| SolveParams {
+        resolution: params.pass_resolution(pass),
+        ..*base
+    };
     for pass in 0..=passes {
         let last = pass == passes;
         let next = solve_once(
             scene,
             mesh,
             plan.clone(),
-            if last { params } else { &marking },
+            &at_pass(pass, if last { params } else { &marking }),
             control,
             start,
         );
@@ -110,6 +117,7 @@ pub fn solve_meshed(
             .then(|| subdivide_refined(scene, &within, &refinement).ok())
             .flatten();
         solved = Some(next);
+        standing = pass;
         match refined {
             Some(m) => mesh = m,
             None => break,
@@ -122,7 +130,15 @@ pub fn solve_meshed(
         && solved.solution.unshot_fraction > params.tolerance
         && !control.cancelled()
     {
-        let again = solve_once(scene, solved.mesh.clone(), plan, params, control, start);
+        let final_params = at_pass(standing, params);
+        let again = solve_once(
+            scene,
+            solved.mesh.clone(),
+            plan,
+            &final_params,
+            control,
+            start,
+        );
         shots += again.stats.shots;
         if again.solution.unshot_fraction <= solved.solution.unshot_fraction {
             solved = again;
