@@ -137,9 +137,10 @@ fn runs(mut free: u64, base: usize, prefix: &Prefix<'_>) -> (f64, u32) {
 }
 
 /// Marks columns `c0..c1` of one row occupied; returns the form factor of the pixels that were
-/// free and how many they were.
+/// free, how many they were, and which words became full (bit `k`: word `c0 / 64 + k`), for
+/// the coarse level ([`Coarse::filled`]).
 #[inline]
-fn mark(row: &mut [u64], prefix: &Prefix<'_>, c0: usize, c1: usize) -> (f64, u32) {
+fn mark(row: &mut [u64], prefix: &Prefix<'_>, c0: usize, c1: usize) -> (f64, u32, u64) {
     let (w0, w1) = (c0 / 64, (c1 - 1) / 64);
     let (b0, b1) = ((c0 % 64) as u32, ((c1 - 1) % 64) as u32);
     if w0 == w1 {
@@ -150,9 +151,10 @@ fn mark(row: &mut [u64], prefix: &Prefix<'_>, c0: usize, c1: usize) -> (f64, u32
         let free = mask & !row[w0];
         row[w0] |= mask;
         return if free == 0 {
-            (0.0, 0)
+            (0.0, 0, 0)
         } else {
-            runs(free, w0 * 64, prefix)
+            let (sum, count) = runs(free, w0 * 64, prefix);
+            (sum, count, u64::from(row[w0] == !0))
         };
     }
     // Runs of free pixels are followed across word boundaries, so that a run's form factor
@@ -160,7 +162,7 @@ fn mark(row: &mut [u64], prefix: &Prefix<'_>, c0: usize, c1: usize) -> (f64, u32
     // the span's ends are known, those inside it are evaluated (a polynomial at high N).
     // Cut at every word, a free span of k words cost k − 1 evaluations more: 19.0 against
     // 15.9 ms a hemicube at N = 4096 (`bench_methods`' scene, alternated).
-    let (mut sum, mut count) = (0.0, 0);
+    let (mut sum, mut count, mut filled) = (0.0, 0, 0);
     // The first column of the run of free pixels still open, if one is.
     let mut open: Option<usize> = None;
     for (w, word) in row.iter_mut().enumerate().take(w1 + 1).skip(w0) {
@@ -169,6 +171,7 @@ fn mark(row: &mut [u64], prefix: &Prefix<'_>, c0: usize, c1: usize) -> (f64, u32
         let mask = ones(lo, hi - lo + 1);
         let free = mask & !*word;
         *word |= mask;
+        filled |= u64::from(free != 0 && *word == !0) << (w - w0);
         let base = w * 64;
         // Bits of `free` from `bit` on are still to be read.
         let mut bit = 0;
@@ -198,7 +201,7 @@ fn mark(row: &mut [u64], prefix: &Prefix<'_>, c0: usize, c1: usize) -> (f64, u32
         sum += prefix.at(end) - prefix.at(start);
         count += (end - start) as u32;
     }
-    (sum, count)
+    (sum, count, filled)
 }
 
 /// Whether pixel (`col`, `row`) of a face's mask is occupied.
@@ -332,13 +335,12 @@ impl Visibility for BitBuffer {
                         fit: table.row_fit(s.face.is_top(), s.row),
                         ends: [(s.c0, p0), (s.c1, p1)],
                     };
-                    let (ff, newly) = mark(row, &prefix, s.c0, s.c1);
+                    let (ff, newly, filled) = mark(row, &prefix, s.c0, s.c1);
                     sum += ff;
                     covered += prefix.span();
                     remaining -= newly as usize;
-                    if *culling && newly > 0 {
-                        let (w0, w1) = (s.c0 / 64, (s.c1 - 1) / 64);
-                        coarse.update(s.face, words, wpr, s.row, w0, w1);
+                    if *culling && filled != 0 {
+                        coarse.filled(s.face, s.row, s.c0 / 64, filled);
                     }
                 }
                 let id = poly.receiver(side);
@@ -402,7 +404,7 @@ mod tests {
                 let prefix = Prefix::new(t.row_fit(true, r), c0, c1);
                 mark(&mut bits, &prefix, c0, c1)
             };
-            let close = |(ff, n): (f64, u32), want: f64, count: u32| {
+            let close = |(ff, n, _): (f64, u32, u64), want: f64, count: u32| {
                 assert_eq!(n, count);
                 assert!((ff - want).abs() < 1e-15, "{ff} {want}");
             };
@@ -412,6 +414,62 @@ mod tests {
             close(marked(63, 65), 0.0, 0);
             assert_eq!(bits, vec![!0; 3]);
         }
+    }
+
+    /// The coarse level kept from the words each marking fills ([`Coarse::filled`]) answers
+    /// every rectangle as the fine mask pixel by pixel does, as a face fills up span by span.
+    #[test]
+    fn the_coarse_level_follows_the_words_marking_fills() {
+        use crate::hemicube::Face;
+        let n = 192;
+        let (t, wpr) = (DeltaTable::build(n, false), words_per_row(n));
+        let mut words = vec![0u64; n * wpr];
+        let mut coarse = Coarse::new(n);
+        let mut seed = 0x2545_f491_4f6c_dd1du64;
+        let mut next = |m: usize| {
+            seed ^= seed << 13;
+            seed ^= seed >> 7;
+            seed ^= seed << 17;
+            (seed % m as u64) as usize
+        };
+        let (mut checked, mut bands_full) = ([0usize; 2], 0);
+        for round in 0..4000 {
+            let row = next(n);
+            // Long spans, so that bands fill up as the rounds go on.
+            let c0 = next(n);
+            let c1 = (c0 + 1 + next(n)).min(n);
+            let prefix = Prefix::new(t.row_fit(true, row), c0, c1);
+            let (_, _, filled) = mark(&mut words[row * wpr..(row + 1) * wpr], &prefix, c0, c1);
+            coarse.filled(Face::Top, row, c0 / 64, filled);
+            if round % 40 == 0 {
+                for _ in 0..50 {
+                    let (ca, cb, ra, rb) = (next(n), next(n), next(n), next(n));
+                    let rect = Rect {
+                        c0: ca.min(cb),
+                        c1: ca.max(cb),
+                        r0: ra.min(rb),
+                        r1: ra.max(rb),
+                    };
+                    let want = (rect.r0..=rect.r1)
+                        .all(|r| (rect.c0..=rect.c1).all(|c| occupied(&words, wpr, c, r)));
+                    assert_eq!(coarse.full(Face::Top, &words, wpr, rect), want, "{rect:?}");
+                    checked[usize::from(want)] += 1;
+                }
+                // Each band's bit of a word is set exactly when the word is full in every
+                // row of the band.
+                for (band, &bits) in coarse.bands(Face::Top).iter().enumerate() {
+                    for w in 0..wpr {
+                        let band_rows = super::super::coverage::BAND;
+                        let rows = band * band_rows..((band + 1) * band_rows).min(n);
+                        let full = rows.clone().all(|r| words[r * wpr + w] == !0);
+                        assert_eq!(bits >> w & 1 == 1, full, "band {band} word {w}");
+                        bands_full += usize::from(full);
+                    }
+                }
+            }
+        }
+        assert!(checked[0] > 100 && checked[1] > 100, "{checked:?}");
+        assert!(bands_full > 100, "{bands_full} full band words seen");
     }
 
     /// Random spans over a row of five words, marked one after another, against a pixel by
@@ -438,7 +496,13 @@ mod tests {
                     let longest = if next(2) == 0 { 8 } else { n };
                     let c1 = c0 + 1 + next((n - c0).min(longest));
                     let prefix = Prefix::new(t.row_fit(false, 7), c0, c1);
-                    let (ff, count) = mark(&mut bits, &prefix, c0, c1);
+                    let before: Vec<bool> = bits.iter().map(|&w| w == !0).collect();
+                    let (ff, count, filled) = mark(&mut bits, &prefix, c0, c1);
+                    for (w, &was) in before.iter().enumerate() {
+                        let now = bits[w] == !0;
+                        let flagged = w >= c0 / 64 && filled >> (w - c0 / 64) & 1 == 1;
+                        assert_eq!(flagged, now && !was, "word {w} after {c0}..{c1}");
+                    }
                     let free: Vec<usize> = (c0..c1).filter(|&c| !taken[c]).collect();
                     free.iter().for_each(|&c| taken[c] = true);
                     assert_eq!(count as usize, free.len(), "{c0}..{c1}");

@@ -19,6 +19,10 @@ pub const BAND: usize = 8;
 #[derive(Debug)]
 pub struct Coarse {
     bands: [Vec<u64>; 5],
+    /// Per face, band and word (64 to a band): how many of the band's rows have that word
+    /// full. Words only fill up within a hemicube, so the count reaching the band's rows sets
+    /// the band's bit, without reading the other rows again.
+    full: [Vec<u8>; 5],
     /// The resolution (a face's row count, without dividing its words by their row length).
     n: usize,
 }
@@ -36,35 +40,39 @@ impl Coarse {
     pub fn new(n: usize) -> Coarse {
         Coarse {
             bands: FACES.map(|f| vec![0; f.rows(n).div_ceil(BAND)]),
+            full: FACES.map(|f| vec![0; f.rows(n).div_ceil(BAND) * 64]),
             n,
         }
     }
 
-    pub fn clear(&mut self) {
-        self.bands.iter_mut().for_each(|b| b.fill(0));
+    /// The band words of `face` (tests).
+    #[cfg(test)]
+    pub fn bands(&self, face: Face) -> &[u64] {
+        &self.bands[face.index()]
     }
 
-    /// After words `w0..=w1` of `row` on `face` were marked: sets the bits of the words that
-    /// are now full in every row of their band. `words` is the face's fine mask.
+    pub fn clear(&mut self) {
+        self.bands.iter_mut().for_each(|b| b.fill(0));
+        self.full.iter_mut().for_each(|c| c.fill(0));
+    }
+
+    /// After marking `row` on `face`: the words `w0 + k` for each bit `k` of `filled` have
+    /// just become full there (they were not before). Sets the bits of the band's words that
+    /// are now full in every row of the band.
     #[inline]
-    pub fn update(
-        &mut self,
-        face: Face,
-        words: &[u64],
-        wpr: usize,
-        row: usize,
-        w0: usize,
-        w1: usize,
-    ) {
+    pub fn filled(&mut self, face: Face, row: usize, w0: usize, mut filled: u64) {
         let band = row / BAND;
         let rows = face.rows(self.n);
-        let (first, last) = (band * BAND, (band * BAND + BAND).min(rows));
-        let bits = &mut self.bands[face.index()][band];
-        for w in w0..=w1 {
-            if words[row * wpr + w] != !0 || *bits & (1 << w) != 0 {
-                continue;
-            }
-            if (first..last).all(|r| words[r * wpr + w] == !0) {
+        let band_rows = (rows - band * BAND).min(BAND) as u8;
+        let (counts, bits) = (
+            &mut self.full[face.index()][band * 64..band * 64 + 64],
+            &mut self.bands[face.index()][band],
+        );
+        while filled != 0 {
+            let w = w0 + filled.trailing_zeros() as usize;
+            filled &= filled - 1;
+            counts[w] += 1;
+            if counts[w] == band_rows {
                 *bits |= 1 << w;
             }
         }
