@@ -269,46 +269,36 @@ fn halved_and_refined_elements_get_a_hemicube_fine_enough_for_them() {
         ("element_size", &half),
         ("patch_size", &patch),
     ];
-    let (_, followed) = solve_spec(&spec, &sizes);
-    let pinned = [sizes[0], sizes[1], sizes[2], ("resolution", "128")];
-    let (_, fixed) = solve_spec(&spec, &pinned);
+    // The bake with `pairs` at a fixed N = 128 against the same with the resolution left to
+    // follow: the per-point RMS must drop by a fifth or more.
+    let gains = |what: &str, pairs: &[(&str, &str)]| {
+        let mut pinned = pairs.to_vec();
+        pinned.push(("resolution", "128"));
+        let (_, fixed) = solve_spec(&spec, &pinned);
+        let (_, followed) = solve_spec(&spec, pairs);
+        let (a, b) = (
+            reference::compare_points(&probes, &scene, &fixed),
+            reference::compare_points(&probes, &scene, &followed),
+        );
+        println!(
+            "{what}, per point RMS: {:.2}% at N = 128, {:.2}% following (probe noise {:.2}%)",
+            100.0 * a.rms,
+            100.0 * b.rms,
+            100.0 * b.noise
+        );
+        assert!(
+            b.rms < 0.8 * a.rms,
+            "{what}: {:.2}% → {:.2}%",
+            100.0 * a.rms,
+            100.0 * b.rms
+        );
+    };
     assert_eq!(validate(&sizes).resolution, 256);
-    let (a, b) = (
-        reference::compare_points(&probes, &scene, &fixed),
-        reference::compare_points(&probes, &scene, &followed),
-    );
-    println!(
-        "per point RMS: {:.2}% at N = 128, {:.2}% at N = 256 (probe noise {:.2}%)",
-        100.0 * a.rms,
-        100.0 * b.rms,
-        100.0 * b.noise
-    );
-    assert!(
-        b.rms < 0.8 * a.rms,
-        "{:.2}% → {:.2}%",
-        100.0 * a.rms,
-        100.0 * b.rms
-    );
+    gains("halved elements", &sizes);
     // Refinement passes halve the elements they mark, and the resolution follows each pass
     // (two passes: 128, 256, 512). Measured with the example's probes: 4.09% per point at a
     // fixed 128, 2.28% following (one pass: 3.17%, 2.37%; unrefined 3.73%).
     let refined = [("quality", "medium"), ("refine", "2")];
-    let (_, followed) = solve_spec(&spec, &refined);
-    let (_, fixed) = solve_spec(&spec, &[refined[0], refined[1], ("resolution", "128")]);
     assert_eq!(validate(&refined).max_resolution(), 512);
-    let (a, b) = (
-        reference::compare_points(&probes, &scene, &fixed),
-        reference::compare_points(&probes, &scene, &followed),
-    );
-    println!(
-        "two refinement passes, per point RMS: {:.2}% at N = 128, {:.2}% following",
-        100.0 * a.rms,
-        100.0 * b.rms
-    );
-    assert!(
-        b.rms < 0.8 * a.rms,
-        "{:.2}% → {:.2}%",
-        100.0 * a.rms,
-        100.0 * b.rms
-    );
+    gains("two refinement passes", &refined);
 }

@@ -330,6 +330,31 @@ mod tests {
     use super::*;
     use crate::hemicube::DeltaTable;
 
+    /// `count` seeded triangles around `frame`'s apex (some across face edges and below the
+    /// base plane), 1 to 4 away, alternately of about `sizes[0]` and `sizes[1]` across, with
+    /// their index and unit normal (degenerate ones left out).
+    fn seeded_triangles(
+        frame: &Frame,
+        seed: u64,
+        count: usize,
+        sizes: [f64; 2],
+    ) -> impl Iterator<Item = (usize, [DVec3; 3], DVec3)> + '_ {
+        let mut counter = seed;
+        let mut next = move || {
+            counter += 1;
+            (crate::solver::splitmix(counter) >> 11) as f64 / (1u64 << 53) as f64
+        };
+        (0..count).filter_map(move |k| {
+            let dir = DVec3::new(next() - 0.5, next() - 0.5, next() - 0.3).normalize();
+            let size = sizes[k % 2] * (0.2 + next());
+            let at = frame.apex + dir * (1.0 + 3.0 * next());
+            let jitter = |r: f64, s: f64| DVec3::new(r - 0.5, s - 0.5, r * s - 0.25) * size;
+            let tri = [at, at + jitter(next(), next()), at + jitter(next(), next())];
+            let normal = (tri[1] - tri[0]).cross(tri[2] - tri[0]).try_normalize()?;
+            Some((k, tri, normal))
+        })
+    }
+
     /// The early end for polygons between pixel centres drops only polygons that cover
     /// nothing: seeded small triangles all around the hemisphere (and some across face
     /// edges and the base plane) give the same spans with it as without.
@@ -337,22 +362,9 @@ mod tests {
     fn polygons_ended_early_cover_no_pixel() {
         let n = 32;
         let frame = Frame::new(DVec3::new(0.2, -0.1, 0.3), DVec3::new(0.1, 0.3, 0.9), 0.3);
-        let mut counter = 0u64;
-        let mut next = || {
-            counter += 1;
-            (crate::solver::splitmix(counter) >> 11) as f64 / (1u64 << 53) as f64
-        };
         let (mut p, mut q) = (Projector::new(n), Projector::new(n));
         let (mut ended, mut drawn) = (0, 0);
-        for k in 0..20_000 {
-            let dir = DVec3::new(next() - 0.5, next() - 0.5, next() - 0.3).normalize();
-            let size = if k % 2 == 0 { 0.002 } else { 0.5 } * (0.2 + next());
-            let at = frame.apex + dir * (1.0 + 3.0 * next());
-            let jitter = |r: f64, s: f64| DVec3::new(r - 0.5, s - 0.5, r * s - 0.25) * size;
-            let tri = [at, at + jitter(next(), next()), at + jitter(next(), next())];
-            let Some(normal) = (tri[1] - tri[0]).cross(tri[2] - tri[0]).try_normalize() else {
-                continue;
-            };
+        for (k, tri, normal) in seeded_triangles(&frame, 0, 20_000, [0.002, 0.5]) {
             let collect = |pr: &mut Projector, early: bool| {
                 let side = pr.prepare_with(&frame, &tri, normal, early);
                 let mut spans = Vec::new();
@@ -381,22 +393,9 @@ mod tests {
     fn the_rectangle_asked_about_holds_every_covered_pixel() {
         let n = 64;
         let frame = Frame::new(DVec3::new(0.1, 0.2, -0.3), DVec3::new(-0.2, 0.1, 0.95), 0.7);
-        let mut counter = 7u64;
-        let mut next = || {
-            counter += 1;
-            (crate::solver::splitmix(counter) >> 11) as f64 / (1u64 << 53) as f64
-        };
         let mut p = Projector::new(n);
         let (mut asked, mut one_face) = (0, 0);
-        for k in 0..5_000 {
-            let dir = DVec3::new(next() - 0.5, next() - 0.5, next() - 0.2).normalize();
-            let size = if k % 2 == 0 { 0.05 } else { 1.5 } * (0.2 + next());
-            let at = frame.apex + dir * (1.0 + 2.0 * next());
-            let jitter = |r: f64, s: f64| DVec3::new(r - 0.5, s - 0.5, r * s - 0.25) * size;
-            let tri = [at, at + jitter(next(), next()), at + jitter(next(), next())];
-            let Some(normal) = (tri[1] - tri[0]).cross(tri[2] - tri[0]).try_normalize() else {
-                continue;
-            };
+        for (k, tri, normal) in seeded_triangles(&frame, 7, 5_000, [0.05, 1.5]) {
             if p.prepare(&frame, &tri, normal).is_none() {
                 continue;
             }

@@ -141,9 +141,10 @@ impl VisScene {
         // A cluster's covered pixels are never read (its visible fraction is taken against
         // its closed form), so its split faces need not stop a hidden subtree's skip.
         if mesh.elements.iter().any(|e| e.face_count > 1) {
-            let fronts: Vec<u32> = self.polygons.iter().map(|p| p.front).collect();
-            let loose = |s: u32| !mesh.is_single(fronts[s as usize] as usize);
-            self.set_loose(&loose);
+            let loose: Vec<bool> = (self.polygons.iter())
+                .map(|p| !mesh.is_single(p.front as usize))
+                .collect();
+            self.set_loose(&|s| loose[s as usize]);
         }
         Some(())
     }

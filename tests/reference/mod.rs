@@ -898,16 +898,6 @@ pub fn compare_points_baked(
     scene: &hemibake::scene::Scene,
     solved: &hemibake::solver::Solved,
 ) -> PointReport {
-    point_report(probes, &baked_at_probes(probes, scene, solved))
-}
-
-/// The baked vertex colours interpolated at each probe ([`compare_points_baked`]), `None`
-/// where no baked triangle holds it.
-pub fn baked_at_probes(
-    probes: &[Probe],
-    scene: &hemibake::scene::Scene,
-    solved: &hemibake::solver::Solved,
-) -> Vec<Option<[f64; 3]>> {
     let mesh = &solved.mesh;
     let radiosity = &solved.solution.radiosity;
     let surfaces: Vec<usize> = mesh
@@ -922,7 +912,7 @@ pub fn baked_at_probes(
     let prims =
         hemibake::bake::bake_vertices(scene.surfaces.len(), &surfaces, mesh, &values, &|_, _| None);
     let diagonal = scene.bounds().diagonal();
-    probes
+    let values: Vec<Option<[f64; 3]>> = probes
         .par_iter()
         .map(|p| {
             prims
@@ -948,5 +938,6 @@ pub fn baked_at_probes(
                     })
                 })
         })
-        .collect()
+        .collect();
+    point_report(probes, &values)
 }
