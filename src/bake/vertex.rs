@@ -88,21 +88,35 @@ fn bake_group(
     let mut texcoords = Vec::new();
     let mut sums: Vec<([f64; 3], [f64; 3], f64)> = Vec::new();
     let mut indices = Vec::with_capacity(elements.len() * 3);
+    // Per baked vertex, the point of the surface it stands for: baked vertices that differ
+    // only in their texture coordinates (a seam) are one point, whose light is continuous.
+    let mut point_of: Vec<u32> = Vec::new();
+    let mut points = 0u32;
+    // Per face: its element and its corners' points.
+    let mut cornered: Vec<(usize, [u32; 3])> = Vec::with_capacity(elements.len());
     for &i in elements {
         for f in mesh.elements[i].faces() {
             let face = &mesh.faces[f];
-            for &w in &face.vertices {
+            let mut corners = [0u32; 3];
+            for (corner, &w) in corners.iter_mut().zip(&face.vertices) {
                 let p = mesh.positions[w as usize];
                 let uv = texcoord(face.triangle, p);
                 let sector = sectors.get(&(w, f as u32)).copied();
                 let slots = made.entry(w).or_default();
-                let found = slots.iter().find(|(n, t, s, _)| {
-                    n.dot(face.normal) >= CREASE_COS && *t == uv && *s == sector
-                });
+                let joins = |(n, _, s, _): &&Slot| n.dot(face.normal) >= CREASE_COS && *s == sector;
+                let found = slots.iter().filter(joins).find(|(_, t, _, _)| *t == uv);
                 let local = match found {
                     Some(&(_, _, _, v)) => v,
                     None => {
                         let v = positions.len() as u32;
+                        let point = match slots.iter().find(joins) {
+                            Some(&(_, _, _, u)) => point_of[u as usize],
+                            None => {
+                                points += 1;
+                                points - 1
+                            }
+                        };
+                        point_of.push(point);
                         positions.push(p);
                         texcoords.extend(uv);
                         sums.push(([0.0; 3], [0.0; 3], 0.0));
@@ -110,6 +124,7 @@ fn bake_group(
                         v
                     }
                 };
+                *corner = point_of[local as usize];
                 let (l, c, weight) = &mut sums[local as usize];
                 for k in 0..3 {
                     l[k] += face.area * values.radiosity[i][k];
@@ -118,21 +133,174 @@ fn bake_group(
                 *weight += face.area;
                 indices.push(local);
             }
+            cornered.push((i, corners));
         }
     }
     // A surface keeps its texture at all its vertices or none.
     if texcoords.len() != positions.len() {
         texcoords.clear();
     }
+    let mut radiosity: Vec<[f64; 3]> = sums.iter().map(|(l, _, w)| l.map(|x| x / w)).collect();
+    let mut colour: Vec<[f64; 3]> = sums.iter().map(|(_, c, w)| c.map(|x| x / w)).collect();
+    let mut at_point: Vec<Vec<u32>> = vec![Vec::new(); points as usize];
+    for (v, &point) in point_of.iter().enumerate() {
+        at_point[point as usize].push(v as u32);
+    }
+    for (point, fit) in extrapolated(points as usize, &cornered, mesh, values, |point| {
+        positions[at_point[point][0] as usize]
+    }) {
+        for &v in &at_point[point] {
+            radiosity[v as usize] = fit.0;
+            colour[v as usize] = fit.1;
+        }
+    }
     BakedPrimitive {
         surface,
         back,
-        radiosity: sums.iter().map(|(l, _, w)| l.map(|x| x / w)).collect(),
-        colour: sums.iter().map(|(_, c, w)| c.map(|x| x / w)).collect(),
+        radiosity,
+        colour,
         positions,
         texcoords,
         indices,
     }
+}
+
+/// A fitted point's radiosity and `COLOR_0` value.
+type Fitted = ([f64; 3], [f64; 3]);
+
+/// A boundary point's fit is dropped for the plain mean when the element centroids it is
+/// fitted to span less than this fraction of their spread in their narrower direction (the
+/// smaller eigenvalue of their second moments over the larger): they lie on a line, along
+/// which no gradient across it can be read. A ratio of moments, so free of the scene's unit.
+const FLAT_SPREAD: f64 = 1e-3;
+
+/// The light at the points on the boundary of one baked primitive (a surface's edge, a
+/// crease, a contact line), fitted rather than averaged. The mean of the elements around an
+/// interior point is right to first order (they surround it), but at the boundary they all
+/// lie on one side, so the mean is the light half an element inward: where light falls off
+/// toward an edge (a wall under the ceiling that holds the lamp, the floor at a wall) the
+/// edge was baked as bright as its elements' middles. Each boundary point instead takes the
+/// value at the point of the plane `a + g · (x − p)` fitted, by least squares weighted by
+/// area, to the elements within two rings of faces around it (their centroids and values):
+/// exact for light that varies linearly, which the mean is not at an edge (Cohen and Wallace
+/// 1993, §9.3, extrapolate boundary nodes for the same reason). The fitted value is kept
+/// within what the linear extrapolation of the elements used can reach
+/// (`[2 min − max, 2 max − min]`, and never below 0), so a shadow's edge beside the boundary
+/// does not ring. Returns `(point, (radiosity, colour))` per boundary point that has a fit.
+fn extrapolated(
+    points: usize,
+    faces: &[(usize, [u32; 3])],
+    mesh: &Mesh,
+    values: &ElementValues<'_>,
+    position: impl Fn(usize) -> DVec3,
+) -> Vec<(usize, Fitted)> {
+    // An edge between two points used by one face only is on the boundary.
+    let mut edges: HashMap<(u32, u32), u32> = HashMap::new();
+    let mut faces_at: Vec<Vec<u32>> = vec![Vec::new(); points];
+    for (f, (_, c)) in faces.iter().enumerate() {
+        for k in 0..3 {
+            let (a, b) = (c[k], c[(k + 1) % 3]);
+            *edges.entry((a.min(b), a.max(b))).or_default() += 1;
+            faces_at[c[k] as usize].push(f as u32);
+        }
+    }
+    let mut boundary = vec![false; points];
+    for (&(a, b), &n) in &edges {
+        if n == 1 {
+            boundary[a as usize] = true;
+            boundary[b as usize] = true;
+        }
+    }
+    let mut out = Vec::new();
+    let mut used: Vec<usize> = Vec::new();
+    for point in (0..points).filter(|&p| boundary[p]) {
+        // The elements of the faces around the point and around those faces' corners.
+        used.clear();
+        for &f in &faces_at[point] {
+            for &c in &faces[f as usize].1 {
+                used.extend(faces_at[c as usize].iter().map(|&g| faces[g as usize].0));
+            }
+        }
+        used.sort_unstable();
+        used.dedup();
+        if let Some(fit) = fit_plane(&used, mesh, values, position(point)) {
+            out.push((point, fit));
+        }
+    }
+    out
+}
+
+/// The value at `p` of the weighted least-squares plane through the elements' centroids and
+/// values (radiosity, colour), or `None` where the centroids lie on a line ([`FLAT_SPREAD`]).
+fn fit_plane(used: &[usize], mesh: &Mesh, values: &ElementValues<'_>, p: DVec3) -> Option<Fitted> {
+    if used.len() < 3 {
+        return None;
+    }
+    // The tangent plane: the area-weighted mean normal of the elements used.
+    let normal = used
+        .iter()
+        .map(|&i| mesh.elements[i].normal * mesh.elements[i].area)
+        .sum::<DVec3>()
+        .try_normalize()?;
+    let (u, v) = normal.any_orthonormal_pair();
+    // Moments about p of (1, x, y), x and y the centroids' coordinates in the plane.
+    let mut m = [[0.0f64; 3]; 3];
+    let mut rhs = [[0.0f64; 6]; 3];
+    for &i in used {
+        let e = &mesh.elements[i];
+        let d = e.centroid - p;
+        let basis = [1.0, d.dot(u), d.dot(v)];
+        for r in 0..3 {
+            for c in 0..3 {
+                m[r][c] += e.area * basis[r] * basis[c];
+            }
+            for k in 0..3 {
+                rhs[r][k] += e.area * basis[r] * values.radiosity[i][k];
+                rhs[r][3 + k] += e.area * basis[r] * values.colour[i][k];
+            }
+        }
+    }
+    // The centroids' spread about their mean, in the plane: its two eigenvalues.
+    let w = m[0][0];
+    let (mx, my) = (m[0][1] / w, m[0][2] / w);
+    let (sxx, syy, sxy) = (
+        m[1][1] / w - mx * mx,
+        m[2][2] / w - my * my,
+        m[1][2] / w - mx * my,
+    );
+    let half_trace = 0.5 * (sxx + syy);
+    let root = (0.25 * (sxx - syy).powi(2) + sxy * sxy).sqrt();
+    let (small, large) = (half_trace - root, half_trace + root);
+    if !(large > 0.0 && small > FLAT_SPREAD * large) {
+        return None;
+    }
+    let inverse = glam::DMat3::from_cols_array_2d(&m).inverse();
+    let mut fitted = [0.0f64; 6];
+    for (k, value) in fitted.iter_mut().enumerate() {
+        let b = glam::DVec3::new(rhs[0][k], rhs[1][k], rhs[2][k]);
+        // The plane's value at p is its constant term (the moments are about p).
+        *value = (inverse * b).x;
+    }
+    // Within the linear extrapolation of the values used, and never negative.
+    for k in 0..6 {
+        let value = |i: usize| {
+            if k < 3 {
+                values.radiosity[i][k]
+            } else {
+                values.colour[i][k - 3]
+            }
+        };
+        let lo = used.iter().map(|&i| value(i)).fold(f64::INFINITY, f64::min);
+        let hi = used
+            .iter()
+            .map(|&i| value(i))
+            .fold(f64::NEG_INFINITY, f64::max);
+        fitted[k] = fitted[k].clamp((2.0 * lo - hi).max(0.0), 2.0 * hi - lo);
+    }
+    Some((
+        [fitted[0], fitted[1], fitted[2]],
+        [fitted[3], fitted[4], fitted[5]],
+    ))
 }
 
 #[cfg(test)]
@@ -191,6 +359,84 @@ mod tests {
             .map(|(_, l)| l[0])
             .collect();
         assert_eq!(shared, vec![2.0, 2.0]);
+    }
+
+    /// A unit square in z = 0 of two triangles, meshed into elements of `size`.
+    fn square(size: f64) -> (Scene, Mesh) {
+        let (a, b, c, d) = (DVec3::ZERO, DVec3::X, DVec3::new(1.0, 1.0, 0.0), DVec3::Y);
+        let tri = |vertices, index| Triangle {
+            vertices,
+            surface: 0,
+            index,
+        };
+        let scene = Scene {
+            triangles: vec![tri([a, b, c], 0), tri([a, c, d], 1)],
+            surfaces: vec![Surface {
+                node: 0,
+                node_name: "n".into(),
+                mesh: 0,
+                primitive: 0,
+                material: 0,
+                mirrored: false,
+            }],
+            materials: vec![Material::gltf_default()],
+            ..Default::default()
+        };
+        let params = MeshParams::resolve(Some(size), Some(size), 1.0).unwrap();
+        let mesh = subdivide(&scene, &params).unwrap();
+        (scene, mesh)
+    }
+
+    /// Light that varies linearly across the square: the baked colour at every point of its
+    /// edge is the light there (the fit is exact for it), where the mean of the elements
+    /// beside the edge would have baked the light half an element inward.
+    #[test]
+    fn the_edge_bakes_the_light_at_the_edge() {
+        let (_, mesh) = square(0.125);
+        let light = |p: DVec3| 1.0 + 2.0 * p.x + 0.5 * p.y;
+        let radiosity: Vec<[f64; 3]> = mesh
+            .elements
+            .iter()
+            .map(|e| [light(e.centroid); 3])
+            .collect();
+        let surface = vec![0; mesh.elements.len()];
+        let p = &bake_vertices(1, &surface, &mesh, &values(&radiosity), &|_, _| None)[0];
+        let on_edge = |q: &DVec3| q.x.min(q.y).min(1.0 - q.x).min(1.0 - q.y) < 1e-12;
+        let edge: Vec<usize> = (0..p.positions.len())
+            .filter(|&v| on_edge(&p.positions[v]))
+            .collect();
+        assert!(edge.len() >= 32, "{} points on the edge", edge.len());
+        for &v in &edge {
+            let (q, l) = (p.positions[v], p.radiosity[v][0]);
+            assert!((l - light(q)).abs() < 1e-9, "{q}: {l} against {}", light(q));
+        }
+        // The corner at the origin: the mean of its elements would be above 1.
+        let corner = edge
+            .iter()
+            .find(|&&v| p.positions[v] == DVec3::ZERO)
+            .unwrap();
+        assert!((p.radiosity[*corner][0] - 1.0).abs() < 1e-9);
+    }
+
+    /// A dark band along one edge (a shadow there): the fit does not ring below black, nor
+    /// past what extrapolating the elements it used could reach.
+    #[test]
+    fn a_shadow_at_the_edge_is_never_baked_below_black() {
+        let (_, mesh) = square(0.125);
+        let radiosity: Vec<[f64; 3]> = mesh
+            .elements
+            .iter()
+            .map(|e| [if e.centroid.x < 0.1 { 0.0 } else { 1.0 }; 3])
+            .collect();
+        let surface = vec![0; mesh.elements.len()];
+        let p = &bake_vertices(1, &surface, &mesh, &values(&radiosity), &|_, _| None)[0];
+        assert!(p.radiosity.iter().all(|l| (0.0..=2.0).contains(&l[0])));
+        // Where the light is uniform the edge bakes it as it is.
+        for (q, l) in p.positions.iter().zip(&p.radiosity) {
+            if q.x > 0.5 {
+                assert!((l[0] - 1.0).abs() < 1e-12, "{q}: {}", l[0]);
+            }
+        }
     }
 
     #[test]
