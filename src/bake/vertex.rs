@@ -1,7 +1,10 @@
 //! Radiosity at vertices: the area-weighted mean of the faces around each vertex (each
 //! carrying its element's radiosity), within one surface and one face side, never across a
 //! crease, nor across a contact line (`Mesh::contact_sectors`: the floor beside a crate gets
-//! its own vertices along the crate's footprint, not the mean with the black under it). The
+//! its own vertices along the crate's footprint, not the mean with the black under it). On
+//! the boundary those make (and the surface's own edges), where the faces around a vertex
+//! all lie on one side of it, the vertex takes a plane fitted to the elements near it
+//! instead ([`extrapolated`]). The
 //! baked triangles are the mesh's faces: where the input was dense enough to be clustered,
 //! its own triangles and vertices.
 
