@@ -246,21 +246,32 @@ fn fit_plane(used: &[usize], mesh: &Mesh, values: &ElementValues<'_>, p: DVec3) 
         .sum::<DVec3>()
         .try_normalize()?;
     let (u, v) = normal.any_orthonormal_pair();
-    // Moments about p of (1, x, y), x and y the centroids' coordinates in the plane.
+    // Per element its six values: radiosity, then colour.
+    let sample = |i: usize| {
+        let (r, c) = (values.radiosity[i], values.colour[i]);
+        [r[0], r[1], r[2], c[0], c[1], c[2]]
+    };
+    // Moments about p of (1, x, y), x and y the centroids' coordinates in the plane, and
+    // the values' range.
     let mut m = [[0.0f64; 3]; 3];
     let mut rhs = [[0.0f64; 6]; 3];
+    let (mut lo, mut hi) = ([f64::INFINITY; 6], [f64::NEG_INFINITY; 6]);
     for &i in used {
         let e = &mesh.elements[i];
         let d = e.centroid - p;
         let basis = [1.0, d.dot(u), d.dot(v)];
+        let x = sample(i);
         for r in 0..3 {
             for c in 0..3 {
                 m[r][c] += e.area * basis[r] * basis[c];
             }
-            for k in 0..3 {
-                rhs[r][k] += e.area * basis[r] * values.radiosity[i][k];
-                rhs[r][3 + k] += e.area * basis[r] * values.colour[i][k];
+            for k in 0..6 {
+                rhs[r][k] += e.area * basis[r] * x[k];
             }
+        }
+        for k in 0..6 {
+            lo[k] = lo[k].min(x[k]);
+            hi[k] = hi[k].max(x[k]);
         }
     }
     // The centroids' spread about their mean, in the plane: its two eigenvalues.
@@ -278,28 +289,12 @@ fn fit_plane(used: &[usize], mesh: &Mesh, values: &ElementValues<'_>, p: DVec3) 
         return None;
     }
     let inverse = glam::DMat3::from_cols_array_2d(&m).inverse();
-    let mut fitted = [0.0f64; 6];
-    for (k, value) in fitted.iter_mut().enumerate() {
-        let b = glam::DVec3::new(rhs[0][k], rhs[1][k], rhs[2][k]);
-        // The plane's value at p is its constant term (the moments are about p).
-        *value = (inverse * b).x;
-    }
-    // Within the linear extrapolation of the values used, and never negative.
-    for k in 0..6 {
-        let value = |i: usize| {
-            if k < 3 {
-                values.radiosity[i][k]
-            } else {
-                values.colour[i][k - 3]
-            }
-        };
-        let lo = used.iter().map(|&i| value(i)).fold(f64::INFINITY, f64::min);
-        let hi = used
-            .iter()
-            .map(|&i| value(i))
-            .fold(f64::NEG_INFINITY, f64::max);
-        fitted[k] = fitted[k].clamp((2.0 * lo - hi).max(0.0), 2.0 * hi - lo);
-    }
+    let fitted: [f64; 6] = std::array::from_fn(|k| {
+        // The plane's value at p is its constant term (the moments are about p), kept
+        // within the linear extrapolation of the values used, and never negative.
+        let a = (inverse * DVec3::new(rhs[0][k], rhs[1][k], rhs[2][k])).x;
+        a.clamp((2.0 * lo[k] - hi[k]).max(0.0), 2.0 * hi[k] - lo[k])
+    });
     Some((
         [fitted[0], fitted[1], fitted[2]],
         [fitted[3], fitted[4], fitted[5]],
@@ -318,13 +313,19 @@ mod tests {
         let (s, c) = fold.sin_cos();
         let a = [DVec3::ZERO, DVec3::X, DVec3::new(0.5, -1.0, 0.0)];
         let b = [DVec3::X, DVec3::ZERO, DVec3::new(0.5, c, s)];
-        let tri = |vertices, index| Triangle {
-            vertices,
-            surface: 0,
-            index,
-        };
+        meshed([a, b], MeshParams::resolve(Some(0.0), None, 1.0).unwrap())
+    }
+
+    /// Two triangles of one surface (the default material), meshed with `params`.
+    fn meshed(triangles: [[DVec3; 3]; 2], params: MeshParams) -> (Scene, Mesh) {
         let scene = Scene {
-            triangles: vec![tri(a, 0), tri(b, 1)],
+            triangles: (0..2)
+                .map(|i| Triangle {
+                    vertices: triangles[i],
+                    surface: 0,
+                    index: i as u32,
+                })
+                .collect(),
             surfaces: vec![Surface {
                 node: 0,
                 node_name: "n".into(),
@@ -336,7 +337,7 @@ mod tests {
             materials: vec![Material::gltf_default()],
             ..Default::default()
         };
-        let mesh = subdivide(&scene, &MeshParams::resolve(Some(0.0), None, 1.0).unwrap()).unwrap();
+        let mesh = subdivide(&scene, &params).unwrap();
         (scene, mesh)
     }
 
@@ -367,27 +368,8 @@ mod tests {
     /// A unit square in z = 0 of two triangles, meshed into elements of `size`.
     fn square(size: f64) -> (Scene, Mesh) {
         let (a, b, c, d) = (DVec3::ZERO, DVec3::X, DVec3::new(1.0, 1.0, 0.0), DVec3::Y);
-        let tri = |vertices, index| Triangle {
-            vertices,
-            surface: 0,
-            index,
-        };
-        let scene = Scene {
-            triangles: vec![tri([a, b, c], 0), tri([a, c, d], 1)],
-            surfaces: vec![Surface {
-                node: 0,
-                node_name: "n".into(),
-                mesh: 0,
-                primitive: 0,
-                material: 0,
-                mirrored: false,
-            }],
-            materials: vec![Material::gltf_default()],
-            ..Default::default()
-        };
         let params = MeshParams::resolve(Some(size), Some(size), 1.0).unwrap();
-        let mesh = subdivide(&scene, &params).unwrap();
-        (scene, mesh)
+        meshed([[a, b, c], [a, c, d]], params)
     }
 
     /// Light that varies linearly across the square: the baked colour at every point of its
