@@ -3,8 +3,8 @@
 //! crease, nor across a contact line (`Mesh::contact_sectors`: the floor beside a crate gets
 //! its own vertices along the crate's footprint, not the mean with the black under it). On
 //! the boundary those make (and the surface's own edges), where the faces around a vertex
-//! all lie on one side of it, the vertex takes a plane fitted to the elements near it
-//! instead ([`extrapolated`]). The
+//! all lie on one side of it, and wherever the light is smooth inside, the vertex takes a
+//! quadratic fitted to the elements near it instead ([`fitted`]). The
 //! baked triangles are the mesh's faces: where the input was dense enough to be clustered,
 //! its own triangles and vertices.
 
@@ -149,7 +149,7 @@ fn bake_group(
     for (v, &point) in point_of.iter().enumerate() {
         at_point[point as usize].push(v as u32);
     }
-    for (point, fit) in extrapolated(points as usize, &cornered, mesh, values, |point| {
+    for (point, fit) in fitted(points as usize, &cornered, mesh, values, |point| {
         positions[at_point[point][0] as usize]
     }) {
         for &v in &at_point[point] {
@@ -171,26 +171,49 @@ fn bake_group(
 /// A fitted point's radiosity and `COLOR_0` value.
 type Fitted = ([f64; 3], [f64; 3]);
 
-/// A boundary point's fit is dropped for the plain mean when the element centroids it is
+/// A boundary point's plane is dropped for the plain mean when the element centroids it is
 /// fitted to span less than this fraction of their spread in their narrower direction (the
 /// smaller eigenvalue of their second moments over the larger): they lie on a line, along
 /// which no gradient across it can be read. A ratio of moments, so free of the scene's unit.
 const FLAT_SPREAD: f64 = 1e-3;
 
-/// The light at the points on the boundary of one baked primitive (a surface's edge, a
-/// crease, a contact line), fitted rather than averaged. The mean of the elements around an
-/// interior point is right to first order (they surround it), but at the boundary they all
+/// A quadratic has six coefficients; it is fitted only to at least this many elements, so
+/// that it is a fit (two to spare) and not an interpolation of exactly as many values.
+const QUADRATIC_MIN: usize = 8;
+
+/// The quadratic is dropped when a pivot of its normal equations falls below this. The
+/// coordinates are scaled by the centroids' RMS distance from the point, so the moments are
+/// of order 1 whatever the scene's unit and the element size; a pivot of 1e-6 means the
+/// centroids fix one of the six coefficients a million times worse than the constant
+/// (they lie near a line or a conic through which no curvature across can be read).
+const PIVOT_MIN: f64 = 1e-6;
+
+/// The quadratic is dropped when its area-weighted RMS residual exceeds this fraction of
+/// the range of the values it was fitted to, in any channel: the light is not smooth over
+/// the two rings (a shadow's edge, a penumbra's kink), where a quadratic overshoots.
+/// Chosen on the Cornell box against the path-traced probes at `medium` (as baked, h / h/2 /
+/// one refinement pass at contrast 0.42): 0.1 and 0.3 give within 0.03 points of 0.2, which
+/// is the middle; the limiters below bound what is left.
+const SMOOTH_RESIDUAL: f64 = 0.2;
+
+/// The light at each point of one baked primitive, fitted rather than averaged where the
+/// elements around it say more than their mean. At an interior point the mean of the
+/// elements around it is right to first order only where they surround it evenly, and it
+/// flattens curvature; at the boundary (a surface's edge, a crease, a contact line) they all
 /// lie on one side, so the mean is the light half an element inward: where light falls off
 /// toward an edge (a wall under the ceiling that holds the lamp, the floor at a wall) the
-/// edge was baked as bright as its elements' middles. Each boundary point instead takes the
-/// value at the point of the plane `a + g · (x − p)` fitted, by least squares weighted by
-/// area, to the elements within two rings of faces around it (their centroids and values):
-/// exact for light that varies linearly, which the mean is not at an edge (Cohen and Wallace
-/// 1993, §9.3, extrapolate boundary nodes for the same reason). The fitted value is kept
-/// within what the linear extrapolation of the elements used can reach
-/// (`[2 min − max, 2 max − min]`, and never below 0), so a shadow's edge beside the boundary
-/// does not ring. Returns `(point, (radiosity, colour))` per boundary point that has a fit.
-fn extrapolated(
+/// edge was baked as bright as its elements' middles. Each point takes the value at the
+/// point of the quadratic fitted by least squares, weighted by area, to the elements within
+/// two rings of faces around it (their centroids and values): exact for light that varies
+/// quadratically, which the mean is nowhere near an edge (Cohen and Wallace 1993, §9.3,
+/// extrapolate boundary nodes for the same reason). Where the quadratic is not determined
+/// or does not fit ([`QUADRATIC_MIN`], [`PIVOT_MIN`], [`SMOOTH_RESIDUAL`]), an interior point
+/// keeps its mean and a boundary point takes the fitted plane. Limiters keep the fit from
+/// ringing at a shadow's edge: an interior point stays within the values of the elements
+/// that touch it (as the mean does), a boundary point within what the linear extrapolation
+/// of the elements used can reach (`[2 min − max, 2 max − min]`), and never below 0.
+/// Returns `(point, (radiosity, colour))` per point that has a fit.
+fn fitted(
     points: usize,
     faces: &[(usize, [u32; 3])],
     mesh: &Mesh,
@@ -214,9 +237,13 @@ fn extrapolated(
             boundary[b as usize] = true;
         }
     }
+    let sample = |i: usize| {
+        let (r, c) = (values.radiosity[i], values.colour[i]);
+        [r[0], r[1], r[2], c[0], c[1], c[2]]
+    };
     let mut out = Vec::new();
     let mut used: Vec<usize> = Vec::new();
-    for point in (0..points).filter(|&p| boundary[p]) {
+    for point in 0..points {
         // The elements of the faces around the point and around those faces' corners.
         used.clear();
         for &f in &faces_at[point] {
@@ -226,79 +253,192 @@ fn extrapolated(
         }
         used.sort_unstable();
         used.dedup();
-        if let Some(fit) = fit_plane(&used, mesh, values, position(point)) {
-            out.push((point, fit));
+        let Some(moments) = Moments::about(&used, mesh, position(point), &sample) else {
+            continue;
+        };
+        let fit: Option<[f64; 6]> = if boundary[point] {
+            let (lo, hi) = (moments.lo, moments.hi);
+            let limit =
+                |k: usize, a: f64| a.clamp((2.0 * lo[k] - hi[k]).max(0.0), 2.0 * hi[k] - lo[k]);
+            moments
+                .quadratic(&used, mesh, &sample)
+                .or_else(|| moments.plane())
+                .map(|a| std::array::from_fn(|k| limit(k, a[k])))
+        } else {
+            // The values of the elements whose faces meet at the point.
+            let (mut lo, mut hi) = ([f64::INFINITY; 6], [f64::NEG_INFINITY; 6]);
+            for &f in &faces_at[point] {
+                let x = sample(faces[f as usize].0);
+                for k in 0..6 {
+                    lo[k] = lo[k].min(x[k]);
+                    hi[k] = hi[k].max(x[k]);
+                }
+            }
+            moments
+                .quadratic(&used, mesh, &sample)
+                .map(|a: [f64; 6]| std::array::from_fn(|k| a[k].clamp(lo[k], hi[k])))
+        };
+        if let Some(a) = fit {
+            out.push((point, ([a[0], a[1], a[2]], [a[3], a[4], a[5]])));
         }
     }
     out
 }
 
-/// The value at `p` of the weighted least-squares plane through the elements' centroids and
-/// values (radiosity, colour), or `None` where the centroids lie on a line ([`FLAT_SPREAD`]).
-fn fit_plane(used: &[usize], mesh: &Mesh, values: &ElementValues<'_>, p: DVec3) -> Option<Fitted> {
-    if used.len() < 3 {
-        return None;
-    }
-    // The tangent plane: the area-weighted mean normal of the elements used.
-    let normal = used
-        .iter()
-        .map(|&i| mesh.elements[i].normal * mesh.elements[i].area)
-        .sum::<DVec3>()
-        .try_normalize()?;
-    let (u, v) = normal.any_orthonormal_pair();
-    // Per element its six values: radiosity, then colour.
-    let sample = |i: usize| {
-        let (r, c) = (values.radiosity[i], values.colour[i]);
-        [r[0], r[1], r[2], c[0], c[1], c[2]]
-    };
-    // Moments about p of (1, x, y), x and y the centroids' coordinates in the plane, and
-    // the values' range.
-    let mut m = [[0.0f64; 3]; 3];
-    let mut rhs = [[0.0f64; 6]; 3];
-    let (mut lo, mut hi) = ([f64::INFINITY; 6], [f64::NEG_INFINITY; 6]);
-    for &i in used {
-        let e = &mesh.elements[i];
-        let d = e.centroid - p;
-        let basis = [1.0, d.dot(u), d.dot(v)];
-        let x = sample(i);
-        for r in 0..3 {
-            for c in 0..3 {
-                m[r][c] += e.area * basis[r] * basis[c];
+/// The area-weighted moments about a point `p` of the quadratic basis
+/// `(1, x, y, x², xy, y²)`, `x` and `y` the elements' centroids in their mean tangent plane
+/// scaled by their RMS distance from `p`, against the elements' six values (radiosity, then
+/// colour); and the values' range. The plane's moments are the leading 3 × 3 block.
+struct Moments {
+    /// Tangent directions, divided by the scale.
+    u: DVec3,
+    v: DVec3,
+    p: DVec3,
+    m: [[f64; 6]; 6],
+    rhs: [[f64; 6]; 6],
+    lo: [f64; 6],
+    hi: [f64; 6],
+    count: usize,
+}
+
+impl Moments {
+    fn about(
+        used: &[usize],
+        mesh: &Mesh,
+        p: DVec3,
+        sample: &impl Fn(usize) -> [f64; 6],
+    ) -> Option<Moments> {
+        if used.len() < 3 {
+            return None;
+        }
+        let elements = || used.iter().map(|&i| &mesh.elements[i]);
+        // The tangent plane: the area-weighted mean normal of the elements used.
+        let normal = elements()
+            .map(|e| e.normal * e.area)
+            .sum::<DVec3>()
+            .try_normalize()?;
+        let area: f64 = elements().map(|e| e.area).sum();
+        let spread: f64 = elements()
+            .map(|e| e.area * (e.centroid - p).length_squared())
+            .sum();
+        let scale = (spread / area).sqrt();
+        if scale.is_nan() || scale <= 0.0 {
+            return None;
+        }
+        let (u, v) = normal.any_orthonormal_pair();
+        let mut moments = Moments {
+            u: u / scale,
+            v: v / scale,
+            p,
+            m: [[0.0; 6]; 6],
+            rhs: [[0.0; 6]; 6],
+            lo: [f64::INFINITY; 6],
+            hi: [f64::NEG_INFINITY; 6],
+            count: used.len(),
+        };
+        for &i in used {
+            let e = &mesh.elements[i];
+            let basis = moments.basis(e.centroid);
+            let x = sample(i);
+            let w = e.area / area;
+            for r in 0..6 {
+                for c in 0..6 {
+                    moments.m[r][c] += w * basis[r] * basis[c];
+                }
+                for k in 0..6 {
+                    moments.rhs[r][k] += w * basis[r] * x[k];
+                }
             }
             for k in 0..6 {
-                rhs[r][k] += e.area * basis[r] * x[k];
+                moments.lo[k] = moments.lo[k].min(x[k]);
+                moments.hi[k] = moments.hi[k].max(x[k]);
             }
         }
-        for k in 0..6 {
-            lo[k] = lo[k].min(x[k]);
-            hi[k] = hi[k].max(x[k]);
+        Some(moments)
+    }
+
+    fn basis(&self, q: DVec3) -> [f64; 6] {
+        let d = q - self.p;
+        let (x, y) = (d.dot(self.u), d.dot(self.v));
+        [1.0, x, y, x * x, x * y, y * y]
+    }
+
+    /// The fitted quadratic's value at `p` (its constant term), or `None` where it is not
+    /// determined or does not fit ([`QUADRATIC_MIN`], [`PIVOT_MIN`], [`SMOOTH_RESIDUAL`]).
+    fn quadratic(
+        &self,
+        used: &[usize],
+        mesh: &Mesh,
+        sample: &impl Fn(usize) -> [f64; 6],
+    ) -> Option<[f64; 6]> {
+        if self.count < QUADRATIC_MIN {
+            return None;
+        }
+        let coefficients = solve(self.m, self.rhs)?;
+        let area: f64 = used.iter().map(|&i| mesh.elements[i].area).sum();
+        let mut residual = [0.0f64; 6];
+        for &i in used {
+            let e = &mesh.elements[i];
+            let basis = self.basis(e.centroid);
+            let x = sample(i);
+            for k in 0..6 {
+                let f: f64 = (0..6).map(|r| basis[r] * coefficients[r][k]).sum();
+                residual[k] += e.area / area * (x[k] - f).powi(2);
+            }
+        }
+        (0..6)
+            .all(|k| residual[k].sqrt() <= SMOOTH_RESIDUAL * (self.hi[k] - self.lo[k]))
+            .then(|| coefficients[0])
+    }
+
+    /// The fitted plane's value at `p`, or `None` where the centroids lie on a line
+    /// ([`FLAT_SPREAD`]).
+    fn plane(&self) -> Option<[f64; 6]> {
+        let m = &self.m;
+        // The centroids' spread about their mean, in the plane: its two eigenvalues.
+        let (mx, my) = (m[0][1], m[0][2]);
+        let (sxx, syy, sxy) = (m[1][1] - mx * mx, m[2][2] - my * my, m[1][2] - mx * my);
+        let half_trace = 0.5 * (sxx + syy);
+        let root = (0.25 * (sxx - syy).powi(2) + sxy * sxy).sqrt();
+        let (small, large) = (half_trace - root, half_trace + root);
+        if !(large > 0.0 && small > FLAT_SPREAD * large) {
+            return None;
+        }
+        let block = std::array::from_fn(|r| std::array::from_fn(|c| m[r][c]));
+        let rhs = std::array::from_fn(|r| self.rhs[r]);
+        Some(solve::<3>(block, rhs)?[0])
+    }
+}
+
+/// Solves `m · x = rhs` for six right-hand sides by Gaussian elimination with partial
+/// pivoting; `None` when a pivot falls below [`PIVOT_MIN`] (the moments are of order 1).
+fn solve<const N: usize>(mut m: [[f64; N]; N], mut rhs: [[f64; 6]; N]) -> Option<[[f64; 6]; N]> {
+    for col in 0..N {
+        let pivot = (col..N).max_by(|&a, &b| m[a][col].abs().total_cmp(&m[b][col].abs()))?;
+        let size = m[pivot][col].abs();
+        if size.is_nan() || size < PIVOT_MIN {
+            return None;
+        }
+        m.swap(col, pivot);
+        rhs.swap(col, pivot);
+        for row in col + 1..N {
+            let f = m[row][col] / m[col][col];
+            for c in col..N {
+                m[row][c] -= f * m[col][c];
+            }
+            for k in 0..6 {
+                rhs[row][k] -= f * rhs[col][k];
+            }
         }
     }
-    // The centroids' spread about their mean, in the plane: its two eigenvalues.
-    let w = m[0][0];
-    let (mx, my) = (m[0][1] / w, m[0][2] / w);
-    let (sxx, syy, sxy) = (
-        m[1][1] / w - mx * mx,
-        m[2][2] / w - my * my,
-        m[1][2] / w - mx * my,
-    );
-    let half_trace = 0.5 * (sxx + syy);
-    let root = (0.25 * (sxx - syy).powi(2) + sxy * sxy).sqrt();
-    let (small, large) = (half_trace - root, half_trace + root);
-    if !(large > 0.0 && small > FLAT_SPREAD * large) {
-        return None;
+    let mut x = [[0.0; 6]; N];
+    for row in (0..N).rev() {
+        for k in 0..6 {
+            let tail: f64 = (row + 1..N).map(|c| m[row][c] * x[c][k]).sum();
+            x[row][k] = (rhs[row][k] - tail) / m[row][row];
+        }
     }
-    let inverse = glam::DMat3::from_cols_array_2d(&m).inverse();
-    let fitted: [f64; 6] = std::array::from_fn(|k| {
-        // The plane's value at p is its constant term (the moments are about p), kept
-        // within the linear extrapolation of the values used, and never negative.
-        let a = (inverse * DVec3::new(rhs[0][k], rhs[1][k], rhs[2][k])).x;
-        a.clamp((2.0 * lo[k] - hi[k]).max(0.0), 2.0 * hi[k] - lo[k])
-    });
-    Some((
-        [fitted[0], fitted[1], fitted[2]],
-        [fitted[3], fitted[4], fitted[5]],
-    ))
+    Some(x)
 }
 
 #[cfg(test)]
@@ -372,20 +512,26 @@ mod tests {
         meshed([[a, b, c], [a, c, d]], params)
     }
 
-    /// Light that varies linearly across the square: the baked colour at every point of its
-    /// edge is the light there (the fit is exact for it), where the mean of the elements
-    /// beside the edge would have baked the light half an element inward.
-    #[test]
-    fn the_edge_bakes_the_light_at_the_edge() {
+    /// The square of [`square`] meshed into elements of 0.125, each element's radiosity
+    /// `light` at its centroid, baked.
+    fn baked_square(light: impl Fn(DVec3) -> f64) -> BakedPrimitive {
         let (_, mesh) = square(0.125);
-        let light = |p: DVec3| 1.0 + 2.0 * p.x + 0.5 * p.y;
         let radiosity: Vec<[f64; 3]> = mesh
             .elements
             .iter()
             .map(|e| [light(e.centroid); 3])
             .collect();
         let surface = vec![0; mesh.elements.len()];
-        let p = &bake_vertices(1, &surface, &mesh, &values(&radiosity), &|_, _| None)[0];
+        bake_vertices(1, &surface, &mesh, &values(&radiosity), &|_, _| None).remove(0)
+    }
+
+    /// Light that varies linearly across the square: the baked colour at every point of its
+    /// edge is the light there (the fit is exact for it), where the mean of the elements
+    /// beside the edge would have baked the light half an element inward.
+    #[test]
+    fn the_edge_bakes_the_light_at_the_edge() {
+        let light = |p: DVec3| 1.0 + 2.0 * p.x + 0.5 * p.y;
+        let p = &baked_square(light);
         let on_edge = |q: &DVec3| q.x.min(q.y).min(1.0 - q.x).min(1.0 - q.y) < 1e-12;
         let edge: Vec<usize> = (0..p.positions.len())
             .filter(|&v| on_edge(&p.positions[v]))
@@ -403,18 +549,59 @@ mod tests {
         assert!((p.radiosity[*corner][0] - 1.0).abs() < 1e-9);
     }
 
+    /// Light that varies quadratically across the square (curving both ways, monotone over
+    /// it, so no point's value lies outside its elements'): every point, inside and on the
+    /// edge, bakes the light there, where the mean of the elements around an interior point
+    /// flattens the curvature by a fraction of an element's squared size.
+    #[test]
+    fn quadratic_light_is_baked_exactly_inside_and_at_the_edge() {
+        let light = |p: DVec3| {
+            1.0 + 2.0 * p.x + 0.5 * p.y + 0.8 * p.x * p.x + 0.3 * p.x * p.y - 0.2 * p.y * p.y
+        };
+        let p = &baked_square(light);
+        let inside = p
+            .positions
+            .iter()
+            .filter(|q| q.x.min(q.y).min(1.0 - q.x).min(1.0 - q.y) > 1e-12)
+            .count();
+        assert!(inside >= 16, "{inside} interior points");
+        for (q, l) in p.positions.iter().zip(&p.radiosity) {
+            assert!(
+                (l[0] - light(*q)).abs() < 1e-9,
+                "{q}: {} against {}",
+                l[0],
+                light(*q)
+            );
+        }
+    }
+
+    /// A step of light across the middle of the square (a shadow's edge inside a surface):
+    /// no point rings past the two levels, and points away from the step bake the level of
+    /// their side exactly.
+    #[test]
+    fn a_shadow_inside_a_surface_does_not_ring() {
+        let p = &baked_square(|q| if q.x < 0.45 { 0.25 } else { 1.0 });
+        for (q, l) in p.positions.iter().zip(&p.radiosity) {
+            let inside = q.x.min(q.y).min(1.0 - q.x).min(1.0 - q.y) > 1e-12;
+            if inside {
+                assert!((0.25..=1.0).contains(&l[0]), "{q}: {}", l[0]);
+            }
+            if (q.x - 0.45).abs() > 0.3 {
+                let level = if q.x < 0.45 { 0.25 } else { 1.0 };
+                assert!(
+                    (l[0] - level).abs() < 1e-12,
+                    "{q}: {} against {level}",
+                    l[0]
+                );
+            }
+        }
+    }
+
     /// A dark band along one edge (a shadow there): the fit does not ring below black, nor
     /// past what extrapolating the elements it used could reach.
     #[test]
     fn a_shadow_at_the_edge_is_never_baked_below_black() {
-        let (_, mesh) = square(0.125);
-        let radiosity: Vec<[f64; 3]> = mesh
-            .elements
-            .iter()
-            .map(|e| [if e.centroid.x < 0.1 { 0.0 } else { 1.0 }; 3])
-            .collect();
-        let surface = vec![0; mesh.elements.len()];
-        let p = &bake_vertices(1, &surface, &mesh, &values(&radiosity), &|_, _| None)[0];
+        let p = &baked_square(|q| if q.x < 0.1 { 0.0 } else { 1.0 });
         assert!(p.radiosity.iter().all(|l| (0.0..=2.0).contains(&l[0])));
         // Where the light is uniform the edge bakes it as it is.
         for (q, l) in p.positions.iter().zip(&p.radiosity) {
