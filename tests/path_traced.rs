@@ -302,3 +302,59 @@ fn halved_and_refined_elements_get_a_hemicube_fine_enough_for_them() {
     assert_eq!(validate(&refined).max_resolution(), 512);
     gains("two refinement passes", &refined);
 }
+
+#[test]
+fn two_refinement_passes_bake_the_cornell_box_as_near_as_halved_elements_with_half_of_them() {
+    // As baked: each probe read from the vertex colours of the baked triangle holding it, as
+    // a renderer shows the file; `medium`'s patches kept throughout. These are the probes of
+    // `examples/adaptive.rs` (48 a surface of 16,384 paths, seeded): uniform h 1.92%, uniform
+    // h/2 1.39% with 22,976 elements, two passes at contrast 0.3 1.37% with 11,727 (51%), as
+    // in the README's table; per point (not interpolated) the passes are 2.88%, h/2 1.94%.
+    let spec = scenes::cornell_box();
+    let glb = spec.to_glb();
+    let probes = reference::probe(&glb, 48, 16_384, 2);
+    let scene = common::load(&glb).unwrap();
+    let medium = hemibake::params::RawParams::from_pairs([("quality", "medium")])
+        .and_then(|r| r.validate(scene.bounds().diagonal()))
+        .unwrap();
+    let half = (medium.mesh.element_size / 2.0).to_string();
+    let patch = medium.mesh.patch_size.to_string();
+    let kept = [("quality", "medium"), ("patch_size", &patch)];
+    let (_, uniform) = solve_spec(&spec, &kept);
+    let (_, halved) = solve_spec(&spec, &[kept[0], kept[1], ("element_size", &half)]);
+    let (_, refined) = solve_spec(
+        &spec,
+        &[
+            kept[0],
+            kept[1],
+            ("refine", "2"),
+            ("refine_contrast", "0.3"),
+        ],
+    );
+    let baked = |s: &hemibake::solver::Solved| reference::compare_points_baked(&probes, &scene, s);
+    let (a, b, c) = (baked(&uniform), baked(&halved), baked(&refined));
+    let elements = |s: &hemibake::solver::Solved| s.mesh.elements.len();
+    println!(
+        "as baked, RMS: uniform h {:.2}% ({}), h/2 {:.2}% ({}), two passes {:.2}% ({}); probe noise {:.2}%",
+        100.0 * a.rms,
+        elements(&uniform),
+        100.0 * b.rms,
+        elements(&halved),
+        100.0 * c.rms,
+        elements(&refined),
+        100.0 * c.noise
+    );
+    assert!(
+        elements(&refined) * 100 <= 55 * elements(&halved),
+        "{} elements refined against {} halved",
+        elements(&refined),
+        elements(&halved)
+    );
+    assert!(
+        c.rms <= 1.05 * b.rms && c.rms < 0.85 * a.rms,
+        "as baked: h {:.2}%, h/2 {:.2}%, refined {:.2}%",
+        100.0 * a.rms,
+        100.0 * b.rms,
+        100.0 * c.rms
+    );
+}
