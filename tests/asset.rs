@@ -634,3 +634,61 @@ fn an_asset_that_cannot_be_kept_is_baked_alone_and_says_why() {
     let prim = &o.json["meshes"][tile["mesh"].as_u64().unwrap() as usize]["primitives"][0];
     assert!(!prim["attributes"]["_RADIOSITY"].is_null());
 }
+
+/// The kept asset's vertices carry the light the bake fits (`bake::vertex`), the same as a
+/// file of the scene's surfaces alone: `_RADIOSITY` at each vertex of the coarse Cornell box
+/// (its faces the elements', every corner on some input triangle's edge or inside it, and
+/// the floor cut along the blocks' footprints) is the value `bake_vertices` gives a vertex at
+/// that point of that surface, to f32 rounding.
+#[test]
+fn the_kept_asset_bakes_the_fitted_light() {
+    let input = scenes::cornell_box().to_glb();
+    let (glb, scene, solved) = bake(&input, &[("quality", "medium")]);
+    let radiosity = &solved.solution.radiosity;
+    let surfaces = hemibake::bake::element_surfaces(&scene, &solved.mesh);
+    let values = hemibake::bake::ElementValues {
+        radiosity,
+        colour: radiosity,
+    };
+    let fitted = hemibake::bake::bake_vertices(
+        scene.surfaces.len(),
+        &surfaces,
+        &solved.mesh,
+        &values,
+        &|_, _| None,
+    );
+    let o = Doc::read(&glb);
+    let mut checked = 0;
+    for n in o.array("nodes") {
+        let (Some(m), Some(name)) = (n["mesh"].as_u64(), n["name"].as_str()) else {
+            continue;
+        };
+        let s = scene
+            .surfaces
+            .iter()
+            .position(|s| s.node_name == name)
+            .unwrap();
+        let p = &o.json["meshes"][m as usize]["primitives"][0];
+        let attr = |k: &str| o.elements(p["attributes"][k].as_u64().unwrap() as usize);
+        let (pos, raw) = (attr("POSITION"), attr("_RADIOSITY"));
+        let front = fitted.iter().find(|b| b.surface == s && !b.back).unwrap();
+        for (q, r) in pos.iter().zip(&raw) {
+            let q = glam::DVec3::from_slice(q);
+            let near: Vec<[f64; 3]> = front
+                .positions
+                .iter()
+                .zip(&front.radiosity)
+                .filter(|(x, _)| x.distance(q) < 1e-6)
+                .map(|(_, l)| *l)
+                .collect();
+            assert!(!near.is_empty(), "{name}: no baked vertex at {q}");
+            let same = |l: &[f64; 3]| (0..3).all(|k| (l[k] - r[k]).abs() <= 1e-6 * l[k].max(1e-3));
+            assert!(
+                near.iter().any(same),
+                "{name} at {q}: {r:?}, fitted {near:?}"
+            );
+            checked += 1;
+        }
+    }
+    assert!(checked > 1000, "{checked} vertices");
+}

@@ -307,8 +307,8 @@ fn halved_and_refined_elements_get_a_hemicube_fine_enough_for_them() {
 fn two_refinement_passes_bake_the_cornell_box_as_near_as_halved_elements_with_half_of_them() {
     // As baked: each probe read from the vertex colours of the baked triangle holding it, as
     // a renderer shows the file; `medium`'s patches kept throughout. These are the probes of
-    // `examples/adaptive.rs` (48 a surface of 16,384 paths, seeded): uniform h 1.92%, uniform
-    // h/2 1.39% with 22,976 elements, two passes at contrast 0.3 1.37% with 11,727 (51%), as
+    // `examples/adaptive.rs` (48 a surface of 16,384 paths, seeded): uniform h 1.87%, uniform
+    // h/2 1.36% with 22,976 elements, two passes at contrast 0.3 1.31% with 11,727 (51%), as
     // in the README's table; per point (not interpolated) the passes are 2.88%, h/2 1.94%.
     let spec = scenes::cornell_box();
     let glb = spec.to_glb();

@@ -14,7 +14,9 @@
 //!   white base colour and no base colour texture (its light is in `COLOR_0` whole).
 //! - Where the input is as fine as the elements (each of its triangles one element, or
 //!   clustered into one), the primitive keeps its own vertices and indices and the light is
-//!   the area-weighted mean of the elements around each vertex. Where it is coarser, the
+//!   what the bake fits at each vertex (`bake::vertex`: a quadratic through the elements
+//!   around it; where the input shares a vertex across a crease the fitted sides'
+//!   area-weighted mean). Where it is coarser, the
 //!   primitive is the elements' faces: new vertices with every attribute interpolated from
 //!   the input triangle they lie in (`NORMAL` renormalised; `JOINTS_n`/`WEIGHTS_n` blended
 //!   per joint; morph targets likewise), the input's own vertex values exactly at its corners.
@@ -30,6 +32,8 @@ use glam::{DVec2, DVec3};
 use serde_json::{json, Value};
 
 use super::lightmap::{self, Chart, Page, Rect, Tile};
+use super::vertex::Carried;
+use super::CornerValues;
 use crate::geometry::triangle_area;
 use crate::gltf_writer::GltfBuilder;
 use crate::mesh::Mesh;
@@ -222,6 +226,15 @@ pub fn write_asset(
         }
     };
     let textures = layout.as_mut().map(|l| l.textures(&mut b));
+    // The vertex colours: the light the bake fits at each face's corners.
+    let corners = layout.is_none().then(|| {
+        let element_values = super::ElementValues {
+            radiosity: values.radiosity,
+            colour: values.light,
+        };
+        let surfaces = super::element_surfaces(scene, mesh);
+        super::corner_values(scene.surfaces.len(), &surfaces, mesh, &element_values)
+    });
 
     let mut materials = HashMap::new();
     let mut claimed = std::collections::HashSet::new();
@@ -250,6 +263,7 @@ pub fn write_asset(
                 source,
                 mesh,
                 values,
+                fitted: corners.as_ref(),
                 exposure,
                 surface: s,
                 json: prim,
@@ -906,6 +920,8 @@ struct Primitive<'a> {
     source: &'a Source,
     mesh: &'a Mesh,
     values: &'a Light<'a>,
+    /// The light at the faces' corners (for vertex colours; `None` for lightmaps).
+    fitted: Option<&'a CornerValues>,
     exposure: f64,
     surface: usize,
     /// The input primitive's JSON.
@@ -917,6 +933,9 @@ struct Primitive<'a> {
 
 /// Per output vertex: area-weighted sums of radiosity and light, and the area.
 type Sums = ([f64; 3], [f64; 3], f64);
+
+/// Per output triangle: its area, the element it lies on and its output vertices.
+type Carrying = (f64, usize, [u32; 3]);
 
 impl Primitive<'_> {
     fn at(&self) -> String {
@@ -968,10 +987,19 @@ impl Primitive<'_> {
         }
     }
 
-    fn add(&self, sums: &mut Sums, area: f64, e: usize) {
+    /// Adds corner `corner` of face `face` (of element `e`), weighted by `area`: the light
+    /// fitted there, or without [`Primitive::fitted`] the element's.
+    fn add(&self, sums: &mut Sums, area: f64, (face, corner, e): (usize, usize, usize)) {
+        let (radiosity, light) = match self.fitted {
+            Some(c) => {
+                let id = c.corners[face][corner] as usize;
+                (c.radiosity[id], c.colour[id])
+            }
+            None => (self.values.radiosity[e], self.values.light[e]),
+        };
         for k in 0..3 {
-            sums.0[k] += area * self.values.radiosity[e][k];
-            sums.1[k] += area * self.values.light[e][k];
+            sums.0[k] += area * radiosity[k];
+            sums.1[k] += area * light[k];
         }
         sums.2 += area;
     }
@@ -983,24 +1011,36 @@ impl Primitive<'_> {
         &self,
         b: &mut GltfBuilder,
         prim: &mut Value,
-        sums: &[Sums],
+        (sums, triangles): (&[Sums], &[Carrying]),
         colour: Option<(&[f64], usize)>,
         input: Option<Value>,
     ) {
+        let of = |(_, _, w): &Sums, x: f64| if *w > 0.0 { x / w } else { 0.0 };
+        let mut radiosity: Vec<[f64; 3]> = sums.iter().map(|s| s.0.map(|x| of(s, x))).collect();
+        let mut light: Vec<[f64; 3]> = sums.iter().map(|s| s.1.map(|x| of(s, x))).collect();
+        // Where the vertices carry the fitted light, the surface keeps its total.
+        if self.fitted.is_some() {
+            let mut carried = Carried::default();
+            for &(area, e, t) in triangles {
+                let element = [self.values.radiosity[e], self.values.light[e]];
+                let corner = |v: u32| [radiosity[v as usize], light[v as usize]];
+                carried.add(area, element, t.map(corner));
+            }
+            carried.conserve(&mut radiosity, &mut light);
+        }
         let dims = colour.map_or(3, |(_, d)| d);
         let mut out = Vec::with_capacity(sums.len() * dims);
         let mut raw = Vec::with_capacity(sums.len() * 3);
-        for (v, (r, l, w)) in sums.iter().enumerate() {
-            let of = |x: f64| if *w > 0.0 { x / w } else { 0.0 };
+        for (v, (r, l)) in radiosity.iter().zip(&light).enumerate() {
             for k in 0..dims {
                 let c = colour.map_or(1.0, |(c, d)| c[v * d + k]);
                 out.push(if k < 3 {
-                    (of(l[k]) * self.exposure * c).clamp(0.0, 1.0) as f32
+                    (l[k] * self.exposure * c).clamp(0.0, 1.0) as f32
                 } else {
                     c as f32
                 });
             }
-            raw.extend(r.iter().map(|&x| of(x) as f32));
+            raw.extend(r.iter().map(|&x| x as f32));
         }
         let colour = b.add_floats(&out, dims, false);
         let raw = b.add_floats(&raw, 3, false);
@@ -1022,18 +1062,21 @@ impl Primitive<'_> {
     ) -> Result<Value, ImportError> {
         let n = self.vertices;
         let mut sums: Vec<Sums> = vec![([0.0; 3], [0.0; 3], 0.0); n];
+        let mut triangles: Vec<Carrying> = Vec::with_capacity(faces.len());
         for &(f, e) in faces {
             let face = &self.mesh.faces[f];
             let t = face.triangle as usize;
             let k = self.corners(t);
-            for &v in &face.vertices {
+            let mut at = [0u32; 3];
+            for (c, &v) in face.vertices.iter().enumerate() {
                 let w = barycentric(
                     &self.scene.triangles[t].vertices,
                     self.mesh.positions[v as usize],
                 );
-                let j = argmax(&w);
-                self.add(&mut sums[k[j] as usize], face.area, e);
+                at[c] = k[argmax(&w)];
+                self.add(&mut sums[at[c] as usize], face.area, (f, c, e));
             }
+            triangles.push((face.area, e, at));
         }
         let mut prim = self.json.clone();
         let attributes = self.attributes();
@@ -1047,7 +1090,7 @@ impl Primitive<'_> {
         self.add_light(
             b,
             &mut prim,
-            &sums,
+            (&sums, &triangles),
             colour.as_ref().map(|(c, d)| (c.as_slice(), *d)),
             input.map(|a| json!(a)),
         );
@@ -1092,8 +1135,18 @@ impl Primitive<'_> {
     /// the input triangle, edge or corner it lies on), with its input corners and weights.
     /// Returns the vertices and each face's three vertex ids.
     fn weld(&self, faces: &[(usize, usize)]) -> (Vec<Corners>, Vec<[u32; 3]>) {
+        self.weld_apart(faces, None)
+    }
+
+    /// [`Primitive::weld`], with the vertices on a contact line one per side of it where
+    /// `sectors` (`Mesh::contact_sectors`) are given.
+    fn weld_apart(
+        &self,
+        faces: &[(usize, usize)],
+        sectors: Option<&HashMap<(u32, u32), u32>>,
+    ) -> (Vec<Corners>, Vec<[u32; 3]>) {
         let mut verts: Vec<Corners> = Vec::new();
-        let mut keys: HashMap<(u32, [u32; 3]), u32> = HashMap::new();
+        let mut keys: HashMap<(u32, [u32; 3], Option<u32>), u32> = HashMap::new();
         let mut ids = Vec::with_capacity(faces.len());
         for &(f, _) in faces {
             let face = &self.mesh.faces[f];
@@ -1111,7 +1164,8 @@ impl Primitive<'_> {
                 }
                 support.sort_unstable();
                 let next = verts.len() as u32;
-                local[c] = *keys.entry((v, support)).or_insert_with(|| {
+                let side = sectors.and_then(|s| s.get(&(v, f as u32)).copied());
+                local[c] = *keys.entry((v, support, side)).or_insert_with(|| {
                     verts.push((k, w));
                     next
                 });
@@ -1122,7 +1176,8 @@ impl Primitive<'_> {
     }
 
     /// The elements' faces as the primitive: vertices where faces meet in one input triangle,
-    /// edge or corner, every attribute interpolated there from the input triangle.
+    /// edge or corner (and, for vertex colours, on one side of a contact line), every
+    /// attribute interpolated there from the input triangle.
     fn faces(
         &self,
         b: &mut GltfBuilder,
@@ -1130,14 +1185,17 @@ impl Primitive<'_> {
         back: bool,
     ) -> Result<Value, ImportError> {
         let s = &self.scene.surfaces[self.surface];
-        let (verts, ids) = self.weld(faces);
+        let (verts, ids) = self.weld_apart(faces, self.fitted.map(|c| &c.sectors));
         let mut sums: Vec<Sums> = vec![([0.0; 3], [0.0; 3], 0.0); verts.len()];
         let mut indices = Vec::with_capacity(3 * faces.len());
+        let mut triangles: Vec<Carrying> = Vec::with_capacity(faces.len());
         for (&(f, e), local) in faces.iter().zip(&ids) {
             let mut local = *local;
-            for &id in &local {
-                self.add(&mut sums[id as usize], self.mesh.faces[f].area, e);
+            let area = self.mesh.faces[f].area;
+            for (c, &id) in local.iter().enumerate() {
+                self.add(&mut sums[id as usize], area, (f, c, e));
             }
+            triangles.push((area, e, local));
             if s.mirrored {
                 local.swap(1, 2);
             }
@@ -1151,7 +1209,7 @@ impl Primitive<'_> {
         self.add_light(
             b,
             &mut prim,
-            &sums,
+            (&sums, &triangles),
             colour.as_ref().map(|(c, d)| (c.as_slice(), *d)),
             input,
         );

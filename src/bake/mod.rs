@@ -17,7 +17,7 @@ pub use gltf::write_glb;
 pub use json::{
     element_records, surface_means, write_json, Document, ElementRecord, Stats, SurfaceMean,
 };
-pub use vertex::{bake_vertices, BakedPrimitive, ElementValues};
+pub use vertex::{bake_vertices, corner_values, BakedPrimitive, CornerValues, ElementValues};
 
 use crate::mesh::Mesh;
 use crate::params::{Exposure, Output};

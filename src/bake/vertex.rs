@@ -4,9 +4,10 @@
 //! its own vertices along the crate's footprint, not the mean with the black under it). On
 //! the boundary those make (and the surface's own edges), where the faces around a vertex
 //! all lie on one side of it, and wherever the light is smooth inside, the vertex takes a
-//! quadratic fitted to the elements near it instead ([`fitted`]). The
-//! baked triangles are the mesh's faces: where the input was dense enough to be clustered,
-//! its own triangles and vertices.
+//! quadratic fitted to the elements near it instead ([`fitted`]), and each channel of a
+//! surface's vertices is then scaled so that its triangles carry the elements' light
+//! ([`Carried`]). The baked triangles are the mesh's faces: where the input was dense enough
+//! to be clustered, its own triangles and vertices.
 
 use std::collections::HashMap;
 
@@ -37,6 +38,8 @@ pub struct BakedPrimitive {
     pub texcoords: Vec<[f64; 2]>,
     /// Triangles, wound counter-clockwise seen from the face's front.
     pub indices: Vec<u32>,
+    /// The mesh face each triangle is.
+    pub faces: Vec<u32>,
 }
 
 /// Per element, what the baked vertices average: radiosity and the `COLOR_0` value (equal on
@@ -44,6 +47,43 @@ pub struct BakedPrimitive {
 pub struct ElementValues<'a> {
     pub radiosity: &'a [[f64; 3]],
     pub colour: &'a [[f64; 3]],
+}
+
+/// The baked light at the corners of every face of a mesh, as [`bake_vertices`] bakes it:
+/// face `f`'s corner `c` (in `Face::vertices` order) has `radiosity[corners[f][c]]` and
+/// `colour[corners[f][c]]`. What the kept asset's vertices average where the input's
+/// vertices are not the elements' (`bake::asset`).
+pub struct CornerValues {
+    pub corners: Vec<[u32; 3]>,
+    pub radiosity: Vec<[f64; 3]>,
+    pub colour: Vec<[f64; 3]>,
+    /// The sides of the mesh's contact lines (`Mesh::contact_sectors`), where the values of
+    /// one vertex differ by side: a baked vertex there is one per side.
+    pub sectors: HashMap<(u32, u32), u32>,
+}
+
+/// [`CornerValues`] of `mesh` (arguments as [`bake_vertices`]'s, without texture seams).
+pub fn corner_values(
+    surfaces: usize,
+    element_surface: &[usize],
+    mesh: &Mesh,
+    values: &ElementValues<'_>,
+) -> CornerValues {
+    let mut out = CornerValues {
+        corners: vec![[0; 3]; mesh.faces.len()],
+        radiosity: Vec::new(),
+        colour: Vec::new(),
+        sectors: mesh.contact_sectors(),
+    };
+    for p in bake_vertices(surfaces, element_surface, mesh, values, &|_, _| None) {
+        let base = out.radiosity.len() as u32;
+        for (k, &f) in p.faces.iter().enumerate() {
+            out.corners[f as usize] = std::array::from_fn(|c| base + p.indices[3 * k + c]);
+        }
+        out.radiosity.extend(p.radiosity);
+        out.colour.extend(p.colour);
+    }
+    out
 }
 
 /// The texture coordinates of a point of a face's source triangle (`None`: the surface keeps
@@ -97,8 +137,10 @@ fn bake_group(
     let mut points = 0u32;
     // Per face: its element and its corners' points.
     let mut cornered: Vec<(usize, [u32; 3])> = Vec::with_capacity(elements.len());
+    let mut faces = Vec::with_capacity(elements.len());
     for &i in elements {
         for f in mesh.elements[i].faces() {
+            faces.push(f as u32);
             let face = &mesh.faces[f];
             let mut corners = [0u32; 3];
             for (corner, &w) in corners.iter_mut().zip(&face.vertices) {
@@ -157,6 +199,17 @@ fn bake_group(
             colour[v as usize] = fit.1;
         }
     }
+    let mut carried = Carried::default();
+    for ((&f, &(e, _)), t) in faces.iter().zip(&cornered).zip(indices.chunks_exact(3)) {
+        let corner = |v: u32| [radiosity[v as usize], colour[v as usize]];
+        let element = [values.radiosity[e], values.colour[e]];
+        carried.add(
+            mesh.faces[f as usize].area,
+            element,
+            [t[0], t[1], t[2]].map(corner),
+        );
+    }
+    carried.conserve(&mut radiosity, &mut colour);
     BakedPrimitive {
         surface,
         back,
@@ -165,6 +218,47 @@ fn bake_group(
         positions,
         texcoords,
         indices,
+        faces,
+    }
+}
+
+/// What a primitive's vertex values carry over its triangles against what its elements do,
+/// per channel (radiosity, then colour): each triangle's area times the mean of its corners
+/// (what linear interpolation integrates to), against each face's area times its element's
+/// value. Add triangles with [`Carried::add`]; [`Carried::conserve`] scales the values.
+#[derive(Default)]
+pub(crate) struct Carried {
+    want: [f64; 6],
+    got: [f64; 6],
+}
+
+impl Carried {
+    /// A triangle of `area` whose corners have `corners`' values, lying on an element whose
+    /// values are `element`.
+    pub fn add(&mut self, area: f64, element: [[f64; 3]; 2], corners: [[[f64; 3]; 2]; 3]) {
+        for c in 0..6 {
+            let (side, k) = (c / 3, c % 3);
+            self.want[c] += area * element[side][k];
+            self.got[c] +=
+                area * (corners[0][side][k] + corners[1][side][k] + corners[2][side][k]) / 3.0;
+        }
+    }
+
+    /// Scales each channel of `radiosity` and `colour` so that the triangles added carry the
+    /// elements' light: the fit moves light between neighbouring triangles, and the surface
+    /// keeps its total, as the area mean did by construction. Measured on the Cornell box at
+    /// `medium` (as baked, against the path-traced probes): uniform h 1.92% → 1.87%, h/2
+    /// 1.39% → 1.36%, two refinement passes at contrast 0.3 1.37% → 1.31%. A channel that
+    /// carries nothing is left as it is.
+    pub fn conserve(&self, radiosity: &mut [[f64; 3]], colour: &mut [[f64; 3]]) {
+        for c in 0..6 {
+            if !(self.got[c] > 0.0 && self.want[c] >= 0.0) {
+                continue;
+            }
+            let k = self.want[c] / self.got[c];
+            let values = if c < 3 { &mut *radiosity } else { &mut *colour };
+            values.iter_mut().for_each(|x| x[c % 3] *= k);
+        }
     }
 }
 
@@ -515,6 +609,11 @@ mod tests {
     /// The square of [`square`] meshed into elements of 0.125, each element's radiosity
     /// `light` at its centroid, baked.
     fn baked_square(light: impl Fn(DVec3) -> f64) -> BakedPrimitive {
+        lit_square(light).2
+    }
+
+    /// [`baked_square`], with the mesh and the elements' radiosity.
+    fn lit_square(light: impl Fn(DVec3) -> f64) -> (Mesh, Vec<[f64; 3]>, BakedPrimitive) {
         let (_, mesh) = square(0.125);
         let radiosity: Vec<[f64; 3]> = mesh
             .elements
@@ -522,7 +621,8 @@ mod tests {
             .map(|e| [light(e.centroid); 3])
             .collect();
         let surface = vec![0; mesh.elements.len()];
-        bake_vertices(1, &surface, &mesh, &values(&radiosity), &|_, _| None).remove(0)
+        let p = bake_vertices(1, &surface, &mesh, &values(&radiosity), &|_, _| None).remove(0);
+        (mesh, radiosity, p)
     }
 
     /// Light that varies linearly across the square: the baked colour at every point of its
@@ -551,8 +651,9 @@ mod tests {
 
     /// Light that varies quadratically across the square (curving both ways, monotone over
     /// it, so no point's value lies outside its elements'): every point, inside and on the
-    /// edge, bakes the light there, where the mean of the elements around an interior point
-    /// flattens the curvature by a fraction of an element's squared size.
+    /// edge, bakes the light there (up to the surface's one conserving factor), where the
+    /// mean of the elements around an interior point flattens the curvature by a fraction
+    /// of an element's squared size.
     #[test]
     fn quadratic_light_is_baked_exactly_inside_and_at_the_edge() {
         let light = |p: DVec3| {
@@ -565,34 +666,76 @@ mod tests {
             .filter(|q| q.x.min(q.y).min(1.0 - q.x).min(1.0 - q.y) > 1e-12)
             .count();
         assert!(inside >= 16, "{inside} interior points");
-        for (q, l) in p.positions.iter().zip(&p.radiosity) {
+        // Exact up to the one factor that keeps the surface's total (`Carried`): the
+        // interpolated quadratic integrates to a little more than the centroids' values.
+        let k = scale_of(p, |q| Some(light(q)));
+        assert!((k - 1.0).abs() < 1e-3, "scaled by {k}");
+    }
+
+    /// The one factor by which every point of `p` bakes `expected` (where it says), to 1e-9.
+    fn scale_of(p: &BakedPrimitive, expected: impl Fn(DVec3) -> Option<f64>) -> f64 {
+        let ratios: Vec<(DVec3, f64)> = p
+            .positions
+            .iter()
+            .zip(&p.radiosity)
+            .filter_map(|(q, l)| Some((*q, l[0] / expected(*q)?)))
+            .collect();
+        let k = ratios[0].1;
+        for (q, r) in &ratios {
             assert!(
-                (l[0] - light(*q)).abs() < 1e-9,
-                "{q}: {} against {}",
-                l[0],
-                light(*q)
+                (r - k).abs() < 1e-9 * k,
+                "{q}: {r} times the light, not {k}"
             );
+        }
+        k
+    }
+
+    /// Whatever the fit does, the baked triangles carry the elements' light: each
+    /// triangle's area times the mean of its corners sums to the faces' areas times their
+    /// elements' values, per surface.
+    #[test]
+    fn the_baked_triangles_carry_the_elements_light() {
+        let lights: [&dyn Fn(DVec3) -> f64; 3] = [
+            &|q| 1.0 + q.x * q.x + 3.0 * q.y * q.y * q.y,
+            &|q| if q.x < 0.45 { 0.25 } else { 1.0 },
+            &|q| if q.x < 0.1 { 0.0 } else { 1.0 },
+        ];
+        for light in lights {
+            let (mesh, radiosity, p) = &lit_square(light);
+            let want: f64 = mesh
+                .elements
+                .iter()
+                .zip(radiosity)
+                .map(|(e, l)| e.area * l[0])
+                .sum();
+            let got: f64 = p
+                .faces
+                .iter()
+                .zip(p.indices.chunks_exact(3))
+                .map(|(&f, t)| {
+                    let mean = t.iter().map(|&v| p.radiosity[v as usize][0]).sum::<f64>() / 3.0;
+                    mesh.faces[f as usize].area * mean
+                })
+                .sum();
+            assert!((got - want).abs() < 1e-12 * want, "{got} against {want}");
         }
     }
 
     /// A step of light across the middle of the square (a shadow's edge inside a surface):
     /// no point rings past the two levels, and points away from the step bake the level of
-    /// their side exactly.
+    /// their side exactly (up to the surface's one conserving factor).
     #[test]
     fn a_shadow_inside_a_surface_does_not_ring() {
         let p = &baked_square(|q| if q.x < 0.45 { 0.25 } else { 1.0 });
+        // Away from the step each side bakes its level (times the surface's one factor).
+        let level =
+            |q: DVec3| ((q.x - 0.45).abs() > 0.3).then_some(if q.x < 0.45 { 0.25 } else { 1.0 });
+        let k = scale_of(p, level);
+        assert!((k - 1.0).abs() < 0.02, "scaled by {k}");
         for (q, l) in p.positions.iter().zip(&p.radiosity) {
             let inside = q.x.min(q.y).min(1.0 - q.x).min(1.0 - q.y) > 1e-12;
             if inside {
-                assert!((0.25..=1.0).contains(&l[0]), "{q}: {}", l[0]);
-            }
-            if (q.x - 0.45).abs() > 0.3 {
-                let level = if q.x < 0.45 { 0.25 } else { 1.0 };
-                assert!(
-                    (l[0] - level).abs() < 1e-12,
-                    "{q}: {} against {level}",
-                    l[0]
-                );
+                assert!((0.25 * k..=k).contains(&l[0]), "{q}: {}", l[0]);
             }
         }
     }
@@ -602,13 +745,10 @@ mod tests {
     #[test]
     fn a_shadow_at_the_edge_is_never_baked_below_black() {
         let p = &baked_square(|q| if q.x < 0.1 { 0.0 } else { 1.0 });
-        assert!(p.radiosity.iter().all(|l| (0.0..=2.0).contains(&l[0])));
-        // Where the light is uniform the edge bakes it as it is.
-        for (q, l) in p.positions.iter().zip(&p.radiosity) {
-            if q.x > 0.5 {
-                assert!((l[0] - 1.0).abs() < 1e-12, "{q}: {}", l[0]);
-            }
-        }
+        // Where the light is uniform the edge bakes it as it is (times the one factor).
+        let k = scale_of(p, |q| (q.x > 0.5).then_some(1.0));
+        assert!((k - 1.0).abs() < 0.05, "scaled by {k}");
+        assert!(p.radiosity.iter().all(|l| (0.0..=2.0 * k).contains(&l[0])));
     }
 
     #[test]
