@@ -480,8 +480,9 @@ fn the_light_is_the_solution_on_coarse_and_on_dense_inputs() {
             let want = common::node_mean(&scene, &solved, name).iter().sum::<f64>() / 3.0;
             let got = sum / area;
             eprintln!("{label} {name}: baked mean {got:.5}, solution {want:.5}");
-            // Area-weighted vertex means carry each element's light to its corners without
-            // loss: the triangles' means give the elements' mean back (f32 rounding aside).
+            // The fitted vertex light is scaled per surface so that it carries the elements'
+            // light without loss (`bake::vertex`'s `Carried`): the triangles' means give the
+            // elements' mean back (f32 rounding aside).
             assert!(
                 (got - want).abs() <= 1e-5 * want,
                 "{label} {name}: baked mean {got} vs solution {want}"
