@@ -271,6 +271,17 @@ type Fitted = ([f64; 3], [f64; 3]);
 /// which no gradient across it can be read. A ratio of moments, so free of the scene's unit.
 const FLAT_SPREAD: f64 = 1e-3;
 
+/// A point where more faces than this meet (the hub of a fan: a disk or a cylinder's cap
+/// cut into slivers from its centre, a sphere's pole) gives the second ring of the points
+/// around it every k-th of its faces, at most this many and spread around it, and its own
+/// fit takes its first ring alone: those faces are already more than a fit needs, and
+/// walking all of them for each of their corners cost the square of the hub's faces (a disk
+/// of 10⁴ slivers baked in 13 s, of 4 · 10⁴ in over 5 minutes; now 0.5 and 2.3 s).
+/// Bisection meshes meet at most about 8 faces at a point, and an input's own vertices
+/// rarely more than a dozen; a fan's hub and a UV sphere's pole meet as many as their
+/// segments, and a sphere of more than 64 has its poles' rings sampled.
+const HUB: usize = 64;
+
 /// A quadratic has six coefficients; it is fitted only to at least this many elements, so
 /// that it is a fit (two to spare) and not an interpolation of exactly as many values.
 const QUADRATIC_MIN: usize = 8;
@@ -338,11 +349,19 @@ fn fitted(
     let mut out = Vec::new();
     let mut used: Vec<usize> = Vec::new();
     for point in 0..points {
-        // The elements of the faces around the point and around those faces' corners.
+        // The elements of the faces around the point and around those faces' corners (but
+        // a hub's: [`HUB`]).
         used.clear();
-        for &f in &faces_at[point] {
+        let ring = &faces_at[point];
+        for &f in ring {
+            used.push(faces[f as usize].0);
+            if ring.len() > HUB {
+                continue;
+            }
             for &c in &faces[f as usize].1 {
-                used.extend(faces_at[c as usize].iter().map(|&g| faces[g as usize].0));
+                let around = &faces_at[c as usize];
+                let every = around.len().div_ceil(HUB);
+                used.extend(around.iter().step_by(every).map(|&g| faces[g as usize].0));
             }
         }
         used.sort_unstable();
@@ -547,13 +566,13 @@ mod tests {
         let (s, c) = fold.sin_cos();
         let a = [DVec3::ZERO, DVec3::X, DVec3::new(0.5, -1.0, 0.0)];
         let b = [DVec3::X, DVec3::ZERO, DVec3::new(0.5, c, s)];
-        meshed([a, b], MeshParams::resolve(Some(0.0), None, 1.0).unwrap())
+        meshed(&[a, b], MeshParams::resolve(Some(0.0), None, 1.0).unwrap())
     }
 
-    /// Two triangles of one surface (the default material), meshed with `params`.
-    fn meshed(triangles: [[DVec3; 3]; 2], params: MeshParams) -> (Scene, Mesh) {
+    /// Triangles of one surface (the default material), meshed with `params`.
+    fn meshed(triangles: &[[DVec3; 3]], params: MeshParams) -> (Scene, Mesh) {
         let scene = Scene {
-            triangles: (0..2)
+            triangles: (0..triangles.len())
                 .map(|i| Triangle {
                     vertices: triangles[i],
                     surface: 0,
@@ -603,7 +622,7 @@ mod tests {
     fn square(size: f64) -> (Scene, Mesh) {
         let (a, b, c, d) = (DVec3::ZERO, DVec3::X, DVec3::new(1.0, 1.0, 0.0), DVec3::Y);
         let params = MeshParams::resolve(Some(size), Some(size), 1.0).unwrap();
-        meshed([[a, b, c], [a, c, d]], params)
+        meshed(&[[a, b, c], [a, c, d]], params)
     }
 
     /// The square of [`square`] meshed into elements of 0.125, each element's radiosity
@@ -749,6 +768,36 @@ mod tests {
         let k = scale_of(p, |q| (q.x > 0.5).then_some(1.0));
         assert!((k - 1.0).abs() < 0.05, "scaled by {k}");
         assert!(p.radiosity.iter().all(|l| (0.0..=2.0 * k).contains(&l[0])));
+    }
+
+    /// A disk cut into a fan of 256 slivers from its centre, each its own element, lit
+    /// linearly: the hub (more faces than [`HUB`]) is fitted from its first ring alone and
+    /// its neighbours from a sample of its faces, and every point still bakes the light
+    /// there.
+    #[test]
+    fn the_hub_of_a_fan_bakes_the_light_there() {
+        let n = 256;
+        let rim = |k: usize| {
+            let a = std::f64::consts::TAU * (k % n) as f64 / n as f64;
+            DVec3::new(a.cos(), a.sin(), 0.0)
+        };
+        let fan: Vec<[DVec3; 3]> = (0..n).map(|k| [DVec3::ZERO, rim(k), rim(k + 1)]).collect();
+        let (_, mesh) = meshed(&fan, MeshParams::resolve(Some(0.0), None, 1.0).unwrap());
+        assert_eq!(mesh.elements.len(), n);
+        // Positive over the disk (at least 3 − √5).
+        let light = |q: DVec3| 3.0 + q.x + 2.0 * q.y;
+        let radiosity: Vec<[f64; 3]> = mesh
+            .elements
+            .iter()
+            .map(|e| [light(e.centroid); 3])
+            .collect();
+        let surface = vec![0; n];
+        let p = &bake_vertices(1, &surface, &mesh, &values(&radiosity), &|_, _| None)[0];
+        assert_eq!(p.positions.len(), n + 1);
+        for (q, l) in p.positions.iter().zip(&p.radiosity) {
+            let want = light(*q);
+            assert!((l[0] - want).abs() < 1e-9, "{q}: {} against {want}", l[0]);
+        }
     }
 
     #[test]
