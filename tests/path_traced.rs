@@ -244,6 +244,17 @@ fn one_refinement_pass_brings_the_cornell_box_nearer_the_reference_with_half_the
     );
 }
 
+/// `medium`'s element size halved and its patch size on `scene`, as parameter values.
+fn medium_sizes(scene: &hemibake::scene::Scene) -> (String, String) {
+    let medium = hemibake::params::RawParams::from_pairs([("quality", "medium")])
+        .and_then(|r| r.validate(scene.bounds().diagonal()))
+        .unwrap();
+    (
+        (medium.mesh.element_size / 2.0).to_string(),
+        medium.mesh.patch_size.to_string(),
+    )
+}
+
 #[test]
 fn halved_and_refined_elements_get_a_hemicube_fine_enough_for_them() {
     // `medium` with its elements halved (and its patches kept): with the resolution the
@@ -261,9 +272,7 @@ fn halved_and_refined_elements_get_a_hemicube_fine_enough_for_them() {
             .and_then(|r| r.validate(scene.bounds().diagonal()))
             .unwrap()
     };
-    let medium = validate(&[("quality", "medium")]);
-    let half = (medium.mesh.element_size / 2.0).to_string();
-    let patch = medium.mesh.patch_size.to_string();
+    let (half, patch) = medium_sizes(&scene);
     let sizes = [
         ("quality", "medium"),
         ("element_size", &half),
@@ -314,11 +323,7 @@ fn two_refinement_passes_bake_the_cornell_box_as_near_as_halved_elements_with_ha
     let glb = spec.to_glb();
     let probes = reference::probe(&glb, 48, 16_384, 2);
     let scene = common::load(&glb).unwrap();
-    let medium = hemibake::params::RawParams::from_pairs([("quality", "medium")])
-        .and_then(|r| r.validate(scene.bounds().diagonal()))
-        .unwrap();
-    let half = (medium.mesh.element_size / 2.0).to_string();
-    let patch = medium.mesh.patch_size.to_string();
+    let (half, patch) = medium_sizes(&scene);
     let kept = [("quality", "medium"), ("patch_size", &patch)];
     let (_, uniform) = solve_spec(&spec, &kept);
     let (_, halved) = solve_spec(&spec, &[kept[0], kept[1], ("element_size", &half)]);

@@ -75,7 +75,15 @@ pub fn corner_values(
         colour: Vec::new(),
         sectors: mesh.contact_sectors(),
     };
-    for p in bake_vertices(surfaces, element_surface, mesh, values, &|_, _| None) {
+    let baked = baked_with(
+        surfaces,
+        element_surface,
+        mesh,
+        values,
+        &|_, _| None,
+        &out.sectors,
+    );
+    for p in baked {
         let base = out.radiosity.len() as u32;
         for (k, &f) in p.faces.iter().enumerate() {
             out.corners[f as usize] = std::array::from_fn(|c| base + p.indices[3 * k + c]);
@@ -100,6 +108,18 @@ pub fn bake_vertices(
     texcoord: Texcoord<'_>,
 ) -> Vec<BakedPrimitive> {
     let sectors = mesh.contact_sectors();
+    baked_with(surfaces, element_surface, mesh, values, texcoord, &sectors)
+}
+
+/// [`bake_vertices`] with the mesh's contact sectors found already.
+fn baked_with(
+    surfaces: usize,
+    element_surface: &[usize],
+    mesh: &Mesh,
+    values: &ElementValues<'_>,
+    texcoord: Texcoord<'_>,
+    sectors: &HashMap<(u32, u32), u32>,
+) -> Vec<BakedPrimitive> {
     // Elements of each (surface, side), in element order.
     let mut groups: Vec<Vec<usize>> = vec![Vec::new(); 2 * surfaces];
     for (i, e) in mesh.elements.iter().enumerate() {
@@ -110,7 +130,7 @@ pub fn bake_vertices(
         .into_iter()
         .enumerate()
         .filter(|(_, g)| !g.is_empty())
-        .map(|(k, g)| bake_group(k / 2, k % 2 == 1, &g, mesh, &sectors, values, texcoord))
+        .map(|(k, g)| bake_group(k / 2, k % 2 == 1, &g, mesh, sectors, values, texcoord))
         .collect()
 }
 
@@ -276,7 +296,7 @@ const FLAT_SPREAD: f64 = 1e-3;
 /// around it every k-th of its faces, at most this many and spread around it, and its own
 /// fit takes its first ring alone: those faces are already more than a fit needs, and
 /// walking all of them for each of their corners cost the square of the hub's faces (a disk
-/// of 10⁴ slivers baked in 13 s, of 4 · 10⁴ in over 5 minutes; now 0.5 and 2.3 s).
+/// of 10⁴ slivers baked in 13 s, of 4 · 10⁴ in over 5 minutes; now 0.5 and 2.2 s).
 /// Bisection meshes meet at most about 8 faces at a point, and an input's own vertices
 /// rarely more than a dozen; a fan's hub and a UV sphere's pole meet as many as their
 /// segments, and a sphere of more than 64 has its poles' rings sampled.
@@ -353,9 +373,10 @@ fn fitted(
         // a hub's: [`HUB`]).
         used.clear();
         let ring = &faces_at[point];
+        let hub = ring.len() > HUB;
         for &f in ring {
             used.push(faces[f as usize].0);
-            if ring.len() > HUB {
+            if hub {
                 continue;
             }
             for &c in &faces[f as usize].1 {
@@ -411,7 +432,8 @@ struct Moments {
     rhs: [[f64; 6]; 6],
     lo: [f64; 6],
     hi: [f64; 6],
-    count: usize,
+    /// The elements' area.
+    area: f64,
 }
 
 impl Moments {
@@ -447,7 +469,7 @@ impl Moments {
             rhs: [[0.0; 6]; 6],
             lo: [f64::INFINITY; 6],
             hi: [f64::NEG_INFINITY; 6],
-            count: used.len(),
+            area,
         };
         for &i in used {
             let e = &mesh.elements[i];
@@ -484,11 +506,10 @@ impl Moments {
         mesh: &Mesh,
         sample: &impl Fn(usize) -> [f64; 6],
     ) -> Option<[f64; 6]> {
-        if self.count < QUADRATIC_MIN {
+        if used.len() < QUADRATIC_MIN {
             return None;
         }
         let coefficients = solve(self.m, self.rhs)?;
-        let area: f64 = used.iter().map(|&i| mesh.elements[i].area).sum();
         let mut residual = [0.0f64; 6];
         for &i in used {
             let e = &mesh.elements[i];
@@ -496,7 +517,7 @@ impl Moments {
             let x = sample(i);
             for k in 0..6 {
                 let f: f64 = (0..6).map(|r| basis[r] * coefficients[r][k]).sum();
-                residual[k] += e.area / area * (x[k] - f).powi(2);
+                residual[k] += e.area / self.area * (x[k] - f).powi(2);
             }
         }
         (0..6)

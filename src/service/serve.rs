@@ -74,9 +74,9 @@ pub struct Config {
 /// What the result cache's keys say made a result: the crate's version and the solver's
 /// revision, which a change that alters any result bumps (2: contact meshing; 3: the bit
 /// buffer's runs at N = 2048 read from the rows' polynomials, within 8e-13 / N of the
-/// tables, 2026-12-24; 6: the resolution follows an explicit finer element size; 8: baked vertex colours from a
-/// quadratic fit at every point, each surface's light conserved, and in the kept asset too,
-/// 2026-12-25).
+/// tables, 2026-12-24; 6: the resolution follows an explicit finer element size; 8: baked
+/// vertex colours from a quadratic fit at every point, each surface's light conserved, and
+/// in the kept asset too, 2026-12-25).
 pub const SOLVER_VERSION: &str = concat!(env!("CARGO_PKG_VERSION"), "+solver.8");
 
 /// How long an upload waits for an admission slot before it is refused: long enough to ride
