@@ -729,15 +729,23 @@ impl Farm {
             )
             .map_err(|e| self.error(e))?;
         dropped.extend(forgotten.iter().map(|r| r.get::<_, String>(0)));
-        if !dropped.is_empty() {
-            let mut local = self.local();
-            let before = local.kept.len();
-            local.kept.retain(|(id, _)| !dropped.contains(id));
-            if local.kept.len() != before {
-                local.kept_bytes = local.kept.iter().map(|(_, k)| kept_bytes(k)).sum();
-            }
-        }
+        self.forget(&dropped);
         Ok(())
+    }
+
+    /// Drops the transports kept here for `ids` (deleted, expired or forgotten jobs).
+    fn forget<S: AsRef<str>>(&self, ids: &[S]) {
+        if ids.is_empty() {
+            return;
+        }
+        let mut local = self.local();
+        let before = local.kept.len();
+        local
+            .kept
+            .retain(|(k, _)| !ids.iter().any(|id| id.as_ref() == k));
+        if local.kept.len() != before {
+            local.kept_bytes = local.kept.iter().map(|(_, k)| kept_bytes(k)).sum();
+        }
     }
 
     /// Keeps a transport solved here for relights, within the result budget.
@@ -1015,11 +1023,18 @@ impl Jobs for Farm {
             Outcome::Succeeded { result, .. } => result.kept.take(),
             _ => None,
         };
-        match self.conclude(id, mine, &mut outcome, peak) {
+        // The transport is kept before the end is recorded: once any process of the farm
+        // reports the job succeeded, a relight posted here finds it.
+        let keeping = kept.is_some();
+        if let Some(k) = kept {
+            self.keep(id, k);
+        }
+        let recorded = self.conclude(id, mine, &mut outcome, peak);
+        if keeping && !matches!(recorded, Ok(true)) {
+            self.forget(&[id]);
+        }
+        match recorded {
             Ok(true) => {
-                if let Some(k) = kept {
-                    self.keep(id, k);
-                }
                 if let Err(e) = self.retain(id) {
                     tracing::error!(error = %e, "keeping the store within its limits failed");
                 }
@@ -1047,9 +1062,7 @@ impl Jobs for Farm {
             tx.execute("DELETE FROM hemibake_jobs WHERE id = $1", &[&id])
                 .map_err(|e| self.error(e))?;
             tx.commit().map_err(|e| self.error(e))?;
-            let mut local = self.local();
-            local.kept.retain(|(k, _)| k != id);
-            local.kept_bytes = local.kept.iter().map(|(_, k)| kept_bytes(k)).sum();
+            self.forget(&[id]);
             return Ok(());
         }
         rec.cancel("cancelled by DELETE");
