@@ -4,7 +4,8 @@
 //! `cargo run --release --example adaptive -- [cornell|crate|hall[:D]] [k=v ...]` bakes the
 //! scene at one preset (`quality=high` unless given) with its patches and hemicube fixed and
 //! the elements uniform at the preset's size h, h/2 and h/4, then from h with `refine` = 1, 2
-//! and 3. For each it prints the elements, the shots, the bake's wall time, and three errors:
+//! and 3 (`uniform=1,2`, `refines=1` and `contrasts=0.3,0.5` choose other runs). For each
+//! it prints the elements, the shots, the bake's wall time, and three errors:
 //! **per point**, the radiosity of the element holding each of 48 probe points per surface
 //! against the radiance traced at that point (RMS over points × channels, the probes' own
 //! noise taken out); **as baked**, the same with each probe's radiosity interpolated from the
@@ -35,6 +36,23 @@ fn main() {
         .iter()
         .filter_map(|a| a.split_once('=').map(|(k, v)| (k.into(), v.into())))
         .collect();
+    // Which runs: `uniform=1,2,4` (element sizes h / d) and `refines=1,2,3` (passes from h),
+    // these by default, either empty (`uniform=`) to skip its runs; `contrasts=0.3,0.5` runs
+    // each refinement at each `refine_contrast`.
+    let mut list = |key: &str, default: &str| -> Vec<String> {
+        let v = match extra.iter().position(|(k, _)| k == key) {
+            Some(at) => extra.remove(at).1,
+            None => default.to_string(),
+        };
+        v.split(',')
+            .filter(|s| !s.is_empty())
+            .map(String::from)
+            .collect()
+    };
+    let int = |s: &String| -> u32 { s.parse().expect("a comma-separated list of integers") };
+    let uniform: Vec<u32> = list("uniform", "1,2,4").iter().map(int).collect();
+    let refines: Vec<u32> = list("refines", "1,2,3").iter().map(int).collect();
+    let contrasts = list("contrasts", "");
     if !extra.iter().any(|(k, _)| k == "quality") {
         extra.push(("quality".into(), "high".into()));
     }
@@ -68,28 +86,35 @@ fn main() {
     // The preset's sizes, made explicit so that only the elements change.
     let base = validate(&extra);
     let (h, patch) = (base.mesh.element_size, base.mesh.patch_size);
-    let with = |element: f64, refine: u32| {
+    let with = |element: f64, refine: u32, contrast: Option<&String>| {
         let mut pairs = extra.clone();
         pairs.retain(|(k, _)| k != "element_size" && k != "patch_size" && k != "refine");
         pairs.push(("element_size".into(), element.to_string()));
         pairs.push(("patch_size".into(), patch.to_string()));
         pairs.push(("refine".into(), refine.to_string()));
-        (
-            format!("h/{:<2} refine {refine}", (h / element).round()),
-            pairs,
-        )
+        let mut label = format!("h/{:<2} refine {refine}", (h / element).round());
+        if let Some(c) = contrast {
+            pairs.retain(|(k, _)| k != "refine_contrast");
+            pairs.push(("refine_contrast".into(), c.clone()));
+            label = format!("{label} at {c}");
+        }
+        (label, pairs)
     };
-    let runs = [
-        with(h, 0),
-        with(h / 2.0, 0),
-        with(h / 4.0, 0),
-        with(h, 1),
-        with(h, 2),
-        with(h, 3),
-    ];
+    let mut runs: Vec<_> = uniform
+        .iter()
+        .map(|&d| with(h / f64::from(d), 0, None))
+        .collect();
+    for &r in &refines {
+        if contrasts.is_empty() {
+            runs.push(with(h, r, None));
+        }
+        for c in &contrasts {
+            runs.push(with(h, r, Some(c)));
+        }
+    }
     println!("h = {h:.4}, patch_size = {patch:.4}, {extra:?}");
     println!(
-        "{:<16} {:>9} {:>8} {:>8} {:>14} {:>14} {:>22}",
+        "{:<22} {:>9} {:>8} {:>8} {:>14} {:>14} {:>22}",
         "elements",
         "count",
         "shots",
@@ -111,7 +136,7 @@ fn main() {
         assert_eq!(baked.missed, 0, "every probe lies on a baked triangle");
         noise = 100.0 * points.noise;
         println!(
-            "{label:<16} {:>9} {:>8} {:>8.2} {:>13.2}% {:>13.2}% {:>13.2}% / {:.2}%",
+            "{label:<22} {:>9} {:>8} {:>8.2} {:>13.2}% {:>13.2}% {:>13.2}% / {:.2}%",
             solved.mesh.elements.len(),
             solved.solution.shots,
             wall,

@@ -138,6 +138,46 @@ fn the_sky_lit_hall_books_little_excess_energy() {
 }
 
 #[test]
+fn mediums_refinement_pass_brings_the_sky_lit_hall_nearer_the_reference() {
+    // `quality=medium` refines once at contrast 0.35 (`Preset::refine`). Against the path
+    // tracer at 50,000 paths per surface (`examples/against_reference.rs`, seed 1): per surface
+    // 5.07% RMS / 34.0% max unrefined, 3.75% / 20.9% refined (the crates' shadows and the
+    // gaps between them, where uniform elements of half the size gain nothing); per node
+    // 2.44% → 2.12%.
+    let mut spec = scenes::hall(1);
+    spec.lights.clear();
+    let r = reference::trace(&spec.to_glb(), 50_000, 1);
+    let (scene, refined) = solve_spec(&spec, &[("quality", "medium")]);
+    let (_, flat) = solve_spec(&spec, &[("quality", "medium"), ("refine", "0")]);
+    assert!(refined.mesh.elements.len() > flat.mesh.elements.len());
+    let (a, b) = (r.compare(&scene, &flat), r.compare(&scene, &refined));
+    println!(
+        "per surface RMS / max, per node RMS: {:.2}% / {:.2}%, {:.2}% unrefined; \
+         {:.2}% / {:.2}%, {:.2}% refined",
+        100.0 * a.surface_rms,
+        100.0 * a.surface_max,
+        100.0 * a.node_rms,
+        100.0 * b.surface_rms,
+        100.0 * b.surface_max,
+        100.0 * b.node_rms
+    );
+    assert!(
+        b.surface_rms < 0.85 * a.surface_rms && b.surface_max < 0.8 * a.surface_max,
+        "per surface RMS {:.2}% → {:.2}%, max {:.2}% → {:.2}%",
+        100.0 * a.surface_rms,
+        100.0 * b.surface_rms,
+        100.0 * a.surface_max,
+        100.0 * b.surface_max
+    );
+    // What the accuracy issue asks of `medium` on the level, per node.
+    assert!(
+        b.node_rms <= 0.03,
+        "per node RMS {:.2}%",
+        100.0 * b.node_rms
+    );
+}
+
+#[test]
 fn resampled_rows_book_less_energy_out_of_balance_on_the_hall() {
     // The hall is closed: each shot's transfers should deliver what it shot. Rows drawn from
     // one point deliver more or less where that point misjudges the patch's near field (a
@@ -199,10 +239,12 @@ fn one_refinement_pass_brings_the_cornell_box_nearer_the_reference_with_half_the
     // At the first pass's resolution throughout, as when this was measured: the marks are
     // what is tested here (with the resolution following the refined elements, the default,
     // 1.07% / 2.46% → 0.94% / 2.52%: per point, what the resolution is for, the next test).
+    // `medium`'s own pass is at 0.35; this is the default contrast's, as measured.
     let flat_params = [
         ("quality", "medium"),
         ("contacts", "false"),
         ("resolution", "128"),
+        ("refine", "0"),
     ];
     let (scene, flat) = solve_spec(&spec, &flat_params);
     let (_, refined) = solve_spec(
@@ -212,6 +254,7 @@ fn one_refinement_pass_brings_the_cornell_box_nearer_the_reference_with_half_the
             flat_params[1],
             flat_params[2],
             ("refine", "1"),
+            ("refine_contrast", "0.2"),
         ],
     );
     let (a, b) = (r.compare(&scene, &flat), r.compare(&scene, &refined));
@@ -277,6 +320,7 @@ fn halved_and_refined_elements_get_a_hemicube_fine_enough_for_them() {
         ("quality", "medium"),
         ("element_size", &half),
         ("patch_size", &patch),
+        ("refine", "0"),
     ];
     // The bake with `pairs` at a fixed N = 128 against the same with the resolution left to
     // follow: the per-point RMS must drop by a fifth or more.
@@ -307,7 +351,11 @@ fn halved_and_refined_elements_get_a_hemicube_fine_enough_for_them() {
     // Refinement passes halve the elements they mark, and the resolution follows each pass
     // (two passes: 128, 256, 512). Measured with the example's probes: 4.09% per point at a
     // fixed 128, 2.28% following (one pass: 3.17%, 2.37%; unrefined 3.73%).
-    let refined = [("quality", "medium"), ("refine", "2")];
+    let refined = [
+        ("quality", "medium"),
+        ("refine", "2"),
+        ("refine_contrast", "0.2"),
+    ];
     assert_eq!(validate(&refined).max_resolution(), 512);
     gains("two refinement passes", &refined);
 }
@@ -325,8 +373,17 @@ fn two_refinement_passes_bake_the_cornell_box_as_near_as_halved_elements_with_ha
     let scene = common::load(&glb).unwrap();
     let (half, patch) = medium_sizes(&scene);
     let kept = [("quality", "medium"), ("patch_size", &patch)];
-    let (_, uniform) = solve_spec(&spec, &kept);
-    let (_, halved) = solve_spec(&spec, &[kept[0], kept[1], ("element_size", &half)]);
+    let unrefined = [kept[0], kept[1], ("refine", "0")];
+    let (_, uniform) = solve_spec(&spec, &unrefined);
+    let (_, halved) = solve_spec(
+        &spec,
+        &[
+            unrefined[0],
+            unrefined[1],
+            unrefined[2],
+            ("element_size", &half),
+        ],
+    );
     let (_, refined) = solve_spec(
         &spec,
         &[

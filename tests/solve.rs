@@ -533,3 +533,30 @@ fn refinement_refines_where_light_changes_and_applies_only_to_bakes() {
     assert_eq!(limited.solution.stop, Some(StopReason::MaxShots));
     assert_eq!(limited.mesh.elements.len(), flat.mesh.elements.len());
 }
+
+#[test]
+fn the_shots_reported_count_every_refinement_pass() {
+    // A job's progress must never go back (its event stream says so): each pass's shots
+    // are reported after those of the passes before it, and the last report is the total.
+    let scene = common::load(&scenes::cornell_box().to_glb()).unwrap();
+    let solve = |refine: &str| {
+        let pairs = [
+            ("element_size", "0.1"),
+            ("patch_size", "0.2"),
+            ("resolution", "64"),
+            ("refine", refine),
+        ];
+        let params = hemibake::params::RawParams::from_pairs(pairs)
+            .unwrap()
+            .validate(scene.bounds().diagonal())
+            .unwrap();
+        let control = hemibake::solver::Control::default();
+        let solved = hemibake::solver::solve(&scene, &params, &control).unwrap();
+        (solved.stats.shots, control.progress.snapshot().shots)
+    };
+    let (flat, flat_reported) = solve("0");
+    let (refined, refined_reported) = solve("2");
+    assert_eq!(flat_reported, flat);
+    assert_eq!(refined_reported, refined);
+    assert!(refined > flat, "{flat} shots unrefined, {refined} refined");
+}

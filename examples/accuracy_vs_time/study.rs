@@ -190,7 +190,8 @@ impl Study {
 }
 
 /// The settings one parameter away from a preset, for each study: resolution, element size,
-/// tolerance and contact meshing, the parameters the presets set.
+/// tolerance, contact meshing, resampled rows and adaptive elements, the parameters the
+/// presets set.
 pub mod sweep {
     use hemibake::params::Quality;
 
@@ -201,7 +202,8 @@ pub mod sweep {
     }
 
     /// What both scenes sweep: the hemicube's resolution halved or doubled around the
-    /// presets, contact meshing off, and resampled rows on at `medium` and off at `high`.
+    /// presets, contact meshing off, resampled rows on at `medium` and off at `high`, and
+    /// adaptive elements off at `medium` and on (one pass) at `high`.
     fn shared() -> Vec<Setting> {
         use Quality::*;
         vec![
@@ -210,9 +212,14 @@ pub mod sweep {
             one(Medium, "resolution", "256"),
             one(Medium, "contacts", "false"),
             one(Medium, "resample", "true"),
+            one(Medium, "refine", "0"),
             one(High, "resolution", "128"),
             one(High, "contacts", "false"),
             one(High, "resample", "false"),
+            (
+                High,
+                vec![("refine", "1".into()), ("refine_contrast", "0.35".into())],
+            ),
         ]
     }
 

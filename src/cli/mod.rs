@@ -127,11 +127,11 @@ pub struct SolveArgs {
     pub lightmap_texels: Option<String>,
     /// Adaptive elements: refinement passes (0..=4), each halving the elements whose
     /// irradiance differs from a neighbour's by more than --refine-contrast, then solving
-    /// again [default: 0; no preset refines]
+    /// again [default: 0; 1 at --quality medium]
     #[arg(long, allow_hyphen_values = true)]
     pub refine: Option<String>,
     /// The relative difference between neighbouring elements above which both are refined,
-    /// in (0, 1) [default: 0.2]
+    /// in (0, 1) [default: 0.2; 0.35 at --quality medium]
     #[arg(long, allow_hyphen_values = true)]
     pub refine_contrast: Option<String>,
     /// Contact meshing: cut surfaces along the lines where others touch or pass through them,

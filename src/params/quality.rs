@@ -51,6 +51,17 @@ pub struct Preset {
     /// twice the time (2.29% → 2.19%, 2.1 → 4.5 s).
     pub resample: bool,
     pub tolerance: f64,
+    /// `refine` and `refine_contrast` (adaptive elements): one pass at 0.35 from `medium`
+    /// only. Against the path-traced reference (README: Adaptive elements), the sky-lit hall
+    /// at `medium`, per surface RMS / max and per node: 5.07% / 34.0% / 2.44% → 3.75% /
+    /// 20.9% / 2.12% (2.2 → 6.5 s), as baked per point 14.2% → 10.5% (uniform elements of
+    /// a quarter of the size, 7.6 times as many: 10.5%); the Cornell box, as baked per point
+    /// 1.87% → 1.48%, per surface 0.71% → 0.81% RMS (within its probes' noise; 0.45 → 1.3
+    /// s). Not at `high`: the hall gains as much there (per node 1.14% → 0.80%, per surface
+    /// max 26.8% → 10.9%) for three times the time (34 → 107 s), and the Cornell box nothing
+    /// (0.52% → 0.51%) for 8.6 → 24 s, past the 10 s `high` is held to.
+    pub refine: u32,
+    pub refine_contrast: f64,
 }
 
 impl Quality {
@@ -76,6 +87,8 @@ impl Quality {
             samples,
             resample: matches!(self, Quality::High | Quality::Reference),
             tolerance,
+            refine: u32::from(self == Quality::Medium),
+            refine_contrast: 0.35,
         }
     }
 

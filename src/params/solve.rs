@@ -445,15 +445,11 @@ impl RawParams {
                 }
                 n as u32
             }
-            // No preset refines: against the path-traced reference one pass at `medium`
-            // brings the Cornell box from 1.25% to 1.11% RMS per surface (4.1% → 3.2% per
-            // point) at 3 times the time, and leaves the hall lit by its sky darker per node
-            // (2.65% → 4.5%), as halving every element does (4.8%): points that shoot from
-            // inside solids lose their light (README: Adaptive elements).
-            None => 0,
+            // `medium` refines once (`Preset::refine`); the others and the API defaults not.
+            None => preset.map_or(0, |p| p.refine),
         };
-        let refine_contrast =
-            in_unit("refine_contrast", &self.refine_contrast)?.unwrap_or(DEFAULT_REFINE_CONTRAST);
+        let refine_contrast = in_unit("refine_contrast", &self.refine_contrast)?
+            .unwrap_or(preset.map_or(DEFAULT_REFINE_CONTRAST, |p| p.refine_contrast));
         let keep_transport = boolean("keep_transport", &self.keep_transport)?.unwrap_or(false);
         let contacts = boolean("contacts", &self.contacts)?.unwrap_or(true);
         // Asking for a form-factor output asks for the form factors.
@@ -666,6 +662,23 @@ mod tests {
         );
         let d = raw(&[]).unwrap();
         assert_eq!((d.refine, d.refine_contrast), (0, DEFAULT_REFINE_CONTRAST));
+        // Only `medium` refines, once at 0.35; what is given wins over the preset.
+        for (q, want) in [("draft", 0), ("medium", 1), ("high", 0), ("reference", 0)] {
+            let p = raw(&[("quality", q)]).unwrap();
+            assert_eq!(p.refine, want, "{q}");
+        }
+        let m = raw(&[("quality", "medium")]).unwrap();
+        assert_eq!(m.refine_contrast, 0.35);
+        let m = raw(&[
+            ("quality", "medium"),
+            ("refine", "0"),
+            ("refine_contrast", "0.2"),
+        ]);
+        let m = m.unwrap();
+        assert_eq!(
+            (m.refine, m.refine_contrast, m.refine_passes()),
+            (0, 0.2, 0)
+        );
         for other in [
             ("keep_transport", "true"),
             ("form_factors", "true"),

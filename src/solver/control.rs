@@ -41,6 +41,9 @@ impl Stage {
 #[derive(Debug, Default)]
 pub struct Progress {
     shots: AtomicU64,
+    /// The shots of the solves before the running one (refinement passes, `solve_meshed`):
+    /// what `update` adds to the running solve's own, so the shots reported never go back.
+    carried: AtomicU64,
     unshot_bits: AtomicU64,
     elapsed_ms: AtomicU64,
     stage: AtomicU8,
@@ -56,11 +59,20 @@ pub struct ProgressSnapshot {
 }
 
 impl Progress {
+    /// The running solve's shots so far (its own: the passes before it are carried).
     pub fn update(&self, shots: u64, unshot_fraction: f64, elapsed_ms: u64) {
-        self.shots.store(shots, Ordering::Relaxed);
+        let carried = self.carried.load(Ordering::Relaxed);
+        self.shots
+            .store(carried.saturating_add(shots), Ordering::Relaxed);
         self.unshot_bits
             .store(unshot_fraction.to_bits(), Ordering::Relaxed);
         self.elapsed_ms.store(elapsed_ms, Ordering::Relaxed);
+    }
+
+    /// A solve of `shots` shots has ended and another follows (a refinement pass): the
+    /// next one's shots are reported after these.
+    pub fn carry(&self, shots: u64) {
+        self.carried.fetch_add(shots, Ordering::Relaxed);
     }
 
     pub fn set_stage(&self, stage: Stage) {

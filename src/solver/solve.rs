@@ -96,6 +96,7 @@ pub fn solve_meshed(
             start,
         );
         shots += next.stats.shots;
+        control.progress.carry(next.stats.shots);
         let settled = matches!(
             next.solution.stop,
             Some(StopReason::Converged | StopReason::NoLight)
@@ -140,6 +141,7 @@ pub fn solve_meshed(
             start,
         );
         shots += again.stats.shots;
+        control.progress.carry(again.stats.shots);
         if again.solution.unshot_fraction <= solved.solution.unshot_fraction {
             solved = again;
         }
