@@ -398,7 +398,7 @@ fn a_refinement_halves_what_it_marks_and_leaves_no_t_vertex() {
             }
         }
     }
-    let refined = subdivide_refined(&scene, &p, &marks).unwrap();
+    let refined = subdivide_refined(&scene, &p, &marks, p.max_elements).unwrap();
     assert!(refined.elements.len() > mesh.elements.len() + marks.len());
     assert_eq!(refined.patches.len(), mesh.patches.len(), "patches stay");
     // Area is conserved per input triangle, and the marked leaves' area is now in depth-1
@@ -454,7 +454,9 @@ fn a_refinement_halves_what_it_marks_and_leaves_no_t_vertex() {
     assert!(kept > 0 && kept < mesh.faces.len());
     // The same marks mesh the same way; marks on the refined leaves go a level deeper.
     assert_eq!(
-        subdivide_refined(&scene, &p, &marks).unwrap().faces,
+        subdivide_refined(&scene, &p, &marks, p.max_elements)
+            .unwrap()
+            .faces,
         refined.faces
     );
     let mut deeper = marks.clone();
@@ -466,7 +468,7 @@ fn a_refinement_halves_what_it_marks_and_leaves_no_t_vertex() {
     {
         deeper.mark(f.leaf);
     }
-    let twice = subdivide_refined(&scene, &p, &deeper).unwrap();
+    let twice = subdivide_refined(&scene, &p, &deeper, p.max_elements).unwrap();
     assert!(twice.faces.iter().any(|f| f.leaf.depth == 2));
     assert!(twice.elements.len() > refined.elements.len());
 }
@@ -486,7 +488,7 @@ fn a_refinement_of_clustered_triangles_regroups_them_finer() {
             marks.mark(mesh.faces[f].leaf);
         }
     }
-    let refined = subdivide_refined(&scene, &p, &marks).unwrap();
+    let refined = subdivide_refined(&scene, &p, &marks, p.max_elements).unwrap();
     assert!(refined.elements.len() > mesh.elements.len());
     assert!(
         refined.faces.len() > mesh.faces.len(),

@@ -560,3 +560,39 @@ fn the_shots_reported_count_every_refinement_pass() {
     assert_eq!(refined_reported, refined);
     assert!(refined > flat, "{flat} shots unrefined, {refined} refined");
 }
+
+#[test]
+fn a_dense_input_clustered_into_few_elements_is_refined_too() {
+    // The refined mesh's element limit is a multiple of the unrefined mesh's elements, but
+    // the scene is counted before meshing as every mesh is: at least a patch per input
+    // triangle. A dense input clustered into far fewer elements than it has triangles (a game
+    // level: 260k triangles into 8,792 elements at `medium`) was refused its refinement by
+    // that count, and solved again from scratch at the unrefined level.
+    let spec = scenes::cornell_box().gridded(|_, _| (16, 16));
+    let scene = common::load(&spec.to_glb()).unwrap();
+    let with = |refine: &'static str| {
+        let pairs = [
+            ("element_size", "0.1"),
+            ("patch_size", "0.2"),
+            ("resolution", "64"),
+            ("refine", refine),
+        ];
+        solve_spec(&spec, &pairs).1
+    };
+    let flat = with("0");
+    assert!(
+        scene.triangles.len() > 4 * flat.mesh.elements.len(),
+        "{} triangles clustered into {} elements",
+        scene.triangles.len(),
+        flat.mesh.elements.len()
+    );
+    let refined = with("1");
+    assert!(
+        refined.mesh.elements.len() > flat.mesh.elements.len(),
+        "{} elements unrefined, {} refined",
+        flat.mesh.elements.len(),
+        refined.mesh.elements.len()
+    );
+    assert!(refined.mesh.faces.iter().any(|f| f.leaf.depth == 1));
+    assert_eq!(refined.solution.stop, Some(StopReason::Converged));
+}

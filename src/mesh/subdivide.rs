@@ -35,19 +35,22 @@ const FITS: f64 = 1.0 + 1e-9;
 /// elements (`mesh::cluster`): a dense input gets about as many patches and elements as
 /// a coarse one of the same area.
 pub fn subdivide(scene: &Scene, params: &MeshParams) -> Result<Mesh, MeshError> {
-    subdivide_refined(scene, params, &Refinement::default())
+    subdivide_refined(scene, params, &Refinement::default(), params.max_elements)
 }
 
 /// [`subdivide`] with the leaves `refinement` marks split once more (adaptive elements, see
 /// `mesh::refine`), and every face then closed against the refined vertices so that the mesh
 /// has no T-vertex. The patches are those of the unrefined mesh (a refinement marks element
 /// leaves only). Meshes twice: once for the refined vertices, once closed against them (the
-/// closure adds none). A refinement that would make more than `params.max_elements`
-/// elements is refused (the unrefined mesh's sizes were counted against it already).
+/// closure adds none). The scene is counted against `params.max_elements` before meshing,
+/// as [`subdivide`] counts it (the count is a bound before clustering: at least a patch per
+/// input triangle, which a dense level's clusters are far below); a refinement that would
+/// make more than `limit` elements is refused.
 pub fn subdivide_refined(
     scene: &Scene,
     params: &MeshParams,
     refinement: &Refinement,
+    limit: usize,
 ) -> Result<Mesh, MeshError> {
     let contacts = contacts(scene, params);
     let counted = count_with(scene, params, &contacts)?;
@@ -59,10 +62,10 @@ pub fn subdivide_refined(
         value: params.element_size,
         what: "elements once refined",
         estimated: elements as f64,
-        limit: params.max_elements,
+        limit,
     };
     let open = build(scene, params, &counted, &contacts, refinement, None);
-    if open.elements.len() > params.max_elements {
+    if open.elements.len() > limit {
         return Err(too_many(open.elements.len()));
     }
     let vertices: std::collections::HashSet<[u64; 3]> =
@@ -78,7 +81,7 @@ pub fn subdivide_refined(
         Some(&is_vertex),
     );
     // The closure's pieces are elements too.
-    if closed.elements.len() > params.max_elements {
+    if closed.elements.len() > limit {
         return Err(too_many(closed.elements.len()));
     }
     Ok(closed)

@@ -70,10 +70,6 @@ pub fn solve_meshed(
         tolerance: params.tolerance.max(MARK_TOLERANCE),
         ..*params
     };
-    let within = crate::mesh::MeshParams {
-        max_elements: limit,
-        ..params.mesh
-    };
     let mut refinement = Refinement::default();
     let mut shots = 0;
     let mut mesh = mesh;
@@ -105,18 +101,32 @@ pub fn solve_meshed(
             break;
         }
         let stop = !settled || last || control.cancelled();
-        let marked = !stop
-            && super::adapt::mark(
+        let marks = if stop {
+            0
+        } else {
+            super::adapt::mark(
                 scene,
                 &next.mesh,
                 &next.solution,
                 params.refine_contrast,
                 limit,
                 &mut refinement,
-            ) > 0;
-        let refined = marked
-            .then(|| subdivide_refined(scene, &within, &refinement).ok())
-            .flatten();
+            )
+        };
+        let refined = (marks > 0)
+            .then(|| subdivide_refined(scene, &params.mesh, &refinement, limit))
+            .and_then(|m| {
+                m.map_err(|e| tracing::debug!(pass, "refined mesh not made: {e}"))
+                    .ok()
+            });
+        tracing::debug!(
+            pass,
+            elements = next.mesh.elements.len(),
+            shots = next.stats.shots,
+            marks,
+            refined = refined.as_ref().map_or(0, |m| m.elements.len()),
+            "refinement pass"
+        );
         solved = Some(next);
         standing = pass;
         match refined {
