@@ -596,3 +596,35 @@ fn a_dense_input_clustered_into_few_elements_is_refined_too() {
     assert!(refined.mesh.faces.iter().any(|f| f.leaf.depth == 1));
     assert_eq!(refined.solution.stop, Some(StopReason::Converged));
 }
+
+#[test]
+fn a_pass_that_marks_nothing_shoots_on_and_is_the_unrefined_solve() {
+    // The pass is stopped at the marking tolerance to mark; with nothing to mark (a closed
+    // cube that emits and reflects alike everywhere is lit evenly) it shoots on from there:
+    // the same shots as without refinement, and the same light to the bit, nothing shot
+    // twice.
+    let with = |spec: &hemibake::scenes::SceneSpec, extra: &[(&'static str, &'static str)]| {
+        let base = [
+            ("element_size", "0.1"),
+            ("patch_size", "0.2"),
+            ("resolution", "64"),
+        ];
+        let pairs: Vec<(&str, &str)> = base.iter().chain(extra).copied().collect();
+        solve_spec(spec, &pairs).1
+    };
+    let cube = scenes::closed_cube(0.5, 1.0);
+    let flat = with(&cube, &[("refine", "0")]);
+    let smooth = with(&cube, &[("refine", "1")]);
+    assert!(flat.stats.shots > 0);
+    assert_eq!(smooth.stats.shots, flat.stats.shots);
+    assert_eq!(smooth.solution.shots, flat.solution.shots);
+    assert_eq!(smooth.solution.radiosity, flat.solution.radiosity);
+    assert_eq!(smooth.solution.stop, Some(StopReason::Converged));
+    // With marks, the first pass ends at the marking tolerance and the refined mesh is
+    // solved to the tolerance: more shots than one solve, fewer than a whole solve of each.
+    let (cornell, refine) = (scenes::cornell_box(), [("refine", "1")]);
+    let (flat, refined) = (with(&cornell, &[("refine", "0")]), with(&cornell, &refine));
+    assert!(refined.mesh.elements.len() > flat.mesh.elements.len());
+    assert!(refined.solution.unshot_fraction <= 1e-3);
+    assert!(refined.stats.shots > flat.stats.shots);
+}

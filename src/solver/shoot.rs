@@ -43,13 +43,25 @@ fn sum3(v: [f64; 3]) -> f64 {
     v[0] + v[1] + v[2]
 }
 
-/// Runs progressive refinement to a stop (tolerance, max_shots, time limit or cancel).
+/// A point part way through a shooting solve where its caller decides whether it ends
+/// there: when the unshot fraction first falls to `at` (and the solve is not of direct
+/// light alone, which runs until nothing is unshot), `stop(mesh, solution so far)` is asked;
+/// true ends the solve there, converged at that fraction, false shoots on to the tolerance
+/// with everything shot so far (and every row kept) still in place.
+pub struct Checkpoint<'a> {
+    pub at: f64,
+    pub stop: &'a mut dyn FnMut(&crate::mesh::Mesh, &Solution) -> bool,
+}
+
+/// Runs progressive refinement to a stop (tolerance, max_shots, time limit, cancel, or the
+/// `checkpoint`'s).
 pub fn shoot(
     p: &Problem,
     params: &SolveParams,
     workspaces: &Workspaces,
     control: &Control,
     start: Instant,
+    checkpoint: Option<Checkpoint>,
 ) -> Solution {
     let mesh = p.mesh;
     let emitted = p.emitted_power();
@@ -82,6 +94,7 @@ pub fn shoot(
         control,
         start,
         RowSource::Draw { draw: &draw, keep },
+        checkpoint,
     )
 }
 
@@ -105,13 +118,14 @@ pub(super) enum RowSource<'a> {
 /// Cornell box at `high` the rows of all 1,440 patches take 194 MiB.
 pub const ROW_CACHE_BYTES: u64 = 512 << 20;
 
-/// Progressive refinement with the rows of `source`.
+/// Progressive refinement with the rows of `source` (see [`shoot`] for `checkpoint`).
 pub(super) fn shoot_with(
     p: &Problem,
     params: &SolveParams,
     control: &Control,
     start: Instant,
     source: RowSource,
+    mut checkpoint: Option<Checkpoint>,
 ) -> Solution {
     let mesh = p.mesh;
     let mut s = p.initial_solution();
@@ -149,6 +163,15 @@ pub(super) fn shoot_with(
         );
         // Direct light only: every source shoots once, so run until nothing is unshot.
         let tolerance = if p.direct_only { 0.0 } else { params.tolerance };
+        if let Some(c) = checkpoint
+            .take_if(|c| !p.direct_only && s.unshot_fraction <= c.at && !control.cancelled())
+        {
+            left.finish(&mut s);
+            if (c.stop)(mesh, &s) {
+                s.stop = Some(super::StopReason::Converged);
+                return s;
+            }
+        }
         let stop = control.stop(
             s.unshot_fraction,
             tolerance,

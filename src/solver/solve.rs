@@ -5,7 +5,7 @@ use std::time::Instant;
 use super::form_factors::Prepared;
 use super::gather::gauss_seidel;
 use super::problem::Problem;
-use super::shoot::shoot;
+use super::shoot::{shoot, Checkpoint};
 use super::transport::Transport;
 use super::{Control, Solution, Stage, StopReason};
 use crate::bake::Stats;
@@ -43,14 +43,16 @@ pub fn solve(scene: &Scene, params: &SolveParams, control: &Control) -> Result<S
 /// `start` is when the caller's clock for `stats` and `time_limit` began.
 ///
 /// With `refine` (adaptive elements, `super::adapt`), the solved mesh's most contrasted
-/// elements are halved and the scene solved again, up to `refine` times. A pass that only
-/// chooses the next marks solves to [`MARK_TOLERANCE`] (the light's contrasts are in place
-/// long before its last bounces are); the last solve is to `tolerance`, with the same stops
-/// as any (`time_limit` counting from `start`). A refined pass that stops short of converged
-/// (time limit, shot limit, cancel) is dropped for the pass before it, solved again to
-/// `tolerance` if it had only been solved for its marks; a mesh that would pass the element
-/// limit (`adapt::MAX_GROWTH` times the unrefined elements, and `max_elements`) is not
-/// made. `stats.shots` counts every pass's shots.
+/// elements are halved and the scene solved again, up to `refine` times. Each pass but the
+/// last is stopped at [`MARK_TOLERANCE`] (the light's contrasts are in place long before its
+/// last bounces are) to mark its elements: if that makes a refined mesh, the pass ends
+/// there and the next solves the refined mesh; if not (nothing to mark, or a mesh that would
+/// pass the element limit: `adapt::MAX_GROWTH` times the unrefined elements, and
+/// `max_elements`), it shoots on to `tolerance` and is the answer, nothing shot twice. The
+/// last solve is to `tolerance`, with the same stops as any (`time_limit` counting from
+/// `start`). A refined pass that stops short of converged (time limit, shot limit, cancel)
+/// is dropped for the pass before it, solved again to `tolerance`. `stats.shots` counts
+/// every pass's shots.
 pub fn solve_meshed(
     scene: &Scene,
     mesh: Mesh,
@@ -61,15 +63,11 @@ pub fn solve_meshed(
 ) -> Solved {
     let passes = params.refine_passes();
     if passes == 0 {
-        return solve_once(scene, mesh, plan, params, control, start);
+        return solve_once(scene, mesh, plan, params, control, start, None);
     }
     let limit = (mesh.elements.len() as u64)
         .saturating_mul(super::adapt::MAX_GROWTH)
         .min(params.mesh.max_elements as u64) as usize;
-    let marking = SolveParams {
-        tolerance: params.tolerance.max(MARK_TOLERANCE),
-        ..*params
-    };
     let mut refinement = Refinement::default();
     let mut shots = 0;
     let mut mesh = mesh;
@@ -77,19 +75,43 @@ pub fn solve_meshed(
     // The pass whose mesh `solved` holds, and the parameters a pass solves with: its finer
     // elements get a finer hemicube where the resolution follows them.
     let mut standing = 0;
-    let at_pass = |pass: u32, base: &SolveParams| SolveParams {
+    let at_pass = |pass: u32| SolveParams {
         resolution: params.pass_resolution(pass),
-        ..*base
+        ..*params
     };
     for pass in 0..=passes {
-        let last = pass == passes;
+        let mut refined = None;
+        let mut decide = |m: &Mesh, s: &Solution| {
+            let marks =
+                super::adapt::mark(scene, m, s, params.refine_contrast, limit, &mut refinement);
+            refined = (marks > 0)
+                .then(|| subdivide_refined(scene, &params.mesh, &refinement, limit))
+                .and_then(|m| {
+                    m.map_err(|e| tracing::debug!(pass, "refined mesh not made: {e}"))
+                        .ok()
+                });
+            tracing::debug!(
+                pass,
+                elements = m.elements.len(),
+                shots = s.shots,
+                marks,
+                refined = refined.as_ref().map_or(0, |m| m.elements.len()),
+                "refinement pass marked"
+            );
+            refined.is_some()
+        };
+        let checkpoint = (pass < passes).then(|| Checkpoint {
+            at: MARK_TOLERANCE.max(params.tolerance),
+            stop: &mut decide,
+        });
         let next = solve_once(
             scene,
             mesh,
             plan.clone(),
-            &at_pass(pass, if last { params } else { &marking }),
+            &at_pass(pass),
             control,
             start,
+            checkpoint,
         );
         shots += next.stats.shots;
         control.progress.carry(next.stats.shots);
@@ -100,55 +122,28 @@ pub fn solve_meshed(
         if !settled && solved.is_some() {
             break;
         }
-        let stop = !settled || last || control.cancelled();
-        let marks = if stop {
-            0
-        } else {
-            super::adapt::mark(
-                scene,
-                &next.mesh,
-                &next.solution,
-                params.refine_contrast,
-                limit,
-                &mut refinement,
-            )
-        };
-        let refined = (marks > 0)
-            .then(|| subdivide_refined(scene, &params.mesh, &refinement, limit))
-            .and_then(|m| {
-                m.map_err(|e| tracing::debug!(pass, "refined mesh not made: {e}"))
-                    .ok()
-            });
-        tracing::debug!(
-            pass,
-            elements = next.mesh.elements.len(),
-            shots = next.stats.shots,
-            marks,
-            refined = refined.as_ref().map_or(0, |m| m.elements.len()),
-            "refinement pass"
-        );
         solved = Some(next);
         standing = pass;
         match refined {
-            Some(m) => mesh = m,
-            None => break,
+            Some(m) if settled && !control.cancelled() => mesh = m,
+            _ => break,
         }
     }
     let mut solved = solved.expect("the first pass always runs");
-    // The pass that stands was solved for its marks only: solve it to the tolerance (and
-    // keep the nearer of the two, should a stop cut the second short).
+    // The pass that stands was stopped for its marks: solve it to the tolerance (and keep
+    // the nearer of the two, should a stop cut the second short).
     if solved.solution.stop == Some(StopReason::Converged)
         && solved.solution.unshot_fraction > params.tolerance
         && !control.cancelled()
     {
-        let final_params = at_pass(standing, params);
         let again = solve_once(
             scene,
             solved.mesh.clone(),
             plan,
-            &final_params,
+            &at_pass(standing),
             control,
             start,
+            None,
         );
         shots += again.stats.shots;
         control.progress.carry(again.stats.shots);
@@ -170,7 +165,8 @@ pub fn solve_meshed(
 /// that are marked, are in place.
 const MARK_TOLERANCE: f64 = 1e-2;
 
-/// One solve of `mesh`: [`solve_meshed`] without refinement.
+/// One solve of `mesh`: [`solve_meshed`] without refinement (a shooting solve asks
+/// `checkpoint` whether to end early).
 fn solve_once(
     scene: &Scene,
     mesh: Mesh,
@@ -178,6 +174,7 @@ fn solve_once(
     params: &SolveParams,
     control: &Control,
     start: Instant,
+    checkpoint: Option<Checkpoint>,
 ) -> Solved {
     // Closed-form shots: nothing can hide anything, and the analytic transfer needs only the
     // hemicube's visibility, which is then always full.
@@ -226,7 +223,7 @@ fn solve_once(
         (solution, Some(matrix), ff_ms)
     } else {
         (
-            shoot(&problem, params, workspaces, control, start),
+            shoot(&problem, params, workspaces, control, start, checkpoint),
             None,
             0.0,
         )

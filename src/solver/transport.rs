@@ -394,5 +394,12 @@ pub(super) fn solve(
     control: &Control,
     start: Instant,
 ) -> Solution {
-    super::shoot::shoot_with(p, params, control, start, RowSource::Transport(transport))
+    super::shoot::shoot_with(
+        p,
+        params,
+        control,
+        start,
+        RowSource::Transport(transport),
+        None,
+    )
 }
