@@ -82,9 +82,11 @@ pub fn solve_meshed(
     for pass in 0..=passes {
         let mut refined = None;
         let mut decide = |m: &Mesh, s: &Solution| {
+            let began = Instant::now();
             let marks =
                 super::adapt::mark(scene, m, s, params.refine_contrast, limit, &mut refinement);
-            refined = (marks > 0)
+            // A cancel while marking does not wait for the refined mesh (~1 s at 260k).
+            refined = (marks > 0 && !control.cancelled())
                 .then(|| subdivide_refined(scene, &params.mesh, &refinement, limit))
                 .and_then(|m| {
                     m.map_err(|e| tracing::debug!(pass, "refined mesh not made: {e}"))
@@ -96,6 +98,7 @@ pub fn solve_meshed(
                 shots = s.shots,
                 marks,
                 refined = refined.as_ref().map_or(0, |m| m.elements.len()),
+                ms = began.elapsed().as_millis() as u64,
                 "refinement pass marked"
             );
             refined.is_some()
