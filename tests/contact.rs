@@ -5,7 +5,7 @@
 mod common;
 mod reference;
 
-use common::solve_spec;
+use common::{solve_spec, with_pairs};
 use glam::DVec3;
 use hemibake::bake::{bake_vertices, ElementValues};
 use hemibake::mesh::{subdivide, Mesh};
@@ -196,7 +196,7 @@ fn contact_meshing_brings_the_cornell_box_nearer_the_path_traced_reference() {
     // it the contacts' gain does not show (1.04% with them, 0.93% without, at these paths).
     let medium = [("quality", "medium"), ("refine", "0")];
     let (scene, with) = solve_spec(&spec, &medium);
-    let (_, without) = solve_spec(&spec, &[medium[0], medium[1], ("contacts", "false")]);
+    let (_, without) = solve_spec(&spec, &with_pairs(&medium, &[("contacts", "false")]));
     let (a, b) = (r.compare(&scene, &with), r.compare(&scene, &without));
     println!(
         "per surface RMS {:.2}% with contact meshing, {:.2}% without",

@@ -6,7 +6,7 @@
 mod common;
 mod reference;
 
-use common::solve_spec;
+use common::{solve_spec, with_pairs};
 use hemibake::geometry::configuration::parallel_offset_rectangles;
 use hemibake::scenes::{self, Facing, SceneSpec};
 
@@ -249,13 +249,10 @@ fn one_refinement_pass_brings_the_cornell_box_nearer_the_reference_with_half_the
     let (scene, flat) = solve_spec(&spec, &flat_params);
     let (_, refined) = solve_spec(
         &spec,
-        &[
-            flat_params[0],
-            flat_params[1],
-            flat_params[2],
-            ("refine", "1"),
-            ("refine_contrast", "0.2"),
-        ],
+        &with_pairs(
+            &flat_params[..3],
+            &[("refine", "1"), ("refine_contrast", "0.2")],
+        ),
     );
     let (a, b) = (r.compare(&scene, &flat), r.compare(&scene, &refined));
     println!(
@@ -373,25 +370,12 @@ fn two_refinement_passes_bake_the_cornell_box_as_near_as_halved_elements_with_ha
     let scene = common::load(&glb).unwrap();
     let (half, patch) = medium_sizes(&scene);
     let kept = [("quality", "medium"), ("patch_size", &patch)];
-    let unrefined = [kept[0], kept[1], ("refine", "0")];
+    let unrefined = with_pairs(&kept, &[("refine", "0")]);
     let (_, uniform) = solve_spec(&spec, &unrefined);
-    let (_, halved) = solve_spec(
-        &spec,
-        &[
-            unrefined[0],
-            unrefined[1],
-            unrefined[2],
-            ("element_size", &half),
-        ],
-    );
+    let (_, halved) = solve_spec(&spec, &with_pairs(&unrefined, &[("element_size", &half)]));
     let (_, refined) = solve_spec(
         &spec,
-        &[
-            kept[0],
-            kept[1],
-            ("refine", "2"),
-            ("refine_contrast", "0.3"),
-        ],
+        &with_pairs(&kept, &[("refine", "2"), ("refine_contrast", "0.3")]),
     );
     let baked = |s: &hemibake::solver::Solved| reference::compare_points_baked(&probes, &scene, s);
     let (a, b, c) = (baked(&uniform), baked(&halved), baked(&refined));

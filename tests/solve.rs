@@ -3,7 +3,7 @@
 
 mod common;
 
-use common::{node_mean, solve_spec};
+use common::{node_mean, solve_spec, with_pairs};
 use hemibake::scenes;
 use hemibake::solver::StopReason;
 
@@ -480,18 +480,18 @@ fn a_wall_standing_across_a_shooting_patch_gets_the_floor_in_front_of_it() {
     }
 }
 
+/// The refinement tests' meshing and hemicube: coarse, so that each solve takes a moment.
+const COARSE: [(&str, &str); 3] = [
+    ("element_size", "0.1"),
+    ("patch_size", "0.2"),
+    ("resolution", "64"),
+];
+
 #[test]
 fn refinement_refines_where_light_changes_and_applies_only_to_bakes() {
     let spec = scenes::cornell_box();
-    let base = [
-        ("element_size", "0.1"),
-        ("patch_size", "0.2"),
-        ("resolution", "64"),
-    ];
-    let with = |extra: &[(&'static str, &'static str)]| {
-        let pairs: Vec<(&str, &str)> = base.iter().chain(extra).copied().collect();
-        solve_spec(&spec, &pairs).1
-    };
+    let with =
+        |extra: &[(&'static str, &'static str)]| solve_spec(&spec, &with_pairs(&COARSE, extra)).1;
     let flat = with(&[]);
     let refined = with(&[("refine", "2")]);
     let depth = |s: &hemibake::solver::Solved, e: usize| {
@@ -540,16 +540,11 @@ fn the_shots_reported_count_every_refinement_pass() {
     // are reported after those of the passes before it, and the last report is the total.
     let scene = common::load(&scenes::cornell_box().to_glb()).unwrap();
     let solve = |refine: &str| {
-        let pairs = [
-            ("element_size", "0.1"),
-            ("patch_size", "0.2"),
-            ("resolution", "64"),
-            ("refine", refine),
-        ];
-        let params = hemibake::params::RawParams::from_pairs(pairs)
-            .unwrap()
-            .validate(scene.bounds().diagonal())
-            .unwrap();
+        let params =
+            hemibake::params::RawParams::from_pairs(with_pairs(&COARSE, &[("refine", refine)]))
+                .unwrap()
+                .validate(scene.bounds().diagonal())
+                .unwrap();
         let control = hemibake::solver::Control::default();
         let solved = hemibake::solver::solve(&scene, &params, &control).unwrap();
         (solved.stats.shots, control.progress.snapshot().shots)
@@ -570,15 +565,8 @@ fn a_dense_input_clustered_into_few_elements_is_refined_too() {
     // that count, and solved again from scratch at the unrefined level.
     let spec = scenes::cornell_box().gridded(|_, _| (16, 16));
     let scene = common::load(&spec.to_glb()).unwrap();
-    let with = |refine: &'static str| {
-        let pairs = [
-            ("element_size", "0.1"),
-            ("patch_size", "0.2"),
-            ("resolution", "64"),
-            ("refine", refine),
-        ];
-        solve_spec(&spec, &pairs).1
-    };
+    let with =
+        |refine: &'static str| solve_spec(&spec, &with_pairs(&COARSE, &[("refine", refine)])).1;
     let flat = with("0");
     assert!(
         scene.triangles.len() > 4 * flat.mesh.elements.len(),
@@ -604,13 +592,7 @@ fn a_pass_that_marks_nothing_shoots_on_and_is_the_unrefined_solve() {
     // the same shots as without refinement, and the same light to the bit, nothing shot
     // twice.
     let with = |spec: &hemibake::scenes::SceneSpec, extra: &[(&'static str, &'static str)]| {
-        let base = [
-            ("element_size", "0.1"),
-            ("patch_size", "0.2"),
-            ("resolution", "64"),
-        ];
-        let pairs: Vec<(&str, &str)> = base.iter().chain(extra).copied().collect();
-        solve_spec(spec, &pairs).1
+        solve_spec(spec, &with_pairs(&COARSE, extra)).1
     };
     let cube = scenes::closed_cube(0.5, 1.0);
     let flat = with(&cube, &[("refine", "0")]);
@@ -621,7 +603,7 @@ fn a_pass_that_marks_nothing_shoots_on_and_is_the_unrefined_solve() {
     assert_eq!(smooth.solution.radiosity, flat.solution.radiosity);
     assert_eq!(smooth.solution.stop, Some(StopReason::Converged));
     // With marks, the first pass ends at the marking tolerance and the refined mesh is
-    // solved to the tolerance: more shots than one solve, fewer than a whole solve of each.
+    // solved to the tolerance.
     let (cornell, refine) = (scenes::cornell_box(), [("refine", "1")]);
     let (flat, refined) = (with(&cornell, &[("refine", "0")]), with(&cornell, &refine));
     assert!(refined.mesh.elements.len() > flat.mesh.elements.len());

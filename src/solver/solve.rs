@@ -127,8 +127,9 @@ pub fn solve_meshed(
         }
         solved = Some(next);
         standing = pass;
+        // A refined mesh was made only where the pass stopped, converged, to be refined.
         match refined {
-            Some(m) if settled && !control.cancelled() => mesh = m,
+            Some(m) if !control.cancelled() => mesh = m,
             _ => break,
         }
     }

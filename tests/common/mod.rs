@@ -222,6 +222,15 @@ pub fn solve_spec(
     solve_glb(&spec.to_glb(), pairs)
 }
 
+/// `base` with `extra` after it: a setting one or two parameters away from another (a
+/// name in both is refused when the pairs are read, so `extra` only adds).
+pub fn with_pairs<'a>(
+    base: &[(&'a str, &'a str)],
+    extra: &[(&'a str, &'a str)],
+) -> Vec<(&'a str, &'a str)> {
+    base.iter().chain(extra).copied().collect()
+}
+
 /// Imports `glb` and solves it with the parameters given as `name = value` pairs.
 pub fn solve_glb(glb: &[u8], pairs: &[(&str, &str)]) -> (Scene, hemibake::solver::Solved) {
     let scene = load(glb).unwrap();
