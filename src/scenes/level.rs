@@ -42,8 +42,12 @@ fn grid(s: SceneSpec, density: usize) -> SceneSpec {
     })
 }
 
-/// A capped-free cylinder around the vertical axis at (x, z), from y0 to y1, facing outward:
-/// `segments` around, `stacks` up.
+/// A capped-free cylinder of radius `r` around the vertical axis at (x, z), from y0 to y1,
+/// facing outward: `segments` around, `stacks` up. The prism's corners lie on a circle wider
+/// than `r` by (π/n) / sin(π/n), so its perimeter is the circle's at every `segments`: the
+/// same lateral area, and (Cauchy: a convex body's mean width is its perimeter / π) the same
+/// mean shadow width. A density changes the tessellation of the shape, not how much of it
+/// there is to light and to shade with (a hexagon inscribed in the circle has 4.5% less).
 fn cylinder(
     s: &mut SceneSpec,
     name: &str,
@@ -54,6 +58,8 @@ fn cylinder(
     m: usize,
 ) {
     let (segments, stacks) = (n[0].max(3), n[1].max(1));
+    let half = std::f64::consts::PI / segments as f64;
+    let r = r * half / half.sin();
     let mut positions = Vec::new();
     for j in 0..=stacks {
         let h = y[0] + (y[1] - y[0]) * j as f64 / stacks as f64;
@@ -74,16 +80,19 @@ fn cylinder(
     s.triangles(name, positions, indices, m);
 }
 
-/// A UV sphere facing outward: `stacks` from pole to pole, `slices` around.
+/// A UV sphere of radius `r` about `c`, facing outward: `stacks` from pole to pole, `slices`
+/// around. It is scaled about its lowest point (where it stands on what is under it) to the
+/// area of the smooth sphere, 4πr², so that, as with [`cylinder`], every tessellation has
+/// the same area and (Cauchy: a convex body's mean shadow is a quarter of its area) the same
+/// mean shadow; an inscribed 16 × 8 sphere has 3.2% less of both.
 fn sphere(s: &mut SceneSpec, name: &str, c: DVec3, r: f64, stacks: usize, slices: usize, m: usize) {
     let (stacks, slices) = (stacks.max(2), slices.max(3));
-    let mut positions = Vec::new();
+    let mut unit = Vec::new();
     for j in 0..=stacks {
         let t = std::f64::consts::PI * j as f64 / stacks as f64;
         for i in 0..slices {
             let a = TAU * i as f64 / slices as f64;
-            let d = DVec3::new(t.sin() * a.cos(), t.cos(), t.sin() * a.sin());
-            positions.push((c + d * r).to_array());
+            unit.push(DVec3::new(t.sin() * a.cos(), t.cos(), t.sin() * a.sin()));
         }
     }
     let mut indices = Vec::new();
@@ -99,6 +108,19 @@ fn sphere(s: &mut SceneSpec, name: &str, c: DVec3, r: f64, stacks: usize, slices
             }
         }
     }
+    let area: f64 = indices
+        .chunks(3)
+        .map(|t| {
+            let [a, b, c] = [0, 1, 2].map(|k| unit[t[k] as usize]);
+            (b - a).cross(c - a).length() / 2.0
+        })
+        .sum();
+    let k = (2.0 * TAU / area).sqrt();
+    let bottom = c - DVec3::Y * r;
+    let positions = unit
+        .iter()
+        .map(|&d| (bottom + (d + DVec3::Y) * r * k).to_array())
+        .collect();
     s.triangles(name, positions, indices, m);
 }
 
@@ -473,5 +495,34 @@ mod tests {
             assert!((3.0..5.0).contains(&ratio), "{t:?}");
         }
         assert!(triangles(&building(3, 1)) > 9 * 40);
+    }
+
+    fn area(s: &SceneSpec, name: &str) -> f64 {
+        let surface = s.surfaces.iter().find(|x| x.name == name).unwrap();
+        let p = |i: u32| DVec3::from_array(surface.positions[i as usize]);
+        surface
+            .indices
+            .chunks(3)
+            .map(|t| (p(t[1]) - p(t[0])).cross(p(t[2]) - p(t[0])).length() / 2.0)
+            .sum()
+    }
+
+    #[test]
+    fn every_density_has_the_smooth_shapes_area_and_the_statue_stands_on_the_plinth() {
+        let column = TAU * 0.4 * 12.0;
+        let statue = 2.0 * TAU;
+        for d in [1, 2, 5] {
+            let s = hall(d);
+            let a = (area(&s, "column_0_0"), area(&s, "statue"));
+            assert!((a.0 / column - 1.0).abs() < 1e-12, "{d}: {a:?}");
+            assert!((a.1 / statue - 1.0).abs() < 1e-12, "{d}: {a:?}");
+            let statue = s.surfaces.iter().find(|x| x.name == "statue").unwrap();
+            let lowest = statue
+                .positions
+                .iter()
+                .map(|p| p[1])
+                .fold(f64::MAX, f64::min);
+            assert!((lowest - 1.0).abs() < 1e-12, "{d}: {lowest}");
+        }
     }
 }
