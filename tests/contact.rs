@@ -205,3 +205,79 @@ fn contact_meshing_brings_the_cornell_box_nearer_the_path_traced_reference() {
     );
     assert!(a.surface_rms < b.surface_rms && a.node_rms < b.node_rms);
 }
+
+/// Of the elements of the floor of `mesh`, how many have faces both under a block and
+/// beside it (by the faces' centroids), and how many have faces under a block.
+fn mixed_floor_elements(scene: &Scene, mesh: &Mesh) -> (usize, usize) {
+    let under = scenes::under_blocks(scene);
+    let (mut mixed, mut hidden) = (0, 0);
+    for e in &mesh.elements {
+        if node_of(scene, e.triangle) != "floor" {
+            continue;
+        }
+        let faces = e.first_face as usize..(e.first_face + e.face_count) as usize;
+        let n = faces
+            .clone()
+            .filter(|&f| under(mesh.faces[f].centroid))
+            .count();
+        mixed += (n > 0 && n < faces.len()) as usize;
+        hidden += (n > 0) as usize;
+    }
+    (mixed, hidden)
+}
+
+#[test]
+fn a_dense_floor_is_clustered_apart_under_the_blocks_and_beside_them() {
+    // Every face of the box cut into 16 × 16 quads: the floor's cells are smaller than the
+    // patches and clustered, and the blocks' footprints run through them.
+    let spec = scenes::closed_cornell_box_gridded(16);
+    let pairs = [("quality", "medium"), ("refine", "0")];
+    let (scene, with) = mesh_of(&spec, &pairs);
+    let (_, without) = mesh_of(&spec, &with_pairs(&pairs, &[("contacts", "false")]));
+    let clustered = |m: &Mesh| m.elements.iter().filter(|e| e.face_count > 1).count();
+    assert!(clustered(&with) > 100, "{}", clustered(&with));
+    let (mixed, hidden) = mixed_floor_elements(&scene, &with);
+    // A cell the line runs through goes whole to the side of its centroid: only clusters
+    // holding such a cell (under a block by the centroid of one of its faces, beside it
+    // by another's) can mix, a few along the footprints.
+    let (mixed_without, _) = mixed_floor_elements(&scene, &without);
+    println!(
+        "mixed floor elements: {mixed} of {hidden} under a block, {mixed_without} without contacts"
+    );
+    assert!(hidden > 10, "{hidden}");
+    assert!(mixed_without > 10, "{mixed_without}");
+    assert!(mixed * 4 < mixed_without, "{mixed} against {mixed_without}");
+    // The input keeps its own triangles: nothing is cut.
+    let faces = |m: &Mesh| m.faces.len();
+    assert_eq!(faces(&with), faces(&without));
+}
+
+#[test]
+fn a_dense_floor_kept_apart_along_the_footprints_is_nearer_the_same_floor_uncut() {
+    // The closed box with its faces as single quads (cut into patches along the footprints)
+    // and cut into 16 × 16 quads (clustered). Measured: the clustered floor +2.0% of the
+    // uncut one with its clusters kept apart along the footprints, +2.3% without contact
+    // lines; the other surfaces agree within 0.5% either way.
+    let pairs = [
+        ("element_size", "0.05"),
+        ("patch_size", "0.2"),
+        ("resolution", "128"),
+        ("refine", "0"),
+    ];
+    let floor = |spec: &SceneSpec, pairs: &[(&str, &str)]| {
+        let (scene, solved) = solve_spec(spec, pairs);
+        common::node_mean(&scene, &solved, "floor")[1]
+    };
+    let uncut = floor(&scenes::closed_cornell_box(), &pairs);
+    let dense = scenes::closed_cornell_box_gridded(16);
+    let apart = floor(&dense, &pairs);
+    let without = floor(&dense, &with_pairs(&pairs, &[("contacts", "false")]));
+    println!(
+        "floor (green): uncut {uncut:.5}, dense {apart:.5}, dense without contacts {without:.5}"
+    );
+    assert!((apart - uncut).abs() < (without - uncut).abs());
+    assert!(
+        (apart / uncut - 1.0).abs() < 0.025,
+        "{apart} against {uncut}"
+    );
+}

@@ -452,7 +452,10 @@ fn a_wall_standing_across_a_shooting_patch_gets_the_floor_in_front_of_it() {
         scenes::Facing::Toward([0.0, 0.25, 0.5]),
     );
     let exact = 0.5 * hemibake::geometry::configuration::perpendicular_rectangles(1.0, 0.5, 0.4);
-    for samples in ["1", "16"] {
+    // Contact lines off: the floor's two triangles are clustered, and with the wall's line
+    // on them the clusters keep apart along it (below); without, one patch straddles it, as
+    // where a contact is not found (a line along the floor's own edges, or past MAX_LINES).
+    for (samples, contacts) in [("1", "false"), ("16", "false"), ("1", "true")] {
         let (scene, solved) = solve_spec(
             &s,
             &[
@@ -460,22 +463,36 @@ fn a_wall_standing_across_a_shooting_patch_gets_the_floor_in_front_of_it() {
                 ("patch_size", "2"),
                 ("resolution", "256"),
                 ("samples", samples),
+                ("contacts", contacts),
             ],
         );
-        // The premise: the floor is (almost all) one patch, centred behind the wall's plane.
-        let main = solved
+        let floor: Vec<_> = solved
             .mesh
             .patches
             .iter()
             .filter(|p| p.normal.y > 0.5)
-            .max_by(|a, b| a.area.total_cmp(&b.area))
-            .unwrap();
-        assert!(main.area > 0.99 && main.centroid.x > 0.4, "{main:?}");
+            .collect();
+        if contacts == "false" {
+            // The premise: the floor is (almost all) one patch, centred behind the wall's plane.
+            let main = floor
+                .iter()
+                .max_by(|a, b| a.area.total_cmp(&b.area))
+                .unwrap();
+            assert!(main.area > 0.99 && main.centroid.x > 0.4, "{main:?}");
+        } else {
+            // In front of the wall and behind it: two patches, none straddling.
+            let front: f64 = floor
+                .iter()
+                .filter(|p| p.centroid.x < 0.4)
+                .map(|p| p.area)
+                .sum();
+            assert!((front - 0.4).abs() < 0.01, "{front}");
+        }
         let wall = node_mean(&scene, &solved, "wall")[0];
         assert!(
             // Measured: 0.03% at 1 and 16 samples.
             (wall - exact).abs() < 0.005 * exact,
-            "{samples} samples: wall {wall}, exact {exact}"
+            "{samples} samples, contacts {contacts}: wall {wall}, exact {exact}"
         );
     }
 }

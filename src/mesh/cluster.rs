@@ -5,7 +5,8 @@
 //!
 //! A cluster is grown from a seed by region growing over shared vertices, nearest first:
 //! a face joins when it belongs to the seed's region (one surface: one node, one primitive,
-//! so one material; and, for elements, one patch), its normal is within [`CONE_COS`] of the
+//! so one material; one side of the surface's contact lines, `mesh::contact`; and, for
+//! elements, one patch), its normal is within [`CONE_COS`] of the
 //! seed's, and all its corners lie within half the size of the seed's centroid (so a
 //! cluster's extent is at most the size, as a bisected element's longest edge is). Seeds are
 //! taken in input order, which follows the input's own locality.

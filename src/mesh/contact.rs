@@ -4,14 +4,14 @@
 //! a line averages the two, and shoots the average from points beside a receiver that sees
 //! only one of them (Baum, Mann, Smith, Winget 1991; Lischinski, Tampieri, Greenberg 1992).
 //!
-//! **Finding them.** For a triangle `B` that is cut into patches (not clustered), every
-//! other triangle `A` whose box meets `B`'s is intersected with it: `A`'s section by `B`'s
-//! plane (an edge of `A` lying in it, or the segment where `A` crosses it) overlapped, along
-//! the two planes' line, with `B`'s section by `A`'s plane. What remains inside `B` is a
-//! contact line on `B`. A line along `B`'s own edge (a wall meeting the floor at the floor's
-//! edge, two faces of one mesh) cuts nothing and is not one.
+//! **Finding them.** For every triangle `B`, every other triangle `A` whose box meets `B`'s
+//! (a uniform grid finds them) is intersected with it: `A`'s section by `B`'s plane (an edge
+//! of `A` lying in it, or the segment where `A` crosses it) overlapped, along the two planes'
+//! line, with `B`'s section by `A`'s plane. What remains inside `B` is a contact line on `B`.
+//! A line along `B`'s own edge (a wall meeting the floor at the floor's edge, two faces of
+//! one mesh) cuts nothing and is not one.
 //!
-//! **Conforming to them.** `B` is bisected into patches as any triangle is, and each patch a
+//! **Conforming to them.** A triangle `B` cut into patches is bisected as any triangle is, and each patch a
 //! line crosses is triangulated with the lines clipped to it as constraints (a constrained
 //! Delaunay triangulation, `spade`, with crossing lines split where they cross) ([`Contacts::cut`]);
 //! each piece is a patch, bisected into elements. The pieces' corners are the points the
@@ -20,6 +20,13 @@
 //! from that edge alone, in a canonical order of its ends: the neighbour across the edge,
 //! crossed by the same line, gets the bit-identical point, so the two meshes weld there as
 //! bisection's midpoints do. Patches no line crosses stay as bisection made them.
+//!
+//! **Clusters apart.** A triangle small enough to be clustered (`mesh::cluster`) is not cut:
+//! a dense input comes back with its own triangles. Its lines instead keep clusters from
+//! growing across them ([`Contacts::apart`]): the units of a surface are joined into the
+//! regions clusters grow in only where no line lies between them, so the floor under a crate
+//! and the floor around it are clustered apart, a unit the line runs through on the side of
+//! its centroid.
 //!
 //! **Both sides.** The mesh records which of its edges lie on a contact line
 //! ([`super::Mesh::contact_sectors`]): the bake never averages a vertex across one (the lit
@@ -88,7 +95,11 @@ impl ContactLine {
 /// The contact lines of a scene, per scene triangle that has any.
 #[derive(Clone, Debug, Default, PartialEq)]
 pub struct Contacts {
+    /// On triangles cut into patches: what [`Contacts::cut`] cuts them along.
     pub lines: HashMap<u32, Vec<ContactLine>>,
+    /// On triangles that are clustered: not cut along (a dense input keeps its own
+    /// triangles), but no cluster grows across one ([`Contacts::apart`]).
+    pub between: HashMap<u32, Vec<ContactLine>>,
 }
 
 impl Contacts {
@@ -118,6 +129,29 @@ impl Contacts {
             None => emit(corners),
         }
     }
+
+    /// Whether the segment from `p` to `q` (two faces' centroids) crosses a contact line of
+    /// one of the scene triangles `triangles`: the faces lie on the two sides of a line, which
+    /// a cluster never joins (`mesh::cluster`). The sides are those of the touching surface's
+    /// plane, which meets the triangle's along the line; ends included, so that a segment
+    /// through a line's end, where two lines of a footprint meet, is across.
+    pub fn apart(&self, triangles: &[u32], p: DVec3, q: DVec3) -> bool {
+        let across = |line: &ContactLine| {
+            let side = |x: DVec3| (x - line.origin).dot(line.normal);
+            let (sp, sq) = (side(p), side(q));
+            if sp * sq > 0.0 || sp == sq {
+                return false;
+            }
+            let x = p + (q - p) * (sp / (sp - sq));
+            let [a, b] = line.ends;
+            let d = b - a;
+            (0.0..=1.0).contains(&((x - a).dot(d) / d.length_squared()))
+        };
+        triangles
+            .iter()
+            .filter_map(|k| self.between.get(k))
+            .any(|lines| lines.iter().any(across))
+    }
 }
 
 /// The largest coordinate magnitude of some points: what their rounding is relative to.
@@ -128,15 +162,10 @@ fn magnitude(points: &[DVec3]) -> f64 {
         .fold(0.0, f64::max)
 }
 
-/// Finds the contact lines on the triangles `candidate` selects.
-pub fn find(scene: &Scene, candidate: impl Fn(usize) -> bool) -> Contacts {
+/// Finds the contact lines of a scene, per triangle that has any.
+pub fn find(scene: &Scene) -> HashMap<u32, Vec<ContactLine>> {
     let tris = &scene.triangles;
-    let candidates: Vec<u32> = (0..tris.len() as u32)
-        .filter(|&t| candidate(t as usize))
-        .collect();
-    if candidates.is_empty() {
-        return Contacts::default();
-    }
+    let candidates: Vec<u32> = (0..tris.len() as u32).collect();
     let boxes: Vec<(DVec3, DVec3)> = tris
         .iter()
         .map(|t| {
@@ -161,65 +190,145 @@ pub fn find(scene: &Scene, candidate: impl Fn(usize) -> bool) -> Contacts {
             (!lines.is_empty() && lines.len() <= MAX_LINES).then_some((b, lines))
         })
         .collect();
-    Contacts {
-        lines: found.into_iter().collect(),
-    }
+    found.into_iter().collect()
 }
 
 fn same_segment(a: &ContactLine, b: &ContactLine) -> bool {
     a.ends == b.ends || a.ends == [b.ends[1], b.ends[0]]
 }
 
+/// The most entries (a box in a cell) the broad phase's grid holds before it is coarsened:
+/// 4M entries, 64 MB. A scene's boxes are mostly about the median's size and span a few
+/// cells each; only a request of huge overlapping triangles coarsens it, which costs box
+/// tests (bounded by `MAX_BOX_TESTS`), not memory.
+const MAX_GRID_ENTRIES: u64 = 1 << 22;
+
+/// Candidates whose pairs are found together (in parallel) before the budgets are checked:
+/// small enough that the work past a budget stays a fraction of a second.
+const CHUNK: usize = 256;
+
 /// For each candidate, the other triangles whose boxes meet its box (grown by the on-plane
-/// tolerance): a sweep along x over both sets, stopped once past `max_tests` box tests or
-/// `max_pairs` pairs.
+/// tolerance), stopped once past `max_tests` box tests or `max_pairs` pairs, candidates
+/// taken in order.
+///
+/// A uniform grid: the cell is the median box's largest side (never finer than 2⁻²⁰ of the
+/// scene, so a cell's coordinates fit in 21 bits; coarsened past [`MAX_GRID_ENTRIES`]), every
+/// box listed in each cell it spans, a candidate tested against the boxes of its cells. A
+/// pair meeting in several cells is taken in one: the cell of the low corner of the two
+/// boxes' common part. A sweep along one axis would test every box of a slab across the
+/// scene (a dense floor's whole width), which with every triangle a candidate costs the
+/// product of the counts.
 fn overlapping(
     boxes: &[(DVec3, DVec3)],
     candidates: &[u32],
     max_tests: usize,
     max_pairs: usize,
 ) -> Vec<(u32, Vec<u32>)> {
-    let grow = |i: usize| {
-        let (lo, hi) = boxes[i];
-        let tol = ON_PLANE * lo.abs().max(hi.abs()).max_element();
-        (lo - DVec3::splat(tol), hi + DVec3::splat(tol))
-    };
-    let mut order: Vec<u32> = (0..boxes.len() as u32).collect();
-    order.sort_by(|&i, &j| boxes[i as usize].0.x.total_cmp(&boxes[j as usize].0.x));
-    let mut by_candidate: Vec<u32> = candidates.to_vec();
-    by_candidate.sort_by(|&i, &j| boxes[i as usize].0.x.total_cmp(&boxes[j as usize].0.x));
-    let mut out: HashMap<u32, Vec<u32>> = HashMap::new();
-    let (mut tests, mut pairs) = (0usize, 0usize);
-    // Both lists in order of their boxes' low x: each candidate meets the triangles that
-    // start before it ends, among those that have not ended before it starts.
-    let mut active: Vec<u32> = Vec::new();
-    let mut next = 0;
-    for &b in &by_candidate {
-        let (blo, bhi) = grow(b as usize);
-        while next < order.len() && boxes[order[next] as usize].0.x <= bhi.x {
-            active.push(order[next]);
-            next += 1;
-        }
-        active.retain(|&a| grow(a as usize).1.x >= blo.x);
-        tests += active.len();
-        if tests > max_tests || pairs > max_pairs {
-            break;
-        }
-        let list = out.entry(b).or_default();
-        for &a in &active {
-            if a == b {
-                continue;
-            }
-            let (alo, ahi) = grow(a as usize);
-            if alo.cmple(bhi).all() && ahi.cmpge(blo).all() {
-                list.push(a);
-            }
-        }
-        pairs += list.len();
+    let grown: Vec<(DVec3, DVec3)> = boxes
+        .iter()
+        .map(|&(lo, hi)| {
+            let tol = ON_PLANE * lo.abs().max(hi.abs()).max_element();
+            (lo - DVec3::splat(tol), hi + DVec3::splat(tol))
+        })
+        .collect();
+    if grown.is_empty() {
+        return Vec::new();
     }
-    let mut v: Vec<(u32, Vec<u32>)> = out.into_iter().filter(|(_, l)| !l.is_empty()).collect();
-    v.sort_by_key(|(b, _)| *b);
-    v
+    let (min, max) = grown
+        .iter()
+        .fold((grown[0].0, grown[0].1), |(a, b), &(lo, hi)| {
+            (a.min(lo), b.max(hi))
+        });
+    let extent = (max - min).max_element().max(f64::MIN_POSITIVE);
+    let mut sides: Vec<f64> = grown
+        .iter()
+        .map(|(lo, hi)| (*hi - *lo).max_element())
+        .collect();
+    let middle = sides.len() / 2;
+    let median = *sides.select_nth_unstable_by(middle, f64::total_cmp).1;
+    const FINEST: f64 = 1.0 / (1u64 << 20) as f64;
+    const LAST: u64 = (1 << 21) - 1;
+    let mut cell = median.max(extent * FINEST);
+    let span = |(lo, hi): (DVec3, DVec3), cell: f64| {
+        let at = |p: DVec3| {
+            let c = ((p - min) / cell).floor();
+            [c.x, c.y, c.z].map(|x| (x.max(0.0) as u64).min(LAST))
+        };
+        (at(lo), at(hi))
+    };
+    let entries = |cell: f64| {
+        grown.iter().fold(0u64, |n, &b| {
+            let (lo, hi) = span(b, cell);
+            (0..3)
+                .fold(1u64, |k, i| k.saturating_mul(hi[i] - lo[i] + 1))
+                .saturating_add(n)
+        })
+    };
+    // Past the scene's extent every box spans at most 8 cells: the loop ends.
+    while cell < extent && entries(cell) > MAX_GRID_ENTRIES.max(8 * grown.len() as u64) {
+        cell *= 2.0;
+    }
+    let key = |c: [u64; 3]| (c[0] << 42) | (c[1] << 21) | c[2];
+    let mut grid: Vec<(u64, u32)> = Vec::new();
+    for (i, &b) in grown.iter().enumerate() {
+        let (lo, hi) = span(b, cell);
+        for x in lo[0]..=hi[0] {
+            for y in lo[1]..=hi[1] {
+                for z in lo[2]..=hi[2] {
+                    grid.push((key([x, y, z]), i as u32));
+                }
+            }
+        }
+    }
+    grid.par_sort_unstable();
+    // One candidate's meeting boxes and the box tests it took (stopped past `max_tests`).
+    let meeting = |b: u32| -> (usize, Vec<u32>) {
+        let (blo, bhi) = grown[b as usize];
+        let (lo, hi) = span(grown[b as usize], cell);
+        let (mut tests, mut list) = (0usize, Vec::new());
+        for x in lo[0]..=hi[0] {
+            for y in lo[1]..=hi[1] {
+                for z in lo[2]..=hi[2] {
+                    let k = key([x, y, z]);
+                    let first = grid.partition_point(|e| e.0 < k);
+                    for &(_, a) in grid[first..].iter().take_while(|e| e.0 == k) {
+                        tests += 1;
+                        let (alo, ahi) = grown[a as usize];
+                        if a == b || !(alo.cmple(bhi).all() && ahi.cmpge(blo).all()) {
+                            continue;
+                        }
+                        let (corner, _) = span((alo.max(blo), alo.max(blo)), cell);
+                        if corner == [x, y, z] {
+                            list.push(a);
+                        }
+                    }
+                    if tests > max_tests {
+                        return (tests, list);
+                    }
+                }
+            }
+        }
+        list.sort_unstable();
+        (tests, list)
+    };
+    let mut out = Vec::new();
+    let (mut tests, mut pairs) = (0usize, 0usize);
+    for chunk in candidates.chunks(CHUNK) {
+        let found: Vec<(usize, Vec<u32>)> = chunk.par_iter().map(|&b| meeting(b)).collect();
+        for (&b, (t, list)) in chunk.iter().zip(found) {
+            tests = tests.saturating_add(t);
+            if tests > max_tests || pairs > max_pairs {
+                out.sort_by_key(|(b, _): &(u32, Vec<u32>)| *b);
+                return out;
+            }
+            pairs += list.len();
+            if !list.is_empty() {
+                out.push((b, list));
+            }
+        }
+    }
+    out.sort_by_key(|(b, _)| *b);
+    out
 }
 
 /// A triangle's plane: unit normal and a point.
@@ -416,7 +525,7 @@ mod tests {
     }
 
     #[test]
-    fn the_box_sweep_finds_every_meeting_pair_and_stops_at_its_budget() {
+    fn the_broad_phase_finds_every_meeting_pair_once_and_stops_at_its_budget() {
         // A row of unit boxes along x, each meeting its neighbours, and a pile of 50 equal
         // boxes elsewhere: every candidate meets every other of the pile.
         let mut boxes: Vec<(DVec3, DVec3)> = (0..20)
@@ -432,7 +541,7 @@ mod tests {
         assert_eq!(of(30).len(), 49);
         let pairs = |n: &[(u32, Vec<u32>)]| n.iter().map(|(_, l)| l.len()).sum::<usize>();
         assert_eq!(pairs(&near), 2 * 19 + 50 * 49);
-        // Budgets stop the sweep: a few hundred pairs (and one candidate's more), or tests.
+        // Budgets stop the search: a few hundred pairs (and one candidate's more), or tests.
         let cut = overlapping(&boxes, &all, usize::MAX, 300);
         assert!(pairs(&cut) <= 300 + 49, "{}", pairs(&cut));
         let cut = overlapping(&boxes, &all, 100, usize::MAX);
@@ -526,6 +635,7 @@ mod tests {
         assert!(c1.ends.iter().any(|p| c2.ends.contains(p)), "{c1:?} {c2:?}");
         let pieces = Contacts {
             lines: [(0, vec![l1])].into(),
+            ..Default::default()
         };
         let mut cut = Vec::new();
         let Ok(()) = pieces.cut(0, p1, &mut |t| -> Result<(), Infallible> {

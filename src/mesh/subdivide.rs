@@ -52,7 +52,14 @@ pub fn subdivide_refined(
     refinement: &Refinement,
     limit: usize,
 ) -> Result<Mesh, MeshError> {
+    let started = std::time::Instant::now();
     let contacts = contacts(scene, params);
+    tracing::debug!(
+        cut = contacts.lines.len(),
+        clustered = contacts.between.len(),
+        ms = started.elapsed().as_millis() as u64,
+        "triangles with contact lines"
+    );
     let counted = count_with(scene, params, &contacts)?;
     if refinement.is_empty() {
         return Ok(build(scene, params, &counted, &contacts, refinement, None));
@@ -87,21 +94,24 @@ pub fn subdivide_refined(
     Ok(closed)
 }
 
-/// The contact lines of `scene` on the triangles `params` cuts into patches (not those
-/// clustered, and none without subdivision or with `params.contacts` off; `mesh::contact`):
-/// what [`subdivide`] and [`super::count`] cut the patches along.
+/// The contact lines of `scene` (none without subdivision or with `params.contacts` off;
+/// `mesh::contact`): on the triangles `params` cuts into patches what [`subdivide`] and
+/// [`super::count`] cut the patches along, on those it clusters what no cluster grows across.
 pub fn contacts(scene: &Scene, params: &MeshParams) -> Contacts {
     let (scene_patch, _) = layout(params);
     if !params.contacts || scene_patch == 0.0 {
         return Contacts::default();
     }
     let scales = surface_scales(scene, params);
-    let clustering = params.cluster;
-    contact::find(scene, |t| {
-        let tri = &scene.triangles[t];
-        let patch_size = scene_patch * scales[tri.surface as usize];
-        !(clustering && longest_edge(&tri.vertices) <= patch_size * FITS)
-    })
+    let clustered = |t: u32| {
+        let tri = &scene.triangles[t as usize];
+        params.cluster
+            && longest_edge(&tri.vertices) <= scene_patch * scales[tri.surface as usize] * FITS
+    };
+    let (between, lines) = contact::find(scene)
+        .into_iter()
+        .partition(|(t, _)| clustered(*t));
+    Contacts { lines, between }
 }
 
 /// One meshing pass: `closure`, where given, says which points are vertices of the refined
@@ -229,12 +239,67 @@ fn build(
         }
     }
     if !small.is_empty() {
-        b.clusters(scene, &small, scene_patch, scene_element, &scales);
+        b.clusters(scene, contacts, &small, scene_patch, scene_element, &scales);
     }
     let mut mesh = b.mesh;
     mesh.positions = b.welder.positions;
     mesh.contact_edges = contact_edges(scene, &mesh, contacts);
     mesh
+}
+
+/// The regions clusters grow in: the units of one surface joined through shared vertices,
+/// except where a contact line lies between two of them ([`Contacts::apart`]), so that the
+/// floor under a crate and the floor around it are clustered apart, each unit on the side of
+/// its centroid. Two units around a vertex are tested against the lines of every triangle
+/// around it: the segment between their centroids crosses the triangles between them, not
+/// only their own. Without lines, a surface's units are one region (as the surface was).
+fn sides(units: &[Unit], adjacency: &Adjacency, surface: &[u32], contacts: &Contacts) -> Vec<u32> {
+    if contacts.between.is_empty() {
+        return surface.to_vec();
+    }
+    // Union-find, the smaller index the root.
+    let mut parent: Vec<u32> = (0..units.len() as u32).collect();
+    fn root(parent: &mut [u32], mut u: u32) -> u32 {
+        while parent[u as usize] != u {
+            let up = parent[parent[u as usize] as usize];
+            parent[u as usize] = up;
+            u = up;
+        }
+        u
+    }
+    let vertices = units
+        .iter()
+        .flat_map(|u| u.vertices)
+        .max()
+        .map_or(0, |v| v + 1);
+    let mut lined: Vec<u32> = Vec::new();
+    for v in 0..vertices {
+        let around = adjacency.around(v);
+        lined.clear();
+        lined.extend(
+            around
+                .iter()
+                .map(|&u| units[u as usize].triangle)
+                .filter(|t| contacts.between.contains_key(t)),
+        );
+        lined.sort_unstable();
+        lined.dedup();
+        for (k, &u) in around.iter().enumerate() {
+            for &n in &around[k + 1..] {
+                let (a, b) = (&units[u as usize], &units[n as usize]);
+                if surface[u as usize] != surface[n as usize]
+                    || (!lined.is_empty() && contacts.apart(&lined, a.centroid, b.centroid))
+                {
+                    continue;
+                }
+                let (a, b) = (root(&mut parent, u), root(&mut parent, n));
+                parent[a.max(b) as usize] = a.min(b);
+            }
+        }
+    }
+    (0..units.len() as u32)
+        .map(|u| root(&mut parent, u))
+        .collect()
 }
 
 /// The edges of `mesh`'s faces that lie on a contact line of their source triangle.
@@ -371,6 +436,7 @@ impl Builder {
     fn clusters(
         &mut self,
         scene: &Scene,
+        contacts: &Contacts,
         units: &[Unit],
         patch_size: f64,
         element_size: f64,
@@ -382,9 +448,10 @@ impl Builder {
             .map(|u| scene.triangles[u.triangle as usize].surface)
             .collect();
         let scale: Vec<f64> = surface.iter().map(|&s| scales[s as usize]).collect();
+        let side = sides(units, &adjacency, &surface, contacts);
         let all: Vec<u32> = (0..units.len() as u32).collect();
         let patches =
-            Grower::new(units, &adjacency).grow(&all, &surface, |u| patch_size * scale[u as usize]);
+            Grower::new(units, &adjacency).grow(&all, &side, |u| patch_size * scale[u as usize]);
         let mut in_patch = vec![0u32; units.len()];
         for (k, p) in patches.iter().enumerate() {
             for &u in p {

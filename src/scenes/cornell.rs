@@ -155,30 +155,39 @@ pub fn closed_cornell_box_gridded(grid: usize) -> SceneSpec {
     })
 }
 
+/// Whether a point lies under one of the Cornell box's blocks (inside a block's top seen from
+/// above, edges included): the floor there is inside a solid.
+pub fn under_blocks(scene: &crate::scene::Scene) -> impl Fn(glam::DVec3) -> bool {
+    use glam::DVec3;
+    let tops: Vec<[DVec3; 3]> = scene
+        .triangles
+        .iter()
+        .filter(|t| {
+            let [a, b, c] = t.vertices;
+            scene.surfaces[t.surface as usize]
+                .node_name
+                .ends_with("_block")
+                && (b - a).cross(c - a).normalize().y > 0.99
+        })
+        .map(|t| t.vertices)
+        .collect();
+    move |p: DVec3| {
+        tops.iter().any(|&[a, b, c]| {
+            let side = |u: DVec3, v: DVec3| (v.x - u.x) * (p.z - u.z) - (v.z - u.z) * (p.x - u.x);
+            let s = [side(a, b), side(b, c), side(c, a)];
+            s.iter().all(|&x| x >= 0.0) || s.iter().all(|&x| x <= 0.0)
+        })
+    }
+}
+
 /// The Cornell box's floor runs on under the blocks, which have no bottom: a floor element
 /// whose centre is under a block sees only the blocks' insides, back faces that absorb and
 /// count for nothing. This is the area fraction of such elements among the floor's (node
 /// `floor`), so that the floor's row of form factors sums to 1 less it, every other row of
 /// the closed box to 1.
 pub fn floor_fraction_under_blocks(scene: &crate::scene::Scene, mesh: &crate::mesh::Mesh) -> f64 {
-    use glam::DVec3;
     let node = |surface: u32| scene.surfaces[surface as usize].node_name.as_str();
-    let tops: Vec<[DVec3; 3]> = scene
-        .triangles
-        .iter()
-        .filter(|t| {
-            let [a, b, c] = t.vertices;
-            node(t.surface).ends_with("_block") && (b - a).cross(c - a).normalize().y > 0.99
-        })
-        .map(|t| t.vertices)
-        .collect();
-    let under = |p: DVec3| {
-        tops.iter().any(|&[a, b, c]| {
-            let side = |u: DVec3, v: DVec3| (v.x - u.x) * (p.z - u.z) - (v.z - u.z) * (p.x - u.x);
-            let s = [side(a, b), side(b, c), side(c, a)];
-            s.iter().all(|&x| x >= 0.0) || s.iter().all(|&x| x <= 0.0)
-        })
-    };
+    let under = under_blocks(scene);
     let (mut hidden, mut floor) = (0.0, 0.0);
     for e in &mesh.elements {
         if node(scene.triangles[e.triangle as usize].surface) == "floor" {

@@ -12,6 +12,7 @@ pub use analytic::{
 };
 pub use cornell::{
     closed_cornell_box, closed_cornell_box_gridded, cornell_box, floor_fraction_under_blocks,
+    under_blocks,
 };
 pub use level::{building, crate_by_pillar, hall, slab_through_wall};
 pub use spec::{Facing, LightSpec, MaterialSpec, SceneSpec, SurfaceSpec};
