@@ -135,7 +135,7 @@ impl Contacts {
     /// a cluster never joins (`mesh::cluster`). The sides are those of the touching surface's
     /// plane, which meets the triangle's along the line; ends included, so that a segment
     /// through a line's end, where two lines of a footprint meet, is across.
-    pub fn apart(&self, triangles: &[u32], p: DVec3, q: DVec3) -> bool {
+    pub fn apart(&self, triangles: impl IntoIterator<Item = u32>, p: DVec3, q: DVec3) -> bool {
         let across = |line: &ContactLine| {
             let side = |x: DVec3| (x - line.origin).dot(line.normal);
             let (sp, sq) = (side(p), side(q));
@@ -148,8 +148,8 @@ impl Contacts {
             (0.0..=1.0).contains(&((x - a).dot(d) / d.length_squared()))
         };
         triangles
-            .iter()
-            .filter_map(|k| self.between.get(k))
+            .into_iter()
+            .filter_map(|k| self.between.get(&k))
             .any(|lines| lines.iter().any(across))
     }
 }

@@ -251,7 +251,7 @@ fn build(
 /// except where a contact line lies between two of them ([`Contacts::apart`]), so that the
 /// floor under a crate and the floor around it are clustered apart, each unit on the side of
 /// its centroid. Two units around a vertex are tested against the lines of every triangle
-/// around it: the segment between their centroids crosses the triangles between them, not
+/// of their surface around it: the segment between their centroids crosses the triangles between them, not
 /// only their own. Without lines, a surface's units are one region (as the surface was).
 fn sides(units: &[Unit], adjacency: &Adjacency, surface: &[u32], contacts: &Contacts) -> Vec<u32> {
     if contacts.between.is_empty() {
@@ -272,24 +272,27 @@ fn sides(units: &[Unit], adjacency: &Adjacency, surface: &[u32], contacts: &Cont
         .flat_map(|u| u.vertices)
         .max()
         .map_or(0, |v| v + 1);
-    let mut lined: Vec<u32> = Vec::new();
+    // The triangles around the vertex with lines on them, and their surfaces.
+    let mut lined: Vec<(u32, u32)> = Vec::new();
     for v in 0..vertices {
         let around = adjacency.around(v);
         lined.clear();
         lined.extend(
             around
                 .iter()
-                .map(|&u| units[u as usize].triangle)
-                .filter(|t| contacts.between.contains_key(t)),
+                .map(|&u| (surface[u as usize], units[u as usize].triangle))
+                .filter(|(_, t)| contacts.between.contains_key(t)),
         );
         lined.sort_unstable();
         lined.dedup();
         for (k, &u) in around.iter().enumerate() {
             for &n in &around[k + 1..] {
                 let (a, b) = (&units[u as usize], &units[n as usize]);
-                if surface[u as usize] != surface[n as usize]
-                    || (!lined.is_empty() && contacts.apart(&lined, a.centroid, b.centroid))
-                {
+                let on = surface[u as usize];
+                // Only the lines on their own surface: another's (a wall's, where a crate
+                // stands against it) lie off this one.
+                let lines = lined.iter().filter(|l| l.0 == on).map(|l| l.1);
+                if surface[n as usize] != on || contacts.apart(lines, a.centroid, b.centroid) {
                     continue;
                 }
                 let (a, b) = (root(&mut parent, u), root(&mut parent, n));
