@@ -281,3 +281,79 @@ fn a_dense_floor_kept_apart_along_the_footprints_is_nearer_the_same_floor_uncut(
         "{apart} against {uncut}"
     );
 }
+
+#[test]
+fn a_fan_of_thin_triangles_is_clustered_apart_along_a_wall_across_it() {
+    // A disk of 1,000 triangles around one hub (every unit meets every other at the hub,
+    // and every box every other: 4,000 would pass the search's 10⁷ pairs), and a wall
+    // standing across it at x = 0.1: the clusters keep to their side of the wall's line.
+    let n = 1000;
+    let mut s = SceneSpec::default();
+    let grey = s.material("grey", [0.5; 3], [0.0; 3]);
+    let lamp = s.material("lamp", [0.0; 3], [1.0; 3]);
+    let mut positions = vec![[0.0, 0.0, 0.0]];
+    for i in 0..n {
+        let a = std::f64::consts::TAU * i as f64 / n as f64;
+        positions.push([a.cos(), 0.0, a.sin()]);
+    }
+    // Wound to face +y.
+    let indices = (0..n as u32)
+        .flat_map(|i| [0, 1 + (i + 1) % n as u32, 1 + i])
+        .collect();
+    s.triangles("disk", positions, indices, grey);
+    let wall = [
+        [0.1, 0.0, -1.2],
+        [0.1, 0.5, -1.2],
+        [0.1, 0.5, 1.2],
+        [0.1, 0.0, 1.2],
+    ];
+    s.quads(
+        "wall",
+        &[wall],
+        grey,
+        scenes::Facing::Toward([0.0, 0.25, 0.0]),
+    );
+    let lid = [
+        [-1.0, 2.0, -1.0],
+        [1.0, 2.0, -1.0],
+        [1.0, 2.0, 1.0],
+        [-1.0, 2.0, 1.0],
+    ];
+    s.quads(
+        "lamp",
+        &[lid],
+        lamp,
+        scenes::Facing::Toward([0.0, 0.0, 0.0]),
+    );
+    let pairs = [("element_size", "0.25"), ("patch_size", "1.5")];
+    let (scene, mesh) = mesh_of(&s, &pairs);
+    let (_, without) = mesh_of(&s, &with_pairs(&pairs, &[("contacts", "false")]));
+    let mixed = |m: &Mesh| {
+        m.elements
+            .iter()
+            .filter(|e| node_of(&scene, e.triangle) == "disk")
+            .filter(|e| {
+                let x = |f: usize| m.faces[f].centroid.x < 0.1;
+                let first = x(e.first_face as usize);
+                e.faces().any(|f| x(f) != first)
+            })
+            .count()
+    };
+    assert!(mesh.elements.iter().any(|e| e.face_count > 1), "clustered");
+    assert_eq!(mixed(&mesh), 0);
+    assert!(mixed(&without) > 0);
+    // And no more clusters than the two sides need: the fan's units, joined through the
+    // hub only a few at a time, are joined through their rims.
+    let disk = |m: &Mesh| {
+        m.elements
+            .iter()
+            .filter(|e| node_of(&scene, e.triangle) == "disk")
+            .count()
+    };
+    println!(
+        "disk elements: {} kept apart, {} without contacts",
+        disk(&mesh),
+        disk(&without)
+    );
+    assert!(disk(&mesh) < disk(&without) + disk(&without) / 4);
+}

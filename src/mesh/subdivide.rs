@@ -247,12 +247,20 @@ fn build(
     mesh
 }
 
+/// The units around a vertex each is tested against, in [`sides`]: more than meet at a
+/// vertex of an ordinary mesh (6 on a regular grid), while the pairs stay linear in the
+/// units at the hub of a fan (a UV sphere's pole has as many as it has slices).
+const FAN: usize = 16;
+
 /// The regions clusters grow in: the units of one surface joined through shared vertices,
 /// except where a contact line lies between two of them ([`Contacts::apart`]), so that the
 /// floor under a crate and the floor around it are clustered apart, each unit on the side of
 /// its centroid. Two units around a vertex are tested against the lines of every triangle
-/// of their surface around it: the segment between their centroids crosses the triangles between them, not
-/// only their own. Without lines, a surface's units are one region (as the surface was).
+/// of their surface around it: the segment between their centroids crosses the triangles
+/// between them, not only their own. Each unit is tested against the next [`FAN`] of its
+/// surface around the vertex (every pair, around a vertex of an ordinary mesh; at the hub of
+/// a fan of thousands, a bounded number, its units joined through their rims too). Without
+/// lines, a surface's units are one region (as the surface was).
 fn sides(units: &[Unit], adjacency: &Adjacency, surface: &[u32], contacts: &Contacts) -> Vec<u32> {
     if contacts.between.is_empty() {
         return surface.to_vec();
@@ -272,8 +280,10 @@ fn sides(units: &[Unit], adjacency: &Adjacency, surface: &[u32], contacts: &Cont
         .flat_map(|u| u.vertices)
         .max()
         .map_or(0, |v| v + 1);
-    // The triangles around the vertex with lines on them, and their surfaces.
+    // The triangles around the vertex with lines on them, and their surfaces; the units
+    // around it by surface.
     let mut lined: Vec<(u32, u32)> = Vec::new();
+    let mut by_surface: Vec<(u32, u32)> = Vec::new();
     for v in 0..vertices {
         let around = adjacency.around(v);
         lined.clear();
@@ -285,18 +295,26 @@ fn sides(units: &[Unit], adjacency: &Adjacency, surface: &[u32], contacts: &Cont
         );
         lined.sort_unstable();
         lined.dedup();
-        for (k, &u) in around.iter().enumerate() {
-            for &n in &around[k + 1..] {
-                let (a, b) = (&units[u as usize], &units[n as usize]);
-                let on = surface[u as usize];
-                // Only the lines on their own surface: another's (a wall's, where a crate
-                // stands against it) lie off this one.
-                let lines = lined.iter().filter(|l| l.0 == on).map(|l| l.1);
-                if surface[n as usize] != on || contacts.apart(lines, a.centroid, b.centroid) {
-                    continue;
+        by_surface.clear();
+        by_surface.extend(around.iter().map(|&u| (surface[u as usize], u)));
+        by_surface.sort_unstable();
+        for group in by_surface.chunk_by(|a, b| a.0 == b.0) {
+            let on = group[0].0;
+            // Only the lines on their own surface: another's (a wall's, where a crate
+            // stands against it) lie off this one.
+            let lines = || lined.iter().filter(move |l| l.0 == on).map(|l| l.1);
+            let free = lines().next().is_none();
+            for (k, &(_, u)) in group.iter().enumerate() {
+                // Without a line each unit joins the next; with one, the next FAN.
+                let next = if free { 1 } else { FAN };
+                for &(_, n) in group.iter().skip(k + 1).take(next) {
+                    let (a, b) = (&units[u as usize], &units[n as usize]);
+                    if !free && contacts.apart(lines(), a.centroid, b.centroid) {
+                        continue;
+                    }
+                    let (a, b) = (root(&mut parent, u), root(&mut parent, n));
+                    parent[a.max(b) as usize] = a.min(b);
                 }
-                let (a, b) = (root(&mut parent, u), root(&mut parent, n));
-                parent[a.max(b) as usize] = a.min(b);
             }
         }
     }
