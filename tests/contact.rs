@@ -206,24 +206,20 @@ fn contact_meshing_brings_the_cornell_box_nearer_the_path_traced_reference() {
     assert!(a.surface_rms < b.surface_rms && a.node_rms < b.node_rms);
 }
 
-/// Of the elements of the floor of `mesh`, how many have faces both under a block and
-/// beside it (by the faces' centroids), and how many have faces under a block.
-fn mixed_floor_elements(scene: &Scene, mesh: &Mesh) -> (usize, usize) {
-    let under = scenes::under_blocks(scene);
-    let (mut mixed, mut hidden) = (0, 0);
-    for e in &mesh.elements {
-        if node_of(scene, e.triangle) != "floor" {
-            continue;
-        }
-        let faces = e.first_face as usize..(e.first_face + e.face_count) as usize;
-        let n = faces
-            .clone()
-            .filter(|&f| under(mesh.faces[f].centroid))
-            .count();
-        mixed += (n > 0 && n < faces.len()) as usize;
-        hidden += (n > 0) as usize;
+/// Of the elements of node `node` in `mesh`, how many have faces on both sides of `side`
+/// (by the faces' centroids), and how many have a face on its `true` side.
+fn mixed(scene: &Scene, mesh: &Mesh, node: &str, side: impl Fn(DVec3) -> bool) -> (usize, usize) {
+    let (mut mixed, mut on) = (0, 0);
+    for e in mesh
+        .elements
+        .iter()
+        .filter(|e| node_of(scene, e.triangle) == node)
+    {
+        let n = e.faces().filter(|&f| side(mesh.faces[f].centroid)).count();
+        mixed += (n > 0 && n < e.face_count as usize) as usize;
+        on += (n > 0) as usize;
     }
-    (mixed, hidden)
+    (mixed, on)
 }
 
 #[test]
@@ -236,17 +232,17 @@ fn a_dense_floor_is_clustered_apart_under_the_blocks_and_beside_them() {
     let (_, without) = mesh_of(&spec, &with_pairs(&pairs, &[("contacts", "false")]));
     let clustered = |m: &Mesh| m.elements.iter().filter(|e| e.face_count > 1).count();
     assert!(clustered(&with) > 100, "{}", clustered(&with));
-    let (mixed, hidden) = mixed_floor_elements(&scene, &with);
-    // A cell the line runs through goes whole to the side of its centroid: only clusters
-    // holding such a cell (under a block by the centroid of one of its faces, beside it
-    // by another's) can mix, a few along the footprints.
-    let (mixed_without, _) = mixed_floor_elements(&scene, &without);
+    let under = scenes::under_blocks(&scene);
+    // A cell the line runs through goes whole to the side of its centroid, and its cluster
+    // with it.
+    let (mixed_with, hidden) = mixed(&scene, &with, "floor", &under);
+    let (mixed_without, _) = mixed(&scene, &without, "floor", &under);
     println!(
-        "mixed floor elements: {mixed} of {hidden} under a block, {mixed_without} without contacts"
+        "mixed floor elements: {mixed_with} of {hidden} under a block, {mixed_without} without contacts"
     );
     assert!(hidden > 10, "{hidden}");
     assert!(mixed_without > 10, "{mixed_without}");
-    assert!(mixed * 4 < mixed_without, "{mixed} against {mixed_without}");
+    assert_eq!(mixed_with, 0);
     // The input keeps its own triangles: nothing is cut.
     let faces = |m: &Mesh| m.faces.len();
     assert_eq!(faces(&with), faces(&without));
@@ -328,20 +324,10 @@ fn a_fan_of_thin_triangles_is_clustered_apart_along_a_wall_across_it() {
     let pairs = [("element_size", "0.25"), ("patch_size", "1.5")];
     let (scene, mesh) = mesh_of(&s, &pairs);
     let (_, without) = mesh_of(&s, &with_pairs(&pairs, &[("contacts", "false")]));
-    let mixed = |m: &Mesh| {
-        m.elements
-            .iter()
-            .filter(|e| node_of(&scene, e.triangle) == "disk")
-            .filter(|e| {
-                let x = |f: usize| m.faces[f].centroid.x < 0.1;
-                let first = x(e.first_face as usize);
-                e.faces().any(|f| x(f) != first)
-            })
-            .count()
-    };
+    let front = |p: DVec3| p.x < 0.1;
     assert!(mesh.elements.iter().any(|e| e.face_count > 1), "clustered");
-    assert_eq!(mixed(&mesh), 0);
-    assert!(mixed(&without) > 0);
+    assert_eq!(mixed(&scene, &mesh, "disk", front).0, 0);
+    assert!(mixed(&scene, &without, "disk", front).0 > 0);
     // And no more clusters than the two sides need: the fan's units, joined through the
     // hub only a few at a time, are joined through their rims.
     let disk = |m: &Mesh| {

@@ -74,6 +74,11 @@ impl Adjacency {
         }
     }
 
+    /// How many vertices it has rows for.
+    pub fn vertices(&self) -> u32 {
+        (self.offsets.len() - 1) as u32
+    }
+
     /// The triangles around vertex `v`.
     pub fn around(&self, v: u32) -> &[u32] {
         &self.units[self.offsets[v as usize] as usize..self.offsets[v as usize + 1] as usize]

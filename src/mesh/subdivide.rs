@@ -18,7 +18,7 @@ use super::{surface_scales, Element, Leaf, Mesh, MeshError, MeshParams, Patch, R
 use crate::geometry::{
     closest_point, longest_edge, triangle_area, triangle_centroid, triangle_normal,
 };
-use crate::scene::Scene;
+use crate::scene::{Scene, Triangle};
 
 /// An input triangle is clustered when its longest edge fits the patch size within this
 /// relative slack (the bisection's own: such a triangle would be one patch, uncut).
@@ -94,6 +94,12 @@ pub fn subdivide_refined(
     Ok(closed)
 }
 
+/// Whether `tri`, on a surface whose patch size is `patch_size`, is clustered (grouped with
+/// its neighbours into patches and elements, `mesh::cluster`) rather than cut into patches.
+fn clustered(params: &MeshParams, tri: &Triangle, patch_size: f64) -> bool {
+    params.cluster && patch_size > 0.0 && longest_edge(&tri.vertices) <= patch_size * FITS
+}
+
 /// The contact lines of `scene` (none without subdivision or with `params.contacts` off;
 /// `mesh::contact`): on the triangles `params` cuts into patches what [`subdivide`] and
 /// [`super::count`] cut the patches along, on those it clusters what no cluster grows across.
@@ -103,14 +109,10 @@ pub fn contacts(scene: &Scene, params: &MeshParams) -> Contacts {
         return Contacts::default();
     }
     let scales = surface_scales(scene, params);
-    let clustered = |t: u32| {
-        let tri = &scene.triangles[t as usize];
-        params.cluster
-            && longest_edge(&tri.vertices) <= scene_patch * scales[tri.surface as usize] * FITS
-    };
-    let (between, lines) = contact::find(scene)
-        .into_iter()
-        .partition(|(t, _)| clustered(*t));
+    let (between, lines) = contact::find(scene).into_iter().partition(|(t, _)| {
+        let tri = &scene.triangles[*t as usize];
+        clustered(params, tri, scene_patch * scales[tri.surface as usize])
+    });
     Contacts { lines, between }
 }
 
@@ -126,7 +128,6 @@ fn build(
 ) -> Mesh {
     let (scene_patch, scene_element) = layout(params);
     let scales = surface_scales(scene, params);
-    let clustering = params.cluster && scene_patch > 0.0;
     let mut b = Builder {
         welder: Welder::with_capacity(counted.vertices as usize),
         mesh: Mesh {
@@ -182,7 +183,7 @@ fn build(
         let triangle = ti as u32;
         let scale = scales[tri.surface as usize];
         let (patch_size, element_size) = (scene_patch * scale, scene_element * scale);
-        if clustering && longest_edge(&tri.vertices) <= patch_size * FITS {
+        if clustered(params, tri, patch_size) {
             let Ok(()) = bisect(tri.vertices, element_size, &mut |v| -> Result<
                 _,
                 Infallible,
@@ -275,16 +276,11 @@ fn sides(units: &[Unit], adjacency: &Adjacency, surface: &[u32], contacts: &Cont
         }
         u
     }
-    let vertices = units
-        .iter()
-        .flat_map(|u| u.vertices)
-        .max()
-        .map_or(0, |v| v + 1);
     // The triangles around the vertex with lines on them, and their surfaces; the units
     // around it by surface.
     let mut lined: Vec<(u32, u32)> = Vec::new();
     let mut by_surface: Vec<(u32, u32)> = Vec::new();
-    for v in 0..vertices {
+    for v in 0..adjacency.vertices() {
         let around = adjacency.around(v);
         lined.clear();
         lined.extend(
