@@ -213,7 +213,8 @@ pub mod sweep {
             one(Medium, "contacts", "false"),
             one(Medium, "resample", "true"),
             one(Medium, "refine", "0"),
-            one(High, "resolution", "128"),
+            one(High, "resolution", "64"),
+            one(High, "resolution", "256"),
             one(High, "contacts", "false"),
             one(High, "resample", "false"),
             (
@@ -224,7 +225,8 @@ pub mod sweep {
     }
 
     /// Around the Cornell box's presets (run as they stand beside these): the shared
-    /// settings, element sizes between the presets' (0.080, 0.048, 0.024) and a looser
+    /// settings, element sizes between the presets' (0.080, 0.048, 0.032), `high`'s at the
+    /// defaults' diagonal / 40 (0.024, what `high` meshed with before 2026-12-25) and a looser
     /// tolerance at `high`.
     pub fn cornell(quick: bool) -> Vec<Setting> {
         use Quality::*;
@@ -235,7 +237,7 @@ pub mod sweep {
         settings.extend([
             one(Draft, "element_size", "0.06"),
             one(Medium, "element_size", "0.035"),
-            one(High, "element_size", "0.032"),
+            one(High, "element_size", "0.024"),
             one(High, "tolerance", "3e-3"),
         ]);
         settings
@@ -259,6 +261,8 @@ pub mod sweep {
                 one(Medium, "object_elements", "4"),
                 one(High, "object_elements", "0"),
                 one(High, "object_elements", "8"),
+                // The defaults' diagonal / 40 (the hall's diagonal is 36 m).
+                one(High, "element_size", "0.9"),
             ]);
         }
         settings

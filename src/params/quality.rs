@@ -12,16 +12,29 @@ use super::ParamError;
 pub enum Quality {
     /// A look at the light in seconds: coarse elements, a small hemicube.
     Draft,
-    /// Coarser elements and hemicube: a quick look with the shadows roughly in place.
+    /// Coarser elements and hemicube, refined once where the light is steep: a quick look
+    /// with the shadows in place.
     Medium,
-    /// The API defaults (plus hemicube rotation): shadows resolved at 1/40 of the scene.
+    /// Elements of 1/30 of the scene with the API defaults' tolerance: every surface's mean
+    /// light within a few percent.
     High,
     /// Fine elements, a large hemicube and a tight tolerance: what the others are measured
     /// against.
     Reference,
 }
 
-/// What a preset sets.
+/// What a preset sets. Each preset is the cheapest setting of the study (`docs/accuracy.md`,
+/// "Error against wall time") reaching its accuracy on both the Cornell box and the sky-lit
+/// level against the path tracer: `medium` 2% RMS per surface on the box and 3% per node on
+/// the level, `high` 1% (every surface within 3%) and 1.5%. `high`'s hemicube resolution and
+/// element size bought nothing there (2026-12-25, `cargo run --release --example
+/// against_reference -- cornell 200000 quality=high + …` and `-- hall:1 …`): at N = 128 and
+/// diag / 30 rather than N = 256 and diag / 40, the box 0.54% per surface (every surface within
+/// 2.01%) in 2.73 s against 0.52% in 11.9 s, the level 1.22% per node against 1.16% in 24 s
+/// against 40 s. `medium` at N = 64 was quicker on the box (1.35 s against 2.14 s, 0.79% per
+/// surface) but its first pass, which chooses the marks, marked the hemicube's noise (two
+/// passes at contrast 0.3: 14,619 elements against 11,727) and its baked colours were further
+/// from the probes (1.78% against 1.48%), so it stays at 128.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Preset {
     pub resolution: u32,
@@ -32,7 +45,7 @@ pub struct Preset {
     pub elements_per_diagonal: f64,
     /// `object_elements`: a node is meshed at most at its own diagonal / this, so an object
     /// small beside the scene (a 0.65 m crate in a 35 m hall, whose `high` elements are
-    /// 0.9 m: four elements to a face) gets elements that resolve the light across it. From
+    /// 1.2 m: three elements to a face) gets elements that resolve the light across it. From
     /// `medium` (2) and `high` (4). Against the path-traced reference, the sky-lit hall per
     /// node and per surface: `medium` 2.55% / 14.7% → 2.29% / 4.96% (1.2 → 1.4 s), `high`
     /// 1.43% / 5.69% → 1.10% / 2.78% (22 → 25 s; 8: 0.97% / 1.69% in 55 s); the worst
@@ -76,7 +89,7 @@ impl Quality {
         let (resolution, elements_per_diagonal, object_elements, samples, tolerance) = match self {
             Quality::Draft => (64, 12.0, 0.0, 1, 1e-2),
             Quality::Medium => (128, 20.0, 2.0, 1, 3e-3),
-            Quality::High => (256, 40.0, 4.0, 1, 1e-3),
+            Quality::High => (128, 30.0, 4.0, 1, 1e-3),
             Quality::Reference => (512, 48.0, 4.0, 1, 1e-4),
         };
         Preset {

@@ -710,15 +710,17 @@ mod tests {
             e,
             "quality = best is out of range: expected draft, medium, high or reference"
         );
-        // `high` is the API defaults, with rotation, resampled rows and object_elements = 4.
+        // `high`: the API defaults' tolerance and samples, with elements of diag / 30 (the
+        // defaults' diag / 40 gained nothing the path tracer sees for three times the time),
+        // N = 128, rotation, resampled rows and object_elements = 4.
         let (h, d) = (raw(&[("quality", "high")]).unwrap(), raw(&[]).unwrap());
-        let d_mesh = crate::mesh::MeshParams {
+        let h_mesh = crate::mesh::MeshParams {
             object_elements: 4.0,
-            ..d.mesh
+            ..crate::mesh::MeshParams::resolve(Some(4.0 / 30.0), None, 4.0).unwrap()
         };
         assert_eq!(
             (h.resolution, h.mesh, h.samples, h.tolerance),
-            (d.resolution, d_mesh, d.samples, d.tolerance)
+            (128, h_mesh, d.samples, d.tolerance)
         );
         assert!(h.rotate && !d.rotate);
         assert!(h.resample && !d.resample);
