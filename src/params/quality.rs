@@ -26,15 +26,11 @@ pub enum Quality {
 /// What a preset sets. Each preset is the cheapest setting of the study (`docs/accuracy.md`,
 /// "Error against wall time") reaching its accuracy on both the Cornell box and the sky-lit
 /// level against the path tracer: `medium` 2% RMS per surface on the box and 3% per node on
-/// the level, `high` 1% (every surface within 3%) and 1.5%. `high`'s hemicube resolution and
-/// element size bought nothing there (2026-12-25, `cargo run --release --example
-/// against_reference -- cornell 200000 quality=high + …` and `-- hall:1 …`): at N = 128 and
-/// diag / 30 rather than N = 256 and diag / 40, the box 0.54% per surface (every surface within
-/// 2.01%) in 2.73 s against 0.52% in 11.9 s, the level 1.22% per node against 1.16% in 24 s
-/// against 40 s. `medium` at N = 64 was quicker on the box (1.35 s against 2.14 s, 0.79% per
-/// surface) but its first pass, which chooses the marks, marked the hemicube's noise (two
-/// passes at contrast 0.3: 14,619 elements against 11,727) and its baked colours were further
-/// from the probes (1.78% against 1.48%), so it stays at 128.
+/// the level, `high` 1% (every surface within 3%) and 1.5%. `high` at N = 128 and diag / 30
+/// rather than N = 256 and diag / 40 (2026-12-25): the box 0.54% per surface in 2.7 s against
+/// 0.52% in 11.9 s, the level 1.22% per node against 1.16%. `medium` stays at N = 128: at 64
+/// its first pass marks the hemicube's noise and its baked colours are further from the
+/// probes (README, "`high` re-derived from the sweep").
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Preset {
     pub resolution: u32,

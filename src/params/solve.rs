@@ -711,8 +711,8 @@ mod tests {
             "quality = best is out of range: expected draft, medium, high or reference"
         );
         // `high`: the API defaults' tolerance and samples, with elements of diag / 30 (the
-        // defaults' diag / 40 gained nothing the path tracer sees for three times the time),
-        // N = 128, rotation, resampled rows and object_elements = 4.
+        // defaults' diag / 40 at N = 256 gained nothing the path tracer sees for 1.7-4.4 times
+        // the time: `Preset`), N = 128, rotation, resampled rows and object_elements = 4.
         let (h, d) = (raw(&[("quality", "high")]).unwrap(), raw(&[]).unwrap());
         let h_mesh = crate::mesh::MeshParams {
             object_elements: 4.0,
